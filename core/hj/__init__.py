@@ -1,0 +1,12 @@
+"""Generic Hamilton-Jacobi level-set reachability (knows nothing about aircraft).
+
+    grid         Cartesian node grid, interpolation
+    derivatives  ENO2 / WENO5 upwind one-sided derivatives
+    sets         implicit target functions (signed distances, largest inscribed rectangle)
+    solver       Lax-Friedrichs + TVD-RK reachable tubes, fused numba kernel and numpy baseline
+    examples     model problems with exact answers (advection, growing/shrinking disk, double integrator)
+"""
+from .grid import Grid
+from .solver import Hamiltonian, ReachTube, SolverSettings, solve
+
+__all__ = ["Grid", "Hamiltonian", "ReachTube", "SolverSettings", "solve"]

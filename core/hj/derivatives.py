@@ -1,0 +1,62 @@
+"""Upwind one-sided derivative approximations for Hamilton-Jacobi equations.
+
+Osher & Fedkiw, *Level Set Methods and Dynamic Implicit Surfaces* (2003): ENO2 (Sec. 3.3) and
+Jiang-Peng WENO5 (Sec. 3.4, eqs. 3.28-3.39) with the fixed epsilon of hj_reachability
+(`WENO_EPS = 1e-6`, literature 6.1). Each function returns the left-biased derivative p- and the
+right-biased p+ at the middle node from the values on a stencil along one axis.
+
+The functions use only arithmetic, so one source serves two callers: numba inlines the compiled
+scalar version (`weno5_nb`, `eno2_nb`) into the fused stage kernel of `solver.py`, and the
+plain-numpy baseline calls `weno5`, `eno2` on whole shifted arrays. There is no second copy of the
+scheme to drift apart.
+"""
+from __future__ import annotations
+
+import numba as nb
+
+WENO_EPS = 1e-6
+GHOST_LAYERS = 3          # WENO5 needs three nodes on each side of the one being updated
+SCHEMES = {"eno2": 2, "weno5": 5}
+
+
+def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx):
+    """(p-, p+) at u0 from the seven values u0-3 .. u0+3 (scalars or equally shaped arrays)."""
+    def one_sided(v1, v2, v3, v4, v5):
+        # the five divided differences ordered along the upwind direction (O&F eqs. 3.28-3.35)
+        phi1 = v1 / 3.0 - 7.0 * v2 / 6.0 + 11.0 * v3 / 6.0
+        phi2 = -v2 / 6.0 + 5.0 * v3 / 6.0 + v4 / 3.0
+        phi3 = v3 / 3.0 + 5.0 * v4 / 6.0 - v5 / 6.0
+        s1 = 13.0 / 12.0 * (v1 - 2.0 * v2 + v3) ** 2 + 0.25 * (v1 - 4.0 * v2 + 3.0 * v3) ** 2
+        s2 = 13.0 / 12.0 * (v2 - 2.0 * v3 + v4) ** 2 + 0.25 * (v2 - v4) ** 2
+        s3 = 13.0 / 12.0 * (v3 - 2.0 * v4 + v5) ** 2 + 0.25 * (3.0 * v3 - 4.0 * v4 + v5) ** 2
+        a1 = 0.1 / (s1 + WENO_EPS) ** 2
+        a2 = 0.6 / (s2 + WENO_EPS) ** 2
+        a3 = 0.3 / (s3 + WENO_EPS) ** 2
+        return (a1 * phi1 + a2 * phi2 + a3 * phi3) / (a1 + a2 + a3)
+
+    d0 = (um2 - um3) * inv_dx      # divided differences D_{i-3} .. D_{i+2}
+    d1 = (um1 - um2) * inv_dx
+    d2 = (u0 - um1) * inv_dx
+    d3 = (up1 - u0) * inv_dx
+    d4 = (up2 - up1) * inv_dx
+    d5 = (up3 - up2) * inv_dx
+    return one_sided(d0, d1, d2, d3, d4), one_sided(d5, d4, d3, d2, d1)
+
+
+def eno2(um2, um1, u0, up1, up2, inv_dx):
+    """(p-, p+) at u0 from the five values u0-2 .. u0+2 (second-order ENO, O&F Sec. 3.3)."""
+    def smaller_magnitude(a, b):
+        keep_a = abs(a) <= abs(b)
+        return keep_a * a + (1 - keep_a) * b
+
+    c_m = um2 - 2.0 * um1 + u0
+    c_0 = um1 - 2.0 * u0 + up1
+    c_p = u0 - 2.0 * up1 + up2
+    minus = (u0 - um1) * inv_dx + 0.5 * inv_dx * smaller_magnitude(c_m, c_0)
+    plus = (up1 - u0) * inv_dx - 0.5 * inv_dx * smaller_magnitude(c_p, c_0)
+    return minus, plus
+
+
+# Compiled twins of the same source, inlined into the fused kernels.
+weno5_nb = nb.njit(inline="always", fastmath=True, cache=True)(weno5)
+eno2_nb = nb.njit(inline="always", fastmath=True, cache=True)(eno2)

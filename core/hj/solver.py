@@ -1,0 +1,374 @@
+"""Hamilton-Jacobi level-set solver for reachable tubes; it knows nothing about aircraft.
+
+Problem (hj_reachability conventions, literature 6.1). A target K = {x : l(x) <= 0}. The backward
+reachable tube over horizon T is the zero sub-level set of v(x, T), where, in time-to-go tau,
+
+    dv/dtau = min(H(x, grad v), 0),   v(x, 0) = l(x),   H(x, p) = min_u max_d p . f(x, u, d).
+
+The `min(., 0)` makes the target absorbing (a tube, not a set at exactly T): v never increases, so a
+state that has reached K is kept. The forward tube is the backward tube of the time-reversed system
+dx/dt = -f (literature 2.3), i.e. H_reverse(x, p) = min_u max_d (-p) . f; the Hamiltonian receives a
+`time_sign` (+1 / -1) and forms that itself, because min/max roles cannot be recovered from H alone.
+
+Discretisation (Osher & Fedkiw ch. 3, 5; Mitchell's ToolboxLS; hj_reachability):
+* upwind one-sided derivatives p-, p+ per axis, ENO2 or WENO5 (`derivatives.py`);
+* Lax-Friedrichs numerical Hamiltonian H(x, (p- + p+)/2) + sum_i a_i(x) (p+_i - p-_i)/2, where
+  a_i(x) >= max_{u,d} |f_i(x, u, d)| are the dissipation bounds the Hamiltonian supplies per node
+  (local in x, global in p: the same as hj_reachability's "global" LF);
+* TVD Runge-Kutta of order 1, 2 or 3 (Shu-Osher), fixed step dt = CFL / max_x sum_i a_i/dx_i,
+  the bound being time invariant because the dynamics are;
+* boundary: three ghost layers filled by extrapolation *away from zero* (hj_reachability's
+  `extrapolate_away_from_zero`): a positive edge value grows outward, so the domain edge never
+  looks like a target and no reachability is invented there; a negative one keeps decreasing, so a
+  set touching the edge is not cut either.
+
+How the solver stays generic yet fast. The Hamiltonian is a numba-jitted *scalar* function
+`value(x_0..x_{n-1}, p_0..p_{n-1}, time_sign, params) -> float` plus a numpy function for the
+dissipation bounds (`Hamiltonian` below). The whole Runge-Kutta stage (both one-sided derivatives on
+every axis, H, dissipation, the tube clamp and the RK combination) is one fused `prange` pass; the
+time loop runs inside compiled code as well. A jitted function passed as an argument or captured in a
+closure defeats numba's on-disk cache (the dispatcher's type carries a per-process id), so the kernel
+for a given Hamiltonian is *generated as a small module file* that imports that Hamiltonian by name
+and is compiled with `cache=True`. The file embeds a hash of the Hamiltonian's module, the derivative
+module and this template, so editing any of them rewrites the file and numba recompiles; otherwise a
+new process loads machine code from the cache and never waits for a compile (`warm_up`). The
+dynamics live in their own module (e.g. core.reach_vgamma); this one only sees the scalar function.
+
+A plain-numpy implementation of the identical scheme (`backend="numpy"`, n-dimensional) serves as
+the in-process baseline of bench/reach.py and as a cross-check of the fused kernel in the tests.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import derivatives
+from .derivatives import GHOST_LAYERS, SCHEMES
+from .grid import Grid
+
+G = GHOST_LAYERS
+DIRECTIONS = {"backward": 1.0, "forward": -1.0}
+
+
+@dataclass(frozen=True)
+class Hamiltonian:
+    """What the solver needs from a dynamics model.
+
+    value: numba-jitted scalar function (x_0, .., x_{n-1}, p_0, .., p_{n-1}, time_sign, params) ->
+        min_u max_d (time_sign * p) . f(x, u, d). Must be a module-level function (the generated
+        kernel imports it by module and name).
+    params: 1-D float array passed through to `value`.
+    dissipation: (states tuple of n arrays) -> array (n, *shape) of bounds a_i(x) >= |f_i(x, u, d)|
+        over all u and d.
+    """
+    value: Callable
+    params: np.ndarray
+    dissipation: Callable
+    ndim: int = 2
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    scheme: str = "weno5"          # "weno5" | "eno2"
+    order: int = 3                 # TVD-RK order: 1 (Euler), 2, 3
+    cfl: float = 1.2               # checked against 0.75 in tests/test_envelope_*.py
+    n_outputs: int = 10            # value snapshots at k * horizon / n_outputs, k = 1..n_outputs
+    tube: bool = True              # target absorbing (reachable tube) or set at exactly the horizon
+    dtype: str = "float32"
+    backend: str = "numba"         # "numba" (fused kernel) | "numpy" (reference baseline)
+
+    def __post_init__(self):
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"SolverSettings.scheme: {self.scheme!r} not in {sorted(SCHEMES)}")
+        if self.order not in (1, 2, 3):
+            raise ValueError(f"SolverSettings.order: {self.order} not in [1, 2, 3]")
+        if not 0.0 < self.cfl <= 2.0:
+            raise ValueError(f"SolverSettings.cfl: {self.cfl} outside (0, 2]")
+        if self.n_outputs < 1:
+            raise ValueError(f"SolverSettings.n_outputs: {self.n_outputs} must be >= 1")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"SolverSettings.dtype: {self.dtype!r} not in ['float32', 'float64']")
+        if self.backend not in ("numba", "numpy"):
+            raise ValueError(f"SolverSettings.backend: {self.backend!r} not in ['numba', 'numpy']")
+
+
+@dataclass
+class ReachTube:
+    """Value snapshots v(x, tau_k); the tube up to tau_k is {values[k] <= 0}."""
+    grid: Grid
+    times: np.ndarray               # (n_outputs + 1,) time-to-go, times[0] = 0
+    values: np.ndarray = field(repr=False)   # (n_outputs + 1, *grid.shape)
+    dt: float
+    steps: int
+    solve_s: float
+
+    @property
+    def final(self) -> np.ndarray:
+        return self.values[-1]
+
+    def value_at(self, horizon: float) -> np.ndarray:
+        """Snapshot at the largest output time <= horizon."""
+        k = int(np.searchsorted(self.times, horizon + 1e-9, side="right") - 1)
+        return self.values[max(k, 0)]
+
+
+def time_step(grid: Grid, alphas: np.ndarray, cfl: float) -> float:
+    """CFL-limited step: cfl / max_x sum_i a_i(x) / dx_i."""
+    rate = np.tensordot(1.0 / grid.spacing, alphas, axes=1).max()
+    return float(cfl / rate) if rate > 0 else np.inf
+
+
+def solve(grid: Grid, hamiltonian: Hamiltonian, target_values: np.ndarray, horizon: float,
+          direction: str = "backward", settings: SolverSettings = SolverSettings()) -> ReachTube:
+    """Reachable tube (or set) of the target {target_values <= 0} over `horizon` seconds."""
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction: {direction!r} not in {sorted(DIRECTIONS)}")
+    if not horizon > 0:
+        raise ValueError(f"horizon: {horizon} must be > 0")
+    if target_values.shape != grid.shape:
+        raise ValueError(f"target_values: shape {target_values.shape} does not match the grid {grid.shape}")
+    if hamiltonian.ndim != grid.ndim:
+        raise ValueError(f"hamiltonian.ndim {hamiltonian.ndim} != grid.ndim {grid.ndim}")
+    dtype = np.dtype(settings.dtype)
+    t0 = time.perf_counter()
+    alphas = np.ascontiguousarray(hamiltonian.dissipation(grid.states()), dtype=dtype)
+    interval = horizon / settings.n_outputs
+    sub = max(1, int(np.ceil(interval / time_step(grid, alphas, settings.cfl) - 1e-9)))
+    dt = interval / sub
+    values = np.empty((settings.n_outputs + 1,) + grid.shape, dtype=dtype)
+    args = (grid, hamiltonian, np.asarray(target_values, dtype=dtype), alphas, dt, sub,
+            DIRECTIONS[direction], settings, values)
+    (_march_numba if settings.backend == "numba" else _march_numpy)(*args)
+    return ReachTube(grid=grid, times=np.linspace(0.0, horizon, settings.n_outputs + 1), values=values,
+                     dt=dt, steps=sub * settings.n_outputs, solve_s=time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- numpy reference
+
+def extrapolate_away_from_zero(padded: np.ndarray, axis: int) -> None:
+    """Fill the G ghost layers of `axis` in place (see module docstring)."""
+    v = np.moveaxis(padded, axis, 0)
+    n = v.shape[0]
+    for edge, inner, step in ((G, G + 1, -1), (n - 1 - G, n - 2 - G, 1)):
+        slope = np.sign(v[edge]) * np.abs(v[edge] - v[inner])
+        for k in range(1, G + 1):
+            v[edge + step * k] = v[edge] + k * slope
+
+
+def _one_sided(padded: np.ndarray, axis: int, scheme: str, inv_dx: float):
+    """(p-, p+) on the interior along `axis` from a padded array, whole-array numpy."""
+    n = padded.shape[axis]
+    interior = [slice(G, s - G) for s in padded.shape]
+
+    def shifted(offset):
+        index = list(interior)
+        index[axis] = slice(G + offset, n - G + offset)
+        return padded[tuple(index)]
+
+    if scheme == "weno5":
+        return derivatives.weno5(*(shifted(o) for o in range(-3, 4)), inv_dx)
+    return derivatives.eno2(*(shifted(o) for o in range(-2, 3)), inv_dx)
+
+
+def _march_numpy(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings, out):
+    kernels = compiled_kernels(hamiltonian.value, grid.ndim)
+    dtype = target.dtype
+    inv_dx = (1.0 / grid.spacing).astype(dtype)
+    coords = [a.astype(dtype) for a in grid.axes]
+    prm = np.asarray(hamiltonian.params, dtype=dtype)
+    h_field = np.empty(grid.shape, dtype=dtype)
+
+    def padded_of(values):
+        p = np.pad(values, G)
+        for axis in range(grid.ndim):
+            extrapolate_away_from_zero(p, axis)
+        return p
+
+    def rate(values):
+        p = padded_of(values)
+        pairs = [_one_sided(p, axis, settings.scheme, inv_dx[axis]) for axis in range(grid.ndim)]
+        kernels.hamiltonian_field(*coords, *[0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm, h_field)
+        numerical = h_field + sum(0.5 * alphas[k] * (q - m) for k, (m, q) in enumerate(pairs))
+        return np.minimum(numerical, 0.0) if settings.tube else numerical
+
+    weights = _rk_weights(settings.order)
+    v = target.copy()
+    out[0] = v
+    for k in range(settings.n_outputs):
+        for _ in range(sub):
+            base, stage = v, v
+            for wa, wb in weights:
+                stage = wa * base + wb * (stage + dt * rate(stage))
+            v = stage.astype(dtype)
+        out[k + 1] = v
+
+
+def _rk_weights(order: int):
+    """Shu-Osher TVD-RK as (w_base, w_stage) per stage: u_new = w_base u_n + w_stage (u + dt L(u))."""
+    return {1: ((0.0, 1.0),),
+            2: ((0.0, 1.0), (0.5, 0.5)),
+            3: ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))}[order]
+
+
+# ----------------------------------------------------------------------------- fused numba kernel
+
+def _march_numba(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings, out):
+    kernels = compiled_kernels(hamiltonian.value, grid.ndim)
+    dtype = target.dtype
+    padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
+    padded[tuple(slice(G, -G) for _ in range(grid.ndim))] = target
+    kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype), alphas,
+                  np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), dtype.type(dt),
+                  sub, SCHEMES[settings.scheme], settings.order, settings.tube, out)
+
+
+def _kernel_source(module: str, name: str, ndim: int) -> str:
+    """Source of the generated kernel module for one Hamiltonian and dimension."""
+    ax = range(ndim)
+    idx = ", ".join(f"g{k}" for k in ax)
+    coords = ", ".join(f"c{k}" for k in ax)
+
+    def stencil(axis, offsets, fn):
+        vals = []
+        for o in offsets:
+            at = [f"g{k}" + (f"{o:+d}" if (k == axis and o) else "") for k in ax]
+            vals.append(f"src[{', '.join(at)}]")
+        return f"{fn}({', '.join(vals)}, inv_dx[{axis}])"
+
+    loops, indent = [], "    "
+    for k in ax:
+        loop = "nb.prange" if k == 0 else "range"
+        loops.append(f"{indent}for i{k} in {loop}(n{k}):")
+        indent += "    "
+        loops.append(f"{indent}g{k} = i{k} + {G}")
+        loops.append(f"{indent}x{k} = c{k}[i{k}]")
+    body = [f"{indent}if scheme == 5:"]
+    body += [f"{indent}    m{k}, q{k} = {stencil(k, range(-3, 4), 'weno5_nb')}" for k in ax]
+    body += [f"{indent}else:"]
+    body += [f"{indent}    m{k}, q{k} = {stencil(k, range(-2, 3), 'eno2_nb')}" for k in ax]
+    xs = ", ".join(f"x{k}" for k in ax)
+    ps = ", ".join(f"half * (m{k} + q{k})" for k in ax)
+    diss = " + ".join(f"alphas[{k}, {', '.join(f'i{j}' for j in ax)}] * (q{k} - m{k})" for k in ax)
+    body += [f"{indent}h = hamiltonian({xs}, {ps}, time_sign, prm) + half * ({diss})",
+             f"{indent}if tube and h > zero:",
+             f"{indent}    h = zero",
+             f"{indent}dst[{idx}] = wa * base[{idx}] + wb * (src[{idx}] + dt * h)"]
+    sizes = "\n".join(f"    n{k} = alphas.shape[{k + 1}]" for k in ax)
+    field_loops = "\n".join("    " * (k + 1) + f"for i{k} in range(out.shape[{k}]):" for k in ax)
+    at = ", ".join(f"i{k}" for k in ax)
+    field_call = (f"hamiltonian({', '.join(f'c{k}[i{k}]' for k in ax)}, "
+                  f"{', '.join(f'p{k}[{at}]' for k in ax)}, time_sign, prm)")
+    fill = "\n".join(
+        f"    _fill_axis(v.reshape(({'*'.join(['1'] + [f'v.shape[{j}]' for j in range(k)])}, v.shape[{k}], "
+        f"{'*'.join(['1'] + [f'v.shape[{j}]' for j in range(k + 1, ndim)])})))" for k in ax)
+    interior = ", ".join(f"{G}:-{G}" for _ in ax)
+    return f'''"""Generated by core/hj/solver.py for {module}.{name} ({ndim}-D); do not edit."""
+import numba as nb
+import numpy as np
+
+from core.hj.derivatives import eno2_nb, weno5_nb
+from {module} import {name} as hamiltonian
+
+
+@nb.njit(parallel=True, fastmath=True, cache=True)
+def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube):
+    half = dt * 0 + 0.5
+    zero = dt * 0
+{sizes}
+{chr(10).join(loops)}
+{chr(10).join(body)}
+
+
+@nb.njit(fastmath=True, cache=True)
+def _fill_axis(v):
+    # v viewed as (before, axis, after); extrapolation away from zero, {G} ghost layers per side
+    n = v.shape[1]
+    for a in range(v.shape[0]):
+        for b in range(v.shape[2]):
+            for edge, inner, step in (({G}, {G + 1}, -1), (n - 1 - {G}, n - 2 - {G}, 1)):
+                e = v[a, edge, b]
+                slope = np.sign(e) * abs(e - v[a, inner, b])
+                for k in range(1, {G + 1}):
+                    v[a, edge + step * k, b] = e + k * slope
+
+
+@nb.njit(cache=True)
+def fill_ghosts(v):
+{fill}
+
+
+@nb.njit(cache=True)
+def march(v, {coords}, inv_dx, alphas, prm, time_sign, dt, sub, scheme, order, tube, out):
+    one = dt * 0 + 1
+    a = v.copy()
+    b = v.copy()
+    fill_ghosts(v)
+    out[0] = v[{interior}]
+    for k in range(out.shape[0] - 1):
+        for s in range(sub):
+            if order == 1:
+                stage(v, v, a, 0 * one, one, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+                v[...] = a
+            elif order == 2:
+                stage(v, v, a, 0 * one, one, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+                fill_ghosts(a)
+                stage(a, v, v, one / 2, one / 2, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+            else:
+                stage(v, v, a, 0 * one, one, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+                fill_ghosts(a)
+                stage(a, v, b, 3 * one / 4, one / 4, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+                fill_ghosts(b)
+                stage(b, v, v, one / 3, 2 * one / 3, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+            fill_ghosts(v)
+        out[k + 1] = v[{interior}]
+
+
+@nb.njit(cache=True)
+def hamiltonian_field({coords}, {', '.join(f'p{k}' for k in ax)}, time_sign, prm, out):
+{field_loops}
+{"    " * (ndim + 1)}out[{at}] = {field_call}
+'''
+
+
+def kernel_dir() -> Path:
+    """Where generated kernel modules and numba's cache of them live (env SFE_KERNEL_DIR)."""
+    return Path(os.environ.get("SFE_KERNEL_DIR", Path.home() / ".cache" / "sfe" / "hj_kernels"))
+
+
+_LOADED: dict = {}
+
+
+def compiled_kernels(value: Callable, ndim: int):
+    """The generated kernel module for a jitted scalar Hamiltonian (written and imported once)."""
+    py = getattr(value, "py_func", value)
+    key = (py.__module__, py.__qualname__, ndim)
+    if key in _LOADED:
+        return _LOADED[key]
+    if "<locals>" in py.__qualname__ or py.__module__ == "__main__":
+        raise ValueError("Hamiltonian.value must be a module-level function of an importable module")
+    digest = hashlib.sha256()
+    for path in (inspect.getsourcefile(py), derivatives.__file__, __file__):
+        digest.update(Path(path).read_bytes())
+    source = _kernel_source(py.__module__, py.__qualname__, ndim) + f"# inputs sha256 {digest.hexdigest()}\n"
+    name = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d"
+    path = kernel_dir() / f"{name}.py"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.exists() or path.read_text() != source:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        os.replace(tmp, path)        # atomic: a concurrent process never imports half a file
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    _LOADED[key] = module
+    return module

@@ -1,0 +1,215 @@
+"""Scenario files (`scenarios/*.toml`, format in shared/INTERFACES.md) and the aircraft condition
+they impose over time.
+
+Validation is pydantic v2 with `extra="forbid"` everywhere: an unknown kind or field, or a value
+out of range, is an error naming the file, the field and what is allowed. The same event models
+validate `POST /api/inject` bodies.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import replace
+import os
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+
+from .condition import AircraftCondition
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class _Event(_Strict):
+    at_s: float = Field(0.0, ge=0.0, le=86400.0, description="scenario time the event starts [s]")
+
+
+class AeroScaleEvent(_Event):
+    """Icing-like change of the truth's lift and drag (seed 000 Sec. 4.1.1)."""
+    kind: Literal["aero_scale"]
+    lift: float = Field(1.0, ge=0.3, le=1.5, description="factor on all lift coefficients")
+    drag: float = Field(1.0, ge=0.5, le=3.0, description="factor on all drag coefficients")
+    ramp_s: float = Field(0.0, ge=0.0, le=600.0, description="linear ramp from the previous factors [s]")
+
+
+class AlphaMaxEvent(_Event):
+    """Stall angle of attack of the truth (Sec. 4.1.1: 14.5 -> 8 deg with ice)."""
+    kind: Literal["alpha_max"]
+    alpha_max_deg: float = Field(ge=2.0, le=20.0)
+
+
+class StabilizerEvent(_Event):
+    """Stabilizer incidence i_h (Sec. 4.2; -6 / -8 deg: nose-down misalignment)."""
+    kind: Literal["stabilizer"]
+    i_h_deg: float = Field(ge=-15.0, le=15.0)
+    ramp_s: float = Field(0.0, ge=0.0, le=600.0)
+
+
+class ThrustLimitEvent(_Event):
+    kind: Literal["thrust_limit"]
+    max_fraction: float = Field(gt=0.0, le=1.0, description="available fraction of T_max")
+
+
+class PilotEvent(_Event):
+    """Commands for the simulator's outer loop; omitted fields keep their previous value."""
+    kind: Literal["pilot"]
+    tas_mps: float | None = Field(None, ge=40.0, le=200.0)
+    gamma_deg: float | None = Field(None, ge=-15.0, le=15.0)
+    phi_deg: float | None = Field(None, ge=-67.0, le=67.0)
+    excitation: bool | None = Field(None, description="identification excitation on/off")
+
+
+class TurbulenceEvent(_Event):
+    kind: Literal["turbulence"]
+    intensity_mps: float = Field(ge=0.0, le=10.0, description="rms gust velocity (0 = calm)")
+    scale_length_m: float = Field(533.0, ge=10.0, le=2000.0, description="Dryden scale length")
+
+
+SENSOR_CHANNELS = ("airspeed", "alpha", "beta", "accel", "gyro", "attitude", "gps", "baro")
+
+
+class SensorEvent(_Event):
+    kind: Literal["sensor"]
+    channel: Literal["airspeed", "alpha", "beta", "accel", "gyro", "attitude", "gps", "baro"]
+    noise_scale: float | None = Field(None, ge=0.0, le=100.0, description="factor on the default noise")
+    bias: float | None = Field(None, ge=-100.0, le=100.0, description="additive bias in the channel's SI unit")
+    dropout_s: float | None = Field(None, ge=0.0, le=600.0, description="no samples for this long")
+
+
+class TailLossEvent(_Event):
+    """Citation II vertical-tail tip loss (seed 001)."""
+    kind: Literal["tail_loss"]
+    percent: float = Field(ge=0.0, le=100.0)
+
+
+Event = Annotated[Union[AeroScaleEvent, AlphaMaxEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
+                        TurbulenceEvent, SensorEvent, TailLossEvent], Field(discriminator="kind")]
+EVENT_ADAPTER = TypeAdapter(Event)
+AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "stabilizer", "thrust_limit", "pilot",
+                            "turbulence", "sensor"},
+                   "citation": {"tail_loss", "pilot", "turbulence", "sensor", "thrust_limit"}}
+
+
+class InitialState(_Strict):
+    tas_mps: float = Field(75.0, ge=40.0, le=200.0)
+    gamma_deg: float = Field(0.0, ge=-15.0, le=15.0)
+    altitude_m: float = Field(1000.0, ge=0.0, le=12000.0)
+    phi_deg: float = Field(0.0, ge=-60.0, le=60.0)
+
+
+class Scenario(_Strict):
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    aircraft: Literal["rcam", "citation"] = "rcam"
+    duration_s: float = Field(120.0, gt=0.0, le=86400.0)
+    initial: InitialState = InitialState()
+    events: list[Event] = []
+
+    @model_validator(mode="after")
+    def _events_fit_aircraft(self):
+        allowed = AIRCRAFT_EVENTS[self.aircraft]
+        for i, ev in enumerate(self.events):
+            if ev.kind not in allowed:
+                raise ValueError(f"events[{i}].kind: {ev.kind!r} does not apply to aircraft "
+                                 f"{self.aircraft!r} (allowed: {', '.join(sorted(allowed))})")
+        return self
+
+    def sorted_events(self) -> list:
+        return sorted(self.events, key=lambda e: e.at_s)
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; the message names the file, field and allowed values."""
+
+
+def format_validation_error(err: ValidationError, source: str) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"] if not str(p).endswith("Event")) or "(top level)"
+        ctx = e.get("ctx") or {}
+        allowed = ""
+        if "expected" in ctx:
+            allowed = f" (allowed: {ctx['expected']})"
+        elif "discriminator" in ctx or e["type"] == "union_tag_invalid":
+            allowed = f" (allowed kinds: {', '.join(sorted(set().union(*AIRCRAFT_EVENTS.values())))})"
+        lines.append(f"{source}: {loc}: {e['msg']}{allowed}")
+    return "\n".join(lines)
+
+
+def validate_scenario(data: dict, source: str = "<inline>") -> Scenario:
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(format_validation_error(err, source)) from None
+
+
+def validate_event(data: dict, source: str = "<event>"):
+    try:
+        return EVENT_ADAPTER.validate_python(data)
+    except ValidationError as err:
+        raise ScenarioError(format_validation_error(err, source)) from None
+
+
+def scenario_dir() -> Path:
+    """The shipped `scenarios/` folder: beside `core/` both in a source tree and in site-packages
+    (pyproject ships it as a data package), overridable with $SFE_SCENARIOS."""
+    return Path(os.environ.get("SFE_SCENARIOS") or Path(__file__).resolve().parents[1] / "scenarios")
+
+
+def list_scenarios() -> list[Scenario]:
+    return [load_scenario(p) for p in sorted(scenario_dir().glob("*.toml"))]
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A scenario by name (a file in `scenarios/`) or by path to a TOML file."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        path = scenario_dir() / f"{name_or_path}.toml"
+        if not path.exists():
+            names = ", ".join(p.stem for p in sorted(scenario_dir().glob("*.toml")))
+            raise ScenarioError(f"unknown scenario {str(name_or_path)!r} (allowed: {names}, or a path to a .toml file)")
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    return validate_scenario(data, str(path))
+
+
+def _ramp(t: float, ev, before: float, after: float) -> float:
+    if ev.ramp_s <= 0.0 or t >= ev.at_s + ev.ramp_s:
+        return after
+    return before + (after - before) * (t - ev.at_s) / ev.ramp_s
+
+
+def condition_at(scenario: Scenario, t: float | None = None,
+                 base: AircraftCondition = AircraftCondition()) -> AircraftCondition:
+    """The truth's aircraft condition at scenario time t (None: after the last event)."""
+    t = math.inf if t is None else t
+    cond = base
+    for ev in scenario.sorted_events():
+        if ev.at_s > t:
+            break
+        cond = apply_event(cond, ev, t)
+    return cond
+
+
+def apply_event(cond: AircraftCondition, ev, t: float = math.inf) -> AircraftCondition:
+    """The condition after event `ev`, evaluated at time t (ramps interpolate from `cond`)."""
+    match ev.kind:
+        case "aero_scale":
+            return replace(cond, lift_scale=_ramp(t, ev, cond.lift_scale, ev.lift),
+                           drag_scale=_ramp(t, ev, cond.drag_scale, ev.drag))
+        case "alpha_max":
+            return replace(cond, alpha_max_rad=math.radians(ev.alpha_max_deg))
+        case "stabilizer":
+            return replace(cond, i_h_rad=_ramp(t, ev, cond.i_h_rad, math.radians(ev.i_h_deg)))
+        case "thrust_limit":
+            return replace(cond, thrust_max_fraction=ev.max_fraction)
+        case "tail_loss":
+            return replace(cond, tail_loss_percent=ev.percent)
+    return cond  # pilot, turbulence and sensor events act on the simulator, not the airframe

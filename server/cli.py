@@ -1,0 +1,46 @@
+"""`sfe` command line (contract: shared/INTERFACES.md). Each subcommand is its own module in
+`server/commands/` exposing `register(subparsers)`; the module sets `func` on its parser."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+
+from core.scenario import ScenarioError
+
+COMMANDS = ["trim", "bank"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sfe", description="On-line safe flight envelope tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in COMMANDS:
+        importlib.import_module(f"server.commands.{name}").register(sub)
+    return parser
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """`--gamma-deg -10:10:21` -> `--gamma-deg=-10:10:21`: argparse would take a value that starts
+    with '-' for an option unless it is a plain number."""
+    out: list[str] = []
+    for token in argv:
+        if (re.match(r"^-[0-9.]", token) and out and out[-1].startswith("--") and "=" not in out[-1]):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        return int(args.func(args) or 0)
+    except (ScenarioError, ValueError) as err:
+        print(f"sfe {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""Argument types and helpers the `sfe` subcommands share."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from core.aircraft import load_rcam
+from core.atmosphere import density
+from core.scenario import Scenario, condition_at, load_scenario
+from core.vgamma import VGammaModel, vgamma_model
+
+
+def grid(text: str) -> tuple[float, float, int]:
+    """`LO:HI:N` -> (LO, HI, N): N points from LO to HI inclusive."""
+    try:
+        lo, hi, n = text.split(":")
+        lo, hi, n = float(lo), float(hi), int(n)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LO:HI:N (e.g. 40:160:121)") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo or not 2 <= n <= 4001:
+        raise argparse.ArgumentTypeError(f"{text!r}: need LO < HI and 2 <= N <= 4001")
+    return lo, hi, n
+
+
+def bounded(lo: float, hi: float, unit: str):
+    """argparse type: a float in [lo, hi]."""
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not lo <= x <= hi:
+            raise argparse.ArgumentTypeError(f"{x:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
+        return x
+    return parse
+
+
+def linspace(spec: tuple[float, float, int]) -> np.ndarray:
+    return np.linspace(*spec)
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", default="nominal", metavar="NAME|FILE",
+                   help="scenario name from scenarios/ or a path to a scenario file (default: nominal)")
+    p.add_argument("--at-s", type=bounded(0.0, 86400.0, "s"), default=None, metavar="T",
+                   help="evaluate the scenario's aircraft condition at time T (default: after its last event)")
+    p.add_argument("--altitude-m", type=bounded(-500.0, 12000.0, "m"), default=None,
+                   help="ISA altitude for the air density (default: the parameter file's sea-level density)")
+
+
+def scenario_model(args, scenario: str | None = None) -> tuple[Scenario, VGammaModel]:
+    """The reduced model of the scenario's aircraft condition (oracle coefficients)."""
+    sc = load_scenario(scenario or args.scenario)
+    if sc.aircraft != "rcam":
+        raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}; this command needs 'rcam'")
+    rho = None if getattr(args, "altitude_m", None) is None else density(args.altitude_m)
+    return sc, vgamma_model(load_rcam(), condition_at(sc, args.at_s), rho=rho)
+
+
+def json_array(a: np.ndarray, digits: int = 6):
+    """Nested lists with NaN -> null (JSON has no NaN)."""
+    a = np.asarray(a)
+    if a.dtype == bool:
+        return a.tolist()
+    rounded = np.round(a.astype(float), digits)
+    return [[None if not math.isfinite(v) else v for v in row] for row in rounded.tolist()] if a.ndim == 2 \
+        else [None if not math.isfinite(v) else v for v in rounded.tolist()]
+
+
+def print_json(payload: dict) -> None:
+    json.dump(payload, sys.stdout, allow_nan=False)
+    sys.stdout.write("\n")

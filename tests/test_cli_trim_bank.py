@@ -1,0 +1,54 @@
+"""`sfe trim` and `sfe bank` through the installed console script (contract: INTERFACES.md)."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+
+def sfe(*args):
+    return subprocess.run(["sfe", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_trim_json_contract():
+    r = sfe("trim", "--json", "--V-mps", "50:90:41", "--gamma-deg", "-10:10:21")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["schema"] == "sfe/trim/v1"
+    assert len(out["V_mps"]) == 41 and len(out["gamma_deg"]) == 21
+    trim = np.array(out["trimmable"])
+    assert trim.shape == (21, 41)
+    alpha = np.array(out["alpha_deg"], dtype=float)        # null -> nan
+    assert np.isnan(alpha[~trim]).all() and np.isfinite(alpha[trim]).all()
+    level = out["gamma_deg"].index(0.0)
+    speeds = np.array(out["V_mps"])[trim[level]]
+    assert speeds.min() == pytest.approx(54.0) and speeds.max() == pytest.approx(83.0)   # 53.3..83.3 on a 1 m/s grid
+
+
+def test_trim_plot_and_compare(tmp_path):
+    png = tmp_path / "fig8.png"
+    r = sfe("trim", "--scenario", "icing_stall", "--compare", "nominal", "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    assert png.stat().st_size > 10_000
+
+
+def test_bank_json_reproduces_table3_with_ice():
+    """L6: with ice phi_max at 75 m/s is about 50 deg; capped at 35 deg."""
+    out = json.loads(sfe("bank", "--V-mps", "75", "--scenario", "icing", "--json").stdout)
+    assert out["schema"] == "sfe/bank/v1"
+    assert out["phi_max_deg"] == pytest.approx(50.0, abs=1.0)
+    assert out["phi_max_capped_deg"] == pytest.approx(35.0)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["trim", "--V-mps", "90:50:10"], "LO < HI"),
+    (["trim", "--V-mps", "fast"], "LO:HI:N"),
+    (["trim", "--phi-deg", "95"], "[-80, 80]"),
+    (["bank", "--V-mps", "75", "--scenario", "nope"], "unknown scenario"),
+    (["bank"], "--V-mps"),
+    (["trim", "--compare", "icing"], "--compare needs --plot"),
+])
+def test_bad_arguments_exit_2_with_a_clear_message(args, needle):
+    r = sfe(*args)
+    assert r.returncode == 2
+    assert needle in r.stderr

@@ -1,0 +1,133 @@
+// Side panel beside the PFD: scenario list and start (GET/POST /api/scenario[s]), single-event
+// injection (POST /api/inject), reset (POST /api/reset), and a readout of the identified
+// coefficients with their sigma and of the envelope source, status and age from the frames.
+"use strict";
+
+const PFDPanel = (() => {
+  const $ = (id) => document.getElementById(id);
+
+  function setText(e, s) {
+    if (e.firstChild === null) e.appendChild(document.createTextNode(""));
+    if (e.firstChild.nodeValue !== s) e.firstChild.nodeValue = s;
+  }
+
+  function report(msg, ok) {
+    const st = $("cmd-status");
+    setText(st, msg);
+    st.className = ok ? "hint" : "hint status-failed";
+  }
+
+  async function post(path, body) {
+    try {
+      const r = await fetch(path, {
+        method: "POST", headers: { "Content-Type": "application/json" },
+        body: body === undefined ? undefined : JSON.stringify(body),
+      });
+      const text = await r.text();
+      report(`${path}: ${r.status} ${r.ok ? "ok" : text}`, r.ok);
+      return r.ok;
+    } catch (err) {
+      report(`${path}: ${err}`, false);
+      return false;
+    }
+  }
+
+  async function loadScenarios() {
+    const list = $("scenario-list");
+    try {
+      const r = await fetch("/api/scenarios");
+      const body = await r.json();
+      const items = Array.isArray(body) ? body : body.scenarios;
+      list.replaceChildren();
+      for (const sc of items) {
+        const li = document.createElement("li");
+        const b = document.createElement("button");
+        b.textContent = sc.name;
+        b.dataset.scenario = sc.name;
+        b.addEventListener("click", () => post("/api/scenario", { name: sc.name }));
+        const d = document.createElement("span");
+        d.className = "desc";
+        d.textContent = sc.description || "";
+        li.append(b, d);
+        list.append(li);
+      }
+    } catch (err) {
+      report(`/api/scenarios: ${err}`, false);
+    }
+  }
+
+  function numberInput(id) {
+    return parseFloat($(id).value);
+  }
+
+  function wireButtons() {
+    // Icing of seed 000 Sec. 4.1.1: all lift coefficients -20 %, all drag coefficients +20 %.
+    $("inject-icing").addEventListener("click",
+      () => post("/api/inject", { kind: "aero_scale", lift: 0.8, drag: 1.2 }));
+    $("inject-alpha").addEventListener("click",
+      () => post("/api/inject", { kind: "alpha_max", alpha_max_deg: numberInput("alpha-max-deg") }));
+    $("inject-stab").addEventListener("click",
+      () => post("/api/inject", { kind: "stabilizer", i_h_deg: numberInput("i-h-deg") }));
+    $("inject-thrust").addEventListener("click",
+      () => post("/api/inject", { kind: "thrust_limit", max_fraction: numberInput("thrust-fraction") }));
+    $("reset").addEventListener("click", () => post("/api/reset"));
+  }
+
+  // Coefficient rows are built when the set of names changes and updated in place otherwise.
+  let coefRows = new Map();
+
+  function coefficientRows(coefs) {
+    const names = Object.keys(coefs).filter((k) => k !== "sigma");
+    if (names.length === coefRows.size && names.every((n) => coefRows.has(n))) return;
+    const body = $("coef-table").tBodies[0];
+    body.replaceChildren();
+    coefRows = new Map();
+    for (const n of names) {
+      const tr = document.createElement("tr");
+      const cells = [n, "", ""].map((s) => {
+        const td = document.createElement("td");
+        td.appendChild(document.createTextNode(s));
+        tr.appendChild(td);
+        return td;
+      });
+      body.appendChild(tr);
+      coefRows.set(n, cells);
+    }
+  }
+
+  function fmt(x) {
+    return typeof x === "number" && Number.isFinite(x) ? x.toPrecision(4) : "–";
+  }
+
+  function eventLabel(e) {
+    return typeof e === "string" ? e : (e.kind || JSON.stringify(e));
+  }
+
+  function update(f) {
+    const st = $("env-status");
+    setText(st, f.status);
+    const cls = `status-${f.status}`;
+    if (st.className !== cls) st.className = cls;
+    setText($("env-source-panel"), f.source);
+    setText($("env-age"), `${f.envelope_age_s.toFixed(2)} s`);
+    setText($("sim-time"), `${f.t_s.toFixed(1)} s`);
+    const sc = f.scenario || {};
+    setText($("scenario-name"), sc.name || "–");
+    const ev = sc.events_applied || [];
+    setText($("events-applied"), ev.length ? ev.map(eventLabel).join(", ") : "none");
+    setText($("phi-max"), `${f.bank.phi_max_deg.toFixed(1)} deg`);
+    const coefs = f.coefficients || {};
+    const sigma = coefs.sigma || {};
+    coefficientRows(coefs);
+    for (const [n, cells] of coefRows) {
+      setText(cells[1], fmt(coefs[n]));
+      setText(cells[2], fmt(sigma[n]));
+    }
+  }
+
+  wireButtons();
+  loadScenarios();
+  return Object.freeze({ update, loadScenarios });
+})();
+
+window.PFDPanel = PFDPanel;

@@ -1,0 +1,87 @@
+// Value -> SVG-coordinate mappings of the PFD tapes and the bank scale.
+//
+// Pure functions of their arguments and of the fixed geometry below, so that the browser tests
+// can call them (page.evaluate("PFDScales.vsToY(2000)")) and compare rendered positions with the
+// `limits` frame. All coordinates are SVG user units of the 760 x 560 PFD viewBox.
+"use strict";
+
+const PFDScales = (() => {
+  // Speed tape (left of the attitude indicator): IAS in kt, +-40 kt visible about the readout,
+  // ticks every 10 kt, labels every 20 kt (A32NX VerticalTape layout, pfd_ecosystem.md 1.1).
+  const SPEED = Object.freeze({
+    x: 96, width: 92, yCenter: 280, halfHeight: 180, halfRangeKt: 40,
+    tickKt: 10, labelKt: 20,
+  });
+  SPEED.pxPerKt = SPEED.halfHeight / SPEED.halfRangeKt;
+
+  // Altitude tape (right of the attitude indicator): +-400 ft visible, ticks 100 ft, labels 200 ft.
+  const ALT = Object.freeze({
+    x: 572, width: 92, yCenter: 280, halfHeight: 180, halfRangeFt: 400,
+    tickFt: 100, labelFt: 200,
+  });
+
+  // Vertical-speed tape: +-6000 fpm on a piecewise-linear scale with breaks at 1000 and 2000 fpm
+  // (A32NX VerticalSpeedIndicator: 0-1000 takes 57 % of the half scale, 1000-2000 and 2000-6000
+  // 21 % each). The pointer and the bands are clamped at +-6000 fpm.
+  const VS = Object.freeze({
+    x: 684, width: 52, yCenter: 280,
+    breaksFpm: [0, 1000, 2000, 6000],
+    breaksPx: [0, 97, 133, 170],
+  });
+
+  // Bank scale: a fixed arc above the attitude centre; 0 deg at the top, marks at 10/20/30/45/60.
+  const BANK = Object.freeze({
+    cx: 380, cy: 280, radius: 165, scaleEndDeg: 60, ticksDeg: [10, 20, 30, 45, 60],
+  });
+
+  function speedToY(iasKt, centreIasKt) {
+    return SPEED.yCenter - (iasKt - centreIasKt) * SPEED.pxPerKt;
+  }
+
+  // Visible speed window [lo, hi] in kt for the current IAS.
+  function speedWindow(centreIasKt) {
+    return [centreIasKt - SPEED.halfRangeKt, centreIasKt + SPEED.halfRangeKt];
+  }
+
+  function altToY(altFt, centreAltFt) {
+    return ALT.yCenter - (altFt - centreAltFt) * (ALT.halfHeight / ALT.halfRangeFt);
+  }
+
+  // Distance above the tape centre (px) of a vertical speed, clamped at the scale ends.
+  function vsOffsetPx(vsFpm) {
+    const a = Math.min(Math.abs(vsFpm), VS.breaksFpm[VS.breaksFpm.length - 1]);
+    let i = 1;
+    while (a > VS.breaksFpm[i]) i += 1;
+    const f0 = VS.breaksFpm[i - 1], f1 = VS.breaksFpm[i];
+    const p0 = VS.breaksPx[i - 1], p1 = VS.breaksPx[i];
+    const off = p0 + (a - f0) / (f1 - f0) * (p1 - p0);
+    return vsFpm < 0 ? -off : off;
+  }
+
+  function vsToY(vsFpm) {
+    return VS.yCenter - vsOffsetPx(vsFpm);
+  }
+
+  // Point on the bank arc at bank angle phi (deg). The pointer is a sky pointer that turns with
+  // the horizon, so a right bank (phi > 0) sits left of the top mark.
+  function bankToPoint(phiDeg, radius = BANK.radius) {
+    const a = phiDeg * Math.PI / 180;
+    return { x: BANK.cx - radius * Math.sin(a), y: BANK.cy - radius * Math.cos(a) };
+  }
+
+  // Clamp a band [lo, hi] to the window [wLo, wHi]; null when nothing of it is visible.
+  // A null end of a band means the band is unbounded on that side.
+  function clampBand(band, wLo, wHi) {
+    const lo = band[0] === null ? -Infinity : band[0];
+    const hi = band[1] === null ? Infinity : band[1];
+    if (hi <= wLo || lo >= wHi || hi <= lo) return null;
+    return [Math.max(lo, wLo), Math.min(hi, wHi)];
+  }
+
+  return Object.freeze({
+    SPEED, ALT, VS, BANK,
+    speedToY, speedWindow, altToY, vsOffsetPx, vsToY, bankToPoint, clampBand,
+  });
+})();
+
+window.PFDScales = PFDScales;
