@@ -73,7 +73,7 @@ SENSOR_CHANNELS = ("airspeed", "alpha", "beta", "accel", "gyro", "attitude", "gp
 
 class SensorEvent(_Event):
     kind: Literal["sensor"]
-    channel: Literal["airspeed", "alpha", "beta", "accel", "gyro", "attitude", "gps", "baro"]
+    channel: Literal[*SENSOR_CHANNELS]
     noise_scale: float | None = Field(None, ge=0.0, le=100.0, description="factor on the default noise")
     bias: float | None = Field(None, ge=-100.0, le=100.0, description="additive bias in the channel's SI unit")
     dropout_s: float | None = Field(None, ge=0.0, le=600.0, description="no samples for this long")
@@ -125,17 +125,43 @@ class ScenarioError(ValueError):
     """A scenario that cannot be used; the message names the file, field and allowed values."""
 
 
+EVENT_MODELS = {m.model_fields["kind"].annotation.__args__[0]: m
+                for m in (AeroScaleEvent, AlphaMaxEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
+                          TurbulenceEvent, SensorEvent, TailLossEvent)}
+
+
+def field_range(model: type[BaseModel], name: str) -> str | None:
+    """'[lo, hi]' style text for a numeric field's bounds, from its pydantic constraints."""
+    info = model.model_fields.get(name)
+    if info is None:
+        return None
+    bounds = {k: getattr(m, k) for m in info.metadata for k in ("ge", "gt", "le", "lt") if hasattr(m, k)}
+    if not bounds:
+        return None
+    lo = f"[{bounds['ge']:g}" if "ge" in bounds else f"({bounds['gt']:g}" if "gt" in bounds else "(-inf"
+    hi = f"{bounds['le']:g}]" if "le" in bounds else f"{bounds['lt']:g})" if "lt" in bounds else "inf)"
+    return f"{lo}, {hi}"
+
+
+def _model_at(loc: tuple) -> type[BaseModel]:
+    parent = str(loc[-2]) if len(loc) >= 2 else ""
+    return EVENT_MODELS.get(parent) or (InitialState if parent == "initial" else Scenario)
+
+
 def format_validation_error(err: ValidationError, source: str) -> str:
+    """One line per problem: source, dotted field path, what is wrong and what is allowed."""
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"] if not str(p).endswith("Event")) or "(top level)"
+        loc = tuple(p for p in e["loc"] if not str(p).endswith("Event"))
         ctx = e.get("ctx") or {}
         allowed = ""
-        if "expected" in ctx:
+        if e["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            allowed = f" (allowed kinds: {', '.join(sorted(EVENT_MODELS))})"
+        elif "expected" in ctx and ctx["expected"] not in e["msg"]:
             allowed = f" (allowed: {ctx['expected']})"
-        elif "discriminator" in ctx or e["type"] == "union_tag_invalid":
-            allowed = f" (allowed kinds: {', '.join(sorted(set().union(*AIRCRAFT_EVENTS.values())))})"
-        lines.append(f"{source}: {loc}: {e['msg']}{allowed}")
+        elif loc and (rng := field_range(_model_at(loc), str(loc[-1]))):
+            allowed = f" (allowed range: {rng})"
+        lines.append(f"{source}: {'.'.join(map(str, loc)) or '(top level)'}: {e['msg']}{allowed}")
     return "\n".join(lines)
 
 

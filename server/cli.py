@@ -9,7 +9,7 @@ import sys
 
 from core.scenario import ScenarioError
 
-COMMANDS = ["trim", "bank"]
+COMMANDS = ["trim", "bank", "damage"]
 
 
 def build_parser() -> argparse.ArgumentParser:

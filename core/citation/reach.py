@@ -1,0 +1,314 @@
+"""Citation II reachable sets with the real control surfaces (seed 001 Sec. V.B and VI.B).
+
+Longitudinal, 3-D, x = (alpha, theta, q) at fixed V (eq. 18, 22-24, Table 3): flap and elevator are
+the inputs, thrust holds Vdot = 0. Lateral, 2-D, x = (beta, r) on the p = phi = 0 plane at the
+longitudinal trim (eq. 25, 28-30, Table 6): the rudder is the input, the aileron holds pdot = 0 and
+thrust holds Vdot = 0. Both reduced systems are exactly control-affine (core/citation/dynamics.py:
+`longitudinal_affine`, `lateral_affine`),
+
+    xdot = f0(x) + B u,   u in the box [u_lo, u_hi],
+
+with a state-dependent drift f0 and a *constant* gain B (V, alpha_trim and theta_trim are fixed,
+the thrust and aileron that hold V and p do not depend on the inputs). So the Hamiltonian of eq. 23
+for the generic solver (core/hj, hj_reachability conventions: target {l <= 0}, reach = there exists
+an input) is
+
+    H(x, p) = min_u (s p) . (f0(x) + B u) = s p . f0(x) + sum_j min(c_j u_lo_j, c_j u_hi_j),
+    c_j = s p . B[:, j],
+
+the bang-bang law of eq. 24 / eq. 30 (s = time_sign, -1 for the forward set). The drift is not
+re-derived here: `dynamics.py` evaluates it once on the grid nodes and the compiled Hamiltonian
+looks it up by node index (the solver evaluates H only at nodes, x_k = lo_k + i_k dx_k exactly).
+That keeps a single copy of the flight physics and replaces the trigonometry of every stage by
+two loads; /work/notes/request_hj.md asks for a solver-side per-node field instead of the index
+lookup through `params`.
+
+The dissipation bounds a_i(x) = max over the input-box vertices of |f0_i(x) + B_i u| are exact,
+because each rate is affine in u.
+
+The target is the trim set thickened to |q| <= 0.01 rad/s (|r| <= 0.01 rad/s): either its bounding
+box, l of eq. 22 / eq. 28 literally ("box"), or the trim grid's own mask on the reach grid ("trim").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+
+from ..hj import sets
+from ..hj.grid import Grid
+from ..hj.solver import Hamiltonian, ReachTube, SolverSettings, solve
+from .dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
+from .model import CitationModel
+from .trim import lateral_trim_set, longitudinal_trim_envelope
+
+DEG = np.pi / 180.0
+# Table 3: alpha [-20, 20] deg x theta [-45, 45] deg x q [-45.8, 45.8] deg/s, 100^3 nodes, T = 1 s
+LONGITUDINAL_DOMAIN = ((-20 * DEG, -45 * DEG, -45.8 * DEG), (20 * DEG, 45 * DEG, 45.8 * DEG))
+LONGITUDINAL_SHAPE = (100, 100, 100)
+LONGITUDINAL_AXES = ("alpha", "theta", "q")
+LONGITUDINAL_UNITS = ("rad", "rad", "rad/s")
+# Table 6: beta [-60, 60] deg x r [-57.3, 57.3] deg/s, 200^2 nodes, T = 1 s
+LATERAL_DOMAIN = ((-60 * DEG, -57.3 * DEG), (60 * DEG, 57.3 * DEG))
+LATERAL_SHAPE = (200, 200)
+LATERAL_AXES = ("beta", "r")
+LATERAL_UNITS = ("rad", "rad/s")
+RATE_THICKNESS = 0.01        # rad/s: |q| <= 0.01 (Sec. V.B), |r| <= 0.01 (Sec. VI.B)
+MOTIONS = ("longitudinal", "lateral")
+TARGETS = ("box", "trim")
+
+# Parameter vector of the compiled Hamiltonians: a header, then the tabulated drift fields.
+#   [0:n)        lo_k            node coordinate of index 0 per axis
+#   [n:2n)       1 / dx_k
+#   [2n:3n)      number of nodes per axis
+#   [3n]         number of inputs m
+#   then m blocks (u_lo, u_hi, B_0j .. B_(n-1)j), then n drift fields of prod(shape) values (C order)
+_N_IN_3D = 2
+_N_IN_2D = 1
+
+
+@nb.njit(cache=True, inline="always")
+def _header_size(ndim, n_inputs):
+    return 3 * ndim + 1 + n_inputs * (2 + ndim)
+
+
+def affine_params(grid: Grid, drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
+    """Parameter vector of `affine_value_2d/3d`: grid header, input box, gain B (n, m), drift (n, *shape)."""
+    n, m = gain.shape
+    if drift.shape != (n,) + grid.shape:
+        raise ValueError(f"drift: shape {drift.shape}, expected {(n,) + grid.shape}")
+    head = [*grid.lo, *(1.0 / grid.spacing), *grid.shape, m]
+    for j in range(m):
+        head += [u_lo[j], u_hi[j], *gain[:, j]]
+    return np.concatenate([np.asarray(head, dtype=float), drift.reshape(-1)])
+
+
+@nb.njit(fastmath=True, cache=True, inline="always")
+def _node(x, k, ndim, prm):
+    return int((x - prm[k]) * prm[ndim + k] + 0.5)
+
+
+@nb.njit(fastmath=True, cache=True, inline="always")
+def _input_terms(q0, q1, q2, ndim, n_inputs, prm):
+    """sum_j min_u (q . B_j) u over [u_lo_j, u_hi_j] (eq. 24 / 30 bang-bang)."""
+    total = 0.0
+    base = 3 * ndim + 1
+    for j in range(n_inputs):
+        blk = base + j * (2 + ndim)
+        c = q0 * prm[blk + 2] + q1 * prm[blk + 3]
+        if ndim == 3:
+            c += q2 * prm[blk + 4]
+        total += min(c * prm[blk], c * prm[blk + 1])
+    return total
+
+
+@nb.njit(fastmath=True, cache=True, inline="always")
+def affine_value_3d(x0, x1, x2, p0, p1, p2, time_sign, prm):
+    """min_u (time_sign p) . (f0(x) + B u) for a tabulated 3-D drift and constant gain (module docstring)."""
+    n0 = int(prm[6])
+    n1 = int(prm[7])
+    n2 = int(prm[8])
+    cell = (_node(x0, 0, 3, prm) * n1 + _node(x1, 1, 3, prm)) * n2 + _node(x2, 2, 3, prm)
+    size = n0 * n1 * n2
+    off = _header_size(3, _N_IN_3D)
+    q0 = time_sign * p0
+    q1 = time_sign * p1
+    q2 = time_sign * p2
+    drift = q0 * prm[off + cell] + q1 * prm[off + size + cell] + q2 * prm[off + 2 * size + cell]
+    return drift + _input_terms(q0, q1, q2, 3, _N_IN_3D, prm)
+
+
+@nb.njit(fastmath=True, cache=True, inline="always")
+def affine_value_2d(x0, x1, p0, p1, time_sign, prm):
+    """2-D twin of `affine_value_3d` (the solver calls H with a fixed number of arguments)."""
+    n0 = int(prm[4])
+    n1 = int(prm[5])
+    cell = _node(x0, 0, 2, prm) * n1 + _node(x1, 1, 2, prm)
+    off = _header_size(2, _N_IN_2D)
+    q0 = time_sign * p0
+    q1 = time_sign * p1
+    drift = q0 * prm[off + cell] + q1 * prm[off + n0 * n1 + cell]
+    return drift + _input_terms(q0, q1, 0.0, 2, _N_IN_2D, prm)
+
+
+def affine_dissipation(drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
+    """a_i(x) = max over the vertices of the input box of |f0_i(x) + B_i u| (exact for affine rates)."""
+    m = gain.shape[1]
+    out = np.zeros_like(drift)
+    for vertex in np.ndindex(*(2,) * m):
+        u = np.array([(u_lo, u_hi)[v][j] for j, v in enumerate(vertex)])
+        out = np.maximum(out, np.abs(drift + (gain @ u).reshape((-1,) + (1,) * (drift.ndim - 1))))
+    return out
+
+
+def _constant_gain(gain: np.ndarray, n_state: int, n_inputs: int) -> np.ndarray:
+    """(n, m) gain from a node-wise gain field; the reduction makes it constant (checked)."""
+    g = gain.reshape(n_state, n_inputs, -1)
+    spread = np.ptp(g, axis=-1)
+    if np.any(spread > 1e-9 * max(1.0, np.abs(g).max())):
+        raise ValueError("the input gain varies over the grid; the tabulated-affine Hamiltonian needs it constant")
+    return g[..., 0]
+
+
+@dataclass(frozen=True)
+class ReducedSystem:
+    """xdot = drift + gain @ u on a grid, u in [u_lo, u_hi]; what the Hamiltonian and Monte Carlo need."""
+    motion: str
+    grid: Grid
+    drift: np.ndarray = field(repr=False)     # (n, *shape)
+    gain: np.ndarray                          # (n, m)
+    u_lo: np.ndarray
+    u_hi: np.ndarray
+    inputs: tuple[str, ...]
+
+    def hamiltonian(self) -> Hamiltonian:
+        prm = affine_params(self.grid, self.drift, self.gain, self.u_lo, self.u_hi)
+        value = affine_value_3d if self.grid.ndim == 3 else affine_value_2d
+        alphas = affine_dissipation(self.drift, self.gain, self.u_lo, self.u_hi)
+        return Hamiltonian(value, prm, lambda states: alphas, ndim=self.grid.ndim)
+
+
+def longitudinal_grid(shape=LONGITUDINAL_SHAPE) -> Grid:
+    return Grid(LONGITUDINAL_DOMAIN[0], LONGITUDINAL_DOMAIN[1], tuple(shape))
+
+
+def lateral_grid(shape=LATERAL_SHAPE) -> Grid:
+    return Grid(LATERAL_DOMAIN[0], LATERAL_DOMAIN[1], tuple(shape))
+
+
+def longitudinal_system(model: CitationModel, grid: Grid) -> ReducedSystem:
+    """Eq. 18 at fixed V with thrust holding V: inputs (flap, elevator) of Table 2."""
+    if grid.ndim != 3:
+        raise ValueError("longitudinal_system: needs a 3-D (alpha, theta, q) grid")
+    drift, gain = longitudinal_affine(model, *grid.states())
+    b = model.params.bounds
+    return ReducedSystem("longitudinal", grid, drift, _constant_gain(gain, 3, 2),
+                         np.array([b.flap_min, b.elevator_min]), np.array([b.flap_max, b.elevator_max]),
+                         ("flap", "elevator"))
+
+
+def lateral_system(model: CitationModel, grid: Grid, alpha: float, theta: float) -> ReducedSystem:
+    """Eq. 25 on p = phi = 0 at (alpha, theta): input rudder of Table 5, aileron holds pdot = 0."""
+    if grid.ndim != 2:
+        raise ValueError("lateral_system: needs a 2-D (beta, r) grid")
+    beta, r = grid.states()
+    drift, gain = lateral_affine(model, alpha, theta, beta, r)
+    b = model.params.bounds
+    return ReducedSystem("lateral", grid, drift, _constant_gain(gain, 2, 1),
+                         np.array([b.rudder_min]), np.array([b.rudder_max]), ("rudder",))
+
+
+def _trim_mask_on(grid_axes, trim_axes, trimmed: np.ndarray) -> np.ndarray:
+    """Nearest trim-grid flag at each reach-grid node (False outside the trim grid's range).
+
+    `trimmed` is indexed like `trim_axes` (one array per reach axis, same order)."""
+    index, inside = [], np.ones([a.size for a in grid_axes], dtype=bool)
+    mesh = np.meshgrid(*grid_axes, indexing="ij")
+    for x, t in zip(mesh, trim_axes):
+        step = t[1] - t[0]
+        k = np.rint((x - t[0]) / step).astype(int)
+        inside &= (k >= 0) & (k < t.size)
+        index.append(np.clip(k, 0, t.size - 1))
+    return inside & trimmed[tuple(index)]
+
+
+@dataclass(frozen=True)
+class TrimTarget:
+    box: tuple                    # ((lo, hi), ...) per reach axis, the bounding box of the trim set
+    values: np.ndarray = field(repr=False)   # l(x) on the reach grid, negative inside
+    trim_points: int              # trimmed points on the trim grid
+    alpha_trim: float             # the representative trim point (Table 4 analogue)
+    theta_trim: float
+
+
+def longitudinal_trim_target(model: CitationModel, grid: Grid, kind: str = "box") -> TrimTarget:
+    """Trim set of Sec. V.A thickened to |q| <= 0.01 rad/s (eq. 22)."""
+    if kind not in TARGETS:
+        raise ValueError(f"target: {kind!r} not in {list(TARGETS)}")
+    trim = longitudinal_trim_envelope(model)
+    rep = trim.representative()
+    if rep is None:
+        raise ValueError(f"no longitudinal trim point at Mach {model.condition.mach:g}, "
+                         f"{model.condition.altitude_m:g} m, {model.tail_loss_percent:g} % tail loss")
+    A, TH = np.meshgrid(trim.alpha, trim.theta)
+    a, t = A[trim.trimmed], TH[trim.trimmed]
+    box = ((float(a.min()), float(a.max())), (float(t.min()), float(t.max())), (-RATE_THICKNESS, RATE_THICKNESS))
+    alpha, theta, q = grid.states()
+    if kind == "box":
+        values = -longitudinal_target(alpha, theta, q, box)
+    else:
+        mask2d = _trim_mask_on(grid.axes[:2], (trim.alpha, trim.theta), trim.trimmed.T)
+        mask = mask2d[:, :, None] & (np.abs(grid.axes[2]) <= RATE_THICKNESS)[None, None, :]
+        values = sets.from_mask(grid, mask)
+    return TrimTarget(box=box, values=values, trim_points=trim.count, alpha_trim=rep[0], theta_trim=rep[1])
+
+
+def lateral_trim_target(model: CitationModel, grid: Grid) -> TrimTarget:
+    """Sideslip trim set of Sec. VI.A at the longitudinal trim, thickened to |r| <= 0.01 rad/s (eq. 28).
+    The trim set is an interval of beta, so its box and its mask coincide."""
+    trim = longitudinal_trim_envelope(model)
+    rep = trim.representative()
+    if rep is None:
+        raise ValueError(f"no longitudinal trim point (needed for the lateral set) at Mach {model.condition.mach:g}, "
+                         f"{model.condition.altitude_m:g} m, {model.tail_loss_percent:g} % tail loss")
+    lat = lateral_trim_set(model, *rep)
+    beta_range = lat.beta_range()
+    if beta_range is None:
+        raise ValueError(f"no lateral trim point at Mach {model.condition.mach:g}, {model.condition.altitude_m:g} m, "
+                         f"{model.tail_loss_percent:g} % tail loss")
+    box = (beta_range, (-RATE_THICKNESS, RATE_THICKNESS))
+    beta, r = grid.states()
+    return TrimTarget(box=box, values=-lateral_target(beta, r, box), trim_points=lat.count,
+                      alpha_trim=rep[0], theta_trim=rep[1])
+
+
+@dataclass
+class Envelopes:
+    """Forward and backward reachable tubes of one case."""
+    motion: str
+    system: ReducedSystem
+    target: TrimTarget
+    forward: ReachTube
+    backward: ReachTube
+
+    @property
+    def grid(self) -> Grid:
+        return self.system.grid
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        return LONGITUDINAL_AXES if self.motion == "longitudinal" else LATERAL_AXES
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        return LONGITUDINAL_UNITS if self.motion == "longitudinal" else LATERAL_UNITS
+
+
+def percent_inside(values: np.ndarray) -> float:
+    """Size metric of Figs. 19 and 29: % of grid nodes inside the set {v <= 0}."""
+    return float(100.0 * np.count_nonzero(values <= 0.0) / values.size)
+
+
+def reduced_case(model: CitationModel, motion: str, shape=None, target: str = "box"):
+    """(system, target) of one motion on its Table 3 / Table 6 domain (`shape` overrides the node count)."""
+    if motion not in MOTIONS:
+        raise ValueError(f"motion: {motion!r} not in {list(MOTIONS)}")
+    if motion == "longitudinal":
+        grid = longitudinal_grid(shape or LONGITUDINAL_SHAPE)
+        tgt = longitudinal_trim_target(model, grid, target)
+        return longitudinal_system(model, grid), tgt
+    grid = lateral_grid(shape or LATERAL_SHAPE)
+    tgt = lateral_trim_target(model, grid)
+    return lateral_system(model, grid, tgt.alpha_trim, tgt.theta_trim), tgt
+
+
+def envelopes(model: CitationModel, motion: str, shape=None, horizon: float = 1.0, n_outputs: int = 4,
+              settings: SolverSettings | None = None, target: str = "box") -> Envelopes:
+    """Forward and backward reachable tubes of the trim set over `horizon` s (Sec. V.B / VI.B)."""
+    system, tgt = reduced_case(model, motion, shape, target)
+    s = settings or SolverSettings()
+    s = SolverSettings(**{**s.__dict__, "n_outputs": n_outputs})
+    ham = system.hamiltonian()
+    tubes = {d: solve(system.grid, ham, tgt.values, horizon, d, s) for d in ("forward", "backward")}
+    return Envelopes(motion, system, tgt, tubes["forward"], tubes["backward"])
