@@ -63,3 +63,13 @@ def cas_to_tas(cas_mps, altitude_m):
 
 def tas_to_ias_kt(tas_mps, altitude_m):
     return tas_to_cas(tas_mps, altitude_m) * KT_PER_MPS
+
+
+_TABLE_ALTITUDE_M = np.arange(-500.0, 12001.0, 10.0)
+_TABLE_DENSITY = density(_TABLE_ALTITUDE_M)      # a constant of the module, computed once at import
+
+
+def density_fast(altitude_m):
+    """ISA density from a 10 m table of `density` (linear interpolation, relative error ~1e-7):
+    for per-step and per-block calls where ambiance's overhead would dominate. NaN in, NaN out."""
+    return np.interp(altitude_m, _TABLE_ALTITUDE_M, _TABLE_DENSITY)

@@ -9,7 +9,7 @@ import sys
 
 from core.scenario import ScenarioError
 
-COMMANDS = ["trim", "bank", "damage"]
+COMMANDS = ["trim", "bank", "damage", "simulate", "identify"]
 
 
 def build_parser() -> argparse.ArgumentParser:
