@@ -41,6 +41,14 @@ class AlphaMaxEvent(_Event):
     alpha_max_deg: float = Field(ge=2.0, le=20.0)
 
 
+class AlphaMinEvent(_Event):
+    """Lower angle-of-attack bound of the envelope computations. Table 1 has 0 deg, which ends level
+    flight at 83 m/s; the paper's stabilizer study (Sec. 4.2, 135 m/s level maximum, L14) needs about
+    -6.2 deg. A configuration limit, not physics: the truth simulator flies through it."""
+    kind: Literal["alpha_min"]
+    alpha_min_deg: float = Field(ge=-10.0, le=5.0)
+
+
 class StabilizerEvent(_Event):
     """Stabilizer incidence i_h (Sec. 4.2; -6 / -8 deg: nose-down misalignment)."""
     kind: Literal["stabilizer"]
@@ -85,10 +93,10 @@ class TailLossEvent(_Event):
     percent: float = Field(ge=0.0, le=100.0)
 
 
-Event = Annotated[Union[AeroScaleEvent, AlphaMaxEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
+Event = Annotated[Union[AeroScaleEvent, AlphaMaxEvent, AlphaMinEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
                         TurbulenceEvent, SensorEvent, TailLossEvent], Field(discriminator="kind")]
 EVENT_ADAPTER = TypeAdapter(Event)
-AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "stabilizer", "thrust_limit", "pilot",
+AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot",
                             "turbulence", "sensor"},
                    "citation": {"tail_loss", "pilot", "turbulence", "sensor", "thrust_limit"}}
 
@@ -126,7 +134,7 @@ class ScenarioError(ValueError):
 
 
 EVENT_MODELS = {m.model_fields["kind"].annotation.__args__[0]: m
-                for m in (AeroScaleEvent, AlphaMaxEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
+                for m in (AeroScaleEvent, AlphaMaxEvent, AlphaMinEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
                           TurbulenceEvent, SensorEvent, TailLossEvent)}
 
 
@@ -232,6 +240,8 @@ def apply_event(cond: AircraftCondition, ev, t: float = math.inf) -> AircraftCon
                            drag_scale=_ramp(t, ev, cond.drag_scale, ev.drag))
         case "alpha_max":
             return replace(cond, alpha_max_rad=math.radians(ev.alpha_max_deg))
+        case "alpha_min":
+            return replace(cond, alpha_min_rad=math.radians(ev.alpha_min_deg))
         case "stabilizer":
             return replace(cond, i_h_rad=_ramp(t, ev, cond.i_h_rad, math.radians(ev.i_h_deg)))
         case "thrust_limit":

@@ -21,7 +21,6 @@ from .scenario import Scenario, apply_event
 from .sensors import SensorSample, SensorSuite
 from .turbulence import DrydenTurbulence
 
-AIRFRAME_EVENTS = {"aero_scale", "alpha_max", "stabilizer", "thrust_limit", "tail_loss"}
 
 
 @dataclass(frozen=True)
@@ -119,9 +118,8 @@ class Simulator:
     def condition(self) -> AircraftCondition:
         """The truth's airframe condition now (oracle mode)."""
         cond = AircraftCondition()
-        for ev in self.events_applied:
-            if ev.kind in AIRFRAME_EVENTS:
-                cond = apply_event(cond, ev, self.t_s)
+        for ev in self.events_applied:          # pilot, turbulence, sensor events leave it as it is
+            cond = apply_event(cond, ev, self.t_s)
         return cond
 
     # -- dynamics -----------------------------------------------------------------------------

@@ -72,7 +72,7 @@ def vgamma_model(params: RcamParameters, condition: AircraftCondition = Aircraft
         c=coeffs, CYb=params.CYb, mass=params.mass, S=params.S,
         rho=params.rho0 if rho is None else float(rho), g=params.g,
         T_min=params.T_min, T_max=params.T_max * condition.thrust_max_fraction,
-        alpha_min=params.alpha_min,
+        alpha_min=params.alpha_min if condition.alpha_min_rad is None else condition.alpha_min_rad,
         alpha_max=params.alpha_max if condition.alpha_max_rad is None else condition.alpha_max_rad,
         m=params.m, d_eng=params.d_eng, i_h=condition.i_h_rad,
         elevator_min=params.elevator_min, elevator_max=params.elevator_max,

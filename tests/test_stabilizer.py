@@ -64,3 +64,14 @@ def test_L13_misalignment_saturates_elevator_inside_lift_drag_envelope(rcam):
     de6 = np.degrees(env6.elevator[env6.trimmable])
     de0 = np.degrees(env0.elevator[env0.trimmable])
     assert de6.max() - de0.max() > 12.0 and de6.max() == pytest.approx(18.1, abs=0.5)
+
+
+def test_L14_through_the_shipped_scenario(rcam):
+    """The stab_misalignment_8 scenario flies the paper's Sec. 4.2 envelope (alpha_min -6.2 deg):
+    level-flight V_max 135 m/s before the misalignment, 100 m/s after it."""
+    from core.scenario import condition_at, load_scenario
+    sc = load_scenario("stab_misalignment_8")
+    before, after = (vgamma_model(rcam, condition_at(sc, t)) for t in (10.0, None))
+    assert np.degrees(before.alpha_min) == pytest.approx(-6.2)
+    assert level_flight_speed_range(before, V_FINE)[1] == pytest.approx(135.0, abs=0.5)
+    assert level_flight_speed_range(after, V_FINE)[1] == pytest.approx(100.0, abs=0.5)
