@@ -9,7 +9,7 @@ import sys
 
 from core.scenario import ScenarioError
 
-COMMANDS = ["trim", "bank", "damage", "simulate", "identify"]
+COMMANDS = ["trim", "bank", "damage", "simulate", "identify", "envelope", "db", "view"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -20,8 +20,7 @@ the bang-bang law of eq. 24 / eq. 30 (s = time_sign, -1 for the forward set). Th
 re-derived here: `dynamics.py` evaluates it once on the grid nodes and the compiled Hamiltonian
 looks it up by node index (the solver evaluates H only at nodes, x_k = lo_k + i_k dx_k exactly).
 That keeps a single copy of the flight physics and replaces the trigonometry of every stage by
-two loads; /work/notes/request_hj.md asks for a solver-side per-node field instead of the index
-lookup through `params`.
+two loads (a solver-side per-node field would replace the index lookup through `params`).
 
 The dissipation bounds a_i(x) = max over the input-box vertices of |f0_i(x) + B_i u| are exact,
 because each rate is affine in u.
@@ -86,13 +85,13 @@ def affine_params(grid: Grid, drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -
 
 @nb.njit(fastmath=True, cache=True, inline="always")
 def _node(x, k, ndim, prm):
-    return int((x - prm[k]) * prm[ndim + k] + 0.5)
+    return int((x - prm[k]) * prm[ndim + k] + np.float32(0.5))
 
 
 @nb.njit(fastmath=True, cache=True, inline="always")
 def _input_terms(q0, q1, q2, ndim, n_inputs, prm):
     """sum_j min_u (q . B_j) u over [u_lo_j, u_hi_j] (eq. 24 / 30 bang-bang)."""
-    total = 0.0
+    total = q0 * 0      # in the solver's float type
     base = 3 * ndim + 1
     for j in range(n_inputs):
         blk = base + j * (2 + ndim)
@@ -129,7 +128,7 @@ def affine_value_2d(x0, x1, p0, p1, time_sign, prm):
     q0 = time_sign * p0
     q1 = time_sign * p1
     drift = q0 * prm[off + cell] + q1 * prm[off + n0 * n1 + cell]
-    return drift + _input_terms(q0, q1, 0.0, 2, _N_IN_2D, prm)
+    return drift + _input_terms(q0, q1, q0 * 0, 2, _N_IN_2D, prm)
 
 
 def affine_dissipation(drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
@@ -312,3 +311,50 @@ def envelopes(model: CitationModel, motion: str, shape=None, horizon: float = 1.
     ham = system.hamiltonian()
     tubes = {d: solve(system.grid, ham, tgt.values, horizon, d, s) for d in ("forward", "backward")}
     return Envelopes(motion, system, tgt, tubes["forward"], tubes["backward"])
+
+
+# ----------------------------------------------------------------------------- Monte Carlo (Fig. 20)
+
+def _in_box(x, box) -> np.ndarray:
+    return np.all([(x[k] >= lo) & (x[k] <= hi) for k, (lo, hi) in enumerate(box)], axis=0)
+
+
+def monte_carlo_longitudinal(model: CitationModel, start, box, horizon: float = 1.0, n_histories: int = 2000,
+                             switch_s: float = 0.1, step_s: float = 0.005, seed: int = 0):
+    """Sampled (flap, elevator) histories from one start state, as in Fig. 20: the inputs jump to new
+    random values every `switch_s` (half the draws at a bound, where the optimal inputs of eq. 24
+    live, half uniform inside), thrust holds V (clipped to its bounds), eq. 18 integrated with RK4.
+
+    Returns (reached (n,) bool, first hit time (n,) s or inf, the inputs of each history
+    (n, n_switches, 2)). A history reaches the target when its state enters `box` (alpha, theta, q)
+    at a step, or q changes sign within a step with alpha and theta inside the box, since the box
+    is only 2 x 0.01 rad/s thick in q."""
+    from .dynamics import clipped_thrust, longitudinal_rates, thrust_for_constant_speed
+    rng = np.random.default_rng(seed)
+    b = model.params.bounds
+    lo, hi = np.array([b.flap_min, b.elevator_min]), np.array([b.flap_max, b.elevator_max])
+    n_sw = int(np.ceil(horizon / switch_s - 1e-9))
+    bang = rng.random((n_histories, n_sw, 2)) < 0.5
+    inputs = np.where(bang, np.where(rng.random((n_histories, n_sw, 2)) < 0.5, lo, hi),
+                      lo + (hi - lo) * rng.random((n_histories, n_sw, 2)))
+
+    def rates(x, u):
+        T = clipped_thrust(model, thrust_for_constant_speed(model, x[0], x[1]))
+        _, ad, qd, td = longitudinal_rates(model, x[0], x[1], x[2], T, u[:, 0], u[:, 1])
+        return np.stack([ad, td, qd])
+
+    x = np.repeat(np.asarray(start, dtype=float)[:, None], n_histories, axis=1)
+    hit_t = np.where(_in_box(x, box), 0.0, np.inf)
+    steps = int(round(horizon / step_s))
+    for k in range(steps):
+        u = inputs[:, min(int(k * step_s / switch_s + 1e-9), n_sw - 1)]
+        k1 = rates(x, u)
+        k2 = rates(x + 0.5 * step_s * k1, u)
+        k3 = rates(x + 0.5 * step_s * k2, u)
+        k4 = rates(x + step_s * k3, u)
+        new = x + step_s / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        crossed = (np.sign(new[2]) != np.sign(x[2])) & _in_box(new[:2], box[:2]) & _in_box(x[:2], box[:2])
+        hit = (_in_box(new, box) | crossed) & np.isinf(hit_t)
+        hit_t[hit] = (k + 1) * step_s
+        x = new
+    return np.isfinite(hit_t), hit_t, inputs

@@ -22,16 +22,21 @@ SCHEMES = {"eno2": 2, "weno5": 5}
 def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx):
     """(p-, p+) at u0 from the seven values u0-3 .. u0+3 (scalars or equally shaped arrays)."""
     def one_sided(v1, v2, v3, v4, v5):
-        # the five divided differences ordered along the upwind direction (O&F eqs. 3.28-3.35)
+        # the five divided differences ordered along the upwind direction (O&F eqs. 3.28-3.35).
+        # Squares are written as products: numba lowers `x ** 2` to a loop, which stops LLVM
+        # from vectorising the kernel.
         phi1 = v1 / 3.0 - 7.0 * v2 / 6.0 + 11.0 * v3 / 6.0
         phi2 = -v2 / 6.0 + 5.0 * v3 / 6.0 + v4 / 3.0
         phi3 = v3 / 3.0 + 5.0 * v4 / 6.0 - v5 / 6.0
-        s1 = 13.0 / 12.0 * (v1 - 2.0 * v2 + v3) ** 2 + 0.25 * (v1 - 4.0 * v2 + 3.0 * v3) ** 2
-        s2 = 13.0 / 12.0 * (v2 - 2.0 * v3 + v4) ** 2 + 0.25 * (v2 - v4) ** 2
-        s3 = 13.0 / 12.0 * (v3 - 2.0 * v4 + v5) ** 2 + 0.25 * (3.0 * v3 - 4.0 * v4 + v5) ** 2
-        a1 = 0.1 / (s1 + WENO_EPS) ** 2
-        a2 = 0.6 / (s2 + WENO_EPS) ** 2
-        a3 = 0.3 / (s3 + WENO_EPS) ** 2
+        r1, t1 = v1 - 2.0 * v2 + v3, v1 - 4.0 * v2 + 3.0 * v3
+        r2, t2 = v2 - 2.0 * v3 + v4, v2 - v4
+        r3, t3 = v3 - 2.0 * v4 + v5, 3.0 * v3 - 4.0 * v4 + v5
+        s1 = 13.0 / 12.0 * r1 * r1 + 0.25 * t1 * t1 + WENO_EPS
+        s2 = 13.0 / 12.0 * r2 * r2 + 0.25 * t2 * t2 + WENO_EPS
+        s3 = 13.0 / 12.0 * r3 * r3 + 0.25 * t3 * t3 + WENO_EPS
+        a1 = 0.1 / (s1 * s1)
+        a2 = 0.6 / (s2 * s2)
+        a3 = 0.3 / (s3 * s3)
         return (a1 * phi1 + a2 * phi2 + a3 * phi3) / (a1 + a2 + a3)
 
     d0 = (um2 - um3) * inv_dx      # divided differences D_{i-3} .. D_{i+2}
@@ -58,5 +63,5 @@ def eno2(um2, um1, u0, up1, up2, inv_dx):
 
 
 # Compiled twins of the same source, inlined into the fused kernels.
-weno5_nb = nb.njit(inline="always", fastmath=True, cache=True)(weno5)
-eno2_nb = nb.njit(inline="always", fastmath=True, cache=True)(eno2)
+weno5_nb = nb.njit(inline="always", fastmath=True, cache=True, error_model="numpy")(weno5)
+eno2_nb = nb.njit(inline="always", fastmath=True, cache=True, error_model="numpy")(eno2)

@@ -44,6 +44,7 @@ import importlib.util
 import inspect
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +55,13 @@ import numpy as np
 from . import derivatives
 from .derivatives import GHOST_LAYERS, SCHEMES
 from .grid import Grid
+
+# numba's OpenMP pool spins while it waits at the end of every parallel stage. On the shared
+# 2-core machine, with other processes running, that made a 101 x 101 pair take a median 7 s
+# instead of 0.45 s (bench/reach.py timings, Dec 2026); passive waiting keeps it
+# graceful. Only a default: an OMP_WAIT_POLICY set by the user wins. Read by libgomp when numba
+# starts its pool, i.e. at the first parallel solve, after this import.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 G = GHOST_LAYERS
 DIRECTIONS = {"backward": 1.0, "forward": -1.0}
@@ -80,11 +88,12 @@ class Hamiltonian:
 class SolverSettings:
     scheme: str = "weno5"          # "weno5" | "eno2"
     order: int = 3                 # TVD-RK order: 1 (Euler), 2, 3
-    cfl: float = 1.2               # checked against 0.75 in tests/test_envelope_*.py
+    cfl: float = 0.75              # hj_reachability default; WENO5 + RK3 also holds at 1.2 (tests)
     n_outputs: int = 10            # value snapshots at k * horizon / n_outputs, k = 1..n_outputs
     tube: bool = True              # target absorbing (reachable tube) or set at exactly the horizon
     dtype: str = "float32"
     backend: str = "numba"         # "numba" (fused kernel) | "numpy" (reference baseline)
+    parallel: bool = True          # numba: rows of a stage over all cores; False: one thread per solve
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:
@@ -152,6 +161,21 @@ def solve(grid: Grid, hamiltonian: Hamiltonian, target_values: np.ndarray, horiz
                      dt=dt, steps=sub * settings.n_outputs, solve_s=time.perf_counter() - t0)
 
 
+def solve_concurrently(jobs, settings: SolverSettings = SolverSettings()) -> list[ReachTube]:
+    """Several independent `solve(*job, settings=...)` calls, one single-threaded kernel per core.
+
+    Backward and forward tubes are independent, so running them side by side costs one thread
+    start per solve instead of one parallel launch per Runge-Kutta stage. Measured on the 2-core
+    machine (bench/reach.py) the single-threaded build is slower per cell than the prange build,
+    much so on 201 x 201, so the product uses `solve` with parallel=True; this stays as the
+    alternative the benchmark compares against."""
+    from concurrent.futures import ThreadPoolExecutor
+    from dataclasses import replace
+    serial = replace(settings, parallel=False)
+    with ThreadPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
+        return list(pool.map(lambda job: solve(*job, settings=serial), jobs))
+
+
 # ----------------------------------------------------------------------------- numpy reference
 
 def extrapolate_away_from_zero(padded: np.ndarray, axis: int) -> None:
@@ -180,7 +204,7 @@ def _one_sided(padded: np.ndarray, axis: int, scheme: str, inv_dx: float):
 
 
 def _march_numpy(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings, out):
-    kernels = compiled_kernels(hamiltonian.value, grid.ndim)
+    kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
     dtype = target.dtype
     inv_dx = (1.0 / grid.spacing).astype(dtype)
     coords = [a.astype(dtype) for a in grid.axes]
@@ -222,7 +246,7 @@ def _rk_weights(order: int):
 # ----------------------------------------------------------------------------- fused numba kernel
 
 def _march_numba(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings, out):
-    kernels = compiled_kernels(hamiltonian.value, grid.ndim)
+    kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
     dtype = target.dtype
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
     padded[tuple(slice(G, -G) for _ in range(grid.ndim))] = target
@@ -231,37 +255,51 @@ def _march_numba(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings
                   sub, SCHEMES[settings.scheme], settings.order, settings.tube, out)
 
 
-def _kernel_source(module: str, name: str, ndim: int) -> str:
+def _kernel_source(module: str, name: str, ndim: int, parallel: bool) -> str:
     """Source of the generated kernel module for one Hamiltonian and dimension."""
     ax = range(ndim)
-    idx = ", ".join(f"g{k}" for k in ax)
     coords = ", ".join(f"c{k}" for k in ax)
 
-    def stencil(axis, offsets, fn):
-        vals = []
-        for o in offsets:
-            at = [f"g{k}" + (f"{o:+d}" if (k == axis and o) else "") for k in ax]
-            vals.append(f"src[{', '.join(at)}]")
-        return f"{fn}({', '.join(vals)}, inv_dx[{axis}])"
+    last = ndim - 1
 
-    loops, indent = [], "    "
-    for k in ax:
-        loop = "nb.prange" if k == 0 else "range"
-        loops.append(f"{indent}for i{k} in {loop}(n{k}):")
-        indent += "    "
-        loops.append(f"{indent}g{k} = i{k} + {G}")
-        loops.append(f"{indent}x{k} = c{k}[i{k}]")
-    body = [f"{indent}if scheme == 5:"]
-    body += [f"{indent}    m{k}, q{k} = {stencil(k, range(-3, 4), 'weno5_nb')}" for k in ax]
-    body += [f"{indent}else:"]
-    body += [f"{indent}    m{k}, q{k} = {stencil(k, range(-2, 3), 'eno2_nb')}" for k in ax]
+    def stencil(axis, offsets, fn):
+        # all reads through one flat pointer: LLVM then needs few run-time alias checks against the
+        # written row and vectorises the innermost loop (with a pointer per shifted row it does not)
+        vals = [f"src_f[p{'' if o == 0 else f' + {o} * W{axis}' if axis != last else f' + {o}'}]".replace("+ -", "- ")
+                for o in offsets]
+        return f"{fn}({', '.join(vals)}, inv_dx_{axis})"
+
+    def loops():
+        out, indent = [], "    "
+        for k in ax:
+            loop = "nb.prange" if k == 0 and parallel else "range"
+            out.append(f"{indent}for i{k} in {loop}(n{k}):")
+            indent += "    "
+            prev_p, prev_a = (f"p{k - 1} + " if k else ""), (f"a{k - 1} + " if k else "")
+            out.append(f"{indent}p{k} = {prev_p}(i{k} + {G}) * W{k}")
+            out.append(f"{indent}a{k} = {prev_a}i{k} * A{k}")
+            out.append(f"{indent}x{k} = c{k}[i{k}]")
+        out.append(f"{indent}p = p{last}")
+        out.append(f"{indent}a = a{last}")
+        return out, indent
+
     xs = ", ".join(f"x{k}" for k in ax)
     ps = ", ".join(f"half * (m{k} + q{k})" for k in ax)
-    diss = " + ".join(f"alphas[{k}, {', '.join(f'i{j}' for j in ax)}] * (q{k} - m{k})" for k in ax)
-    body += [f"{indent}h = hamiltonian({xs}, {ps}, time_sign, prm) + half * ({diss})",
-             f"{indent}if tube and h > zero:",
-             f"{indent}    h = zero",
-             f"{indent}dst[{idx}] = wa * base[{idx}] + wb * (src[{idx}] + dt * h)"]
+    diss = " + ".join(f"alpha_{k}[a] * (q{k} - m{k})" for k in ax)
+    strides = "\n".join(
+        [f"    W{k} = {' * '.join(['1'] + [f'src.shape[{j}]' for j in range(k + 1, ndim)])}" for k in ax]
+        + [f"    A{k} = {' * '.join(['1'] + [f'alphas.shape[{j + 1}]' for j in range(k + 1, ndim)])}" for k in ax]
+        + ["    src_f = src.reshape(-1)", "    base_f = base.reshape(-1)", "    dst_f = dst.reshape(-1)"]
+        + [f"    alpha_{k} = alphas[{k}].reshape(-1)" for k in ax]
+        + [f"    inv_dx_{k} = inv_dx[{k}]" for k in ax])
+    stages = {}
+    for scheme, offsets, fn in (("weno5", range(-3, 4), "weno5_nb"), ("eno2", range(-2, 3), "eno2_nb")):
+        lines, indent = loops()
+        body = [f"{indent}m{k}, q{k} = {stencil(k, offsets, fn)}" for k in ax]
+        tail = [f"{indent}h = hamiltonian({xs}, {ps}, time_sign, prm) + half * ({diss})",
+                f"{indent}h = h if h < cap else cap",
+                f"{indent}dst_f[p] = wa * base_f[p] + wb * (src_f[p] + dt * h)"]
+        stages[scheme] = "\n".join([strides] + lines + body + tail)
     sizes = "\n".join(f"    n{k} = alphas.shape[{k + 1}]" for k in ax)
     field_loops = "\n".join("    " * (k + 1) + f"for i{k} in range(out.shape[{k}]):" for k in ax)
     at = ", ".join(f"i{k}" for k in ax)
@@ -278,17 +316,33 @@ import numpy as np
 from core.hj.derivatives import eno2_nb, weno5_nb
 from {module} import {name} as hamiltonian
 
+PARALLEL = {parallel}
 
-@nb.njit(parallel=True, fastmath=True, cache=True)
-def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube):
+@nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
+def stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap):
     half = dt * 0 + 0.5
-    zero = dt * 0
 {sizes}
-{chr(10).join(loops)}
-{chr(10).join(body)}
+{stages["weno5"]}
 
 
-@nb.njit(fastmath=True, cache=True)
+@nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
+def stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap):
+    half = dt * 0 + 0.5
+{sizes}
+{stages["eno2"]}
+
+
+@nb.njit(cache=True, nogil=True)
+def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube):
+    # tube: the Hamiltonian is capped at zero, so the value never increases (absorbing target)
+    cap = dt * 0 if tube else dt * 0 + np.inf
+    if scheme == 5:
+        stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap)
+    else:
+        stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap)
+
+
+@nb.njit(fastmath=True, cache=True, nogil=True)
 def _fill_axis(v):
     # v viewed as (before, axis, after); extrapolation away from zero, {G} ghost layers per side
     n = v.shape[1]
@@ -301,12 +355,12 @@ def _fill_axis(v):
                     v[a, edge + step * k, b] = e + k * slope
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def fill_ghosts(v):
 {fill}
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def march(v, {coords}, inv_dx, alphas, prm, time_sign, dt, sub, scheme, order, tube, out):
     one = dt * 0 + 1
     a = v.copy()
@@ -345,30 +399,40 @@ def kernel_dir() -> Path:
 
 
 _LOADED: dict = {}
+_LOADING = threading.Lock()      # threads of solve_concurrently may ask for the same kernel at once
 
 
-def compiled_kernels(value: Callable, ndim: int):
-    """The generated kernel module for a jitted scalar Hamiltonian (written and imported once)."""
+def compiled_kernels(value: Callable, ndim: int, parallel: bool = True):
+    """The generated kernel module for a jitted scalar Hamiltonian (written and imported once).
+
+    parallel=True splits every stage over the rows of axis 0 (numba prange, all cores);
+    parallel=False gives a single-threaded kernel that releases the GIL, for running independent
+    solves side by side in threads (`solve_concurrently`)."""
     py = getattr(value, "py_func", value)
-    key = (py.__module__, py.__qualname__, ndim)
-    if key in _LOADED:
-        return _LOADED[key]
+    key = (py.__module__, py.__qualname__, ndim, parallel)
+    with _LOADING:
+        if key not in _LOADED:
+            _LOADED[key] = _load_kernels(py, ndim, parallel)
+    return _LOADED[key]
+
+
+def _load_kernels(py, ndim: int, parallel: bool):
     if "<locals>" in py.__qualname__ or py.__module__ == "__main__":
         raise ValueError("Hamiltonian.value must be a module-level function of an importable module")
     digest = hashlib.sha256()
     for path in (inspect.getsourcefile(py), derivatives.__file__, __file__):
         digest.update(Path(path).read_bytes())
-    source = _kernel_source(py.__module__, py.__qualname__, ndim) + f"# inputs sha256 {digest.hexdigest()}\n"
-    name = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d"
+    source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel)
+              + f"# inputs sha256 {digest.hexdigest()}\n")
+    name = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
     path = kernel_dir() / f"{name}.py"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists() or path.read_text() != source:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         tmp.write_text(source)
         os.replace(tmp, path)        # atomic: a concurrent process never imports half a file
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    _LOADED[key] = module
     return module

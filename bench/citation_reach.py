@@ -1,0 +1,144 @@
+"""Benchmark: Citation II reachable sets at the paper's sizes (seed 001 Tables 3 and 6) and database
+queries (issue 8).
+
+* longitudinal alpha-theta-q, 100^3 nodes, T = 1 s, forward + backward (goal: pair <= 15 s);
+* lateral beta-r, 200^2 nodes, T = 1 s, forward + backward (goal: pair <= 0.5 s);
+* an interpolated database query on a 100^3 database (goal: <= 10 ms).
+
+Times are wall times after a warm-up that compiles (or loads) the kernels; cell-updates/s counts
+nodes x time steps x Runge-Kutta stages. Baseline, in the same process: the plain-numpy backend of
+the identical scheme (core/hj/solver.py `backend="numpy"`) on a smaller grid, per cell-stage.
+
+    python bench/citation_reach.py [--quick]      (--quick: 61^3 / 101^2, for a smoke run)
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from core.citation import reach  # noqa: E402
+from core.citation.model import citation_model  # noqa: E402
+from core.envelope_db import EnvelopeDatabase, Method  # noqa: E402
+from core.envelope_store import CaseResult, EnvelopeStore  # noqa: E402
+from core.hj.solver import SolverSettings, solve  # noqa: E402
+
+STAGES = {1: 1, 2: 2, 3: 3}
+
+
+def solve_pair(model, motion, shape, settings):
+    system, target = reach.reduced_case(model, motion, shape)
+    ham = system.hamiltonian()
+    t0 = time.perf_counter()
+    tubes = {d: solve(system.grid, ham, target.values, 1.0, d, settings) for d in ("forward", "backward")}
+    wall = time.perf_counter() - t0
+    cells = int(np.prod(shape))
+    updates = sum(t.steps for t in tubes.values()) * cells * STAGES[settings.order]
+    return system, target, tubes, wall, updates
+
+
+def report(label, wall, updates, goal=None):
+    goal_txt = "" if goal is None else f"  (goal <= {goal:g} s: {'met' if wall <= goal else 'NOT met'})"
+    print(f"{label:52s} {wall:8.3f} s  {updates / wall / 1e6:8.1f} M cell-updates/s  "
+          f"{1e9 * wall / updates:6.2f} ns/cell-stage{goal_txt}")
+    return 1e9 * wall / updates
+
+
+def numpy_baseline(model, motion, shape, settings):
+    s = dataclasses.replace(settings, backend="numpy")
+    _, _, tubes, wall, updates = solve_pair(model, motion, shape, s)
+    return report(f"  baseline: numpy backend, {motion} {shape}", wall, updates)
+
+
+def query_bench(system, target, tubes):
+    """A 100^3 database of 6 cases: the solved case written under six lattice coordinates (the
+    query cost does not depend on what the arrays hold), then timed queries."""
+    with tempfile.TemporaryDirectory() as tmp:
+        store = EnvelopeStore(Path(tmp) / "bench.zarr")
+        result = CaseResult(coords={}, grid=system.grid, axes=reach.LONGITUDINAL_AXES, units=reach.LONGITUDINAL_UNITS,
+                            horizons_s=tubes["forward"].times, target=target.values,
+                            forward=tubes["forward"].values, backward=tubes["backward"].values)
+        result.with_distances()
+        for (m, h, d) in ((0.3, 0.0, 0.0), (0.4, 0.0, 0.0), (0.4, 5000.0, 0.0), (0.4, 0.0, 25.0), (0.4, 0.0, 50.0),
+                          (0.4, 0.0, 75.0)):
+            result.coords = {"motion": "longitudinal", "mach": m, "altitude_m": h, "tail_loss_percent": d}
+            store.write(result)
+        db = EnvelopeDatabase(store, "longitudinal")
+        q = dict(mach=0.4, altitude_m=0.0, tail_loss_percent=40.0, horizon_s=1.0, method=Method(damage_degree=2))
+        t0 = time.perf_counter()
+        db.value("backward", **q)
+        cold = time.perf_counter() - t0
+        times = []
+        for loss in (40.0, 60.0, 10.0, 40.0, 60.0):
+            t0 = time.perf_counter()
+            v = db.value("backward", 0.4, 0.0, loss, 1.0, Method(damage_degree=2))
+            times.append(time.perf_counter() - t0)
+        warm = float(np.median(times))
+        t0 = time.perf_counter()
+        for _ in range(20):
+            db.value_at("backward", np.radians([[5.0], [3.0], [2.0]]), 0.4, 0.0, 40.0, 1.0)
+        point = (time.perf_counter() - t0) / 20
+        t0 = time.perf_counter()
+        for _ in range(20):
+            db.percent_inside("backward", **q)
+        metric = (time.perf_counter() - t0) / 20
+        print(f"query, 100^3 field, 3 cases (quadratic in loss): first (reads Zarr) {1e3 * cold:7.2f} ms, "
+              f"cached {1e3 * warm:6.2f} ms (goal <= 10 ms: {'met' if warm <= 0.010 else 'NOT met'}), "
+              f"{100 * np.count_nonzero(v <= 0) / v.size:.1f} % inside")
+        print(f"query, value at one state (40 % loss: 3 cases): {1e3 * point:.3f} ms; "
+              f"size metric only: {1e3 * metric:.3f} ms")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true", help="61^3 / 101^2 instead of 100^3 / 200^2")
+    args = parser.parse_args()
+    lon_shape = (61,) * 3 if args.quick else reach.LONGITUDINAL_SHAPE
+    lat_shape = (101,) * 2 if args.quick else reach.LATERAL_SHAPE
+    model = citation_model(0.0, 0.4, 0.0)
+    print(f"numba threads: {numba.get_num_threads()}; Mach 0.4 sea level, nominal Citation II, T = 1 s")
+    weno = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=4)
+    eno = SolverSettings(scheme="eno2", order=2, cfl=1.2, n_outputs=4)
+    for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):   # compile / load kernels
+        for s in (weno, eno):
+            solve_pair(model, motion, small, s)
+
+    system, target, tubes, wall, updates = solve_pair(model, "longitudinal", lon_shape, weno)
+    ns = report(f"longitudinal {lon_shape} WENO5 + RK3 pair", wall, updates, 15.0)
+    print(f"  steps per direction {tubes['forward'].steps}, forward {reach.percent_inside(tubes['forward'].final):.1f} %, "
+          f"backward {reach.percent_inside(tubes['backward'].final):.1f} % of the grid")
+    base = numpy_baseline(model, "longitudinal", (21, 21, 21), weno)
+    print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
+    _, _, eno_tubes, eno_wall, eno_updates = solve_pair(model, "longitudinal", lon_shape, eno)
+    report(f"longitudinal {lon_shape} ENO2 + RK2 pair", eno_wall, eno_updates, 15.0)
+    a, b = tubes["backward"].final <= 0, eno_tubes["backward"].final <= 0
+    print(f"  ENO2 vs WENO5 backward-set IoU {(a & b).sum() / (a | b).sum():.4f}")
+
+    _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno)
+    ns = report(f"lateral {lat_shape} WENO5 + RK3 pair", lat_wall, lat_updates, 0.5)
+    print(f"  steps per direction {lat_tubes['forward'].steps}")
+    base = numpy_baseline(model, "lateral", (61, 61), weno)
+    print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
+    _, _, _, w, u = solve_pair(model, "lateral", lat_shape, eno)
+    report(f"lateral {lat_shape} ENO2 + RK2 pair", w, u, 0.5)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, weno)
+    numba.set_num_threads(threads)
+    one = report(f"  baseline: 1 thread, lateral {lat_shape} WENO5 + RK3 pair", w1, u1)
+    print(f"  ratio 1 thread / {threads} threads: {one / ns:.2f}x (a loaded machine makes every parallel "
+          f"stage wait for a time slice)")
+
+    query_bench(system, target, tubes)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,213 @@
+"""Citation II envelope database from the command line: `sfe db build|query --aircraft citation`.
+
+`server/commands/db.py` owns `sfe db`; this module adds the Citation options to its `build` parser,
+a `query` verb, and routes `--aircraft citation` here, in one call at the end of `db.register`:
+`citation_db.install(b, verbs)`.
+Options the db parsers already define (e.g. --scheduler) are reused, not redefined. Stand-alone:
+`python -m server.commands.citation_db build|query ...` (the same options).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+from core.envelope_db import (MAX_HORIZON_S, EnvelopeDatabase, Method, build, paper_cases,
+                              solve_citation_case)
+from core.envelope_store import EnvelopeStore
+
+from .common import bounded, print_json
+
+DEFAULT_STORE = os.environ.get("SFE_CITATION_DB", "citation_envelopes.zarr")
+MOTIONS = ("longitudinal", "lateral")
+
+
+def _positive_int(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"{n} is outside the allowed range [{lo}, {hi}]")
+        return n
+    return parse
+
+
+def _losses(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of percentages") from None
+    if not values or any(not 0.0 <= v <= 100.0 for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: every tail loss must lie in [0, 100] %")
+    return values
+
+
+def _add(p: argparse.ArgumentParser, *flags, **kw) -> None:
+    """Add an option unless the parser already has it (the db command may define it itself)."""
+    if not any(f in p._option_string_actions for f in flags):
+        p.add_argument(*flags, **kw)
+
+
+def _common_arguments(p) -> None:
+    _add(p, "--aircraft", choices=("rcam", "citation"), default="rcam", help="which aircraft's database")
+    _add(p, "--store", default=DEFAULT_STORE, metavar="PATH",
+         help=f"Zarr envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE})")
+    _add(p, "--json", action="store_true", help="print a JSON object")
+
+
+def add_build_arguments(p: argparse.ArgumentParser) -> None:
+    _common_arguments(p)
+    _add(p, "--motion", choices=MOTIONS + ("both",), default="both", help="which reduced motion (default both)")
+    _add(p, "--scheduler", default="local", metavar="ADDRESS",
+         help="'local' (a dask LocalCluster, default), 'serial' (this process) or a dask scheduler address")
+    _add(p, "--workers", type=_positive_int(1, 64), default=2, help="LocalCluster worker processes (default 2)")
+    _add(p, "--nodes", type=_positive_int(11, 400), default=None, metavar="N",
+         help="nodes per axis instead of Table 3 (100^3) / Table 6 (200^2)")
+    _add(p, "--tail-losses", type=_losses, default=None, metavar="L1,L2,..",
+         help="tail losses in %% (default 0,25,50,75,100 longitudinal; 0,25,50,75 lateral)")
+    _add(p, "--horizon-s", type=bounded(0.25, 5.0, "s"), default=MAX_HORIZON_S,
+         help="longest horizon; snapshots every 0.25 s (default 1.5)")
+    _add(p, "--scheme", choices=("weno5", "eno2"), default="weno5", help="upwind scheme (default weno5)")
+    _add(p, "--order", type=_positive_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
+    _add(p, "--no-progress", action="store_true", help="no progress bar")
+
+
+def add_query_arguments(p: argparse.ArgumentParser) -> None:
+    _common_arguments(p)
+    _add(p, "--motion", choices=MOTIONS, default="longitudinal", help="which reduced motion")
+    _add(p, "--mach", type=bounded(0.1, 0.7, ""), default=0.4, help="Mach number")
+    _add(p, "--altitude-m", type=bounded(0.0, 12000.0, "m"), default=0.0, help="ISA altitude")
+    _add(p, "--tail-loss", type=bounded(0.0, 100.0, "%"), default=0.0, help="vertical-tail span lost, %%")
+    _add(p, "--horizon-s", type=bounded(0.0, 5.0, "s"), default=1.0, help="horizon (default 1)")
+    _add(p, "--mode", choices=("local", "fit"), default="local",
+         help="interpolate the nearest nodes (local) or least-squares fit all nodes (fit, Tables 7-8)")
+    _add(p, "--damage-degree", type=_positive_int(1, 2), default=2, help="polynomial degree in tail loss (default 2)")
+    _add(p, "--source", choices=("distance", "value"), default="distance",
+         help="interpolate the stored signed distances of the sets (default) or the raw value functions")
+
+
+def run_build(args) -> int:
+    motions = MOTIONS if args.motion == "both" else (args.motion,)
+    cases = []
+    for motion in motions:
+        shape = None if args.nodes is None else (args.nodes,) * (3 if motion == "longitudinal" else 2)
+        cases += paper_cases(motion, losses=args.tail_losses, shape=shape, horizon_s=args.horizon_s,
+                             scheme=args.scheme, order=args.order)
+    store = EnvelopeStore(args.store)
+    report = build(store, cases, solve_citation_case, scheduler=args.scheduler, n_workers=args.workers,
+                   progress=not args.no_progress)
+    payload = {"schema": "sfe/db-build/v1", "aircraft": "citation", "store": str(store.path),
+               "computed": report.computed, "skipped": report.skipped, "failed": report.failed,
+               "wall_s": round(report.wall_s, 3),
+               "scheduler": report.scheduler}
+    if args.json:
+        print_json(payload)
+    else:
+        print(f"citation database {store.path}: {len(report.computed)} cases computed, "
+              f"{len(report.skipped)} already stored, {len(report.failed)} failed, {report.wall_s:.1f} s "
+              f"({report.scheduler})")
+        for cid, why in report.failed.items():
+            print(f"  failed {cid}: {why}")
+    return 0
+
+
+def run_query(args) -> int:
+    if not os.path.exists(args.store):
+        raise ValueError(f"--store {args.store}: no such envelope store (build it with `sfe db build --aircraft citation`)")
+    db = EnvelopeDatabase(args.store, args.motion)
+    method = Method(damage_degree=args.damage_degree, mode=args.mode)
+    q = dict(mach=args.mach, altitude_m=args.altitude_m, tail_loss_percent=args.tail_loss, horizon_s=args.horizon_s,
+             method=method)
+    out = {"schema": "sfe/db-query/v1", "aircraft": "citation", "motion": args.motion, "mach": args.mach,
+           "altitude_m": args.altitude_m, "tail_loss_percent": args.tail_loss, "horizon_s": args.horizon_s,
+           "mode": args.mode, "damage_degree": args.damage_degree, "source": args.source,
+           "cases": [{"mach": m, "altitude_m": h, "tail_loss_percent": d, "weight": round(w, 6)}
+                     for (m, h, d), w in db.weights(args.mach, args.altitude_m, args.tail_loss, method).items()],
+           "grid": {"axes": list(db.axes), "units": list(db.units), "shape": list(db.grid.shape)}}
+    for direction in ("forward", "backward"):
+        t0 = time.perf_counter()
+        v = db.value(direction, **q, source=args.source)
+        out[f"{direction}_query_s"] = round(time.perf_counter() - t0, 6)
+        out[f"{direction}_percent_inside"] = round(float(100.0 * np.count_nonzero(v <= 0) / v.size), 4)
+        out[f"{direction}_percent_inside_metric"] = round(db.percent_inside(direction, **q), 4)
+    if args.json:
+        print_json(out)
+    else:
+        print(f"{args.motion} set at Mach {args.mach:g}, {args.altitude_m:g} m, {args.tail_loss:g} % tail loss, "
+              f"T = {args.horizon_s:g} s ({args.mode}, damage degree {args.damage_degree}):")
+        for d in ("forward", "backward"):
+            print(f"  {d:8s} {out[f'{d}_percent_inside']:7.3f} % of the grid (interpolated value function), "
+                  f"{out[f'{d}_percent_inside_metric']:7.3f} % (interpolated size metric), "
+                  f"query {1e3 * out[f'{d}_query_s']:.1f} ms")
+    return 0
+
+
+def _dispatch(previous, citation, defaults: dict):
+    """Route by --aircraft; options shared with the RCAM command get each aircraft's own default."""
+    def run(args):
+        aircraft = getattr(args, "aircraft", "rcam")
+        for dest, per_aircraft in defaults.items():
+            if getattr(args, dest) is None:
+                setattr(args, dest, per_aircraft[aircraft])
+        if aircraft == "citation":
+            return citation(args)
+        if previous is None:
+            raise ValueError(f"--aircraft {aircraft}: this database command exists only for --aircraft citation")
+        return previous(args)
+    return run
+
+
+def _install_one(parser: argparse.ArgumentParser, add_arguments, citation) -> None:
+    before = {a.dest: a.default for a in parser._actions}
+    own = argparse.ArgumentParser(add_help=False)
+    add_arguments(own)
+    add_arguments(parser)
+    defaults = {}
+    for action in own._actions:
+        if action.dest in before and before[action.dest] != action.default and action.dest != "aircraft":
+            defaults[action.dest] = {"rcam": before[action.dest], "citation": action.default}
+            parser.set_defaults(**{action.dest: None})
+    parser.set_defaults(func=_dispatch(parser.get_default("func"), citation, defaults))
+
+
+def install(build_parser: argparse.ArgumentParser, verbs) -> None:
+    """Hook for `sfe db` (call it at the end of db.register): add the Citation options to its
+    `build` parser and route `--aircraft citation` here; add a `query` verb (Citation only) to the
+    `verbs` sub-parsers action if it has none. Options both define (e.g. --horizon-s) keep one flag
+    with each aircraft's own default."""
+    _install_one(build_parser, add_build_arguments, run_build)
+    query_parser = verbs.choices.get("query")
+    created = query_parser is None
+    if created:
+        query_parser = verbs.add_parser("query", help="interpolate the Citation envelope database")
+    _install_one(query_parser, add_query_arguments, run_query)
+    if created:
+        query_parser.set_defaults(aircraft="citation")
+
+
+def standalone_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m server.commands.citation_db")
+    sub = parser.add_subparsers(dest="action", required=True)
+    build_parser = sub.add_parser("build", help="build the Citation envelope database")
+    install(build_parser, sub)
+    for name in ("build", "query"):
+        sub.choices[name].set_defaults(aircraft="citation")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = standalone_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as err:
+        print(f"citation db {args.action}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,158 @@
+"""Known-answer tests of the generic level-set solver (issue 3: proven before the aircraft).
+
+Observed order of convergence p = log2(e_h / e_{h/2}) under grid refinement, errors measured in
+the max norm on a band around the zero level set (where the sets are decided).
+"""
+import numpy as np
+import pytest
+
+from core.hj import Grid, SolverSettings, examples, sets, solve
+
+
+def _grid(n, half=2.0):
+    return Grid((-half, -half), (half, half), (n, n))
+
+
+def _band_error(grid, numeric, exact, width=0.25):
+    band = np.abs(exact) < width
+    return float(np.abs(numeric - exact)[band].max())
+
+
+def _orders(errors):
+    e = np.asarray(errors)
+    return np.log2(e[:-1] / e[1:])
+
+
+def _capsule_distance(grid, a, b, radius):
+    """Signed distance to the set of points within `radius` of the segment a-b."""
+    X = np.stack(grid.states())
+    a, b = np.asarray(a).reshape(2, 1, 1), np.asarray(b).reshape(2, 1, 1)
+    ab = b - a
+    s = np.clip(np.sum((X - a) * ab, axis=0) / np.sum(ab * ab), 0.0, 1.0)
+    return np.sqrt(np.sum((X - (a + s * ab)) ** 2, axis=0)) - radius
+
+
+CENTER, RADIUS = np.array([0.3, -0.2]), 0.5
+
+
+@pytest.mark.parametrize("scheme,order,cfl,min_order", [("weno5", 3, 0.75, 2.5), ("weno5", 3, 1.2, 2.5),
+                                                        ("eno2", 2, 0.75, 1.5)])
+def test_growing_disk_converges(scheme, order, cfl, min_order):
+    """|u| <= 1 reaches: disk of radius r grows to r + T; exact value |x - c| - r - T."""
+    errors = []
+    for n in (41, 81, 161):
+        g = _grid(n)
+        tube = solve(g, examples.speed_ball(grows=True), sets.ball(g, CENTER, RADIUS), 0.5,
+                     settings=SolverSettings(scheme=scheme, order=order, cfl=cfl, dtype="float64", n_outputs=1))
+        errors.append(_band_error(g, tube.final, sets.ball(g, CENTER, RADIUS + 0.5)))
+    assert errors[-1] < 1e-3
+    assert _orders(errors).min() >= min_order, errors
+
+
+def test_growing_ball_in_3d():
+    """The generated kernel is n-dimensional: a 3-D ball grows to radius r + T."""
+    errors = []
+    for n in (21, 41):
+        g = Grid((-2.0,) * 3, (2.0,) * 3, (n,) * 3)
+        center = (0.3, -0.2, 0.1)
+        results = {backend: solve(g, examples.speed_ball(True, ndim=3), sets.ball(g, center, 0.5), 0.5,
+                                  settings=SolverSettings(dtype="float64", n_outputs=1, backend=backend))
+                   for backend in ("numba", "numpy")}
+        np.testing.assert_allclose(results["numba"].final, results["numpy"].final, atol=1e-9)
+        errors.append(_band_error(g, results["numba"].final, sets.ball(g, center, 1.0)))
+    assert errors[-1] < 5e-3
+    assert _orders(errors).min() >= 2.5, errors
+
+
+def test_shrinking_disk_converges():
+    """The adversary with |d| <= 1 shrinks the disk to radius r - T (set at T, not a tube)."""
+    errors = []
+    for n in (41, 81, 161):
+        g = _grid(n)
+        tube = solve(g, examples.speed_ball(grows=False), sets.ball(g, CENTER, RADIUS), 0.15,
+                     settings=SolverSettings(dtype="float64", n_outputs=1, tube=False))
+        # band kept away from the centre, where the distance function has its kink
+        errors.append(_band_error(g, tube.final, sets.ball(g, CENTER, RADIUS - 0.15), width=0.1))
+    assert errors[-1] < 1e-3
+    assert _orders(errors).min() >= 2.0, errors
+
+
+@pytest.mark.parametrize("direction,sign", [("backward", -1.0), ("forward", 1.0)])
+def test_advection_tube_converges(direction, sign):
+    """dx/dt = a: backward tube = capsule from c to c - aT; forward (time reversal) c to c + aT."""
+    a, T = np.array([1.0, 0.5]), 1.0
+    errors = []
+    for n in (41, 81, 161):
+        g = _grid(n, half=2.5)
+        tube = solve(g, examples.advection(a), sets.ball(g, CENTER, RADIUS), T, direction,
+                     SolverSettings(dtype="float64", n_outputs=4))
+        exact = _capsule_distance(g, CENTER, CENTER + sign * a * T, RADIUS)
+        errors.append(_band_error(g, tube.final, exact, width=0.2))
+        half_way = _capsule_distance(g, CENTER, CENTER + sign * a * T / 2, RADIUS)
+        assert _band_error(g, tube.value_at(T / 2), half_way, width=0.2) < 3 * errors[-1] + 1e-3
+    assert errors[-1] < 2e-3
+    assert _orders(errors).min() >= 1.0, errors
+
+
+def test_double_integrator_tube_boundary_converges():
+    """Double integrator, target |x0| <= a: the zero crossing along x0 in every x1 row converges
+    to the exact tube bounds (examples.double_integrator_tube_bounds). Only rows whose optimal
+    trajectories (|x1| grows by at most u_max T) stay inside the domain are compared. The bounds
+    have kinks (at x1 = -T/2, T/2), which limit the worst row to first order; the mean is second."""
+    half_width, T = 0.5, 1.0
+    worst, mean = [], []
+    for n in (41, 81, 161):
+        g = Grid((-3.0, -2.0), (3.0, 2.0), (n, n))
+        target = np.abs(g.states()[0]) - half_width
+        tube = solve(g, examples.double_integrator(), target, T,
+                     settings=SolverSettings(dtype="float64", n_outputs=1))
+        x0, x1 = g.axes
+        lower, upper = examples.double_integrator_tube_bounds(x1, half_width, T)
+        errors = []
+        for j in np.nonzero(np.abs(x1) <= 2.0 - T)[0]:
+            v = tube.final[:, j]
+            inside = np.nonzero(v <= 0)[0]
+            i_lo, i_hi = inside.min(), inside.max()
+            # linear zero crossings on the two sides
+            lo = x0[i_lo - 1] + (x0[i_lo] - x0[i_lo - 1]) * v[i_lo - 1] / (v[i_lo - 1] - v[i_lo])
+            hi = x0[i_hi] + (x0[i_hi + 1] - x0[i_hi]) * v[i_hi] / (v[i_hi] - v[i_hi + 1])
+            errors += [abs(lo - lower[j]), abs(hi - upper[j])]
+        worst.append(max(errors))
+        mean.append(np.mean(errors))
+    assert worst[-1] < 0.1 * g.spacing[0]
+    assert _orders(worst).min() >= 0.8, worst
+    assert _orders(mean).min() >= 1.8, mean
+
+
+def test_domain_edge_does_not_invent_reachability():
+    """Inflow through the left edge (dx/dt = +1) for longer than it takes to cross the domain:
+    only states whose characteristic hits the disk may end up inside."""
+    g = _grid(81)
+    tube = solve(g, examples.advection((1.0, 0.0)), sets.ball(g, (1.2, 0.0), 0.4), 4.0)
+    exact = _capsule_distance(g, (1.2, 0.0), (1.2 - 4.0, 0.0), 0.4)
+    outside = exact > 2 * g.spacing.max()
+    assert not np.any(tube.final[outside] <= 0.0)
+    assert np.all(tube.final[exact < -2 * g.spacing.max()] <= 0.0)
+
+
+@pytest.mark.parametrize("scheme,order", [("weno5", 3), ("eno2", 2), ("weno5", 1)])
+def test_fused_kernel_equals_numpy_baseline(scheme, order):
+    """The fused numba stage and the plain-numpy implementation are the same scheme."""
+    g = Grid((-2.0, -1.5), (2.0, 1.5), (61, 57))
+    target = sets.ball(g, (0.2, -0.1), 0.6)     # smooth: no exact ENO ties that round differently
+    out = {}
+    for backend in ("numba", "numpy"):
+        out[backend] = solve(g, examples.double_integrator(), target, 1.0, "forward",
+                             SolverSettings(scheme=scheme, order=order, dtype="float64", backend=backend))
+    assert out["numba"].steps == out["numpy"].steps
+    np.testing.assert_allclose(out["numba"].values, out["numpy"].values, atol=1e-9)
+
+
+def test_bad_settings_name_the_field():
+    with pytest.raises(ValueError, match="scheme"):
+        SolverSettings(scheme="weno3")
+    with pytest.raises(ValueError, match="cfl"):
+        SolverSettings(cfl=0.0)
+    g = _grid(21)
+    with pytest.raises(ValueError, match="direction"):
+        solve(g, examples.advection((1.0, 0.0)), sets.ball(g, (0, 0), 0.5), 1.0, "sideways")
