@@ -1,11 +1,13 @@
 """Benchmark of the 5 s forward + backward V-gamma tubes (issue 3, Performance).
 
 Prints, per grid: wall time of the forward + backward pair (median of --repeat warm calls) for
-  * `concurrent`: the product path, one single-threaded fused kernel per direction side by side,
-  * `parallel`:  both directions one after the other, each stage split over all cores (prange),
+  * `concurrent`: one single-threaded fused kernel per direction side by side (solve_concurrently),
+  * `parallel`:  the product path (core.envelope): both directions one after the other, each
+                 stage split over all cores (prange),
   * `numpy`:     the identical scheme in plain numpy (the in-process baseline; 101 x 101 only
                  unless --numpy-all, it is ~40x slower),
-the cell updates per second (nodes x time steps / s, counting each direction), the ratio against
+the cell updates per second (nodes x time steps / s, counting each direction), the wall time per
+cell and Runge-Kutta stage (median pair / (2 nodes x steps x stages)), the ratio against
 numpy and the IoU of the masks against a fine-grid reference (default 801 x 801, WENO5 + TVD-RK3,
 CFL 0.75, float64), sampled at the coarse nodes. The reference solve takes minutes on 2 cores; it
 is cached in --reference-file and reused when its settings match.
@@ -101,7 +103,7 @@ def main(argv=None) -> int:
         print(f"reference {args.reference}x{args.reference} (CFL 0.75, float64): solve {ref[2]:.1f} s "
               f"(obtained in {time.perf_counter() - t:.1f} s here)")
     print(f"{'grid':>5} {'mode':>11} {'pair median':>12} {'pair min':>9} {'steps':>6} {'Mcell-upd/s':>12} "
-          f"{'x numpy':>8} {'IoU bwd':>8} {'IoU fwd':>8}")
+          f"{'ns/c-stage':>10} {'x numpy':>8} {'IoU bwd':>8} {'IoU fwd':>8}")
     for n in args.grids:
         grid, target, _ = problem(n, model)
         runs = {}
@@ -114,12 +116,13 @@ def main(argv=None) -> int:
         for mode, (median, best, tubes) in runs.items():
             steps = tubes[0].steps
             rate = 2 * n * n * steps / median / 1e6
+            stage_ns = median / (2 * n * n * steps * ENVELOPE_SETTINGS.order) * 1e9   # wall, per cell-stage
             ratio = f"{base / median:8.1f}" if base else f"{'-':>8}"
             acc = ""
             if ref is not None and (args.reference - 1) % (n - 1) == 0:
                 k = (args.reference - 1) // (n - 1)
                 acc = f"{iou(tubes[0].final <= 0, ref[0][::k, ::k]):8.4f} {iou(tubes[1].final <= 0, ref[1][::k, ::k]):8.4f}"
-            print(f"{n:>5} {mode:>11} {median * 1e3:10.1f}ms {best * 1e3:7.1f}ms {steps:>6} {rate:12.1f} {ratio} {acc}")
+            print(f"{n:>5} {mode:>11} {median * 1e3:10.1f}ms {best * 1e3:7.1f}ms {steps:>6} {rate:12.1f} {stage_ns:10.2f} {ratio} {acc}")
     print("goals (issue 3): 101 pair <= 80 ms, 201 pair <= 450 ms; peer IoU 0.983/0.988 (101), 0.993/0.993 (201)")
     return 0
 

@@ -11,7 +11,8 @@ tape and the bank scale show, as ranges to *avoid* on each tape's own scale.
   eq. 29 *is* the amber mark).
 
 Band edges are not quantised to a grid. The trim condition is closed form, so the amber edges come
-from a signed trim margin evaluated on a fine line through the current state and located by linear
+from the signed trim margin of core.envelope (the same stable trim envelope the reachability
+targets) evaluated on a fine line through the current state and located by linear
 interpolation of its zero crossing. The red edges come from the envelope's value functions
 (set = value <= 0): the value max(forward, backward) is interpolated linearly to the current
 gamma (speed tape) or V (VS tape) between grid rows/columns, and its zero crossing along the tape
@@ -29,7 +30,7 @@ import numpy as np
 
 from .atmosphere import FPM_PER_MPS, KT_PER_MPS, cas_to_tas, tas_to_ias_kt
 from .bank import max_bank_angle
-from .trim import elevator_trim, trim_inputs
+from .envelope import trim_margin
 from .vgamma import VGammaModel
 
 Bands = list[list[float]]
@@ -54,21 +55,13 @@ class PfdBands:
     bank_amber_rad: float
 
 
-def trim_margin(model: VGammaModel, V, gamma, phi=0.0, beta=0.0) -> np.ndarray:
-    """Signed trim margin: >= 0 exactly where an equilibrium exists (eq. 19 with eq. 32).
-
-    The minimum over the input bounds of each input's distance to its bound (thrust in units of
-    the weight, angle of attack and elevator in rad). Its zero set is the trim envelope's edge;
-    the scaling only matters away from zero, where only the sign is used.
-    """
-    alpha, thrust = trim_inputs(model, V, gamma, phi, beta)
-    elevator = elevator_trim(model, V, alpha, thrust)
-    w = model.weight
-    margins = np.stack(np.broadcast_arrays(
-        (thrust - model.T_min) / w, (model.T_max - thrust) / w,
-        alpha - model.alpha_min, model.alpha_max - alpha,
-        elevator - model.elevator_min, model.elevator_max - elevator))
-    return np.min(np.where(np.isfinite(margins), margins, -np.inf), axis=0)
+def equilibrium_margin(model: VGammaModel, V, gamma, phi=0.0, beta=0.0) -> np.ndarray:
+    """>= 0 exactly where a stable equilibrium exists: minus core.envelope.trim_margin (the stable
+    trim envelope of eq. 19 / eq. 32 as an implicit function, negative inside), broadcast over
+    one-dimensional V and gamma and squeezed to the line the caller passes."""
+    with np.errstate(divide="ignore", invalid="ignore"):   # zero-width bounds: inf/NaN = outside
+        margin = -trim_margin(model, np.atleast_1d(V), np.atleast_1d(gamma), phi, beta)
+    return margin.reshape(np.broadcast_shapes(np.shape(V), np.shape(gamma)))
 
 
 def outside_intervals(x: np.ndarray, margin: np.ndarray) -> list[tuple[float, float]]:
@@ -129,11 +122,13 @@ def _interp_line(axis: np.ndarray, field: np.ndarray, x: float) -> np.ndarray | 
 def speed_tape(model: VGammaModel, envelope, V, gamma, phi, beta, altitude_m,
                scales: TapeScales = TapeScales()) -> tuple[Bands, Bands]:
     """(amber, red) IAS-knot bands along V at the current gamma."""
-    to_ias = lambda v: tas_to_ias_kt(v, altitude_m)  # noqa: E731
-    v_lo = max(float(cas_to_tas(scales.speed_kt[0] / KT_PER_MPS, altitude_m)), 1.0)
-    v_hi = float(cas_to_tas(scales.speed_kt[1] / KT_PER_MPS, altitude_m))
+    v_lo, v_hi = cas_to_tas(np.array(scales.speed_kt) / KT_PER_MPS, altitude_m)
+    v_lo, v_hi = max(float(v_lo), 1.0), float(v_hi)
     line = np.linspace(v_lo, v_hi, scales.samples)
-    amber = _extend_to_scale(outside_intervals(line, trim_margin(model, line, gamma, phi, beta)),
+    # IAS along the line in one ISA evaluation; edges are interpolated on it (smooth, monotonic).
+    ias_line = tas_to_ias_kt(line, altitude_m)
+    to_ias = lambda v: np.interp(v, line, ias_line)  # noqa: E731
+    amber = _extend_to_scale(outside_intervals(line, equilibrium_margin(model, line, gamma, phi, beta)),
                              v_lo, v_hi, to_ias, scales.speed_kt)
     if envelope is None:
         return amber, []
@@ -154,7 +149,7 @@ def vs_tape(model: VGammaModel, envelope, V, gamma, phi, beta,
     g_lo = max(float(np.arcsin(s[0])), -scales.max_gamma_rad)
     g_hi = min(float(np.arcsin(s[1])), scales.max_gamma_rad)
     line = np.linspace(g_lo, g_hi, scales.samples)
-    amber = _extend_to_scale(outside_intervals(line, trim_margin(model, V, line, phi, beta)),
+    amber = _extend_to_scale(outside_intervals(line, equilibrium_margin(model, V, line, phi, beta)),
                              g_lo, g_hi, to_fpm, scales.vs_fpm)
     if envelope is None:
         return amber, []
@@ -179,8 +174,9 @@ def _merge(intervals) -> list[tuple[float, float]]:
 
 def trim_exists(model: VGammaModel, V_grid, gamma_grid, phi=0.0, beta=0.0) -> bool:
     """Whether any equilibrium exists on the (V, gamma) grid at the current bank and sideslip."""
-    VV, GG = np.meshgrid(np.asarray(V_grid, dtype=float), np.asarray(gamma_grid, dtype=float))
-    return bool((trim_margin(model, VV, GG, phi, beta) >= 0.0).any())
+    with np.errstate(divide="ignore", invalid="ignore"):
+        margin = trim_margin(model, np.asarray(V_grid, dtype=float), np.asarray(gamma_grid, dtype=float), phi, beta)
+    return bool((margin <= 0.0).any())
 
 
 def pfd_bands(model: VGammaModel, envelope, V: float, gamma: float, phi: float, beta: float,

@@ -28,7 +28,8 @@ _K, _G, _MASS, _TMIN, _TMAX, _AMIN, _AMAX, _COSPHI, _SIDE, _KAPPA = range(10)
 _C = 10          # c_hat: CD0, CDa, CDa2, CL0, CLa
 _SIGMA = 15      # 5 x 5 covariance, row-major (kept for the dissipation bounds)
 _QUAD = 40       # robust-term polynomial coefficients in alpha, see `_robust_polynomials`
-N_PARAMS = 52
+_ACC_MIN, _ACC_MAX = 52, 53    # T_min / m, T_max / m
+N_PARAMS = 54
 
 
 def _robust_polynomials(sig: np.ndarray) -> np.ndarray:
@@ -61,8 +62,19 @@ def hamiltonian_params(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, 
                 np.cos(phi), -model.k * model.CYb * beta * np.sin(phi), kappa if sigma is not None else 0.0]
     prm[_C:_SIGMA] = model.c
     prm[_SIGMA:_QUAD] = sig.ravel()
-    prm[_QUAD:] = _robust_polynomials(sig)
+    prm[_QUAD:_ACC_MIN] = _robust_polynomials(sig)
+    prm[_ACC_MIN:] = model.T_min / model.mass, model.T_max / model.mass
     return prm
+
+
+def node_fields(prm: np.ndarray, states) -> np.ndarray:
+    """The parts of f that depend on x alone, per node, in the order `vgamma_value` takes them
+    (solver per-node fields, evaluated once per solve so no stage recomputes sin, cos or 1/V):
+    gammadot drift -g cos(gamma) / V + side V, Vdot drift -g sin(gamma), k V^2, k V cos(phi) and
+    cos(phi) CLa / V (the lift slope over V in the alpha vertex)."""
+    gamma, V = states
+    return np.stack([-prm[_G] / V * np.cos(gamma) + prm[_SIDE] * V, -prm[_G] * np.sin(gamma), prm[_K] * V * V,
+                     prm[_K] * V * prm[_COSPHI], prm[_COSPHI] * prm[_C + 4] / V])
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
@@ -77,10 +89,9 @@ def _greater(a, b):
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
-def _alpha_part(alpha, V, qg, qV, prm, robust):
-    """q . G(alpha) c_hat (+ kappa sqrt(q^T G Sigma G^T q) if robust) at one alpha."""
-    kv2 = prm[_K] * V * V
-    kvc = prm[_K] * V * prm[_COSPHI]
+def _alpha_part(alpha, kv2, kvc, qg, qV, prm, robust):
+    """q . G(alpha) c_hat (+ kappa sqrt(q^T G Sigma G^T q) if robust) at one alpha; kv2 = k V^2,
+    kvc = k V cos(phi)."""
     cd = prm[_C] + alpha * (prm[_C + 1] + alpha * prm[_C + 2])
     cl = prm[_C + 3] + prm[_C + 4] * alpha
     w0 = -qV * kv2
@@ -95,35 +106,35 @@ def _alpha_part(alpha, V, qg, qV, prm, robust):
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
-def _hamiltonian(gamma, V, p_gamma, p_V, time_sign, prm, robust):
-    """min_{T, alpha} max_c (time_sign p) . f(x, u, c); see the module docstring."""
+def _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v, robust):
+    """min_{T, alpha} max_c (time_sign p) . f(x, u, c) at a node with the `node_fields` given; see
+    the module docstring."""
     qg = time_sign * p_gamma
     qV = time_sign * p_V
-    thrust = prm[_TMIN] if qV > 0 else prm[_TMAX]
-    drift = qV * (thrust / prm[_MASS] - prm[_G] * np.sin(gamma)) \
-        + qg * (-prm[_G] / V * np.cos(gamma) + prm[_SIDE] * V)
+    acc = prm[_ACC_MIN] if qV > 0 else prm[_ACC_MAX]
+    drift = qV * (acc + v_drift) + qg * g_drift
     a_lo = prm[_AMIN]
     a_hi = prm[_AMAX]
     # stationary point of the nominal parabola, clipped to the bounds. Where q_V = 0 the division
     # is by 1 instead: any admissible alpha is a valid extra candidate (H is a minimum over inputs),
     # and keeping the expression branch-free lets the kernel vectorise.
     denom = 2.0 * qV * prm[_C + 2]
-    vertex = (qg * prm[_COSPHI] * prm[_C + 4] / V - qV * prm[_C + 1]) / (denom + (denom == 0.0))
+    vertex = (qg * lift_v - qV * prm[_C + 1]) / (denom + (denom == 0.0))
     vertex = _lesser(_greater(vertex, a_lo), a_hi)
-    best = _lesser(_alpha_part(a_lo, V, qg, qV, prm, robust), _alpha_part(a_hi, V, qg, qV, prm, robust))
-    return drift + _lesser(best, _alpha_part(vertex, V, qg, qV, prm, robust))
+    best = _lesser(_alpha_part(a_lo, kv2, kvc, qg, qV, prm, robust), _alpha_part(a_hi, kv2, kvc, qg, qV, prm, robust))
+    return drift + _lesser(best, _alpha_part(vertex, kv2, kvc, qg, qV, prm, robust))
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
-def vgamma_value(gamma, V, p_gamma, p_V, time_sign, prm):
-    """Robust Hamiltonian (coefficient ellipsoid of prm)."""
-    return _hamiltonian(gamma, V, p_gamma, p_V, time_sign, prm, True)
+def vgamma_value(gamma, V, p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v):
+    """Robust Hamiltonian (coefficient ellipsoid of prm); x enters through the `node_fields`."""
+    return _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v, True)
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
-def vgamma_value_nominal(gamma, V, p_gamma, p_V, time_sign, prm):
+def vgamma_value_nominal(gamma, V, p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v):
     """Nominal Hamiltonian (c = c_hat): the same function with the robust term compiled out."""
-    return _hamiltonian(gamma, V, p_gamma, p_V, time_sign, prm, False)
+    return _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v, False)
 
 
 def dissipation_bounds(prm: np.ndarray, states) -> np.ndarray:
@@ -160,7 +171,8 @@ def vgamma_hamiltonian(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, 
     tests/test_envelope_vgamma.py)."""
     prm = hamiltonian_params(model, phi, beta, sigma, kappa)
     value = vgamma_value_nominal if sigma is None else vgamma_value
-    return Hamiltonian(value, prm, lambda states: dissipation_bounds(prm, states))
+    return Hamiltonian(value, prm, lambda states: dissipation_bounds(prm, states),
+                       fields=lambda states: node_fields(prm, states))
 
 
 # ----------------------------------------------------------------------------- Monte Carlo model

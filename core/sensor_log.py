@@ -1,4 +1,4 @@
-"""Sensor logs as CSV (format: docs/sensor_log.md).
+"""Sensor logs as CSV (format: README.md, section Sensor logs).
 
 One header row naming the columns (any order), one row per sample, SI units as the column names
 say; `#` lines before the header carry metadata (`# key: value`). An empty field or `nan` is a
@@ -100,14 +100,14 @@ def read_sensor_log(path: str | Path, max_nan_run_s: float = MAX_NAN_RUN_S,
     unknown = [h for h in header if h not in SAMPLE_FIELDS]
     if unknown:
         raise SensorLogError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))} "
-                             f"(allowed: {', '.join(SAMPLE_FIELDS)}; see docs/sensor_log.md)")
+                             f"(allowed: {', '.join(SAMPLE_FIELDS)}; see README.md, section Sensor logs)")
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
         raise SensorLogError(f"{path}: duplicate column(s) {', '.join(map(repr, dup))}")
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
         raise SensorLogError(f"{path}: missing required column(s) {', '.join(map(repr, missing))} "
-                             f"(required: {', '.join(REQUIRED_COLUMNS)}; see docs/sensor_log.md)")
+                             f"(required: {', '.join(REQUIRED_COLUMNS)}; see README.md, section Sensor logs)")
     col = {h: i for i, h in enumerate(header)}
     rows = []
     for k, fields_ in enumerate(reader):

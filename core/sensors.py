@@ -4,7 +4,7 @@ altitude, plus the known inputs (thrust, elevator, stabilizer) the identificatio
 Each channel adds white Gaussian noise (defaults in core/data/rcam_6dof.toml [sensors]) and a bias.
 `sensor` scenario events scale the noise, set the bias (in the channel's SI unit, added to every
 component of the channel) and drop the channel out for a while (its values are NaN meanwhile).
-The field names are the sensor-log CSV columns (docs/sensor_log.md).
+The field names are the sensor-log CSV columns (README.md, section Sensor logs).
 """
 from __future__ import annotations
 

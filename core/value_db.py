@@ -17,7 +17,7 @@ On-disk format (`.npz`, numpy's zip of arrays; `format` = "sfe/vgamma-db/v1"):
     forward, backward float32 (n_1, n_2, n_3, n_4, M, N) tube values (negative inside)
     target, trim      float32 same shape: target l(x) and trim-envelope signed distance
     horizon_s         float64 ()
-    settings_json     str   solver settings, target kind, model file hash, build time
+    settings_json     str   solver settings, target kind, numerics fingerprint, build time
 
 Bank enters the V-gamma dynamics only through cos(phi) (and beta sin(phi), beta = 0 here), so the
 lattice holds |phi|. Conditions the lattice does not span (stabilizer incidence, thrust limit,
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .aircraft import DATA_DIR, load_rcam
+from .aircraft import load_rcam
 from .condition import AircraftCondition
 from .envelope import DEFAULT_GAMMA, DEFAULT_V, ENVELOPE_SETTINGS, ManeuveringEnvelope, maneuvering_envelope
 from .hj import SolverSettings
@@ -45,13 +45,14 @@ FORMAT = "sfe/vgamma-db/v1"
 AXES = ("lift_scale", "drag_scale", "alpha_max_rad", "bank_rad")
 FIELDS = ("forward", "backward", "target", "trim")
 
-# Default lattice: 7 x 3 x 4 x 6 = 504 conditions spanning the paper's cases (nominal, icing
-# lift 0.8 / drag 1.2, alpha_max 8 deg) and banks up to 50 deg. Lift and bank move the envelope
+# Default lattice: 7 x 4 x 4 x 6 = 672 conditions spanning the paper's cases (nominal, icing
+# lift 0.8 / drag 1.2, alpha_max 8 deg) and banks up to 50 deg; drag from 0.9 because identified
+# drag scatters around 1 on a nominal aircraft. Lift and bank move the envelope
 # most and get the finer spacing; drag moves it little (tests/test_value_db.py checks held-out
 # conditions against exact solves).
 DEFAULT_LATTICE = {
     "lift_scale": (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0),
-    "drag_scale": (1.0, 1.15, 1.3),
+    "drag_scale": (0.9, 1.0, 1.15, 1.3),
     "alpha_max_rad": tuple(np.radians((8.0, 10.25, 12.5, 14.5))),
     "bank_rad": tuple(np.radians((0.0, 10.0, 20.0, 30.0, 40.0, 50.0))),
 }
@@ -80,8 +81,17 @@ def default_path() -> Path:
     return Path(os.environ.get("SFE_DB", Path.home() / ".cache" / "sfe" / "vgamma_db.npz"))
 
 
-def _model_hash() -> str:
-    return hashlib.sha256((DATA_DIR / "rcam.toml").read_bytes()).hexdigest()[:16]
+# Everything the stored values depend on: a database built by other numerics or another parameter
+# file is stale and is rebuilt, never used (ValueDatabase.stale_reason).
+NUMERICS_SOURCES = ("hj/grid.py", "hj/derivatives.py", "hj/solver.py", "hj/sets.py", "reach_vgamma.py",
+                    "envelope.py", "vgamma.py", "trim.py", "value_db.py", "data/rcam.toml")
+
+
+def numerics_fingerprint() -> str:
+    digest = hashlib.sha256()
+    for name in NUMERICS_SOURCES:
+        digest.update((Path(__file__).parent / name).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 @dataclass
@@ -121,7 +131,7 @@ class ValueDatabase:
                                        settings=settings)
             for f, v in zip(FIELDS, (env.forward_value, env.backward_value, env.target_value, env.trim_value)):
                 values[f][index] = v
-        meta = {"settings": asdict(settings), "target": target, "rcam_toml_sha256": _model_hash(),
+        meta = {"settings": asdict(settings), "target": target, "fingerprint": numerics_fingerprint(),
                 "build_s": round(time.perf_counter() - t0, 2), "conditions": len(nodes)}
         return cls(lattice=lattice, V=V, gamma=gamma, values=values, horizon_s=float(horizon_s), meta=meta)
 
@@ -145,6 +155,13 @@ class ValueDatabase:
             return cls(lattice=lattice, V=z["V"], gamma=z["gamma"],
                        values={f: z[f] for f in FIELDS}, horizon_s=float(z["horizon_s"]),
                        meta=json.loads(str(z["settings_json"])))
+
+    def stale_reason(self) -> str | None:
+        """Why this database must not be used with the code running now (None: it may)."""
+        if self.meta.get("fingerprint") != numerics_fingerprint():
+            return (f"built by other numerics or parameters (fingerprint {self.meta.get('fingerprint')}, "
+                    f"current {numerics_fingerprint()})")
+        return None
 
     # ------------------------------------------------------------------ lookup
     def coordinates(self, condition: AircraftCondition, phi: float = 0.0) -> dict:
@@ -206,10 +223,12 @@ class ValueDatabase:
 
 
 def load_or_build(path=None, progress: bool = False) -> ValueDatabase:
-    """The database at `path` (default `default_path()`), built and saved first if missing."""
+    """The database at `path` (default `default_path()`), built and saved first if missing or stale."""
     path = default_path() if path is None else Path(path)
     if path.exists():
-        return ValueDatabase.load(path)
+        db = ValueDatabase.load(path)
+        if db.stale_reason() is None:
+            return db
     db = ValueDatabase.build(progress=progress)
     db.save(path)
     return db

@@ -9,7 +9,7 @@ import sys
 
 from core.scenario import ScenarioError
 
-COMMANDS = ["trim", "bank", "damage", "simulate", "identify", "envelope", "db", "view"]
+COMMANDS = ["trim", "bank", "simulate", "identify", "serve", "limits", "damage", "envelope", "view", "db"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -29,7 +29,7 @@ def _updates(rcam, rows, t_from, window_s=WINDOW_S):
 @pytest.mark.slow
 def test_icing_estimates_reach_the_new_effective_values_within_10_s(rcam):
     scenario = load_scenario("icing")                  # lift x0.8, drag x1.2 ramped over 20..30 s
-    ev = scenario.events[0]
+    ev = next(e for e in scenario.events if e.kind == "aero_scale")
     ramp_end = ev.at_s + ev.ramp_s
     rec = Simulator(scenario, seed=0).record(70.0)
     t = rec.truth[:, COL["t_s"]]
@@ -66,7 +66,7 @@ def _constant_moment(result, i_h):
 @pytest.mark.slow
 def test_stabilizer_misalignment_moves_the_moment_estimates(rcam):
     scenario = load_scenario("stab_misalignment_8")     # i_h 0 -> -8 deg over 20..25 s
-    ev = scenario.events[0]
+    ev = next(e for e in scenario.events if e.kind == "stabilizer")
     ramp_end = ev.at_s + ev.ramp_s
     rec = Simulator(scenario, seed=0).record(60.0)
     noisy = _updates(rcam, rec.sensors, ev.at_s)

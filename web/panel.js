@@ -1,6 +1,7 @@
 // Side panel beside the PFD: scenario list and start (GET/POST /api/scenario[s]), single-event
 // injection (POST /api/inject), reset (POST /api/reset), and a readout of the identified
 // coefficients with their sigma and of the envelope source, status and age from the frames.
+// pfd.js calls loadScenarios() on every (re)connection and update(frame) at 5 Hz.
 "use strict";
 
 const PFDPanel = (() => {
@@ -108,14 +109,15 @@ const PFDPanel = (() => {
     setText(st, f.status);
     const cls = `status-${f.status}`;
     if (st.className !== cls) st.className = cls;
-    setText($("env-source-panel"), f.source);
-    setText($("env-age"), `${f.envelope_age_s.toFixed(2)} s`);
+    setText($("env-reasons"), (f.status_reasons || []).join("; ") || "–");
+    setText($("env-source-panel"), `${f.source}${f.envelope_source ? ` / ${f.envelope_source}` : ""}`);
+    setText($("env-age"), f.envelope_age_s === null ? "–" : `${f.envelope_age_s.toFixed(2)} s`);
     setText($("sim-time"), `${f.t_s.toFixed(1)} s`);
     const sc = f.scenario || {};
     setText($("scenario-name"), sc.name || "–");
     const ev = sc.events_applied || [];
     setText($("events-applied"), ev.length ? ev.map(eventLabel).join(", ") : "none");
-    setText($("phi-max"), `${f.bank.phi_max_deg.toFixed(1)} deg`);
+    setText($("phi-max"), f.bank.phi_max_deg === null ? "–" : `${f.bank.phi_max_deg.toFixed(1)} deg`);
     const coefs = f.coefficients || {};
     const sigma = coefs.sigma || {};
     coefficientRows(coefs);
@@ -126,7 +128,6 @@ const PFDPanel = (() => {
   }
 
   wireButtons();
-  loadScenarios();
   return Object.freeze({ update, loadScenarios });
 })();
 

@@ -37,9 +37,10 @@
     if (n.nodeValue !== s) n.nodeValue = s;
   }
 
+  // `display` rather than `visibility`: a hidden group must hide its children whatever they say.
   function show(e, visible) {
-    const v = visible ? "visible" : "hidden";
-    if (e.getAttribute("visibility") !== v) e.setAttribute("visibility", v);
+    const v = visible ? "inline" : "none";
+    if (e.getAttribute("display") !== v) e.setAttribute("display", v);
   }
 
   // ---------------------------------------------------------------- static drawing
@@ -69,7 +70,9 @@
   el("rect", { x: B.cx - 1000, y: B.cy - 2000, width: 2000, height: 2000, fill: "#1f7ccf" }, horizon);
   el("rect", { x: B.cx - 1000, y: B.cy, width: 2000, height: 2000, fill: "#8a5a2b" }, horizon);
   el("line", { x1: B.cx - 1000, y1: B.cy, x2: B.cx + 1000, y2: B.cy, stroke: "#fff", "stroke-width": 2 }, horizon);
-  const ladder = el("g", { "clip-path": clipRect("ladder-clip", B.cx - 90, B.cy - 130, 180, 250) }, horizon);
+  // The ladder turns and moves like the horizon but is clipped to a window fixed to the aircraft.
+  const ladderWindow = el("g", { "clip-path": clipRect("ladder-clip", B.cx - 100, B.cy - 125, 200, 250) }, ai);
+  const ladder = el("g", {}, ladderWindow);
   for (let p = -60; p <= 60; p += 2.5) {
     if (p === 0 || (Math.abs(p) > 20 && p % 10 !== 0)) continue;
     const y = B.cy - p * PITCH_PX_PER_DEG;
@@ -87,7 +90,7 @@
     d: `M ${B.cx} ${B.cy - B.radius + 2} l -9 16 h 18 z`, fill: "none", stroke: "#fff",
     "stroke-width": 2 }, horizon);
 
-  // Fixed bank scale: ticks at 0, +-10/20/30/45/60 deg, static amber marks at +-35 deg.
+  // Fixed bank scale: index at 0, ticks at +-10/20/30/45/60 deg (long at 30 and 60).
   const bankScale = el("g", { id: "bank-scale" }, svg);
   el("path", { d: `M ${B.cx} ${B.cy - B.radius} l -8 -14 h 16 z`, fill: "#fff" }, bankScale);
   for (const side of [-1, 1]) {
@@ -111,6 +114,7 @@
     return { side, g, base, red };
   });
 
+  // Amber marks at +-bank.amber_deg of the frame (the static 35 deg of seed 000 Sec. 3).
   const bankAmber = el("g", { id: "bank-amber" }, svg);
   const bankAmberMarks = [-1, 1].map(
     () => el("line", { class: "amber bank-amber-mark", stroke: "#ffbf00", "stroke-width": 5 }, bankAmber));
@@ -134,7 +138,8 @@
       const x0 = labelRight ? geo.x : geo.x + geo.width;
       const dx = labelRight ? 12 : -12;
       el("line", { x1: x0, y1: 0, x2: x0 + dx, y2: 0, stroke: "#fff", "stroke-width": 2 }, tg);
-      const t = textEl({ x: labelRight ? geo.x + 18 : geo.x + geo.width - 18, y: 6, fill: "#fff",
+      // Labels sit inside the readout box's width so that the box hides the one behind it.
+      const t = textEl({ x: labelRight ? geo.x + 18 : geo.x + geo.width - 24, y: 6, fill: "#fff",
                          "font-size": 17, "text-anchor": labelRight ? "start" : "end" }, tg, "");
       ticks.push({ g: tg, text: t, value: NaN });
     }
@@ -157,17 +162,12 @@
   // A pool of band rectangles; band i of the frame is drawn by element i (data-index).
   function bandPool(parent, cls, x, width, fill, size) {
     const els = [];
-    for (let i = 0; i < size; i++) {
-      els.push(el("rect", { class: `band ${cls}`, "data-index": i, x, width, y: 0, height: 0,
-                            fill, visibility: "hidden" }, parent));
-    }
+    const grow = () => els.push(el("rect", { class: `band ${cls}`, "data-index": els.length, x, width,
+                                             y: 0, height: 0, fill, display: "none" }, parent));
+    while (els.length < size) grow();
     return {
-      els,
       update(bands, toY, wLo, wHi) {
-        while (els.length < bands.length) {   // grows only to the largest band count ever seen
-          els.push(el("rect", { class: `band ${cls}`, "data-index": els.length, x, width,
-                                y: 0, height: 0, fill, visibility: "hidden" }, parent));
-        }
+        while (els.length < bands.length) grow();   // only up to the largest band count ever seen
         for (let i = 0; i < els.length; i++) {
           const c = i < bands.length ? S.clampBand(bands[i], wLo, wHi) : null;
           if (c === null) { show(els[i], false); continue; }
@@ -181,7 +181,7 @@
   }
 
   function flag(id, x, y, w, label, colour) {
-    const g = el("g", { id, class: "flag", visibility: "hidden" }, svg);
+    const g = el("g", { id, class: "flag", display: "none" }, svg);
     el("rect", { x, y, width: w, height: 24, fill: "#000", stroke: colour, "stroke-width": 2 }, g);
     textEl({ x: x + w / 2, y: y + 18, fill: colour, "font-size": 17, "font-weight": "bold",
              "text-anchor": "middle" }, g, label);
@@ -195,7 +195,7 @@
   const spdAmber = bandPool(spdBands, "amber", SP.x + SP.width - 10, 10, "#ffbf00", 4);
   const spdRed = bandPool(spdBands, "barber-red", SP.x + SP.width - 10, 10, "url(#barber-red)", 4);
   const trend = el("path", { id: "speed-trend", fill: "none", stroke: "#00e000", "stroke-width": 3,
-                             visibility: "hidden" }, speedTape.inner);
+                             display: "none" }, speedTape.inner);
   const spdBox = el("g", {}, speedTape.g);
   el("path", { d: `M ${SP.x - 4} ${SP.yCenter - 18} h 70 v 10 l 10 8 l -10 8 v 10 h -70 z`,
                fill: "#000", stroke: "#fff", "stroke-width": 2 }, spdBox);
@@ -214,7 +214,8 @@
   // Vertical-speed tape, nonlinear with breaks at 1000 and 2000 fpm.
   const V = S.VS;
   const vsG = el("g", { id: "vs-tape" }, svg);
-  const vsTop = S.vsToY(6000), vsBot = S.vsToY(-6000);
+  const VS_MAX = V.breaksFpm[V.breaksFpm.length - 1];
+  const vsTop = S.vsToY(VS_MAX), vsBot = S.vsToY(-VS_MAX);
   el("path", { d: `M ${V.x} ${vsTop - 10} h ${V.width - 16} l 16 30 v ${vsBot - vsTop - 40} ` +
                   `l -16 30 h ${-(V.width - 16)} z`, fill: "#333a44", stroke: "#fff", "stroke-width": 1 }, vsG);
   for (const f of [-6000, -2000, -1500, -1000, -500, 0, 500, 1000, 1500, 2000, 6000]) {
@@ -228,8 +229,10 @@
   const vsBands = el("g", { id: "vs-bands" }, vsG);
   const vsRed = bandPool(vsBands, "barber-red", V.x, 10, "url(#barber-red)", 4);
   const vsAmber = bandPool(vsBands, "amber", V.x + 1, 4, "#ffbf00", 4);
+  // Needle from a pivot right of the tape (A32NX style), clipped to the tape.
   const vsNeedle = el("line", { id: "vs-needle", x1: V.x + V.width + 30, y1: V.yCenter, x2: V.x + 12,
-                                y2: V.yCenter, stroke: "#00e000", "stroke-width": 3 }, vsG);
+                                y2: V.yCenter, stroke: "#00e000", "stroke-width": 3,
+                                "clip-path": clipRect("vs-clip", V.x, vsTop - 10, V.width, vsBot - vsTop + 20) }, vsG);
   const vsText = textEl({ id: "vs-readout", x: V.x + V.width / 2, y: vsTop - 16, fill: "#00e000",
                           "font-size": 16, "text-anchor": "middle" }, vsG, "");
 
@@ -237,6 +240,7 @@
   const flagEnv = flag("flag-env", B.cx - 150, 96, 60, "ENV", "#ff2020");
   const flagSpd = flag("flag-spd", SP.x + 4, SP.yCenter - SP.halfHeight + 6, SP.width - 8, "SPD LIM", "#ff2020");
   const flagVs = flag("flag-vs", V.x - 16, vsTop + 2, V.width + 22, "V/S LIM", "#ff2020");
+  const flagAtt = flag("flag-att", B.cx + 90, 96, 60, "ATT", "#ff2020");
   const cautionEnv = flag("caution-env", B.cx - 70, 486, 140, "ENV DEGRADED", "#ffbf00");
   const linkText = textEl({ id: "link-status", x: 12, y: 32, fill: "#ff2020", "font-size": 16 }, svg, "NO LINK");
   const sourceText = textEl({ id: "env-source", x: 748, y: 32, fill: "#8fd8ff", "font-size": 14,
@@ -250,6 +254,8 @@
   };
   const renderMs = new Float64Array(RENDER_SAMPLES);
 
+  // Low-passed dIAS/dt from successive frames; the trend vector shows IAS 10 s ahead, with
+  // hysteresis so that it does not flicker near zero (appears above 2 kt, goes below 1 kt).
   function updateTrend(s, t) {
     const dt = t - state.prevT;
     if (dt > 0 && dt < 0.5) {
@@ -261,14 +267,17 @@
     state.prevT = t; state.prevIas = s.ias_kt;
     const dv = state.trendRateKtps * TREND_HORIZON_S;
     state.trendShown = Math.abs(dv) > (state.trendShown ? TREND_HIDE_KT : TREND_SHOW_KT);
+  }
+
+  function drawTrend(ias) {
     show(trend, state.trendShown);
-    if (state.trendShown) {
-      const w = S.speedWindow(s.ias_kt);
-      const tip = S.speedToY(Math.max(w[0], Math.min(w[1], s.ias_kt + dv)), s.ias_kt);
-      const x = SP.x + SP.width - 16, dir = dv > 0 ? 1 : -1;
-      trend.setAttribute("d", `M ${x} ${SP.yCenter} V ${tip.toFixed(1)} M ${x - 6} ${(tip + 8 * dir).toFixed(1)} ` +
-                              `L ${x} ${tip.toFixed(1)} L ${x + 6} ${(tip + 8 * dir).toFixed(1)}`);
-    }
+    if (!state.trendShown) return;
+    const dv = state.trendRateKtps * TREND_HORIZON_S;
+    const w = S.speedWindow(ias);
+    const tip = S.speedToY(Math.max(w[0], Math.min(w[1], ias + dv)), ias);
+    const x = SP.x + SP.width - 16, dir = dv > 0 ? 1 : -1;
+    trend.setAttribute("d", `M ${x} ${SP.yCenter} V ${tip.toFixed(1)} M ${x - 6} ${(tip + 8 * dir).toFixed(1)} ` +
+                            `L ${x} ${tip.toFixed(1)} L ${x + 6} ${(tip + 8 * dir).toFixed(1)}`);
   }
 
   function arcPath(fromDeg, toDeg) {
@@ -285,8 +294,9 @@
       m.setAttribute("x1", p0.x.toFixed(2)); m.setAttribute("y1", p0.y.toFixed(2));
       m.setAttribute("x2", p1.x.toFixed(2)); m.setAttribute("y2", p1.y.toFixed(2));
     }
+    // phi_max_deg is null while no bank limit is known; the arcs are then not drawn.
+    const phiMax = bank.phi_max_deg === null ? Infinity : Math.abs(bank.phi_max_deg);
     for (const arc of bankArcs) {
-      const phiMax = Math.abs(bank.phi_max_deg);
       const visible = phiMax < B.scaleEndDeg;
       show(arc.g, visible);
       if (visible) {
@@ -319,9 +329,15 @@
   function render(f) {
     const s = f.state;
     const phi = s.phi_deg, theta = s.theta_deg;
-    horizon.setAttribute("transform",
-      `rotate(${(-phi).toFixed(2)} ${B.cx} ${B.cy}) translate(0 ${(theta * PITCH_PX_PER_DEG).toFixed(2)})`);
-    const pointerColour = Math.abs(phi) >= f.bank.amber_deg ? "#ffbf00" : "#fff";
+    // No attitude in the frame (sensor dropout): keep the last horizon and flag it.
+    const attitude = phi !== null && theta !== null;
+    show(flagAtt, !attitude);
+    if (attitude) {
+      const tf = `rotate(${(-phi).toFixed(2)} ${B.cx} ${B.cy}) translate(0 ${(theta * PITCH_PX_PER_DEG).toFixed(2)})`;
+      horizon.setAttribute("transform", tf);
+      ladder.setAttribute("transform", tf);
+    }
+    const pointerColour = attitude && Math.abs(phi) >= f.bank.amber_deg ? "#ffbf00" : "#fff";
     if (bankPointer.getAttribute("stroke") !== pointerColour) {
       bankPointer.setAttribute("stroke", pointerColour);
       bankPointer.setAttribute("fill", pointerColour === "#fff" ? "none" : pointerColour);
@@ -334,7 +350,7 @@
     const toY = (v) => S.speedToY(v, ias);
     spdAmber.update(f.speed_tape.amber, toY, w[0], w[1]);
     spdRed.update(f.speed_tape.red, toY, w[0], w[1]);
-    updateTrend(s, f.t_s);
+    drawTrend(ias);
 
     const alt = s.altitude_ft;
     updateTicks(altTape, alt, AL.tickFt, AL.labelFt, S.altToY);
@@ -343,11 +359,12 @@
     const vs = s.vs_fpm;
     vsNeedle.setAttribute("y2", S.vsToY(vs).toFixed(2));
     setText(vsText, Math.abs(vs) >= 400 ? String(Math.round(vs / 50) * 50) : "");
-    vsRed.update(f.vs_tape.red, S.vsToY, -6000, 6000);
-    vsAmber.update(f.vs_tape.amber, S.vsToY, -6000, 6000);
+    vsRed.update(f.vs_tape.red, S.vsToY, -VS_MAX, VS_MAX);
+    vsAmber.update(f.vs_tape.amber, S.vsToY, -VS_MAX, VS_MAX);
 
     updateBank(f.bank);
-    setText(sourceText, `${f.source} ${f.envelope_age_s.toFixed(1)} s`);
+    const age = f.envelope_age_s === null ? "--" : `${f.envelope_age_s.toFixed(1)} s`;
+    setText(sourceText, `${f.source} ${f.envelope_source || ""} ${age}`);
   }
 
   function onFrame(text) {
@@ -355,6 +372,7 @@
     const f = JSON.parse(text);
     state.lastFrame = f;
     state.lastFrameAt = t0;
+    updateTrend(f.state, f.t_s);
     render(f);
     applyValidity(t0);
     if (t0 - state.lastPanelAt >= PANEL_PERIOD_MS && window.PFDPanel) {
@@ -366,16 +384,20 @@
   }
 
   // ---------------------------------------------------------------- stream and reconnect
-  let ws = null, retryMs = 250;
+  let retryMs = 250;
 
   function connect() {
     const proto = location.protocol === "https:" ? "wss" : "ws";
-    ws = new WebSocket(`${proto}://${location.host}/ws/pfd`);
-    ws.onopen = () => { state.connected = true; retryMs = 250; applyValidity(performance.now()); };
+    const ws = new WebSocket(`${proto}://${location.host}/ws/pfd`);
+    ws.onopen = () => {
+      state.connected = true;
+      retryMs = 250;
+      applyValidity(performance.now());
+      if (window.PFDPanel) window.PFDPanel.loadScenarios();   // the server may have restarted
+    };
     ws.onmessage = (ev) => onFrame(ev.data);
     ws.onclose = () => {
       state.connected = false;
-      ws = null;
       applyValidity(performance.now());
       state.reconnects += 1;
       setTimeout(connect, retryMs);
@@ -387,7 +409,8 @@
   applyValidity(performance.now());
   connect();
 
-  // Test and debugging hooks: the frame last rendered, link state and per-frame render times.
+  // Test and debugging hooks: the frame last rendered, link state, per-frame handling times
+  // (parse + DOM update, ms) and render(frame), which redraws a frame without touching the stream state.
   window.__pfd = {
     scales: S,
     get lastFrame() { return state.lastFrame; },
@@ -395,6 +418,7 @@
     get connected() { return state.connected; },
     get bandsShown() { return state.bandsShown; },
     get reconnects() { return state.reconnects; },
+    render,
     renderTimesMs() {
       const n = Math.min(state.frames, RENDER_SAMPLES);
       return Array.from(renderMs.subarray(0, n));

@@ -9,10 +9,9 @@ const PFDScales = (() => {
   // Speed tape (left of the attitude indicator): IAS in kt, +-40 kt visible about the readout,
   // ticks every 10 kt, labels every 20 kt (A32NX VerticalTape layout, pfd_ecosystem.md 1.1).
   const SPEED = Object.freeze({
-    x: 96, width: 92, yCenter: 280, halfHeight: 180, halfRangeKt: 40,
+    x: 96, width: 92, yCenter: 280, halfHeight: 180, halfRangeKt: 40, pxPerKt: 180 / 40,
     tickKt: 10, labelKt: 20,
   });
-  SPEED.pxPerKt = SPEED.halfHeight / SPEED.halfRangeKt;
 
   // Altitude tape (right of the attitude indicator): +-400 ft visible, ticks 100 ft, labels 200 ft.
   const ALT = Object.freeze({

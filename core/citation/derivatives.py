@@ -15,26 +15,15 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from .damage import MassProperties, mass_properties
-from .params import CitationParameters
+from .params import CitationParameters, LongitudinalDerivatives
 from .tailplane import tailplane_terms
 from .vertical_tail import vertical_tail_terms
 
 
 @dataclass(frozen=True)
-class Derivatives:
-    """Eq. 15-17. Longitudinal rates per (q c/2V), lateral per (p b/2V), (r b/2V); *_a: alpha slope."""
-    CL0: float
-    CLa: float
-    CLq: float
-    CLdf: float
-    CLde: float
-    CD0: float
-    CDa: float
-    CDa2: float
-    Cm0: float
-    Cma: float
-    Cmq: float
-    Cmde: float
+class Derivatives(LongitudinalDerivatives):
+    """Eq. 15-17: the eq. 15 set of LongitudinalDerivatives plus the lateral terms of eq. 16-17;
+    lateral rates per (p b/2V), (r b/2V); *_a: alpha slope."""
     CYb: float
     CYp: float          # Y_p0
     CYp_a: float        # Y_p_alpha

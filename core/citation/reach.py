@@ -18,9 +18,9 @@ an input) is
 
 the bang-bang law of eq. 24 / eq. 30 (s = time_sign, -1 for the forward set). The drift is not
 re-derived here: `dynamics.py` evaluates it once on the grid nodes and the compiled Hamiltonian
-looks it up by node index (the solver evaluates H only at nodes, x_k = lo_k + i_k dx_k exactly).
-That keeps a single copy of the flight physics and replaces the trigonometry of every stage by
-two loads (a solver-side per-node field would replace the index lookup through `params`).
+reads it at the node index `cell` the solver hands it (core/hj/solver.py, value functions with a
+trailing `cell`). That keeps a single copy of the flight physics and replaces the trigonometry of
+every stage by n loads.
 
 The dissipation bounds a_i(x) = max over the input-box vertices of |f0_i(x) + B_i u| are exact,
 because each rate is affine in u.
@@ -58,41 +58,34 @@ MOTIONS = ("longitudinal", "lateral")
 TARGETS = ("box", "trim")
 
 # Parameter vector of the compiled Hamiltonians: a header, then the tabulated drift fields.
-#   [0:n)        lo_k            node coordinate of index 0 per axis
-#   [n:2n)       1 / dx_k
-#   [2n:3n)      number of nodes per axis
-#   [3n]         number of inputs m
-#   then m blocks (u_lo, u_hi, B_0j .. B_(n-1)j), then n drift fields of prod(shape) values (C order)
+#   [0]          number of grid nodes N
+#   [1]          number of inputs m
+#   then m blocks (u_lo, u_hi, B_0j .. B_(n-1)j), then n drift fields of N values (C order)
 _N_IN_3D = 2
 _N_IN_2D = 1
 
 
 @nb.njit(cache=True, inline="always")
 def _header_size(ndim, n_inputs):
-    return 3 * ndim + 1 + n_inputs * (2 + ndim)
+    return 2 + n_inputs * (2 + ndim)
 
 
 def affine_params(grid: Grid, drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
-    """Parameter vector of `affine_value_2d/3d`: grid header, input box, gain B (n, m), drift (n, *shape)."""
+    """Parameter vector of `affine_value_2d/3d`: node count, input box, gain B (n, m), drift (n, *shape)."""
     n, m = gain.shape
     if drift.shape != (n,) + grid.shape:
         raise ValueError(f"drift: shape {drift.shape}, expected {(n,) + grid.shape}")
-    head = [*grid.lo, *(1.0 / grid.spacing), *grid.shape, m]
+    head = [int(np.prod(grid.shape)), m]
     for j in range(m):
         head += [u_lo[j], u_hi[j], *gain[:, j]]
     return np.concatenate([np.asarray(head, dtype=float), drift.reshape(-1)])
 
 
 @nb.njit(fastmath=True, cache=True, inline="always")
-def _node(x, k, ndim, prm):
-    return int((x - prm[k]) * prm[ndim + k] + np.float32(0.5))
-
-
-@nb.njit(fastmath=True, cache=True, inline="always")
 def _input_terms(q0, q1, q2, ndim, n_inputs, prm):
     """sum_j min_u (q . B_j) u over [u_lo_j, u_hi_j] (eq. 24 / 30 bang-bang)."""
     total = q0 * 0      # in the solver's float type
-    base = 3 * ndim + 1
+    base = 2
     for j in range(n_inputs):
         blk = base + j * (2 + ndim)
         c = q0 * prm[blk + 2] + q1 * prm[blk + 3]
@@ -103,13 +96,10 @@ def _input_terms(q0, q1, q2, ndim, n_inputs, prm):
 
 
 @nb.njit(fastmath=True, cache=True, inline="always")
-def affine_value_3d(x0, x1, x2, p0, p1, p2, time_sign, prm):
-    """min_u (time_sign p) . (f0(x) + B u) for a tabulated 3-D drift and constant gain (module docstring)."""
-    n0 = int(prm[6])
-    n1 = int(prm[7])
-    n2 = int(prm[8])
-    cell = (_node(x0, 0, 3, prm) * n1 + _node(x1, 1, 3, prm)) * n2 + _node(x2, 2, 3, prm)
-    size = n0 * n1 * n2
+def affine_value_3d(x0, x1, x2, p0, p1, p2, time_sign, prm, cell):
+    """min_u (time_sign p) . (f0(x) + B u) at node `cell` for a tabulated 3-D drift and constant gain
+    (module docstring)."""
+    size = int(prm[0])
     off = _header_size(3, _N_IN_3D)
     q0 = time_sign * p0
     q1 = time_sign * p1
@@ -119,15 +109,13 @@ def affine_value_3d(x0, x1, x2, p0, p1, p2, time_sign, prm):
 
 
 @nb.njit(fastmath=True, cache=True, inline="always")
-def affine_value_2d(x0, x1, p0, p1, time_sign, prm):
+def affine_value_2d(x0, x1, p0, p1, time_sign, prm, cell):
     """2-D twin of `affine_value_3d` (the solver calls H with a fixed number of arguments)."""
-    n0 = int(prm[4])
-    n1 = int(prm[5])
-    cell = _node(x0, 0, 2, prm) * n1 + _node(x1, 1, 2, prm)
+    size = int(prm[0])
     off = _header_size(2, _N_IN_2D)
     q0 = time_sign * p0
     q1 = time_sign * p1
-    drift = q0 * prm[off + cell] + q1 * prm[off + n0 * n1 + cell]
+    drift = q0 * prm[off + cell] + q1 * prm[off + size + cell]
     return drift + _input_terms(q0, q1, q0 * 0, 2, _N_IN_2D, prm)
 
 

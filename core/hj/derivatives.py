@@ -34,9 +34,12 @@ def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx):
         s1 = 13.0 / 12.0 * r1 * r1 + 0.25 * t1 * t1 + WENO_EPS
         s2 = 13.0 / 12.0 * r2 * r2 + 0.25 * t2 * t2 + WENO_EPS
         s3 = 13.0 / 12.0 * r3 * r3 + 0.25 * t3 * t3 + WENO_EPS
-        a1 = 0.1 / (s1 * s1)
-        a2 = 0.6 / (s2 * s2)
-        a3 = 0.3 / (s3 * s3)
+        # weights a_k = d_k / s_k^2 normalised by their sum; multiplied through by s1^2 s2^2 s3^2
+        # that is one division instead of four (divisions dominate the cost of the fused stage)
+        t1, t2, t3 = s1 * s1, s2 * s2, s3 * s3
+        a1 = 0.1 * t2 * t3
+        a2 = 0.6 * t1 * t3
+        a3 = 0.3 * t1 * t2
         return (a1 * phi1 + a2 * phi2 + a3 * phi3) / (a1 + a2 + a3)
 
     d0 = (um2 - um3) * inv_dx      # divided differences D_{i-3} .. D_{i+2}

@@ -24,8 +24,14 @@ Discretisation (Osher & Fedkiw ch. 3, 5; Mitchell's ToolboxLS; hj_reachability):
 
 How the solver stays generic yet fast. The Hamiltonian is a numba-jitted *scalar* function
 `value(x_0..x_{n-1}, p_0..p_{n-1}, time_sign, params) -> float` plus a numpy function for the
-dissipation bounds (`Hamiltonian` below). The whole Runge-Kutta stage (both one-sided derivatives on
-every axis, H, dissipation, the tube clamp and the RK combination) is one fused `prange` pass; the
+dissipation bounds (`Hamiltonian` below). Whatever depends on x alone (a tabulated drift, sin or
+cos of a state) need not be recomputed in every Runge-Kutta stage: a value function may take more
+arguments after `params`, per-node fields f_0..f_{k-1} that `Hamiltonian.fields` evaluates once per
+solve and the kernel loads at the node (contiguous loads through the same pointer as the
+dissipation bounds, so the stage still vectorises), and last an argument named `cell`, the node's
+flat C-order index (for tables kept in `params`). The whole Runge-Kutta stage (both one-sided
+derivatives on every axis, H, dissipation, the tube clamp and the RK combination) is one fused
+`prange` pass; the
 time loop runs inside compiled code as well. A jitted function passed as an argument or captured in a
 closure defeats numba's on-disk cache (the dispatcher's type carries a per-process id), so the kernel
 for a given Hamiltonian is *generated as a small module file* that imports that Hamiltonian by name
@@ -77,11 +83,38 @@ class Hamiltonian:
     params: 1-D float array passed through to `value`.
     dissipation: (states tuple of n arrays) -> array (n, *shape) of bounds a_i(x) >= |f_i(x, u, d)|
         over all u and d.
+    fields: (states tuple) -> array (k, *shape) of per-node fields, evaluated once per solve and
+        handed to `value` as its k arguments after `params` (module docstring); None when k = 0.
     """
     value: Callable
     params: np.ndarray
     dissipation: Callable
     ndim: int = 2
+    fields: Callable | None = None
+
+    def fields_on(self, grid: Grid, dtype) -> np.ndarray:
+        """(k, n_nodes) C-contiguous fields for the kernel; k = 0 without `fields`."""
+        k, _ = value_extras(self.value, grid.ndim)
+        if (self.fields is None) != (k == 0):
+            raise ValueError(f"Hamiltonian: value takes {k} per-node fields but fields is "
+                             f"{'missing' if self.fields is None else 'given'}")
+        if k == 0:
+            return np.empty((0, int(np.prod(grid.shape))), dtype=dtype)
+        f = np.asarray(self.fields(grid.states()), dtype=dtype)
+        if f.shape != (k,) + grid.shape:
+            raise ValueError(f"Hamiltonian.fields: shape {f.shape}, expected {(k,) + grid.shape}")
+        return np.ascontiguousarray(f.reshape(k, -1))
+
+
+def value_extras(value: Callable, ndim: int) -> tuple[int, bool]:
+    """(number of per-node field arguments, whether the last argument is the node index `cell`)."""
+    names = list(inspect.signature(getattr(value, "py_func", value)).parameters)
+    if len(names) < 2 * ndim + 2:
+        raise ValueError(f"Hamiltonian.value: takes {len(names)} arguments; a {ndim}-D one takes at least "
+                         f"{2 * ndim + 2} (x.., p.., time_sign, params)")
+    extras = names[2 * ndim + 2:]
+    cell = bool(extras) and extras[-1] == "cell"
+    return len(extras) - cell, cell
 
 
 @dataclass(frozen=True)
@@ -209,6 +242,7 @@ def _march_numpy(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings
     inv_dx = (1.0 / grid.spacing).astype(dtype)
     coords = [a.astype(dtype) for a in grid.axes]
     prm = np.asarray(hamiltonian.params, dtype=dtype)
+    fields = hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)
     h_field = np.empty(grid.shape, dtype=dtype)
 
     def padded_of(values):
@@ -220,7 +254,8 @@ def _march_numpy(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings
     def rate(values):
         p = padded_of(values)
         pairs = [_one_sided(p, axis, settings.scheme, inv_dx[axis]) for axis in range(grid.ndim)]
-        kernels.hamiltonian_field(*coords, *[0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm, h_field)
+        kernels.hamiltonian_field(*coords, *[0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm,
+                                  *((fields,) if len(fields) else ()), h_field)
         numerical = h_field + sum(0.5 * alphas[k] * (q - m) for k, (m, q) in enumerate(pairs))
         return np.minimum(numerical, 0.0) if settings.tube else numerical
 
@@ -250,14 +285,19 @@ def _march_numba(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings
     dtype = target.dtype
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
     padded[tuple(slice(G, -G) for _ in range(grid.ndim))] = target
-    kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype), alphas,
+    # dissipation bounds and per-node fields in one (n + k, nodes) array: the stage reads them all
+    # through one pointer, so LLVM's run-time alias checks stay below its limit and it vectorises
+    node = np.concatenate([alphas.reshape(grid.ndim, -1), hamiltonian.fields_on(grid, dtype)])
+    kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype), node,
                   np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), dtype.type(dt),
                   sub, SCHEMES[settings.scheme], settings.order, settings.tube, out)
 
 
-def _kernel_source(module: str, name: str, ndim: int, parallel: bool) -> str:
-    """Source of the generated kernel module for one Hamiltonian and dimension."""
+def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: int, cell: bool) -> str:
+    """Source of the generated kernel module for one Hamiltonian and dimension; the value function
+    takes n_fields per-node fields and (`cell`) the flat node index after params."""
     ax = range(ndim)
+    extra = "".join(f", node_f[a + {ndim + j} * NN]" for j in range(n_fields)) + (", a" if cell else "")
     coords = ", ".join(f"c{k}" for k in ax)
 
     last = ndim - 1
@@ -285,26 +325,30 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool) -> str:
 
     xs = ", ".join(f"x{k}" for k in ax)
     ps = ", ".join(f"half * (m{k} + q{k})" for k in ax)
-    diss = " + ".join(f"alpha_{k}[a] * (q{k} - m{k})" for k in ax)
+    diss = " + ".join(f"node_f[a{f' + {k} * NN' if k else ''}] * (q{k} - m{k})" for k in ax)
     strides = "\n".join(
         [f"    W{k} = {' * '.join(['1'] + [f'src.shape[{j}]' for j in range(k + 1, ndim)])}" for k in ax]
-        + [f"    A{k} = {' * '.join(['1'] + [f'alphas.shape[{j + 1}]' for j in range(k + 1, ndim)])}" for k in ax]
+        + [f"    A{k} = {' * '.join(['1'] + [f'n{j}' for j in range(k + 1, ndim)])}" for k in ax]
         + ["    src_f = src.reshape(-1)", "    base_f = base.reshape(-1)", "    dst_f = dst.reshape(-1)"]
-        + [f"    alpha_{k} = alphas[{k}].reshape(-1)" for k in ax]
+        + ["    node_f = node.reshape(-1)", "    NN = node.shape[1]"]
         + [f"    inv_dx_{k} = inv_dx[{k}]" for k in ax])
     stages = {}
     for scheme, offsets, fn in (("weno5", range(-3, 4), "weno5_nb"), ("eno2", range(-2, 3), "eno2_nb")):
         lines, indent = loops()
         body = [f"{indent}m{k}, q{k} = {stencil(k, offsets, fn)}" for k in ax]
-        tail = [f"{indent}h = hamiltonian({xs}, {ps}, time_sign, prm) + half * ({diss})",
+        tail = [f"{indent}h = hamiltonian({xs}, {ps}, time_sign, prm{extra}) + half * ({diss})",
                 f"{indent}h = h if h < cap else cap",
                 f"{indent}dst_f[p] = wa * base_f[p] + wb * (src_f[p] + dt * h)"]
         stages[scheme] = "\n".join([strides] + lines + body + tail)
-    sizes = "\n".join(f"    n{k} = alphas.shape[{k + 1}]" for k in ax)
+    sizes = "\n".join(f"    n{k} = src.shape[{k}] - {2 * G}" for k in ax)
     field_loops = "\n".join("    " * (k + 1) + f"for i{k} in range(out.shape[{k}]):" for k in ax)
     at = ", ".join(f"i{k}" for k in ax)
+    flat = "i0"
+    for k in range(1, ndim):
+        flat = f"({flat}) * out.shape[{k}] + i{k}"
+    field_extra = "".join(f", fields[{j}, {at}]" for j in range(n_fields)) + (f", {flat}" if cell else "")
     field_call = (f"hamiltonian({', '.join(f'c{k}[i{k}]' for k in ax)}, "
-                  f"{', '.join(f'p{k}[{at}]' for k in ax)}, time_sign, prm)")
+                  f"{', '.join(f'p{k}[{at}]' for k in ax)}, time_sign, prm{field_extra})")
     fill = "\n".join(
         f"    _fill_axis(v.reshape(({'*'.join(['1'] + [f'v.shape[{j}]' for j in range(k)])}, v.shape[{k}], "
         f"{'*'.join(['1'] + [f'v.shape[{j}]' for j in range(k + 1, ndim)])})))" for k in ax)
@@ -319,27 +363,27 @@ from {module} import {name} as hamiltonian
 PARALLEL = {parallel}
 
 @nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
-def stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap):
+def stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap):
     half = dt * 0 + 0.5
 {sizes}
 {stages["weno5"]}
 
 
 @nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
-def stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap):
+def stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap):
     half = dt * 0 + 0.5
 {sizes}
 {stages["eno2"]}
 
 
 @nb.njit(cache=True, nogil=True)
-def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube):
+def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube):
     # tube: the Hamiltonian is capped at zero, so the value never increases (absorbing target)
     cap = dt * 0 if tube else dt * 0 + np.inf
     if scheme == 5:
-        stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap)
+        stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap)
     else:
-        stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, alphas, prm, time_sign, cap)
+        stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap)
 
 
 @nb.njit(fastmath=True, cache=True, nogil=True)
@@ -361,33 +405,37 @@ def fill_ghosts(v):
 
 
 @nb.njit(cache=True, nogil=True)
-def march(v, {coords}, inv_dx, alphas, prm, time_sign, dt, sub, scheme, order, tube, out):
+def march(v, {coords}, inv_dx, node, prm, time_sign, dt, sub, scheme, order, tube, out):
+    # every stage writes a buffer it does not read: a stage whose output aliases an input
+    # (u_new = w_base u_n + ..., written over u_n) fails LLVM's run-time overlap check and runs
+    # the scalar loop instead of the vectorised one. The step's result lands in `a`; swap.
     one = dt * 0 + 1
+    w = v.copy()
     a = v.copy()
     b = v.copy()
-    fill_ghosts(v)
-    out[0] = v[{interior}]
+    fill_ghosts(w)
+    out[0] = w[{interior}]
     for k in range(out.shape[0] - 1):
         for s in range(sub):
             if order == 1:
-                stage(v, v, a, 0 * one, one, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
-                v[...] = a
+                stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
             elif order == 2:
-                stage(v, v, a, 0 * one, one, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
-                fill_ghosts(a)
-                stage(a, v, v, one / 2, one / 2, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
-            else:
-                stage(v, v, a, 0 * one, one, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
-                fill_ghosts(a)
-                stage(a, v, b, 3 * one / 4, one / 4, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
+                stage(w, w, b, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
                 fill_ghosts(b)
-                stage(b, v, v, one / 3, 2 * one / 3, dt, {coords}, inv_dx, alphas, prm, time_sign, scheme, tube)
-            fill_ghosts(v)
-        out[k + 1] = v[{interior}]
+                stage(b, w, a, one / 2, one / 2, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
+            else:
+                stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
+                fill_ghosts(a)
+                stage(a, w, b, 3 * one / 4, one / 4, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
+                fill_ghosts(b)
+                stage(b, w, a, one / 3, 2 * one / 3, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
+            fill_ghosts(a)
+            w, a = a, w
+        out[k + 1] = w[{interior}]
 
 
 @nb.njit(cache=True)
-def hamiltonian_field({coords}, {', '.join(f'p{k}' for k in ax)}, time_sign, prm, out):
+def hamiltonian_field({coords}, {', '.join(f'p{k}' for k in ax)}, time_sign, prm, {"fields, " if n_fields else ""}out):
 {field_loops}
 {"    " * (ndim + 1)}out[{at}] = {field_call}
 '''
@@ -422,7 +470,7 @@ def _load_kernels(py, ndim: int, parallel: bool):
     digest = hashlib.sha256()
     for path in (inspect.getsourcefile(py), derivatives.__file__, __file__):
         digest.update(Path(path).read_bytes())
-    source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel)
+    source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel, *value_extras(py, ndim))
               + f"# inputs sha256 {digest.hexdigest()}\n")
     name = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
     path = kernel_dir() / f"{name}.py"

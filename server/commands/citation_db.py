@@ -19,22 +19,10 @@ from core.envelope_db import (MAX_HORIZON_S, EnvelopeDatabase, Method, build, pa
                               solve_citation_case)
 from core.envelope_store import EnvelopeStore
 
-from .common import bounded, print_json
+from .common import bounded, bounded_int, print_json
 
 DEFAULT_STORE = os.environ.get("SFE_CITATION_DB", "citation_envelopes.zarr")
 MOTIONS = ("longitudinal", "lateral")
-
-
-def _positive_int(lo: int, hi: int):
-    def parse(text: str) -> int:
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if not lo <= n <= hi:
-            raise argparse.ArgumentTypeError(f"{n} is outside the allowed range [{lo}, {hi}]")
-        return n
-    return parse
 
 
 def _losses(text: str) -> tuple[float, ...]:
@@ -65,15 +53,15 @@ def add_build_arguments(p: argparse.ArgumentParser) -> None:
     _add(p, "--motion", choices=MOTIONS + ("both",), default="both", help="which reduced motion (default both)")
     _add(p, "--scheduler", default="local", metavar="ADDRESS",
          help="'local' (a dask LocalCluster, default), 'serial' (this process) or a dask scheduler address")
-    _add(p, "--workers", type=_positive_int(1, 64), default=2, help="LocalCluster worker processes (default 2)")
-    _add(p, "--nodes", type=_positive_int(11, 400), default=None, metavar="N",
+    _add(p, "--workers", type=bounded_int(1, 64), default=2, help="LocalCluster worker processes (default 2)")
+    _add(p, "--nodes", type=bounded_int(11, 400), default=None, metavar="N",
          help="nodes per axis instead of Table 3 (100^3) / Table 6 (200^2)")
     _add(p, "--tail-losses", type=_losses, default=None, metavar="L1,L2,..",
          help="tail losses in %% (default 0,25,50,75,100 longitudinal; 0,25,50,75 lateral)")
     _add(p, "--horizon-s", type=bounded(0.25, 5.0, "s"), default=MAX_HORIZON_S,
          help="longest horizon; snapshots every 0.25 s (default 1.5)")
     _add(p, "--scheme", choices=("weno5", "eno2"), default="weno5", help="upwind scheme (default weno5)")
-    _add(p, "--order", type=_positive_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
+    _add(p, "--order", type=bounded_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
     _add(p, "--no-progress", action="store_true", help="no progress bar")
 
 
@@ -86,7 +74,7 @@ def add_query_arguments(p: argparse.ArgumentParser) -> None:
     _add(p, "--horizon-s", type=bounded(0.0, 5.0, "s"), default=1.0, help="horizon (default 1)")
     _add(p, "--mode", choices=("local", "fit"), default="local",
          help="interpolate the nearest nodes (local) or least-squares fit all nodes (fit, Tables 7-8)")
-    _add(p, "--damage-degree", type=_positive_int(1, 2), default=2, help="polynomial degree in tail loss (default 2)")
+    _add(p, "--damage-degree", type=bounded_int(1, 2), default=2, help="polynomial degree in tail loss (default 2)")
     _add(p, "--source", choices=("distance", "value"), default="distance",
          help="interpolate the stored signed distances of the sets (default) or the raw value functions")
 

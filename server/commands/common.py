@@ -26,17 +26,28 @@ def grid(text: str) -> tuple[float, float, int]:
     return lo, hi, n
 
 
-def bounded(lo: float, hi: float, unit: str):
-    """argparse type: a float in [lo, hi]."""
-    def parse(text: str) -> float:
+def _ranged(convert, noun: str, lo, hi, unit: str = ""):
+    """argparse type: `convert(text)` within [lo, hi], else an error naming the allowed range."""
+    u = f" {unit}" if unit else ""
+    def parse(text: str):
         try:
-            x = float(text)
+            x = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not {noun}") from None
         if not lo <= x <= hi:
-            raise argparse.ArgumentTypeError(f"{x:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
+            raise argparse.ArgumentTypeError(f"{x:g}{u} is outside the allowed range [{lo:g}, {hi:g}]{u}")
         return x
     return parse
+
+
+def bounded(lo: float, hi: float, unit: str):
+    """argparse type: a float in [lo, hi]."""
+    return _ranged(float, "a number", lo, hi, unit)
+
+
+def bounded_int(lo: int, hi: int):
+    """argparse type: an integer in [lo, hi]."""
+    return _ranged(int, "an integer", lo, hi)
 
 
 def linspace(spec: tuple[float, float, int]) -> np.ndarray:

@@ -1,5 +1,5 @@
 """`sfe identify`: Bayesian identification of the force and moment coefficients from a sensor log
-(seed 000 eq. 11-18; columns in docs/sensor_log.md)."""
+(seed 000 eq. 11-18; columns in README.md, section Sensor logs)."""
 from __future__ import annotations
 
 from core.aircraft import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_rcam

@@ -1,5 +1,5 @@
 """`sfe simulate`: fly a scenario with the 6-DOF truth simulator and write its sensor log (CSV,
-columns in docs/sensor_log.md)."""
+columns in README.md, section Sensor logs)."""
 from __future__ import annotations
 
 import math

@@ -1,0 +1,212 @@
+"""Benchmark of the display server (issue 5): WebSocket fan-out and injection-to-display latency.
+
+    python bench/stream.py [--clients 50] [--duration-s 30] [--injections 15] [--db PATH]
+
+Starts `sfe serve --mode oracle` on a free loopback port, then
+
+1. baseline: 1 WebSocket client for a third of the duration; fan-out: `--clients` clients for
+   `--duration-s`. Per client: frames delivered / frames published in its window (by sequence
+   number), delivery latency (receive time - the frame's wall_time_s, same clock). Server CPU from
+   psutil (server process and its worker). Prints absolute numbers and the ratio fan-out / baseline.
+2. injection-to-display latency: on the iced aircraft (lift x0.8, drag x1.2), POST /api/inject
+   alternating alpha_max 8 and 14.5 deg (one event, about 19 kt of low-speed limit each way);
+   the time from sending the POST to the first frame
+   whose red low-speed limit has moved at least half way, (a) from the value database, (b) from the
+   exact re-solve (first frame with envelope_source "exact" for the new condition). p50 / p99.
+
+Without --db a 16-condition database spanning both conditions is built first (tests' lattice).
+Goals (issue 5): delivered >= 99 %, p99 <= 50 ms; database p99 <= 100 ms, exact p99 <= 250 ms.
+"""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import psutil
+from websockets.asyncio.client import connect
+
+REPO = Path(__file__).resolve().parents[1]
+ICE = {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}
+TOGGLE = ({"kind": "alpha_max", "alpha_max_deg": 8.0}, {"kind": "alpha_max", "alpha_max_deg": 14.5})
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def small_database(path: Path) -> Path:
+    from core.value_db import ValueDatabase
+    lattice = {"lift_scale": (0.8, 1.0), "drag_scale": (1.0, 1.2),
+               "alpha_max_rad": tuple(np.radians((8.0, 14.5))), "bank_rad": (0.0, math.radians(10.0))}
+    return ValueDatabase.build(lattice=lattice, progress=True).save(path)
+
+
+def cpu_s(proc: psutil.Process) -> float:
+    total = 0.0
+    for p in [proc, *proc.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+async def client(url: str, duration_s: float, out: dict) -> None:
+    seqs, lat = [], []
+    async with connect(url, proxy=None, compression=None, max_queue=None) as ws:
+        t_end = time.monotonic() + duration_s
+        while time.monotonic() < t_end:
+            try:
+                text = await asyncio.wait_for(ws.recv(), timeout=max(0.01, t_end - time.monotonic()))
+            except asyncio.TimeoutError:
+                break
+            now = time.time()
+            frame = json.loads(text)
+            seqs.append(frame["seq"])
+            lat.append(now - frame["wall_time_s"])
+    out["seqs"], out["lat"] = seqs[1:], lat[1:]          # the snapshot is not a delivery
+
+
+async def fan_out(url: str, n: int, duration_s: float, server: psutil.Process) -> dict:
+    results = [dict() for _ in range(n)]
+    c0, t0 = cpu_s(server), time.monotonic()
+    await asyncio.gather(*(client(url, duration_s, r) for r in results))
+    cpu = (cpu_s(server) - c0) / (time.monotonic() - t0)
+    delivered = []
+    for r in results:
+        span = r["seqs"][-1] - r["seqs"][0] + 1
+        delivered.append(len(set(r["seqs"])) / span)
+    lat = np.concatenate([r["lat"] for r in results]) * 1e3
+    rate = np.mean([len(r["seqs"]) / duration_s for r in results])
+    return {"clients": n, "delivered_min": min(delivered), "delivered_mean": float(np.mean(delivered)),
+            "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
+            "rate_hz": float(rate), "server_cpu": cpu}
+
+
+def low_edge(bands):
+    return bands[0][1] if bands and bands[0][0] == 0.0 else None
+
+
+async def injection_latency(base: str, url: str, n: int) -> dict:
+    out = {"database": [], "exact": []}
+    async with httpx.AsyncClient(base_url=base, trust_env=False, timeout=10) as http, \
+            connect(url, proxy=None, compression=None, max_queue=None) as ws:
+        async def frame():
+            return json.loads(await ws.recv())
+
+        async def settle():
+            """Until the exact envelope for the current condition is shown."""
+            while True:
+                f = await frame()
+                if f["envelope_source"] == "exact" and f["status"] == "ok" and f["envelope_age_s"] == 0.0:
+                    return f
+
+        await http.post("/api/inject", json=ICE)
+        current = await settle()
+        for i in range(n):
+            event = TOGGLE[i % 2]
+            red0 = low_edge(current["speed_tape"]["red"])
+            # drain queued frames so that every frame below is newer than the POST
+            try:
+                while True:
+                    await asyncio.wait_for(ws.recv(), timeout=0.001)
+            except asyncio.TimeoutError:
+                pass
+            t_post = time.perf_counter()
+            r = await http.post("/api/inject", json=event)
+            assert r.status_code == 200, r.text
+            moved_db = None
+            while True:
+                f = await frame()
+                red = low_edge(f["speed_tape"]["red"])
+                moved = red is not None and abs(red - red0) > 5.0      # the icing shift is ~ 20 kt
+                now = time.perf_counter() - t_post
+                if moved and moved_db is None and f["envelope_source"] == "database":
+                    moved_db = now
+                if moved and f["envelope_source"] == "exact":
+                    break
+            out["database"].append(moved_db if moved_db is not None else math.nan)
+            out["exact"].append(now)
+            current = await settle()
+    return {k: np.array(v) * 1e3 for k, v in out.items()}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--clients", type=int, default=50)
+    ap.add_argument("--duration-s", type=float, default=30.0)
+    ap.add_argument("--injections", type=int, default=15)
+    ap.add_argument("--db", type=Path, default=None, help="value database (default: build a small one)")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="sfe-bench-"))
+    db = args.db or small_database(tmp / "vgamma_db.npz")
+    port = free_port()
+    log = open(tmp / "server.log", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle"],
+                            cwd=REPO, env={**os.environ, "SFE_DB": str(db)}, stdout=log, stderr=log,
+                            start_new_session=True)
+    base, url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws/pfd"
+    try:
+        deadline = time.monotonic() + 90
+        while True:
+            try:
+                if httpx.get(base + "/api/limits", trust_env=False).json().get("status") == "ok":
+                    break
+            except (httpx.TransportError, ValueError):
+                pass
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise SystemExit(f"server did not start; log in {tmp / 'server.log'}")
+            time.sleep(0.3)
+        while httpx.get(base + "/api/health", trust_env=False).json()["exact_solving"]:
+            time.sleep(0.2)                      # start-up solves finished: CPU is the stream's
+        server = psutil.Process(proc.pid)
+        print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
+        baseline = asyncio.run(fan_out(url, 1, args.duration_s / 3, server))
+        fan = asyncio.run(fan_out(url, args.clients, args.duration_s, server))
+        for r in (baseline, fan):
+            print(f"{r['clients']:3d} clients: {r['rate_hz']:.1f} frames/s each, delivered min {100 * r['delivered_min']:.2f} % "
+                  f"(mean {100 * r['delivered_mean']:.2f} %), latency p50 {r['p50_ms']:.1f} ms p99 {r['p99_ms']:.1f} ms, "
+                  f"server CPU {100 * r['server_cpu']:.0f} % of one core")
+        print(f"ratio {args.clients} / 1 clients: p99 latency x{fan['p99_ms'] / baseline['p99_ms']:.2f}, "
+              f"server CPU x{fan['server_cpu'] / baseline['server_cpu']:.2f}")
+        print("goals: delivered >= 99 %: " + ("met" if fan["delivered_min"] >= 0.99 else "NOT met")
+              + "; p99 <= 50 ms: " + ("met" if fan["p99_ms"] <= 50 else "NOT met"))
+        lat = asyncio.run(injection_latency(base, url, args.injections))
+        for name, goal in (("database", 100.0), ("exact", 250.0)):
+            v = lat[name][np.isfinite(lat[name])]
+            print(f"injection -> display, {name:8s}: n {v.size}, p50 {np.percentile(v, 50):.0f} ms, "
+                  f"p99 {np.percentile(v, 99):.0f} ms (goal p99 <= {goal:.0f} ms: {'met' if np.percentile(v, 99) <= goal else 'NOT met'})")
+        ratio = np.percentile(lat["exact"], 50) / np.percentile(lat["database"][np.isfinite(lat["database"])], 50)
+        print(f"ratio exact / database p50: x{ratio:.1f}")
+        health = httpx.get(base + "/api/health", trust_env=False).json()
+        print(f"last exact solve inside the worker: {health['last_exact_solve_s']} s")
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
