@@ -27,12 +27,11 @@ How the solver stays generic yet fast. The Hamiltonian is a numba-jitted *scalar
 dissipation bounds (`Hamiltonian` below). Whatever depends on x alone (a tabulated drift, sin or
 cos of a state) need not be recomputed in every Runge-Kutta stage: a value function may take more
 arguments after `params`, per-node fields f_0..f_{k-1} that `Hamiltonian.fields` evaluates once per
-solve and the kernel loads at the node (contiguous loads through the same pointer as the
-dissipation bounds, so the stage still vectorises), and last an argument named `cell`, the node's
-flat C-order index (for tables kept in `params`). The whole Runge-Kutta stage (both one-sided
-derivatives on every axis, H, dissipation, the tube clamp and the RK combination) is one fused
-`prange` pass; the
-time loop runs inside compiled code as well. A jitted function passed as an argument or captured in a
+solve and the kernel loads at the node (stored beside the dissipation bounds in one array), and
+last an argument named `cell`, the node's flat C-order index (for tables kept in `params`). The
+whole Runge-Kutta stage (both one-sided derivatives on every axis, H, dissipation, the tube clamp
+and the RK combination) is one fused `prange` pass over N-d indexed arrays; the time loop runs
+inside compiled code as well. A jitted function passed as an argument or captured in a
 closure defeats numba's on-disk cache (the dispatcher's type carries a per-process id), so the kernel
 for a given Hamiltonian is *generated as a small module file* that imports that Hamiltonian by name
 and is compiled with `cache=True`. The file embeds a hash of the Hamiltonian's module, the derivative
@@ -285,9 +284,8 @@ def _march_numba(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings
     dtype = target.dtype
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
     padded[tuple(slice(G, -G) for _ in range(grid.ndim))] = target
-    # dissipation bounds and per-node fields in one (n + k, nodes) array: the stage reads them all
-    # through one pointer, so LLVM's run-time alias checks stay below its limit and it vectorises
-    node = np.concatenate([alphas.reshape(grid.ndim, -1), hamiltonian.fields_on(grid, dtype)])
+    # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
+    node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)])
     kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype), node,
                   np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), dtype.type(dt),
                   sub, SCHEMES[settings.scheme], settings.order, settings.tube, out)
@@ -297,15 +295,18 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
     """Source of the generated kernel module for one Hamiltonian and dimension; the value function
     takes n_fields per-node fields and (`cell`) the flat node index after params."""
     ax = range(ndim)
-    extra = "".join(f", node_f[a + {ndim + j} * NN]" for j in range(n_fields)) + (", a" if cell else "")
+    at = ", ".join(f"i{k}" for k in ax)            # node index (interior)
+    padded_at = ", ".join(f"I{k}" for k in ax)     # the same node in the padded arrays
+    flat = "i0"
+    for k in range(1, ndim):
+        flat = f"({flat}) * n{k} + i{k}"
+    extra = "".join(f", node[{ndim + j}, {at}]" for j in range(n_fields)) + (f", {flat}" if cell else "")
     coords = ", ".join(f"c{k}" for k in ax)
 
-    last = ndim - 1
-
     def stencil(axis, offsets, fn):
-        # all reads through one flat pointer: LLVM then needs few run-time alias checks against the
-        # written row and vectorises the innermost loop (with a pointer per shifted row it does not)
-        vals = [f"src_f[p{'' if o == 0 else f' + {o} * W{axis}' if axis != last else f' + {o}'}]".replace("+ -", "- ")
+        # N-d indexing: with flat indices p + o * W (bench: 3x slower per cell) numba cannot tell
+        # the index is non-negative and wraps it at every load, which stops LLVM vectorising
+        vals = [f"src[{', '.join(f'I{k}' if k != axis or o == 0 else f'I{k} {chr(45) if o < 0 else chr(43)} {abs(o)}' for k in ax)}]"
                 for o in offsets]
         return f"{fn}({', '.join(vals)}, inv_dx_{axis})"
 
@@ -315,37 +316,25 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
             loop = "nb.prange" if k == 0 and parallel else "range"
             out.append(f"{indent}for i{k} in {loop}(n{k}):")
             indent += "    "
-            prev_p, prev_a = (f"p{k - 1} + " if k else ""), (f"a{k - 1} + " if k else "")
-            out.append(f"{indent}p{k} = {prev_p}(i{k} + {G}) * W{k}")
-            out.append(f"{indent}a{k} = {prev_a}i{k} * A{k}")
+            out.append(f"{indent}I{k} = i{k} + {G}")
             out.append(f"{indent}x{k} = c{k}[i{k}]")
-        out.append(f"{indent}p = p{last}")
-        out.append(f"{indent}a = a{last}")
         return out, indent
 
     xs = ", ".join(f"x{k}" for k in ax)
     ps = ", ".join(f"half * (m{k} + q{k})" for k in ax)
-    diss = " + ".join(f"node_f[a{f' + {k} * NN' if k else ''}] * (q{k} - m{k})" for k in ax)
-    strides = "\n".join(
-        [f"    W{k} = {' * '.join(['1'] + [f'src.shape[{j}]' for j in range(k + 1, ndim)])}" for k in ax]
-        + [f"    A{k} = {' * '.join(['1'] + [f'n{j}' for j in range(k + 1, ndim)])}" for k in ax]
-        + ["    src_f = src.reshape(-1)", "    base_f = base.reshape(-1)", "    dst_f = dst.reshape(-1)"]
-        + ["    node_f = node.reshape(-1)", "    NN = node.shape[1]"]
-        + [f"    inv_dx_{k} = inv_dx[{k}]" for k in ax])
+    diss = " + ".join(f"node[{k}, {at}] * (q{k} - m{k})" for k in ax)
+    strides = "\n".join(f"    inv_dx_{k} = inv_dx[{k}]" for k in ax)
     stages = {}
     for scheme, offsets, fn in (("weno5", range(-3, 4), "weno5_nb"), ("eno2", range(-2, 3), "eno2_nb")):
         lines, indent = loops()
         body = [f"{indent}m{k}, q{k} = {stencil(k, offsets, fn)}" for k in ax]
         tail = [f"{indent}h = hamiltonian({xs}, {ps}, time_sign, prm{extra}) + half * ({diss})",
                 f"{indent}h = h if h < cap else cap",
-                f"{indent}dst_f[p] = wa * base_f[p] + wb * (src_f[p] + dt * h)"]
+                f"{indent}dst[{padded_at}] = wa * base[{padded_at}] + wb * (src[{padded_at}] + dt * h)"]
         stages[scheme] = "\n".join([strides] + lines + body + tail)
     sizes = "\n".join(f"    n{k} = src.shape[{k}] - {2 * G}" for k in ax)
-    field_loops = "\n".join("    " * (k + 1) + f"for i{k} in range(out.shape[{k}]):" for k in ax)
-    at = ", ".join(f"i{k}" for k in ax)
-    flat = "i0"
-    for k in range(1, ndim):
-        flat = f"({flat}) * out.shape[{k}] + i{k}"
+    field_loops = "\n".join([f"    n{k} = out.shape[{k}]" for k in ax]
+                            + ["    " * (k + 1) + f"for i{k} in range(n{k}):" for k in ax])
     field_extra = "".join(f", fields[{j}, {at}]" for j in range(n_fields)) + (f", {flat}" if cell else "")
     field_call = (f"hamiltonian({', '.join(f'c{k}[i{k}]' for k in ax)}, "
                   f"{', '.join(f'p{k}[{at}]' for k in ax)}, time_sign, prm{field_extra})")
