@@ -158,7 +158,8 @@ def main() -> int:
     db = args.db or small_database(tmp / "vgamma_db.npz")
     port = free_port()
     log = open(tmp / "server.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle"],
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle",
+                             "--no-viewer"],
                             cwd=REPO, env={**os.environ, "SFE_DB": str(db)}, stdout=log, stderr=log,
                             start_new_session=True)
     base, url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws/pfd"

@@ -14,6 +14,7 @@ import logging
 import os
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
+from typing import Callable
 from pathlib import Path
 
 from fastapi import Depends, FastAPI, Request, WebSocket
@@ -47,6 +48,7 @@ class ServerConfig:
     max_body_bytes: int = 64 * 1024
     send_timeout_s: float = 2.0
     max_clients: int = 256
+    viewer_url: Callable[[], str | None] = lambda: None   # the 3-D viewer's page once it runs (sfe serve)
 
 
 class BodyLimit:
@@ -139,6 +141,7 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         status = "ok" if latest.get("status") == "ok" and loop_ok else "degraded"
         return {"schema": "sfe/health/v1", "status": status, "version": VERSION,
                 "limits_status": latest.get("status"), "token_required": guard.required,
+                "viewer_url": config.viewer_url(),
                 **runtime.health(), **hub.stats()}
 
     @app.get("/api/limits")

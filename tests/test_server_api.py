@@ -72,7 +72,7 @@ def running_server(*args: str, host: str = "127.0.0.1", env: dict | None = None,
     out = tempfile.TemporaryFile("w+")
     err = tempfile.TemporaryFile("w+")
     proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--host", host, "--port", str(port),
-                             "--no-db-build", *args], cwd=REPO, env={**os.environ, **(env or {})}, start_new_session=True,
+                             "--no-db-build", *args, *(() if "--viewer-port" in args else ("--no-viewer",))], cwd=REPO, env={**os.environ, **(env or {})}, start_new_session=True,
                             stdout=out, stderr=err, text=True)
     token = None
     if "--token" in args:
@@ -175,6 +175,7 @@ def test_rest_endpoints_follow_the_contract(server):
     h = server.http.get("/api/health").json()
     assert h["schema"] == "sfe/health/v1" and h["status"] in ("ok", "degraded") and h["version"]
     assert h["frame_rate_hz"] >= 20.0 and h["mode"] == "oracle"
+    assert h["viewer_url"] is None                 # started with --no-viewer
     lim = server.limits()
     assert LIMITS_KEYS <= lim.keys() and STATE_KEYS <= lim["state"].keys()
     assert lim["schema"] == "sfe/limits/v1" and lim["source"] == "oracle"

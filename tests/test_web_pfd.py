@@ -55,6 +55,7 @@ class SfeServer:
 
     def __init__(self, port: int):
         self.port = port
+        self.viewer_port = free_port()      # the 3-D viewer started beside it (linked from the panel)
         self.url = f"http://127.0.0.1:{port}"
         self.proc: subprocess.Popen | None = None
         self.log = tempfile.TemporaryFile()   # a file, not a pipe: a full pipe would block the server
@@ -62,7 +63,7 @@ class SfeServer:
     def start(self) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--mode", "oracle", "--no-db-build"],
+             "--mode", "oracle", "--no-db-build", "--viewer-port", str(self.viewer_port)],
             cwd=REPO, start_new_session=True, stdout=self.log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + SERVER_START_S
         while time.monotonic() < deadline:
@@ -334,6 +335,16 @@ def test_web_panel_lists_scenarios_and_drives_the_server(page, server):
         assert float(value) == pytest.approx(coefs[name], rel=2e-3, abs=1e-9)
         assert float(sigma) == pytest.approx(coefs["sigma"][name], rel=2e-3, abs=1e-9)
     assert panel["source"].startswith("oracle")
+
+
+def test_web_panel_links_the_3d_viewer_the_server_started(page, server):
+    """Issue 8: `sfe serve` starts the viser viewer beside it and the panel links to it."""
+    page.wait_for_selector("#viewer-link:not([hidden])", timeout=30000)
+    href = page.get_attribute("#viewer-link", "href")
+    assert href == httpx.get(f"{server.url}/api/health", timeout=5.0).json()["viewer_url"]
+    assert href == f"http://127.0.0.1:{server.viewer_port}/"
+    viewer_page = httpx.get(href, timeout=10.0, trust_env=False)
+    assert viewer_page.status_code == 200 and "<html" in viewer_page.text.lower()
 
 
 def test_web_failure_flag_when_server_reports_failed(page, server):

@@ -1,7 +1,8 @@
 // Side panel beside the PFD: scenario list and start (GET/POST /api/scenario[s]), single-event
 // injection (POST /api/inject), reset (POST /api/reset), and a readout of the identified
 // coefficients with their sigma and of the envelope source, status and age from the frames.
-// pfd.js calls loadScenarios() on every (re)connection and update(frame) at 5 Hz.
+// pfd.js calls loadScenarios() (which also refreshes the 3-D viewer link) on every (re)connection
+// and update(frame) at 5 Hz.
 "use strict";
 
 const PFDPanel = (() => {
@@ -33,7 +34,23 @@ const PFDPanel = (() => {
     }
   }
 
+  // The 3-D viewer's address comes from /api/health: null while it starts (about 2 s after the
+  // server; asked again every 2 s, 15 times at most) and when it is off.
+  async function loadViewerLink(tries = 15) {
+    const a = $("viewer-link");
+    let url = null;
+    try {
+      url = (await (await fetch("/api/health")).json()).viewer_url;
+    } catch (err) {
+      url = null;
+    }
+    if (url) a.href = url;
+    a.hidden = !url;
+    if (!url && tries > 1) setTimeout(() => loadViewerLink(tries - 1), 2000);
+  }
+
   async function loadScenarios() {
+    loadViewerLink();
     const list = $("scenario-list");
     try {
       const r = await fetch("/api/scenarios");

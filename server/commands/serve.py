@@ -4,10 +4,13 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import threading
 
 from core.scenario import load_scenario
 
 from .common import bounded
+
+log = logging.getLogger("sfe.serve")
 
 
 class JsonLogFormatter(logging.Formatter):
@@ -19,6 +22,33 @@ class JsonLogFormatter(logging.Formatter):
         if record.exc_info:
             entry["exc"] = self.formatException(record.exc_info)
         return json.dumps(entry)
+
+
+class BackgroundViewer:
+    """The 3-D envelope viewer (`sfe view`) started beside the server in a daemon thread, so the
+    PFD is up without waiting for it (about 2 s); viser takes the next free port if `port` is
+    taken. A viewer that cannot start is logged and left out: the PFD does not depend on it."""
+
+    def __init__(self, port: int):
+        self.viewer = None
+        self._thread = threading.Thread(target=self._start, args=(port,), name="sfe-viewer", daemon=True)
+        self._thread.start()
+
+    def _start(self, port: int) -> None:
+        from .view import start_viewer
+        try:
+            self.viewer = start_viewer(port)
+            log.info("3-D envelope viewer at %s", self.url())
+        except Exception as exc:   # noqa: BLE001 - any failure only means no viewer
+            log.warning("3-D envelope viewer not started: %s", exc)
+
+    def url(self) -> str | None:
+        return None if self.viewer is None else f"http://127.0.0.1:{self.viewer.port}/"
+
+    def stop(self) -> None:
+        self._thread.join(timeout=10)
+        if self.viewer is not None:
+            self.viewer.server.stop()
 
 
 def configure_logging(level: str) -> None:
@@ -45,6 +75,9 @@ def register(sub) -> None:
                    help="do not build a missing or stale value database in the background (exact solves only)")
     p.add_argument("--allow-origin", action="append", default=[], metavar="URL",
                    help="extra Origin allowed on the WebSocket (repeatable; same-origin is always allowed)")
+    p.add_argument("--viewer-port", type=bounded(1024, 65535, ""), default=8081,
+                   help="port of the 3-D envelope viewer started beside the server, linked from the PFD (default 8081)")
+    p.add_argument("--no-viewer", action="store_true", help="do not start the 3-D envelope viewer")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
     p.set_defaults(func=run)
 
@@ -65,10 +98,16 @@ def run(args) -> int:
     token, generated = resolve_token(args.host, args.token)
     if generated:
         print(f"sfe serve: control token (send 'Authorization: Bearer <token>'): {token}", flush=True)
+    viewer = None if args.no_viewer else BackgroundViewer(int(args.viewer_port))
     config = ServerConfig(runtime=RuntimeConfig(scenario=scenario, mode=args.mode, speed=args.speed,
                                                 exact_solve=not args.no_exact,
                                                 build_database=not args.no_db_build),
-                          token=token, allowed_origins=tuple(args.allow_origin))
-    uvicorn.run(create_app(config), host=args.host, port=args.port, log_config=None,
-                log_level=args.log_level, timeout_graceful_shutdown=5)
+                          token=token, allowed_origins=tuple(args.allow_origin),
+                          viewer_url=(lambda: None) if viewer is None else viewer.url)
+    try:
+        uvicorn.run(create_app(config), host=args.host, port=args.port, log_config=None,
+                    log_level=args.log_level, timeout_graceful_shutdown=5)
+    finally:
+        if viewer is not None:
+            viewer.stop()
     return 0
