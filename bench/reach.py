@@ -1,9 +1,9 @@
 """Benchmark of the 5 s forward + backward V-gamma tubes (issue 3, Performance).
 
 Prints, per grid: wall time of the forward + backward pair (median of --repeat warm calls) for
-  * `concurrent`: one single-threaded fused kernel per direction side by side (solve_concurrently),
-  * `parallel`:  the product path (core.envelope): both directions one after the other, each
-                 stage split over all cores (prange),
+  * `concurrent`: the product path (core.envelope): one single-threaded fused kernel per
+                 direction side by side (solve_concurrently),
+  * `parallel`:  both directions one after the other, each stage split over all cores (prange),
   * `numpy`:     the identical scheme in plain numpy (the in-process baseline; 101 x 101 only
                  unless --numpy-all, it is ~40x slower),
 the cell updates per second (nodes x time steps / s, counting each direction), the wall time per

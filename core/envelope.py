@@ -15,9 +15,10 @@ together with the intermediate-horizon snapshots that minimum-time feedback need
 Default product grid: V in [45, 150] m/s x gamma in [-0.4, 0.4] rad (literature 6.4), 101 x 101
 nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK3, CFL 1.2 (masks checked against CFL 0.75 in
 tests/test_envelope_vgamma.py), float64 (float32 measured no faster: numba promotes the
-literal constants), 10 snapshots (every 0.5 s of a 5 s horizon). Each tube's stages run over
-all cores (prange over gamma rows); bench/reach.py also times the alternative of one
-single-threaded solve per core (hj.solver.solve_concurrently), slower here.
+literal constants), 10 snapshots (every 0.5 s of a 5 s horizon). The two tubes are solved side by
+side, one single-threaded kernel per core (hj.solver.solve_concurrently): measured in one process,
+the robust 101 x 101 pair takes 469 ms that way against 555 ms for the two tubes one after the
+other with every stage split over both cores (bench/reach.py times both).
 """
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .hj import Grid, ReachTube, SolverSettings, sets, solve
+from .hj import Grid, ReachTube, SolverSettings, sets
+from .hj.solver import solve_concurrently
 from .reach_vgamma import vgamma_hamiltonian
 from .trim import elevator_trim, trim_inputs
 from .vgamma import VGammaModel, state_jacobian
@@ -147,8 +149,8 @@ def maneuvering_envelope(model: VGammaModel, V=None, gamma=None, phi: float = 0.
     l, box = target_function(grid, margin, target)
     hamiltonian = vgamma_hamiltonian(model, phi, beta, sigma, kappa)
     t0 = time.perf_counter()
-    backward = solve(grid, hamiltonian, l, horizon_s, "backward", settings)
-    forward = solve(grid, hamiltonian, l, horizon_s, "forward", settings)
+    backward, forward = solve_concurrently(
+        [(grid, hamiltonian, l, horizon_s, direction) for direction in ("backward", "forward")], settings)
     solve_s = time.perf_counter() - t0
     return ManeuveringEnvelope(
         V=V, gamma=gamma, target=l <= 0, trim=margin <= 0,

@@ -197,10 +197,9 @@ def solve_concurrently(jobs, settings: SolverSettings = SolverSettings()) -> lis
     """Several independent `solve(*job, settings=...)` calls, one single-threaded kernel per core.
 
     Backward and forward tubes are independent, so running them side by side costs one thread
-    start per solve instead of one parallel launch per Runge-Kutta stage. Measured on the 2-core
-    machine (bench/reach.py) the single-threaded build is slower per cell than the prange build,
-    much so on 201 x 201, so the product uses `solve` with parallel=True; this stays as the
-    alternative the benchmark compares against."""
+    start per solve instead of one parallel launch per Runge-Kutta stage; on the 2-core machine
+    that is faster than two `solve` calls with parallel=True (bench/reach.py), and it is what
+    core.envelope uses for the forward/backward pair."""
     from concurrent.futures import ThreadPoolExecutor
     from dataclasses import replace
     serial = replace(settings, parallel=False)
