@@ -158,9 +158,10 @@ class ValueDatabase:
 
     def stale_reason(self) -> str | None:
         """Why this database must not be used with the code running now (None: it may)."""
-        if self.meta.get("fingerprint") != numerics_fingerprint():
+        current = numerics_fingerprint()
+        if self.meta.get("fingerprint") != current:
             return (f"built by other numerics or parameters (fingerprint {self.meta.get('fingerprint')}, "
-                    f"current {numerics_fingerprint()})")
+                    f"current {current})")
         return None
 
     # ------------------------------------------------------------------ lookup

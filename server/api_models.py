@@ -39,15 +39,14 @@ InjectRequest = Event
 # Error bodies
 
 
-def _event_models() -> dict[str, type[BaseModel]]:
-    union = typing.get_args(typing.get_args(Event)[0])
-    return {typing.get_args(m.model_fields["kind"].annotation)[0]: m for m in union}
-
-
-EVENT_MODELS = _event_models()
-
-
 EVENT_UNION = typing.get_args(Event)[0]   # the Union inside Annotated[..., discriminator]
+EVENT_MODELS = {typing.get_args(m.model_fields["kind"].annotation)[0]: m for m in typing.get_args(EVENT_UNION)}
+
+
+def _field_path(loc: tuple) -> tuple:
+    """The location without the union-member tags pydantic inserts (they say which event kind was
+    tried, not which field)."""
+    return tuple(p for p in loc if not (isinstance(p, str) and p in EVENT_MODELS))
 
 
 def _unwrap(tp):
@@ -131,7 +130,7 @@ def validation_errors(raw_errors, root) -> list[dict]:
         if e.get("type") == "extra_forbidden":
             parent = _model_at(root, loc[:-1])
             fields = sorted(parent.model_fields) if isinstance(parent, type) and issubclass(parent, BaseModel) else []
-            name = ".".join(map(str, (p for p in loc if not (isinstance(p, str) and p in EVENT_MODELS))))
+            name = ".".join(map(str, _field_path(loc)))
             out.append({"field": name, "message": "unknown field", "allowed": "fields: " + ", ".join(fields)})
             continue
         kinds = "kind: one of " + ", ".join(sorted(EVENT_MODELS))
@@ -139,8 +138,7 @@ def validation_errors(raw_errors, root) -> list[dict]:
             field_loc = loc + ("kind",)
             out.append({"field": ".".join(map(str, field_loc)), "message": e["msg"], "allowed": kinds})
             continue
-        # union-member tags in the location say which event kind was tried, not which field
-        field_loc = tuple(p for p in loc if not (isinstance(p, str) and p in EVENT_MODELS))
+        field_loc = _field_path(loc)
         name = ".".join(map(str, field_loc)) or "(body)"
         out.append({"field": name, "message": e["msg"],
                     "allowed": allowed_text(root, loc, str(field_loc[-1]) if field_loc else "body")})

@@ -137,12 +137,13 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     async def health(request: Request):
         hub, runtime = request.app.state.hub, request.app.state.runtime
         latest = hub.latest or {}
-        loop_ok = runtime.health()["frame_rate_hz"] >= 20.0 or runtime.frames_published < 10
+        loop = runtime.health()
+        loop_ok = loop["frame_rate_hz"] >= 20.0 or runtime.frames_published < 10
         status = "ok" if latest.get("status") == "ok" and loop_ok else "degraded"
         return {"schema": "sfe/health/v1", "status": status, "version": VERSION,
                 "limits_status": latest.get("status"), "token_required": guard.required,
                 "viewer_url": config.viewer_url(),
-                **runtime.health(), **hub.stats()}
+                **loop, **hub.stats()}
 
     @app.get("/api/limits")
     async def limits(request: Request):

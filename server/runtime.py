@@ -434,9 +434,14 @@ class Runtime:
             return
         self._db_build = None
         db = build.result()
-        if db is not None and np.array_equal(db.V, self.envelopes.V) and np.array_equal(db.gamma, self.envelopes.gamma):
-            self.envelopes.db = db
-            log.info("value database built in the background (%s conditions) and in use", db.meta.get("conditions"))
+        if db is None:
+            return
+        if not (np.array_equal(db.V, self.envelopes.V) and np.array_equal(db.gamma, self.envelopes.gamma)):
+            log.warning("background database %s has another (V, gamma) grid than the exact solves; not used",
+                        build.path)
+            return
+        self.envelopes.db = db
+        log.info("value database built in the background (%s conditions) and in use", db.meta.get("conditions"))
 
     def _new_simulator(self, scenario: Scenario) -> None:
         from core.simulator import Simulator

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 
-
 from core.aircraft import load_rcam
 from core.atmosphere import density
 from core.pfd_limits import pfd_bands, trim_exists

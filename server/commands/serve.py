@@ -8,7 +8,7 @@ import threading
 
 from core.scenario import load_scenario
 
-from .common import bounded
+from .common import bounded, bounded_int
 
 log = logging.getLogger("sfe.serve")
 
@@ -62,7 +62,7 @@ def configure_logging(level: str) -> None:
 def register(sub) -> None:
     p = sub.add_parser("serve", help="run the display server: estimator loop, REST, WebSocket, PFD at /")
     p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1; anything else needs a token)")
-    p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000; 0 picks a free one)")
+    p.add_argument("--port", type=bounded_int(0, 65535), default=8000, help="TCP port (default 8000; 0 picks a free one)")
     p.add_argument("--scenario", default="nominal", metavar="NAME|FILE", help="starting scenario (default nominal)")
     p.add_argument("--speed", type=bounded(0.1, 50.0, "x"), default=1.0,
                    help="simulated seconds per wall second (default 1: real time)")
@@ -75,7 +75,7 @@ def register(sub) -> None:
                    help="do not build a missing or stale value database in the background (exact solves only)")
     p.add_argument("--allow-origin", action="append", default=[], metavar="URL",
                    help="extra Origin allowed on the WebSocket (repeatable; same-origin is always allowed)")
-    p.add_argument("--viewer-port", type=bounded(1024, 65535, ""), default=8081,
+    p.add_argument("--viewer-port", type=bounded_int(1024, 65535), default=8081,
                    help="port of the 3-D envelope viewer started beside the server, linked from the PFD (default 8081)")
     p.add_argument("--no-viewer", action="store_true", help="do not start the 3-D envelope viewer")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
@@ -89,8 +89,6 @@ def run(args) -> int:
     from server.runtime import RuntimeConfig
     from server.security import resolve_token
 
-    if not 0 <= args.port <= 65535:
-        raise ValueError(f"--port {args.port} is outside the allowed range [0, 65535]")
     scenario = load_scenario(args.scenario)
     if scenario.aircraft != "rcam":
         raise ValueError(f"--scenario {scenario.name!r} is for aircraft {scenario.aircraft!r}; the server flies 'rcam'")
@@ -98,7 +96,7 @@ def run(args) -> int:
     token, generated = resolve_token(args.host, args.token)
     if generated:
         print(f"sfe serve: control token (send 'Authorization: Bearer <token>'): {token}", flush=True)
-    viewer = None if args.no_viewer else BackgroundViewer(int(args.viewer_port))
+    viewer = None if args.no_viewer else BackgroundViewer(args.viewer_port)
     config = ServerConfig(runtime=RuntimeConfig(scenario=scenario, mode=args.mode, speed=args.speed,
                                                 exact_solve=not args.no_exact,
                                                 build_database=not args.no_db_build),

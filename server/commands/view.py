@@ -11,14 +11,14 @@ from core.aircraft import load_rcam
 from core.vgamma import vgamma_model
 
 from .citation_db import DEFAULT_STORE
-from .common import bounded
+from .common import bounded, bounded_int
 
 HOST = "127.0.0.1"
 
 
 def register(sub) -> None:
     p = sub.add_parser("view", help="3-D envelope viewer (viser) on 127.0.0.1")
-    p.add_argument("--port", type=bounded(1024, 65535, ""), default=8081, help="viewer port (default 8081)")
+    p.add_argument("--port", type=bounded_int(1024, 65535), default=8081, help="viewer port (default 8081)")
     p.add_argument("--db", default=DEFAULT_STORE, metavar="PATH",
                    help=f"Citation envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE}); skipped if absent")
     p.add_argument("--duration-s", type=bounded(0.0, 1e7, "s"), default=None,
@@ -31,7 +31,7 @@ def start_viewer(port: int = 8081, db_path: str | None = DEFAULT_STORE):
     from core.envelope_db import EnvelopeDatabase
     from core.viewer import EnvelopeViewer
     database = EnvelopeDatabase(db_path, "longitudinal") if db_path and os.path.exists(db_path) else None
-    return EnvelopeViewer(database, vgamma_model(load_rcam()), host=HOST, port=int(port))
+    return EnvelopeViewer(database, vgamma_model(load_rcam()), host=HOST, port=port)
 
 
 def run(args) -> int:
