@@ -45,6 +45,10 @@ def solve_pair(model, motion, shape, settings):
     return system, target, tubes, wall, updates
 
 
+def iou(a, b) -> float:
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
 def report(label, wall, updates, goal=None):
     goal_txt = "" if goal is None else f"  (goal <= {goal:g} s: {'met' if wall <= goal else 'NOT met'})"
     print(f"{label:52s} {wall:8.3f} s  {updates / wall / 1e6:8.1f} M cell-updates/s  "
@@ -108,7 +112,7 @@ def main() -> None:
     weno = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=4)
     eno = SolverSettings(scheme="eno2", order=2, cfl=1.2, n_outputs=4)
     for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):   # compile / load kernels
-        for s in (weno, eno):
+        for s in (weno, eno, dataclasses.replace(weno, band_cells=8)):
             solve_pair(model, motion, small, s)
 
     system, target, tubes, wall, updates = solve_pair(model, "longitudinal", lon_shape, weno)
@@ -119,8 +123,7 @@ def main() -> None:
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
     _, _, eno_tubes, eno_wall, eno_updates = solve_pair(model, "longitudinal", lon_shape, eno)
     report(f"longitudinal {lon_shape} ENO2 + RK2 pair", eno_wall, eno_updates, 15.0)
-    a, b = tubes["backward"].final <= 0, eno_tubes["backward"].final <= 0
-    print(f"  ENO2 vs WENO5 backward-set IoU {(a & b).sum() / (a | b).sum():.4f}")
+    print(f"  ENO2 vs WENO5 backward-set IoU {iou(tubes['backward'].final <= 0, eno_tubes['backward'].final <= 0):.4f}")
 
     _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno)
     ns = report(f"lateral {lat_shape} WENO5 + RK3 pair", lat_wall, lat_updates, 0.5)
@@ -129,6 +132,12 @@ def main() -> None:
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
     _, _, _, w, u = solve_pair(model, "lateral", lat_shape, eno)
     report(f"lateral {lat_shape} ENO2 + RK2 pair", w, u, 0.5)
+    for cells in (8, 16):       # the V-gamma product's narrow band (core/hj/band.py), not used here
+        _, _, band_tubes, w, u = solve_pair(model, "lateral", lat_shape, dataclasses.replace(weno, band_cells=cells))
+        report(f"lateral {lat_shape} WENO5 + RK3 pair, {cells}-cell band", w, u, 0.5)
+        agree = [iou(band_tubes[d].final <= 0, lat_tubes[d].final <= 0) for d in ("forward", "backward")]
+        print(f"  IoU vs every-cell solve forward {agree[0]:.4f}, backward {agree[1]:.4f} "
+              f"(steps {band_tubes['forward'].steps}/{band_tubes['backward'].steps})")
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
     _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, weno)

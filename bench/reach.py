@@ -2,7 +2,8 @@
 
 Prints, per grid: wall time of the forward + backward pair (median of --repeat warm calls) for
   * `concurrent`: the product path (core.envelope): one single-threaded fused kernel per
-                 direction side by side (solve_concurrently),
+                 direction side by side (solve_concurrently), narrow band of ENVELOPE_SETTINGS,
+  * `full`:      the same without the band (every cell, every step, the grid's CFL step),
   * `parallel`:  both directions one after the other, each stage split over all cores (prange),
   * `numpy`:     the identical scheme in plain numpy (the in-process baseline; 101 x 101 only
                  unless --numpy-all, it is ~40x slower),
@@ -47,6 +48,8 @@ def problem(n: int, model):
 
 
 def pair(grid, hamiltonian, target, settings, mode):
+    if mode == "full":
+        mode, settings = "concurrent", replace(settings, band_cells=0)
     if mode == "concurrent":
         return solve_concurrently([(grid, hamiltonian, target, HORIZON, d) for d in ("backward", "forward")], settings)
     return [solve(grid, hamiltonian, target, HORIZON, d, settings) for d in ("backward", "forward")]
@@ -63,7 +66,7 @@ def timed(repeat, f):
 
 
 def reference(n_ref, model, hamiltonian, path: Path):
-    settings = replace(ENVELOPE_SETTINGS, cfl=0.75, dtype="float64", n_outputs=1)
+    settings = replace(ENVELOPE_SETTINGS, cfl=0.75, dtype="float64", n_outputs=1, band_cells=0)
     if path.exists():
         z = np.load(path)
         if int(z["n"]) == n_ref and str(z["settings"]) == repr(settings):
@@ -95,7 +98,8 @@ def main(argv=None) -> int:
     model = vgamma_model(load_rcam())
     hamiltonian = vgamma_hamiltonian(model)
     print(f"V-gamma RCAM nominal, V {V_RANGE} m/s x gamma {GAMMA_RANGE} rad, horizon {HORIZON} s, "
-          f"WENO5 + TVD-RK3, CFL {ENVELOPE_SETTINGS.cfl}, {ENVELOPE_SETTINGS.dtype}; {os.cpu_count()} cores")
+          f"WENO5 + TVD-RK3, CFL {ENVELOPE_SETTINGS.cfl}, {ENVELOPE_SETTINGS.dtype}, band {ENVELOPE_SETTINGS.band_cells} cells; "
+          f"{os.cpu_count()} cores")
     ref = None
     if args.reference:
         t = time.perf_counter()
@@ -107,10 +111,10 @@ def main(argv=None) -> int:
     for n in args.grids:
         grid, target, _ = problem(n, model)
         runs = {}
-        for mode in ("concurrent", "parallel"):
+        for mode in ("concurrent", "full", "parallel"):
             runs[mode] = timed(args.repeat, lambda: pair(grid, hamiltonian, target, ENVELOPE_SETTINGS, mode))
         if n == args.grids[0] or args.numpy_all:
-            numpy_settings = replace(ENVELOPE_SETTINGS, backend="numpy")
+            numpy_settings = replace(ENVELOPE_SETTINGS, backend="numpy", band_cells=0)
             runs["numpy"] = timed(1, lambda: pair(grid, hamiltonian, target, numpy_settings, "parallel"))
         base = runs.get("numpy", (None,))[0]
         for mode, (median, best, tubes) in runs.items():

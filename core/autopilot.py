@@ -34,7 +34,10 @@ class Multisine:
 
     def __call__(self, t_s: float) -> float:
         w = 2.0 * math.pi * t_s
-        return self.amplitude * sum(math.sin(w * f + ph) for f, ph in zip(self.frequencies_hz, self._phases))
+        total = 0.0
+        for f, ph in zip(self.frequencies_hz, self._phases):
+            total += math.sin(w * f + ph)
+        return self.amplitude * total
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,7 @@ class ControlLimits:
     thrust_max: float          # already scaled by the available fraction
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FlightState:
     """What the flight-control computer reads (SI)."""
     tas_mps: float

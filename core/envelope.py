@@ -19,6 +19,13 @@ literal constants), 10 snapshots (every 0.5 s of a 5 s horizon). The two tubes a
 side, one single-threaded kernel per core (hj.solver.solve_concurrently): measured in one process,
 the robust 101 x 101 pair takes 469 ms that way against 555 ms for the two tubes one after the
 other with every stage split over both cores (bench/reach.py times both).
+
+Narrow band of 8 cells (hj/band.py): only cells within 8 cells of the front are updated and the
+time step follows the band's CFL bound (310 -> ~175 steps at 101 x 101). Over icing, alpha_max 8
+deg, bank 30/45 deg and robust conditions the masks differ from the full-grid solve in 0-3 cells
+(IoU >= 0.9994, tests/test_envelope_vgamma.py), well inside the full solve's own error against an
+801 x 801 reference (IoU 0.989 / 0.992); the pair takes 2-2.6x less time. Away from the front the
+value functions are frozen (their sign is kept, their magnitude is not).
 """
 from __future__ import annotations
 
@@ -35,7 +42,7 @@ from .vgamma import VGammaModel, state_jacobian
 
 DEFAULT_V = np.linspace(45.0, 150.0, 101)
 DEFAULT_GAMMA = np.linspace(-0.4, 0.4, 101)
-ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float64")
+ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float64", band_cells=8)
 TARGETS = ("rectangle", "trim")
 
 

@@ -269,6 +269,7 @@ def environment(data: Rcam6dofData, condition, rho: float, gust_body=(0.0, 0.0, 
                      gust_body[0], gust_body[1], gust_body[2]], dtype=float)
 
 
+@njit(cache=True)
 def flight_path_angle(x) -> float:
     """Inertial flight-path angle from the body velocity and attitude."""
     hdot = derivative_h(x)
@@ -276,6 +277,7 @@ def flight_path_angle(x) -> float:
     return math.asin(max(-1.0, min(1.0, hdot / speed)))
 
 
+@njit(cache=True)
 def derivative_h(x) -> float:
     phi, th = x[6], x[7]
     return math.sin(th) * x[0] - math.sin(phi) * math.cos(th) * x[1] - math.cos(phi) * math.cos(th) * x[2]

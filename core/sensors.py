@@ -13,6 +13,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+NOISE_BLOCK = 1024          # samples of sensor noise drawn per generator call
+
 SAMPLE_FIELDS = ("t_s", "tas_mps", "alpha_rad", "beta_rad", "ax_mps2", "ay_mps2", "az_mps2",
                  "p_radps", "q_radps", "r_radps", "phi_rad", "theta_rad", "psi_rad", "gamma_rad",
                  "altitude_m", "thrust_N", "elevator_rad", "i_h_rad")
@@ -78,6 +80,7 @@ class SensorSuite:
         self.dropout_until = {ch: -math.inf for ch in CHANNEL_FIELDS}
         index = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
         self._columns = {ch: np.array([index[f] for f in fs]) for ch, fs in CHANNEL_FIELDS.items()}
+        self._noise, self._noise_row = np.empty((0, 0)), 0
         self._refresh()
 
     def _refresh(self) -> None:
@@ -88,6 +91,7 @@ class SensorSuite:
             self._sigma[cols] = self.base_noise[ch] * self.noise_scale[ch]
             self._bias[cols] = self.bias[ch]
             self._until[cols] = self.dropout_until[ch]
+        self._until_max = float(self._until.max())
 
     def apply_event(self, ev, t_s: float) -> None:
         if ev.noise_scale is not None:
@@ -101,8 +105,18 @@ class SensorSuite:
     def dropped(self, t_s: float) -> list[str]:
         return [ch for ch, until in self.dropout_until.items() if t_s < until]
 
+    def _next_noise(self, size: int) -> np.ndarray:
+        """The next `size` standard normals of the stream, drawn NOISE_BLOCK samples at a time (the
+        generator fills row after row, so the numbers are those of one draw per sample; one call
+        per sample cost more than the rest of `measure`)."""
+        if self._noise_row == len(self._noise) or self._noise.shape[1] != size:
+            self._noise, self._noise_row = self.rng.standard_normal((NOISE_BLOCK, size)), 0
+        self._noise_row += 1
+        return self._noise[self._noise_row - 1]
+
     def measure(self, truth: np.ndarray) -> np.ndarray:
         """Truth values in SAMPLE_FIELDS order -> measured values (same order), NaN where dropped."""
-        out = truth + self._bias + self._sigma * self.rng.standard_normal(truth.size)
-        out[truth[0] < self._until] = np.nan
+        out = truth + self._bias + self._sigma * self._next_noise(truth.size)
+        if truth[0] < self._until_max:
+            out[truth[0] < self._until] = np.nan
         return out

@@ -78,6 +78,8 @@ class Simulator:
         self.dt = 1.0 / rate_hz
         self.t_s = 0.0
         self.events_applied: list = []
+        self._settled_condition: tuple[int, AircraftCondition] | None = None
+        self._inputs_of: AircraftCondition | None = None
         self._pending = scenario.sorted_events()
         sensor_rng, gust_rng = np.random.default_rng(seed).spawn(2)
         raw = self.data.raw
@@ -117,9 +119,16 @@ class Simulator:
 
     def condition(self) -> AircraftCondition:
         """The truth's airframe condition now (oracle mode)."""
+        n = len(self.events_applied)
+        if self._settled_condition is not None and self._settled_condition[0] == n:
+            return self._settled_condition[1]
         cond = AircraftCondition()
         for ev in self.events_applied:          # pilot, turbulence, sensor events leave it as it is
             cond = apply_event(cond, ev, self.t_s)
+        # once every ramp has run out the condition stays as it is until the next event, so it is
+        # kept rather than rebuilt at every step (the rebuild was a tenth of the step's cost)
+        if all(self.t_s >= ev.at_s + getattr(ev, "ramp_s", 0.0) for ev in self.events_applied):
+            self._settled_condition = (n, cond)
         return cond
 
     # -- dynamics -----------------------------------------------------------------------------
@@ -135,23 +144,32 @@ class Simulator:
                              rudder=self.data.rudder_limits, thrust_min=p.T_min,
                              thrust_max=p.T_max * cond.thrust_max_fraction)
 
+    def _step_inputs(self, cond: AircraftCondition) -> tuple[np.ndarray, ControlLimits]:
+        """(environment vector without density and gust, control limits) of a condition, rebuilt only
+        when the condition object changes (it is kept while no ramp runs, see `condition`)."""
+        if self._inputs_of is not cond:
+            self._inputs_of = cond
+            self._inputs = environment(self.data, cond, 0.0), self._limits(cond)
+        return self._inputs
+
     def _flight_state(self, env: np.ndarray) -> FlightState:
         Va, alpha, beta = air_data(self.x, env)
-        x = self.x
-        return FlightState(tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=x[6], theta_rad=x[7],
-                           gamma_rad=flight_path_angle(x), p_radps=x[3], q_radps=x[4], r_radps=x[5], rho=env[4])
+        _, _, _, p, q, r, phi, theta, *_ = self.x.tolist()   # Python floats: the loops' arithmetic is scalar
+        return FlightState(tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=phi, theta_rad=theta,
+                           gamma_rad=flight_path_angle(self.x), p_radps=p, q_radps=q, r_radps=r,
+                           rho=float(env[4]))
 
     def step(self, n: int = 1) -> None:
         """Advance n fixed RK4 steps; events whose at_s has passed are applied first."""
         d = self.data
         for _ in range(int(n)):
             self._apply_due_events()
-            cond = self.condition()
-            Va = math.sqrt(self.x[0] ** 2 + self.x[1] ** 2 + self.x[2] ** 2)
-            self._gust = self.turbulence.step(self.dt, Va)
-            env = environment(d, cond, self._rho(self.x[11]), self._gust)
-            self.controls = self.autopilot.control(self.t_s, self.dt, self._flight_state(env), self.pilot,
-                                                   self._limits(cond))
+            env_base, limits = self._step_inputs(self.condition())
+            u, v, w, *_, h = self.x.tolist()
+            self._gust = self.turbulence.step(self.dt, math.sqrt(u * u + v * v + w * w))
+            env = env_base.copy()
+            env[4], env[5:8] = self._rho(h), self._gust
+            self.controls = self.autopilot.control(self.t_s, self.dt, self._flight_state(env), self.pilot, limits)
             self.x = rk4_step(self.x, self.controls, env, d.packed, d.inertia_inv, d.inertia, self.dt)
             self.t_s += self.dt
             self._steps += 1
@@ -164,11 +182,11 @@ class Simulator:
     # -- outputs ------------------------------------------------------------------------------
     def _truth_vector(self, env: np.ndarray) -> np.ndarray:
         """Truth values in SAMPLE_FIELDS order (specific force from the current forces)."""
-        x, u = self.x, self.controls
-        Fx, Fy, Fz, _, _, _, Va, alpha, beta = forces_moments(x, u, env, self.data.packed)
+        Fx, Fy, Fz, _, _, _, Va, alpha, beta = forces_moments(self.x, self.controls, env, self.data.packed)
         m = self.params.mass
+        x, u = self.x.tolist(), self.controls.tolist()
         return np.array([self.t_s, Va, alpha, beta, Fx / m, Fy / m, Fz / m, x[3], x[4], x[5], x[6], x[7],
-                         x[8], flight_path_angle(x), x[11], u[3], u[1], env[0]])
+                         x[8], flight_path_angle(self.x), x[11], u[3], u[1], float(env[0])])
 
     def _measure(self, env: np.ndarray) -> np.ndarray:
         self._truth_row = self._truth_vector(env)

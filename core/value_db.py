@@ -83,7 +83,7 @@ def default_path() -> Path:
 
 # Everything the stored values depend on: a database built by other numerics or another parameter
 # file is stale and is rebuilt, never used (ValueDatabase.stale_reason).
-NUMERICS_SOURCES = ("hj/grid.py", "hj/derivatives.py", "hj/solver.py", "hj/sets.py", "reach_vgamma.py",
+NUMERICS_SOURCES = ("hj/grid.py", "hj/derivatives.py", "hj/band.py", "hj/solver.py", "hj/sets.py", "reach_vgamma.py",
                     "envelope.py", "vgamma.py", "trim.py", "value_db.py", "data/rcam.toml")
 
 

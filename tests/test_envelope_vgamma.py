@@ -77,6 +77,23 @@ def test_cfl_1_2_gives_the_masks_of_cfl_0_75(envelopes):
     assert np.abs(careful.backward_value - fast.backward_value).max() < 0.01
 
 
+@pytest.mark.parametrize("name,phi_deg,robust", [("nominal", 0.0, False), ("icing_stall", 0.0, False),
+                                                  ("icing", 30.0, True)])
+def test_narrow_band_masks_match_the_full_grid_solve(name, phi_deg, robust):
+    """The product's 8-cell band (hj/band.py) against updating every cell: measured 0-3 differing
+    cells per set over nominal, icing, alpha_max 8 deg, bank 30/45 deg and robust conditions, with
+    ~45 % fewer steps (the band's CFL bound instead of the high-speed corner's)."""
+    sigma = _coefficient_covariance(0.05) if robust else None
+    kwargs = dict(phi=np.radians(phi_deg), sigma=sigma)
+    full = maneuvering_envelope(model_of(name), settings=replace(ENVELOPE_SETTINGS, band_cells=0), **kwargs)
+    banded = maneuvering_envelope(model_of(name), **kwargs)
+    assert ENVELOPE_SETTINGS.band_cells == 8
+    for kind in ("backward", "forward", "safe"):
+        differ = int((getattr(full, kind) != getattr(banded, kind)).sum())
+        assert differ <= 4, (kind, differ)
+    assert banded.backward_tube.steps < 0.7 * full.backward_tube.steps
+
+
 def _coefficient_covariance(scale):
     """Diagonal covariance with standard deviations `scale` times |c| (an identification result)."""
     c = load_rcam().c

@@ -4,6 +4,7 @@
     derivatives  ENO2 / WENO5 upwind one-sided derivatives
     sets         implicit target functions (signed distances, largest inscribed rectangle)
     solver       Lax-Friedrichs + TVD-RK reachable tubes, fused numba kernel and numpy baseline
+    band         narrow band: which cells a step updates, band-limited time step
     examples     model problems with exact answers (advection, growing/shrinking disk, double integrator)
 """
 from .grid import Grid

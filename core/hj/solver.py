@@ -57,7 +57,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import derivatives
+from . import band, derivatives
 from .derivatives import GHOST_LAYERS, SCHEMES
 from .grid import Grid
 
@@ -126,6 +126,8 @@ class SolverSettings:
     dtype: str = "float32"
     backend: str = "numba"         # "numba" (fused kernel) | "numpy" (reference baseline)
     parallel: bool = True          # numba: rows of a stage over all cores; False: one thread per solve
+    band_cells: int = 0            # narrow band half-width in cells (band.py), 0: every cell every step.
+                                   # The tube's sign is kept, its value away from the front is not.
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:
@@ -140,6 +142,10 @@ class SolverSettings:
             raise ValueError(f"SolverSettings.dtype: {self.dtype!r} not in ['float32', 'float64']")
         if self.backend not in ("numba", "numpy"):
             raise ValueError(f"SolverSettings.backend: {self.backend!r} not in ['numba', 'numpy']")
+        if self.band_cells != 0 and not G + 1 < self.band_cells <= 64:
+            raise ValueError(f"SolverSettings.band_cells: {self.band_cells} must be 0 (off) or in [{G + 2}, 64]")
+        if self.band_cells and self.backend != "numba":
+            raise ValueError("SolverSettings.band_cells: the narrow band needs backend='numba'")
 
 
 @dataclass
@@ -183,14 +189,12 @@ def solve(grid: Grid, hamiltonian: Hamiltonian, target_values: np.ndarray, horiz
     t0 = time.perf_counter()
     alphas = np.ascontiguousarray(hamiltonian.dissipation(grid.states()), dtype=dtype)
     interval = horizon / settings.n_outputs
-    sub = max(1, int(np.ceil(interval / time_step(grid, alphas, settings.cfl) - 1e-9)))
-    dt = interval / sub
     values = np.empty((settings.n_outputs + 1,) + grid.shape, dtype=dtype)
-    args = (grid, hamiltonian, np.asarray(target_values, dtype=dtype), alphas, dt, sub,
+    args = (grid, hamiltonian, np.asarray(target_values, dtype=dtype), alphas, interval,
             DIRECTIONS[direction], settings, values)
-    (_march_numba if settings.backend == "numba" else _march_numpy)(*args)
+    steps = (_march_numba if settings.backend == "numba" else _march_numpy)(*args)
     return ReachTube(grid=grid, times=np.linspace(0.0, horizon, settings.n_outputs + 1), values=values,
-                     dt=dt, steps=sub * settings.n_outputs, solve_s=time.perf_counter() - t0)
+                     dt=horizon / steps, steps=steps, solve_s=time.perf_counter() - t0)
 
 
 def solve_concurrently(jobs, settings: SolverSettings = SolverSettings()) -> list[ReachTube]:
@@ -234,8 +238,10 @@ def _one_sided(padded: np.ndarray, axis: int, scheme: str, inv_dx: float):
     return derivatives.eno2(*(shifted(o) for o in range(-2, 3)), inv_dx)
 
 
-def _march_numpy(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings, out):
+def _march_numpy(grid, hamiltonian, target, alphas, interval, time_sign, settings, out) -> int:
     kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
+    sub = max(1, int(np.ceil(interval / time_step(grid, alphas, settings.cfl) - 1e-9)))
+    dt = interval / sub
     dtype = target.dtype
     inv_dx = (1.0 / grid.spacing).astype(dtype)
     coords = [a.astype(dtype) for a in grid.axes]
@@ -267,6 +273,7 @@ def _march_numpy(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings
                 stage = wa * base + wb * (stage + dt * rate(stage))
             v = stage.astype(dtype)
         out[k + 1] = v
+    return sub * settings.n_outputs
 
 
 def _rk_weights(order: int):
@@ -278,16 +285,21 @@ def _rk_weights(order: int):
 
 # ----------------------------------------------------------------------------- fused numba kernel
 
-def _march_numba(grid, hamiltonian, target, alphas, dt, sub, time_sign, settings, out):
+def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, settings, out) -> int:
     kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
     dtype = target.dtype
+    interior = tuple(slice(G, -G) for _ in range(grid.ndim))
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
-    padded[tuple(slice(G, -G) for _ in range(grid.ndim))] = target
+    padded[interior] = target
+    rate = np.zeros(padded.shape)            # CFL rate sum_i a_i / dx_i per node, 0 in the ghosts
+    rate[interior] = np.tensordot(1.0 / grid.spacing, alphas, axes=1)
     # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
     node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)])
-    kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype), node,
-                  np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), dtype.type(dt),
-                  sub, SCHEMES[settings.scheme], settings.order, settings.tube, out)
+    every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
+    return int(kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype),
+                             node, np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), rate,
+                             float(settings.cfl), float(interval), SCHEMES[settings.scheme], settings.order,
+                             settings.tube, settings.band_cells, every, out))
 
 
 def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: int, cell: bool) -> str:
@@ -310,13 +322,27 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
         return f"{fn}({', '.join(vals)}, inv_dx_{axis})"
 
     def loops():
+        # outer axes over every node; the last axis over the band's spans of the line (band.py).
+        # lo = max(., 0) lets LLVM prove the indices non-negative, so the loads are not wrapped
+        # and the span loop vectorises like a plain range(n) (bench: same ns per cell).
         out, indent = [], "    "
-        for k in ax:
+        last = ndim - 1
+        line = "0"
+        for k in range(last):
             loop = "nb.prange" if k == 0 and parallel else "range"
             out.append(f"{indent}for i{k} in {loop}(n{k}):")
             indent += "    "
             out.append(f"{indent}I{k} = i{k} + {G}")
             out.append(f"{indent}x{k} = c{k}[i{k}]")
+            line = f"I{k}" if k == 0 else f"({line}) * src.shape[{k}] + I{k}"
+        out.append(f"{indent}line = {line}")
+        out.append(f"{indent}for r in range(nspans[line]):")
+        out.append(f"{indent}    lo = max(spans[line, 2 * r], 0)")
+        out.append(f"{indent}    for j in range(spans[line, 2 * r + 1] - lo):")
+        indent += "        "
+        out.append(f"{indent}i{last} = lo + j")
+        out.append(f"{indent}I{last} = i{last} + {G}")
+        out.append(f"{indent}x{last} = c{last}[i{last}]")
         return out, indent
 
     xs = ", ".join(f"x{k}" for k in ax)
@@ -337,41 +363,49 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
     field_extra = "".join(f", fields[{j}, {at}]" for j in range(n_fields)) + (f", {flat}" if cell else "")
     field_call = (f"hamiltonian({', '.join(f'c{k}[i{k}]' for k in ax)}, "
                   f"{', '.join(f'p{k}[{at}]' for k in ax)}, time_sign, prm{field_extra})")
-    fill = "\n".join(
-        f"    _fill_axis(v.reshape(({'*'.join(['1'] + [f'v.shape[{j}]' for j in range(k)])}, v.shape[{k}], "
-        f"{'*'.join(['1'] + [f'v.shape[{j}]' for j in range(k + 1, ndim)])})))" for k in ax)
+    def view3(name, k):
+        # `name` as (before, axis k, after): one compiled loop nest serves every dimension
+        before = "*".join(["1"] + [f"{name}.shape[{j}]" for j in range(k)])
+        after = "*".join(["1"] + [f"{name}.shape[{j}]" for j in range(k + 1, ndim)])
+        return f"{name}.reshape(({before}, {name}.shape[{k}], {after}))"
+
+    fill = "\n".join(f"    _fill_axis({view3('v', k)})" for k in ax)
+    lines_of = "*".join(["1"] + [f"v.shape[{j}]" for j in range(ndim - 1)])
+    band = "\n".join([f"    mark_sign_changes({view3('v', k)}, {view3('mask', k)})" for k in ax]
+                     + [f"    dilate_axis({view3('mask', k)}, width, {view3('scratch', k)})" for k in ax])
     interior = ", ".join(f"{G}:-{G}" for _ in ax)
     return f'''"""Generated by core/hj/solver.py for {module}.{name} ({ndim}-D); do not edit."""
 import numba as nb
 import numpy as np
 
+from core.hj.band import copy_spans, dilate_axis, full_spans, line_spans, mark_sign_changes, max_spans
 from core.hj.derivatives import eno2_nb, weno5_nb
 from {module} import {name} as hamiltonian
 
 PARALLEL = {parallel}
 
 @nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
-def stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap):
+def stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans):
     half = dt * 0 + 0.5
 {sizes}
 {stages["weno5"]}
 
 
 @nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
-def stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap):
+def stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans):
     half = dt * 0 + 0.5
 {sizes}
 {stages["eno2"]}
 
 
 @nb.njit(cache=True, nogil=True)
-def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube):
+def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans):
     # tube: the Hamiltonian is capped at zero, so the value never increases (absorbing target)
     cap = dt * 0 if tube else dt * 0 + np.inf
     if scheme == 5:
-        stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap)
+        stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
     else:
-        stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap)
+        stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
 
 
 @nb.njit(fastmath=True, cache=True, nogil=True)
@@ -393,33 +427,69 @@ def fill_ghosts(v):
 
 
 @nb.njit(cache=True, nogil=True)
-def march(v, {coords}, inv_dx, node, prm, time_sign, dt, sub, scheme, order, tube, out):
+def rebuild_band(v, mask, scratch, rate, width, spans, nspans):
+    # cells within `width` of a sign change (box, every axis) -> aligned spans; the band's CFL rate
+    mask.fill(False)
+{band}
+    lines = {lines_of}
+    return line_spans(mask.reshape((lines, v.shape[{ndim - 1}])), rate.reshape((lines, v.shape[{ndim - 1}])),
+                      {G}, spans, nspans)
+
+
+@nb.njit(cache=True, nogil=True)
+def march(v, {coords}, inv_dx, node, prm, time_sign, rate, cfl, interval, scheme, order, tube, width, every, out):
     # every stage writes a buffer it does not read: a stage whose output aliases an input
     # (u_new = w_base u_n + ..., written over u_n) fails LLVM's run-time overlap check and runs
     # the scalar loop instead of the vectorised one. The step's result lands in `a`; swap.
-    one = dt * 0 + 1
+    # Band (width > 0): frozen cells hold the same value in w, a and b, so any stage may read
+    # them; cells leaving the band get w's value in a and b before it is rebuilt.
+    one = v[{", ".join("0" for _ in ax)}] * 0 + 1
     w = v.copy()
     a = v.copy()
     b = v.copy()
     fill_ghosts(w)
+    lines = {lines_of}
+    n_last = v.shape[{ndim - 1}]
+    spans = np.zeros((lines, 2 * max_spans(n_last - {2 * G})), dtype=np.int64)
+    nspans = np.zeros(lines, dtype=np.int64)
+    full_spans(n_last - {2 * G}, spans, nspans)
+    mask = np.zeros(v.shape, dtype=np.bool_)
+    scratch = np.zeros(v.shape, dtype=np.bool_)
+    top = rate.max()
+    since = every
+    steps = 0
     out[0] = w[{interior}]
     for k in range(out.shape[0] - 1):
-        for s in range(sub):
-            if order == 1:
-                stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
-            elif order == 2:
-                stage(w, w, b, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
-                fill_ghosts(b)
-                stage(b, w, a, one / 2, one / 2, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
-            else:
-                stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
+        left = interval
+        while left > 0:
+            if width > 0 and since >= every:
+                copy_spans(w.reshape((lines, n_last)), a.reshape((lines, n_last)), {G}, spans, nspans)
+                copy_spans(w.reshape((lines, n_last)), b.reshape((lines, n_last)), {G}, spans, nspans)
+                top = rebuild_band(w, mask, scratch, rate, width, spans, nspans)
+                since = 0
+            n = max(1, int(np.ceil(left / (cfl / top) - 1e-9))) if top > 0 else 1
+            m = n if width == 0 else min(n, every - since)
+            dt = left / n
+            for s in range(m):
+                if order == 1:
+                    stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
+                elif order == 2:
+                    stage(w, w, b, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
+                    fill_ghosts(b)
+                    stage(b, w, a, one / 2, one / 2, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
+                else:
+                    stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
+                    fill_ghosts(a)
+                    stage(a, w, b, 3 * one / 4, one / 4, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
+                    fill_ghosts(b)
+                    stage(b, w, a, one / 3, 2 * one / 3, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
                 fill_ghosts(a)
-                stage(a, w, b, 3 * one / 4, one / 4, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
-                fill_ghosts(b)
-                stage(b, w, a, one / 3, 2 * one / 3, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube)
-            fill_ghosts(a)
-            w, a = a, w
+                w, a = a, w
+            steps += m
+            since += m
+            left = 0.0 if m == n else left - m * dt
         out[k + 1] = w[{interior}]
+    return steps
 
 
 @nb.njit(cache=True)
@@ -456,7 +526,7 @@ def _load_kernels(py, ndim: int, parallel: bool):
     if "<locals>" in py.__qualname__ or py.__module__ == "__main__":
         raise ValueError("Hamiltonian.value must be a module-level function of an importable module")
     digest = hashlib.sha256()
-    for path in (inspect.getsourcefile(py), derivatives.__file__, __file__):
+    for path in (inspect.getsourcefile(py), derivatives.__file__, band.__file__, __file__):
         digest.update(Path(path).read_bytes())
     source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel, *value_extras(py, ndim))
               + f"# inputs sha256 {digest.hexdigest()}\n")

@@ -1,0 +1,121 @@
+"""Narrow band for the level-set solver: which cells a Runge-Kutta step updates.
+
+Only the zero level set of a reach tube is wanted, and it moves at most `cfl` cells per step
+(sum_i a_i dt / dx_i <= cfl bounds the speed of every characteristic). Cells far from it can be
+frozen (research/solver_speed.md §3b; Adalsteinsson & Sethian 1995's narrow band): the band is
+every cell within `width` cells (per axis, a box) of a cell whose value changes sign against an
+axis neighbour, and it is rebuilt every `rebuild_every(width, cfl)` steps, before the front can
+leave it. The time step is then limited by the band's own CFL bound, not by the fastest cell of the
+whole grid (on the V-gamma grids that cell, at high speed and steep climb, lies far from any front).
+
+Frozen cells keep their value, so outside the band the value function is not the viscosity
+solution's: its sign is (the front never reaches a frozen cell), its magnitude is stale. The band
+is stored as spans along the last axis, per line of the padded array: spans[line, 2j:2j+2] =
+[lo, hi) in interior indices, `nspans[line]` of them, aligned to ALIGN cells so the vectorised
+inner loop of the stage kernel runs whole vectors (a 3-cell remainder costs as much as 12 cells).
+
+Functions take 3-D views (before, axis, after) of the padded N-d arrays, as the generated kernel
+module's `fill_ghosts` does, so one compiled version serves every dimension.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+ALIGN = 8           # cells: one AVX-512 vector of float64
+
+
+def rebuild_every(width: int, cfl: float, stencil: int) -> int:
+    """Steps between band rebuilds: the front (at most cfl cells per step) plus the derivative
+    stencil around it must stay inside the band until the next rebuild."""
+    return max(1, int(math.floor((width - stencil) / cfl)))
+
+
+@nb.njit(cache=True)
+def max_spans(n_last: int) -> int:
+    """Upper bound on the aligned spans of one line (spans are >= ALIGN cells and disjoint)."""
+    return n_last // ALIGN + 2
+
+
+@nb.njit(cache=True, nogil=True)
+def mark_sign_changes(v, mask):
+    """mask |= cells whose value and their axis-1 neighbour's differ in sign (v <= 0 vs v > 0)."""
+    for a in range(v.shape[0]):
+        for i in range(v.shape[1] - 1):
+            for b in range(v.shape[2]):
+                if (v[a, i, b] <= 0) != (v[a, i + 1, b] <= 0):
+                    mask[a, i, b] = True
+                    mask[a, i + 1, b] = True
+
+
+@nb.njit(cache=True, nogil=True)
+def dilate_axis(mask, width, scratch):
+    """mask := cells within `width` cells of a marked cell along axis 1 (scratch: same shape)."""
+    n = mask.shape[1]
+    for a in range(mask.shape[0]):
+        for b in range(mask.shape[2]):
+            last = -n - width - 1                    # distance to the nearest mark before i
+            for i in range(n):
+                if mask[a, i, b]:
+                    last = i
+                scratch[a, i, b] = i - last <= width
+            last = 2 * n + width + 1
+            for i in range(n - 1, -1, -1):
+                if mask[a, i, b]:
+                    last = i
+                if last - i <= width:
+                    scratch[a, i, b] = True
+            for i in range(n):
+                mask[a, i, b] = scratch[a, i, b]
+
+
+@nb.njit(cache=True, nogil=True)
+def line_spans(mask, rate, ghost, spans, nspans):
+    """Aligned spans of the marked interior cells of every line (mask, rate: (lines, padded last
+    axis)); returns the largest rate among the cells the spans cover (the band's CFL bound)."""
+    n = mask.shape[1] - 2 * ghost
+    top = 0.0
+    for line in range(mask.shape[0]):
+        count = 0
+        i = 0
+        while i < n:
+            if not mask[line, i + ghost]:
+                i += 1
+                continue
+            j = i
+            while j < n and mask[line, j + ghost]:
+                j += 1
+            lo = (i // ALIGN) * ALIGN
+            hi = min(((j + ALIGN - 1) // ALIGN) * ALIGN, n)
+            if count > 0 and lo <= spans[line, 2 * count - 1]:
+                spans[line, 2 * count - 1] = hi          # touches the previous span: merge
+            else:
+                spans[line, 2 * count] = lo
+                spans[line, 2 * count + 1] = hi
+                count += 1
+            i = j
+        nspans[line] = count
+        for s in range(count):
+            for k in range(spans[line, 2 * s], spans[line, 2 * s + 1]):
+                top = max(top, rate[line, k + ghost])
+    return top
+
+
+@nb.njit(cache=True, nogil=True)
+def copy_spans(src, dst, ghost, spans, nspans):
+    """dst := src on the cells the spans cover (src, dst: (lines, padded last axis))."""
+    for line in range(src.shape[0]):
+        for s in range(nspans[line]):
+            for k in range(spans[line, 2 * s], spans[line, 2 * s + 1]):
+                dst[line, k + ghost] = src[line, k + ghost]
+
+
+@nb.njit(cache=True, nogil=True)
+def full_spans(n_last, spans, nspans):
+    """One span over the whole line: the band switched off."""
+    for line in range(spans.shape[0]):
+        spans[line, 0] = 0
+        spans[line, 1] = n_last
+        nspans[line] = 1
+
