@@ -168,8 +168,12 @@ class Shown:
 class EnvelopeManager:
     """Keeps the envelope shown on the PFD current. Called from the frame thread only."""
 
-    def __init__(self, db=None, V=None, gamma=None, horizon_s: float = 5.0, exact: bool = True):
+    def __init__(self, db=None, V=None, gamma=None, horizon_s: float = 5.0, exact: bool = True,
+                 on_solved: Callable[[], None] | None = None):
+        """on_solved: called (from the pool's thread) when an exact solve ends, so the frame thread
+        can show it at once instead of at its next tick (up to a frame period later)."""
         self.db = db
+        self.on_solved = on_solved
         self.V = np.asarray(V if V is not None else db.V, dtype=float)
         self.gamma = np.asarray(gamma if gamma is not None else db.gamma, dtype=float)
         self.horizon_s = horizon_s
@@ -265,6 +269,8 @@ class EnvelopeManager:
             self._future_submitted = now
             self._future = self._pool.submit(_exact_solve, req.model, self.V, self.gamma, req.phi, req.beta,
                                              req.sigma, self.horizon_s)
+            if self.on_solved is not None:
+                self._future.add_done_callback(lambda _: self.on_solved())
 
     @property
     def solving(self) -> bool:
@@ -402,7 +408,7 @@ class Runtime:
         self._frame_times: deque = deque(maxlen=50)
         self._step_times: deque = deque(maxlen=50)
         self._db_build: DatabaseBuild | None = None
-        self.envelopes = EnvelopeManager(*self._envelope_sources())
+        self.envelopes = EnvelopeManager(*self._envelope_sources(), on_solved=self._wake.set)
         self._new_simulator(config.scenario)
 
     # -- set-up

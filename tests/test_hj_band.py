@@ -41,10 +41,16 @@ def test_spans_are_aligned_cover_the_band_and_give_its_rate():
     rate = np.arange(mask.size, dtype=float).reshape(mask.shape)
     spans = np.zeros((2, 2 * band.max_spans(n)), dtype=np.int64)
     nspans = np.zeros(2, dtype=np.int64)
-    top = band.line_spans(mask, rate, ghost, spans, nspans)
+    top = band.line_spans(mask, rate, ghost, 0, spans, nspans)
     assert list(nspans) == [2, 0]
     assert list(spans[0, :4]) == [0, 16, 24, 45]
     assert top == rate[0, ghost + 44]
+    band.line_spans(mask, rate, ghost, 6, spans, nspans)     # runs widened by 6 cells: one span
+    assert nspans[0] == 1 and list(spans[0, :2]) == [0, 45]
+    mask[0] = False
+    mask[0, ghost + 20] = True
+    band.line_spans(mask, rate, ghost, 5, spans, nspans)     # [15, 26) aligned out to [8, 32)
+    assert list(spans[0, :2]) == [8, 32]
 
 
 def test_growing_disk_band_keeps_the_set_and_the_front():

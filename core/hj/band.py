@@ -40,40 +40,44 @@ def max_spans(n_last: int) -> int:
 
 @nb.njit(cache=True, nogil=True)
 def mark_sign_changes(v, mask):
-    """mask |= cells whose value and their axis-1 neighbour's differ in sign (v <= 0 vs v > 0)."""
+    """mask |= cells whose value and an axis-1 neighbour's differ in sign (v <= 0 vs v > 0).
+    Branch-free, each cell written once: the innermost loop (over axis 2, or over axis 1 when
+    axis 2 has length 1, the grid's last axis) vectorises."""
+    n = v.shape[1]
+    if v.shape[2] == 1:
+        for a in range(v.shape[0]):
+            for i in range(1, n - 1):
+                inside = v[a, i, 0] <= 0
+                mask[a, i, 0] |= (inside != (v[a, i - 1, 0] <= 0)) | (inside != (v[a, i + 1, 0] <= 0))
+        return
     for a in range(v.shape[0]):
-        for i in range(v.shape[1] - 1):
+        for i in range(1, n - 1):
             for b in range(v.shape[2]):
-                if (v[a, i, b] <= 0) != (v[a, i + 1, b] <= 0):
-                    mask[a, i, b] = True
-                    mask[a, i + 1, b] = True
+                inside = v[a, i, b] <= 0
+                mask[a, i, b] |= (inside != (v[a, i - 1, b] <= 0)) | (inside != (v[a, i + 1, b] <= 0))
 
 
 @nb.njit(cache=True, nogil=True)
 def dilate_axis(mask, width, scratch):
-    """mask := cells within `width` cells of a marked cell along axis 1 (scratch: same shape)."""
+    """mask := cells within `width` cells of a marked cell along axis 1 (scratch: same shape).
+    An OR over the window, vectorised over axis 2; the last axis of the grid (axis 2 of length 1)
+    is cheaper in `line_spans`, which widens the runs it finds."""
     n = mask.shape[1]
     for a in range(mask.shape[0]):
-        for b in range(mask.shape[2]):
-            last = -n - width - 1                    # distance to the nearest mark before i
-            for i in range(n):
-                if mask[a, i, b]:
-                    last = i
-                scratch[a, i, b] = i - last <= width
-            last = 2 * n + width + 1
-            for i in range(n - 1, -1, -1):
-                if mask[a, i, b]:
-                    last = i
-                if last - i <= width:
-                    scratch[a, i, b] = True
-            for i in range(n):
-                mask[a, i, b] = scratch[a, i, b]
+        for i in range(n):
+            for b in range(mask.shape[2]):
+                scratch[a, i, b] = False
+            for j in range(max(0, i - width), min(n, i + width + 1)):
+                for b in range(mask.shape[2]):
+                    scratch[a, i, b] |= mask[a, j, b]
+    mask[:] = scratch
 
 
 @nb.njit(cache=True, nogil=True)
-def line_spans(mask, rate, ghost, spans, nspans):
-    """Aligned spans of the marked interior cells of every line (mask, rate: (lines, padded last
-    axis)); returns the largest rate among the cells the spans cover (the band's CFL bound)."""
+def line_spans(mask, rate, ghost, width, spans, nspans):
+    """Spans of the interior cells within `width` of a marked cell along every line (mask, rate:
+    (lines, padded last axis)), aligned to ALIGN cells; returns the largest rate among the cells
+    they cover (the band's CFL bound)."""
     n = mask.shape[1] - 2 * ghost
     top = 0.0
     for line in range(mask.shape[0]):
@@ -86,8 +90,8 @@ def line_spans(mask, rate, ghost, spans, nspans):
             j = i
             while j < n and mask[line, j + ghost]:
                 j += 1
-            lo = (i // ALIGN) * ALIGN
-            hi = min(((j + ALIGN - 1) // ALIGN) * ALIGN, n)
+            lo = (max(i - width, 0) // ALIGN) * ALIGN
+            hi = min(((j + width + ALIGN - 1) // ALIGN) * ALIGN, n)
             if count > 0 and lo <= spans[line, 2 * count - 1]:
                 spans[line, 2 * count - 1] = hi          # touches the previous span: merge
             else:

@@ -6,6 +6,7 @@ reachable sets; the scale of l sets how fast |grad v| is and therefore nothing b
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 from scipy import ndimage
 
@@ -58,19 +59,30 @@ def largest_rectangle(mask: np.ndarray) -> tuple[slice, ...]:
     mask = np.asarray(mask, dtype=bool)
     if mask.ndim != 2 or not mask.any():
         raise ValueError("largest_rectangle: needs a 2-D mask with at least one True cell")
+    r0, r1, c0, c1 = _largest_rectangle(mask)
+    return slice(r0, r1), slice(c0, c1)
+
+
+@nb.njit(cache=True)
+def _largest_rectangle(mask):
+    # compiled: in Python the stack loop took 21 ms of a 0.15 s exact envelope (101 x 101)
     rows, cols = mask.shape
-    heights = np.zeros(cols, dtype=int)
-    best = (0, None)
+    heights = np.zeros(cols + 1, dtype=np.int64)       # heights[cols] = 0 closes every row
+    stack = np.empty(cols + 1, dtype=np.int64)
+    best, out = 0, (0, 0, 0, 0)
     for r in range(rows):
-        heights = np.where(mask[r], heights + 1, 0)
-        stack: list[int] = []
+        for c in range(cols):
+            heights[c] = heights[c] + 1 if mask[r, c] else 0
+        depth = 0
         for c in range(cols + 1):
-            h = heights[c] if c < cols else 0
-            while stack and heights[stack[-1]] >= h:
-                top = stack.pop()
-                left = stack[-1] + 1 if stack else 0
+            h = heights[c]
+            while depth > 0 and heights[stack[depth - 1]] >= h:
+                depth -= 1
+                top = stack[depth]
+                left = stack[depth - 1] + 1 if depth > 0 else 0
                 area = heights[top] * (c - left)
-                if area > best[0]:
-                    best = (area, (slice(r - heights[top] + 1, r + 1), slice(left, c)))
-            stack.append(c)
-    return best[1]
+                if area > best:
+                    best, out = area, (r - heights[top] + 1, r + 1, left, c)
+            stack[depth] = c
+            depth += 1
+    return out
