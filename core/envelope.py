@@ -14,11 +14,12 @@ together with the intermediate-horizon snapshots that minimum-time feedback need
 
 Default product grid: V in [45, 150] m/s x gamma in [-0.4, 0.4] rad (literature 6.4), 101 x 101
 nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK3, CFL 1.2 (masks checked against CFL 0.75 in
-tests/test_envelope_vgamma.py), float64 (float32 measured no faster: numba promotes the
-literal constants), 10 snapshots (every 0.5 s of a 5 s horizon). The two tubes are solved side by
-side, one single-threaded kernel per core (hj.solver.solve_concurrently): measured in one process,
-the robust 101 x 101 pair takes 469 ms that way against 555 ms for the two tubes one after the
-other with every stage split over both cores (bench/reach.py times both).
+tests/test_envelope_vgamma.py), float32 (every constant of the kernel, the derivatives and the
+Hamiltonian typed as the values, so the stage runs 16 lanes per vector: masks identical to
+float64 on the bench grids, |value difference| <= 3e-5; 101 x 101 pair 118 -> 75 ms),
+10 snapshots (every 0.5 s of a 5 s horizon). The two tubes are solved side by side, one
+single-threaded kernel per core (hj.solver.solve_concurrently), faster on 2 cores than the two
+tubes one after the other with every stage split over both cores (bench/reach.py times both).
 
 Narrow band of 8 cells (hj/band.py): only cells within 8 cells of the front are updated and the
 time step follows the band's CFL bound (310 -> ~175 steps at 101 x 101). Over icing, alpha_max 8
@@ -42,7 +43,7 @@ from .vgamma import VGammaModel, state_jacobian
 
 DEFAULT_V = np.linspace(45.0, 150.0, 101)
 DEFAULT_GAMMA = np.linspace(-0.4, 0.4, 101)
-ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float64", band_cells=8)
+ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float32", band_cells=8)
 TARGETS = ("rectangle", "trim")
 
 

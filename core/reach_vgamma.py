@@ -91,7 +91,8 @@ def _greater(a, b):
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
 def _alpha_part(alpha, kv2, kvc, qg, qV, prm, robust):
     """q . G(alpha) c_hat (+ kappa sqrt(q^T G Sigma G^T q) if robust) at one alpha; kv2 = k V^2,
-    kvc = k V cos(phi)."""
+    kvc = k V cos(phi). Constants are of prm's type, so a float32 solve stays float32."""
+    T = prm.dtype.type
     cd = prm[_C] + alpha * (prm[_C + 1] + alpha * prm[_C + 2])
     cl = prm[_C + 3] + prm[_C + 4] * alpha
     w0 = -qV * kv2
@@ -101,14 +102,15 @@ def _alpha_part(alpha, kv2, kvc, qg, qV, prm, robust):
     a = prm[_QUAD] + alpha * (prm[_QUAD + 1] + alpha * (prm[_QUAD + 2] + alpha * (prm[_QUAD + 3] + alpha * prm[_QUAD + 4])))
     b = prm[_QUAD + 5] + alpha * (prm[_QUAD + 6] + alpha * (prm[_QUAD + 7] + alpha * prm[_QUAD + 8]))
     c = prm[_QUAD + 9] + alpha * (prm[_QUAD + 10] + alpha * prm[_QUAD + 11])
-    quad = w0 * w0 * a + 2.0 * w0 * w3 * b + w3 * w3 * c
-    return w0 * cd + w3 * cl + prm[_KAPPA] * np.sqrt(_greater(quad, 0.0))
+    quad = w0 * w0 * a + T(2) * w0 * w3 * b + w3 * w3 * c
+    return w0 * cd + w3 * cl + prm[_KAPPA] * np.sqrt(_greater(quad, T(0)))
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
 def _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v, robust):
     """min_{T, alpha} max_c (time_sign p) . f(x, u, c) at a node with the `node_fields` given; see
     the module docstring."""
+    T = prm.dtype.type
     qg = time_sign * p_gamma
     qV = time_sign * p_V
     acc = prm[_ACC_MIN] if qV > 0 else prm[_ACC_MAX]
@@ -118,8 +120,8 @@ def _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_
     # stationary point of the nominal parabola, clipped to the bounds. Where q_V = 0 the division
     # is by 1 instead: any admissible alpha is a valid extra candidate (H is a minimum over inputs),
     # and keeping the expression branch-free lets the kernel vectorise.
-    denom = 2.0 * qV * prm[_C + 2]
-    vertex = (qg * lift_v - qV * prm[_C + 1]) / (denom + (denom == 0.0))
+    denom = T(2) * qV * prm[_C + 2]
+    vertex = (qg * lift_v - qV * prm[_C + 1]) / (denom + T(denom == T(0)))
     vertex = _lesser(_greater(vertex, a_lo), a_hi)
     best = _lesser(_alpha_part(a_lo, kv2, kvc, qg, qV, prm, robust), _alpha_part(a_hi, kv2, kvc, qg, qV, prm, robust))
     return drift + _lesser(best, _alpha_part(vertex, kv2, kvc, qg, qV, prm, robust))

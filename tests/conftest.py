@@ -6,6 +6,14 @@ from core.condition import AircraftCondition
 from core.vgamma import vgamma_model
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_envelope_kernels():
+    """Compile (or load) the V-gamma kernels once, before any test times a solve: a first compile
+    on a fresh machine takes ~30 s per kernel (`sfe serve` does the same at start, `warm_up`)."""
+    from core.envelope import warm_up
+    warm_up()
+
+
 @pytest.fixture(scope="session")
 def rcam():
     return load_rcam()

@@ -94,6 +94,18 @@ def test_narrow_band_masks_match_the_full_grid_solve(name, phi_deg, robust):
     assert banded.backward_tube.steps < 0.7 * full.backward_tube.steps
 
 
+def test_float32_product_solve_equals_float64(envelopes):
+    """The product solves in float32 (every kernel constant typed, core/hj/derivatives.py):
+    measured on the bench grids, the same masks as float64 and values within 3e-5."""
+    assert ENVELOPE_SETTINGS.dtype == "float32"
+    single = envelopes["icing"]
+    double = maneuvering_envelope(model_of("icing"), settings=replace(ENVELOPE_SETTINGS, dtype="float64"))
+    for kind in ("backward", "forward", "safe"):
+        assert np.array_equal(getattr(single, kind), getattr(double, kind)), kind
+    assert np.abs(single.backward_value - double.backward_value).max() < 1e-4
+    assert np.abs(single.forward_value - double.forward_value).max() < 1e-4
+
+
 def _coefficient_covariance(scale):
     """Diagonal covariance with standard deviations `scale` times |c| (an identification result)."""
     c = load_rcam().c

@@ -235,8 +235,8 @@ def _one_sided(padded: np.ndarray, axis: int, scheme: str, inv_dx: float):
         return padded[tuple(index)]
 
     if scheme == "weno5":
-        return derivatives.weno5(*(shifted(o) for o in range(-3, 4)), inv_dx)
-    return derivatives.eno2(*(shifted(o) for o in range(-2, 3)), inv_dx)
+        return derivatives.weno5(*(shifted(o) for o in range(-3, 4)), inv_dx, padded.dtype.type)
+    return derivatives.eno2(*(shifted(o) for o in range(-2, 3)), inv_dx, padded.dtype.type)
 
 
 def _march_numpy(grid, hamiltonian, target, alphas, interval, time_sign, settings, out) -> int:
@@ -297,10 +297,81 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
     # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
     node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)])
     every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
-    return int(kernels.march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype),
-                             node, np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), rate,
-                             float(settings.cfl), float(interval), SCHEMES[settings.scheme], settings.order,
-                             settings.tube, settings.band_cells, every, out))
+    march = getattr(kernels, f"march_{settings.scheme}")
+    return int(march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype),
+                     node, np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), rate,
+                     float(settings.cfl), float(interval), settings.order, settings.tube, settings.band_cells,
+                     every, out))
+
+
+STAGE_TEMPLATE = '''@nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
+def stage_{scheme}(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans):
+    T = src.dtype.type
+    half = T(0.5)
+{sizes}
+{body}
+'''
+
+MARCH_TEMPLATE = '''@nb.njit(cache=True, nogil=True)
+def march_{scheme}(v, {coords}, inv_dx, node, prm, time_sign, rate, cfl, interval, order, tube, width, every, out):
+    # every stage writes a buffer it does not read: a stage whose output aliases an input
+    # (u_new = w_base u_n + ..., written over u_n) fails LLVM's run-time overlap check and runs
+    # the scalar loop instead of the vectorised one. The step's result lands in `a`; swap.
+    # Band (width > 0): frozen cells hold the same value in w, a and b, so any stage may read
+    # them; cells leaving the band get w's value in a and b before it is rebuilt.
+    # every constant a T = the value's type: a float64 literal would widen float32 stages
+    T = v.dtype.type
+    zero, one = T(0), T(1)
+    # tube: the Hamiltonian is capped at zero, so the value never increases (absorbing target)
+    cap = T(0) if tube else T(np.inf)
+    w = v.copy()
+    a = v.copy()
+    b = v.copy()
+    fill_ghosts(w)
+    lines = {lines_of}
+    n_last = v.shape[{last}]
+    spans = np.zeros((lines, 2 * max_spans(n_last - {two_g})), dtype=np.int64)
+    nspans = np.zeros(lines, dtype=np.int64)
+    full_spans(n_last - {two_g}, spans, nspans)
+    mask = np.zeros(v.shape, dtype=np.bool_)
+    scratch = np.zeros(v.shape, dtype=np.bool_)
+    top = rate.max()
+    since = every
+    steps = 0
+    out[0] = w[{interior}]
+    for k in range(out.shape[0] - 1):
+        left = interval
+        while left > 0:
+            if width > 0 and since >= every:
+                copy_spans(w.reshape((lines, n_last)), a.reshape((lines, n_last)), {G}, spans, nspans)
+                copy_spans(w.reshape((lines, n_last)), b.reshape((lines, n_last)), {G}, spans, nspans)
+                top = rebuild_band(w, mask, scratch, rate, width, spans, nspans)
+                since = 0
+            n = max(1, int(np.ceil(left / (cfl / top) - 1e-9))) if top > 0 else 1
+            m = n if width == 0 else min(n, every - since)
+            dt = left / n
+            dt_t = T(dt)
+            for s in range(m):
+                if order == 1:
+                    stage_{scheme}(w, w, a, zero, one, dt_t, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
+                elif order == 2:
+                    stage_{scheme}(w, w, b, zero, one, dt_t, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
+                    fill_ghosts(b)
+                    stage_{scheme}(b, w, a, T(0.5), T(0.5), dt_t, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
+                else:
+                    stage_{scheme}(w, w, a, zero, one, dt_t, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
+                    fill_ghosts(a)
+                    stage_{scheme}(a, w, b, T(0.75), T(0.25), dt_t, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
+                    fill_ghosts(b)
+                    stage_{scheme}(b, w, a, T(1.0 / 3.0), T(2.0 / 3.0), dt_t, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
+                fill_ghosts(a)
+                w, a = a, w
+            steps += m
+            since += m
+            left = 0.0 if m == n else left - m * dt
+        out[k + 1] = w[{interior}]
+    return steps
+'''
 
 
 def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: int, cell: bool) -> str:
@@ -320,7 +391,7 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
         # the index is non-negative and wraps it at every load, which stops LLVM vectorising
         vals = [f"src[{', '.join(f'I{k}' if k != axis or o == 0 else f'I{k} {chr(45) if o < 0 else chr(43)} {abs(o)}' for k in ax)}]"
                 for o in offsets]
-        return f"{fn}({', '.join(vals)}, inv_dx_{axis})"
+        return f"{fn}({', '.join(vals)}, inv_dx_{axis}, T)"
 
     def loops():
         # outer axes over every node; the last axis over the band's spans of the line (band.py).
@@ -375,6 +446,13 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
     band = "\n".join([f"    mark_sign_changes({view3('v', k)}, {view3('mask', k)})" for k in ax]
                      + [f"    dilate_axis({view3('mask', k)}, width, {view3('scratch', k)})" for k in ax[:-1]])
     interior = ", ".join(f"{G}:-{G}" for _ in ax)
+    # one stage and one march per scheme: numba compiles only the scheme a solve uses (a first
+    # solve on a new machine compiles in ~15 s instead of ~30 s)
+    stage_defs = "\n\n".join(STAGE_TEMPLATE.format(scheme=sc, coords=coords, sizes=sizes, body=stages[sc])
+                              for sc in SCHEMES)
+    march_defs = "\n\n".join(MARCH_TEMPLATE.format(scheme=sc, coords=coords, G=G, interior=interior,
+                                                    lines_of=lines_of, last=ndim - 1, two_g=2 * G)
+                              for sc in SCHEMES)
     return f'''"""Generated by core/hj/solver.py for {module}.{name} ({ndim}-D); do not edit."""
 import numba as nb
 import numpy as np
@@ -385,29 +463,7 @@ from {module} import {name} as hamiltonian
 
 PARALLEL = {parallel}
 
-@nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
-def stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans):
-    half = dt * 0 + 0.5
-{sizes}
-{stages["weno5"]}
-
-
-@nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
-def stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans):
-    half = dt * 0 + 0.5
-{sizes}
-{stages["eno2"]}
-
-
-@nb.njit(cache=True, nogil=True)
-def stage(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans):
-    # tube: the Hamiltonian is capped at zero, so the value never increases (absorbing target)
-    cap = dt * 0 if tube else dt * 0 + np.inf
-    if scheme == 5:
-        stage_weno5(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
-    else:
-        stage_eno2(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans)
-
+{stage_defs}
 
 @nb.njit(fastmath=True, cache=True, nogil=True)
 def _fill_axis(v):
@@ -438,61 +494,7 @@ def rebuild_band(v, mask, scratch, rate, width, spans, nspans):
                       {G}, width, spans, nspans)
 
 
-@nb.njit(cache=True, nogil=True)
-def march(v, {coords}, inv_dx, node, prm, time_sign, rate, cfl, interval, scheme, order, tube, width, every, out):
-    # every stage writes a buffer it does not read: a stage whose output aliases an input
-    # (u_new = w_base u_n + ..., written over u_n) fails LLVM's run-time overlap check and runs
-    # the scalar loop instead of the vectorised one. The step's result lands in `a`; swap.
-    # Band (width > 0): frozen cells hold the same value in w, a and b, so any stage may read
-    # them; cells leaving the band get w's value in a and b before it is rebuilt.
-    one = v[{", ".join("0" for _ in ax)}] * 0 + 1
-    w = v.copy()
-    a = v.copy()
-    b = v.copy()
-    fill_ghosts(w)
-    lines = {lines_of}
-    n_last = v.shape[{ndim - 1}]
-    spans = np.zeros((lines, 2 * max_spans(n_last - {2 * G})), dtype=np.int64)
-    nspans = np.zeros(lines, dtype=np.int64)
-    full_spans(n_last - {2 * G}, spans, nspans)
-    mask = np.zeros(v.shape, dtype=np.bool_)
-    scratch = np.zeros(v.shape, dtype=np.bool_)
-    top = rate.max()
-    since = every
-    steps = 0
-    out[0] = w[{interior}]
-    for k in range(out.shape[0] - 1):
-        left = interval
-        while left > 0:
-            if width > 0 and since >= every:
-                copy_spans(w.reshape((lines, n_last)), a.reshape((lines, n_last)), {G}, spans, nspans)
-                copy_spans(w.reshape((lines, n_last)), b.reshape((lines, n_last)), {G}, spans, nspans)
-                top = rebuild_band(w, mask, scratch, rate, width, spans, nspans)
-                since = 0
-            n = max(1, int(np.ceil(left / (cfl / top) - 1e-9))) if top > 0 else 1
-            m = n if width == 0 else min(n, every - since)
-            dt = left / n
-            for s in range(m):
-                if order == 1:
-                    stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
-                elif order == 2:
-                    stage(w, w, b, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
-                    fill_ghosts(b)
-                    stage(b, w, a, one / 2, one / 2, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
-                else:
-                    stage(w, w, a, 0 * one, one, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
-                    fill_ghosts(a)
-                    stage(a, w, b, 3 * one / 4, one / 4, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
-                    fill_ghosts(b)
-                    stage(b, w, a, one / 3, 2 * one / 3, dt, {coords}, inv_dx, node, prm, time_sign, scheme, tube, spans, nspans)
-                fill_ghosts(a)
-                w, a = a, w
-            steps += m
-            since += m
-            left = 0.0 if m == n else left - m * dt
-        out[k + 1] = w[{interior}]
-    return steps
-
+{march_defs}
 
 @nb.njit(cache=True)
 def hamiltonian_field({coords}, {', '.join(f'p{k}' for k in ax)}, time_sign, prm, {"fields, " if n_fields else ""}out):
@@ -532,7 +534,10 @@ def _load_kernels(py, ndim: int, parallel: bool):
         digest.update(Path(path).read_bytes())
     source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel, *value_extras(py, ndim))
               + f"# inputs sha256 {digest.hexdigest()}\n")
-    name = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
+    # the source's hash in the name: checkouts of different versions sharing the kernel directory
+    # never replace each other's module (and force numba to recompile) while one is running
+    name = (f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
+            f"_{hashlib.sha256(source.encode()).hexdigest()[:12]}")
     path = kernel_dir() / f"{name}.py"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists() or path.read_text() != source:
