@@ -304,7 +304,7 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
                      every, out))
 
 
-STAGE_TEMPLATE = '''@nb.njit(parallel=PARALLEL, fastmath=True, cache=True, nogil=True, error_model="numpy")
+STAGE_TEMPLATE = '''@nb.njit(parallel=PARALLEL, fastmath=FASTMATH, cache=True, nogil=True, error_model="numpy")
 def stage_{scheme}(src, base, dst, wa, wb, dt, {coords}, inv_dx, node, prm, time_sign, cap, spans, nspans):
     T = src.dtype.type
     half = T(0.5)
@@ -447,7 +447,7 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
                      + [f"    dilate_axis({view3('mask', k)}, width, {view3('scratch', k)})" for k in ax[:-1]])
     interior = ", ".join(f"{G}:-{G}" for _ in ax)
     # one stage and one march per scheme: numba compiles only the scheme a solve uses (a first
-    # solve on a new machine compiles in ~15 s instead of ~30 s)
+    # solve on a new machine, empty caches: 27 s instead of 31 s for the V-gamma WENO5 kernel)
     stage_defs = "\n\n".join(STAGE_TEMPLATE.format(scheme=sc, coords=coords, sizes=sizes, body=stages[sc])
                               for sc in SCHEMES)
     march_defs = "\n\n".join(MARCH_TEMPLATE.format(scheme=sc, coords=coords, G=G, interior=interior,
@@ -462,6 +462,11 @@ from core.hj.derivatives import eno2_nb, weno5_nb
 from {module} import {name} as hamiltonian
 
 PARALLEL = {parallel}
+# fast math with FMA contraction but without reassociation and approximate reciprocals: with
+# those the vector loop and its scalar remainder round differently, so in float32 a node's value
+# depended on where the row's vector loop began (Dask-built Citation databases differed from
+# serial ones by an ulp; tests/test_envelope_db_dask.py). Measured cost: none (101^2 pair 73 ms).
+FASTMATH = {{"nnan", "ninf", "nsz", "contract"}}
 
 {stage_defs}
 
