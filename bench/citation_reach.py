@@ -29,6 +29,7 @@ from core.citation import reach  # noqa: E402
 from core.citation.model import citation_model  # noqa: E402
 from core.envelope_db import EnvelopeDatabase, Method  # noqa: E402
 from core.envelope_store import CaseResult, EnvelopeStore  # noqa: E402
+from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import SolverSettings, solve  # noqa: E402
 
 STAGES = {1: 1, 2: 2, 3: 3}
@@ -43,10 +44,6 @@ def solve_pair(model, motion, shape, settings):
     cells = int(np.prod(shape))
     updates = sum(t.steps for t in tubes.values()) * cells * STAGES[settings.order]
     return system, target, tubes, wall, updates
-
-
-def iou(a, b) -> float:
-    return float((a & b).sum() / max((a | b).sum(), 1))
 
 
 def report(label, wall, updates, goal=None):

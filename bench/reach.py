@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from core.aircraft import load_rcam  # noqa: E402
 from core.envelope import ENVELOPE_SETTINGS, rectangle_in, trim_margin  # noqa: E402
 from core.hj import Grid, sets, solve  # noqa: E402
+from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import solve_concurrently  # noqa: E402
 from core.reach_vgamma import vgamma_hamiltonian  # noqa: E402
 from core.vgamma import vgamma_model  # noqa: E402
@@ -79,10 +80,6 @@ def reference(n_ref, model, hamiltonian, path: Path):
     np.savez_compressed(path, n=n_ref, settings=repr(settings), backward=tubes[0].final <= 0,
                         forward=tubes[1].final <= 0, solve_s=solve_s)
     return tubes[0].final <= 0, tubes[1].final <= 0, solve_s
-
-
-def iou(a, b):
-    return float((a & b).sum() / (a | b).sum())
 
 
 def main(argv=None) -> int:

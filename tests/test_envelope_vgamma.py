@@ -6,6 +6,7 @@ import pytest
 
 from core.aircraft import load_rcam
 from core.envelope import ENVELOPE_SETTINGS, maneuvering_envelope
+from core.hj.sets import iou
 from core.scenario import condition_at, load_scenario
 from core.vgamma import vgamma_model
 
@@ -22,10 +23,6 @@ def envelopes():
 def _centroid(env, mask):
     V, G = np.meshgrid(env.V, env.gamma)
     return V[mask].mean(), G[mask].mean()
-
-
-def _iou(a, b):
-    return (a & b).sum() / (a | b).sum()
 
 
 def test_L10_icing_shifts_safe_envelope_to_higher_speed_and_lower_gamma(envelopes):
@@ -72,8 +69,8 @@ def test_cfl_1_2_gives_the_masks_of_cfl_0_75(envelopes):
     careful = maneuvering_envelope(model_of("nominal"), settings=replace(ENVELOPE_SETTINGS, cfl=0.75))
     fast = envelopes["nominal"]
     assert careful.backward_tube.steps > 1.5 * fast.backward_tube.steps
-    assert _iou(careful.backward, fast.backward) >= 0.999
-    assert _iou(careful.forward, fast.forward) >= 0.999
+    assert iou(careful.backward, fast.backward) >= 0.999
+    assert iou(careful.forward, fast.forward) >= 0.999
     assert np.abs(careful.backward_value - fast.backward_value).max() < 0.01
 
 

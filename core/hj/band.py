@@ -23,7 +23,7 @@ import math
 
 import numba as nb
 
-ALIGN = 8           # cells: one AVX-512 vector of float64
+ALIGN = 8           # cells: one AVX-512 vector of float64, half of one of float32
 
 
 def rebuild_every(width: int, cfl: float, stencil: int) -> int:

@@ -50,6 +50,12 @@ def from_mask(grid: Grid, mask: np.ndarray) -> np.ndarray:
     return np.where(mask, -inside, outside) + np.where(mask, 0.5, -0.5) * sampling.min()
 
 
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two boolean masks (1 when both are empty)."""
+    union = int(np.count_nonzero(a | b))
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
+
+
 def largest_rectangle(mask: np.ndarray) -> tuple[slice, ...]:
     """Index slices of the largest-area axis-aligned rectangle of True cells in a 2-D mask.
 

@@ -169,9 +169,14 @@ class ReachTube:
         return self.values[max(k, 0)]
 
 
+def cfl_rate(grid: Grid, alphas: np.ndarray) -> np.ndarray:
+    """sum_i a_i(x) / dx_i per node: the step at x may be at most cfl / rate(x)."""
+    return np.tensordot(1.0 / grid.spacing, alphas, axes=1)
+
+
 def time_step(grid: Grid, alphas: np.ndarray, cfl: float) -> float:
-    """CFL-limited step: cfl / max_x sum_i a_i(x) / dx_i."""
-    rate = np.tensordot(1.0 / grid.spacing, alphas, axes=1).max()
+    """CFL-limited step of the whole grid: cfl / max_x rate(x)."""
+    rate = cfl_rate(grid, alphas).max()
     return float(cfl / rate) if rate > 0 else np.inf
 
 
@@ -293,7 +298,7 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
     padded[interior] = target
     rate = np.zeros(padded.shape)            # CFL rate sum_i a_i / dx_i per node, 0 in the ghosts
-    rate[interior] = np.tensordot(1.0 / grid.spacing, alphas, axes=1)
+    rate[interior] = cfl_rate(grid, alphas)
     # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
     node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)])
     every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
@@ -545,7 +550,7 @@ def _load_kernels(py, ndim: int, parallel: bool):
             f"_{hashlib.sha256(source.encode()).hexdigest()[:12]}")
     path = kernel_dir() / f"{name}.py"
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not path.exists() or path.read_text() != source:
+    if not path.exists():           # the name carries the source's hash: an existing file is this source
         tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         tmp.write_text(source)
         os.replace(tmp, path)        # atomic: a concurrent process never imports half a file
