@@ -5,8 +5,9 @@ queries (issue 8).
 * lateral beta-r, 200^2 nodes, T = 1 s, forward + backward (goal: pair <= 0.5 s);
 * an interpolated database query on a 100^3 database (goal: <= 10 ms).
 
-Times are wall times after a warm-up that compiles (or loads) the kernels; cell-updates/s counts
-nodes x time steps x Runge-Kutta stages. Baseline, in the same process: the plain-numpy backend of
+Times are wall times after a warm-up that compiles (or loads) the kernels; a pair runs its two
+directions side by side, one single-threaded kernel each (core.citation.reach.envelopes);
+cell-updates/s counts nodes x time steps x Runge-Kutta stages. Baseline, in the same process: the plain-numpy backend of
 the identical scheme (core/hj/solver.py `backend="numpy"`) on a smaller grid, per cell-stage.
 
     python bench/citation_reach.py [--quick]      (--quick: 61^3 / 101^2, for a smoke run)
@@ -30,16 +31,20 @@ from core.citation.model import citation_model  # noqa: E402
 from core.envelope_db import EnvelopeDatabase, Method  # noqa: E402
 from core.envelope_store import CaseResult, EnvelopeStore  # noqa: E402
 from core.hj.sets import iou  # noqa: E402
-from core.hj.solver import SolverSettings, solve  # noqa: E402
+from core.hj.solver import SolverSettings, solve, solve_concurrently  # noqa: E402
 
 STAGES = {1: 1, 2: 2, 3: 3}
 
 
-def solve_pair(model, motion, shape, settings):
+def solve_pair(model, motion, shape, settings, side_by_side=True):
     system, target = reach.reduced_case(model, motion, shape)
     ham = system.hamiltonian()
     t0 = time.perf_counter()
-    tubes = {d: solve(system.grid, ham, target.values, 1.0, d, settings) for d in ("forward", "backward")}
+    if settings.backend == "numpy" or not side_by_side:
+        tubes = {d: solve(system.grid, ham, target.values, 1.0, d, settings) for d in ("forward", "backward")}
+    else:      # the product path (core.citation.reach.envelopes): both directions side by side
+        pair = solve_concurrently([(system.grid, ham, target.values, 1.0, d) for d in ("forward", "backward")], settings)
+        tubes = dict(zip(("forward", "backward"), pair))
     wall = time.perf_counter() - t0
     cells = int(np.prod(shape))
     updates = sum(t.steps for t in tubes.values()) * cells * STAGES[settings.order]
@@ -57,6 +62,33 @@ def numpy_baseline(model, motion, shape, settings):
     s = dataclasses.replace(settings, backend="numpy")
     _, _, tubes, wall, updates = solve_pair(model, motion, shape, s)
     return report(f"  baseline: numpy backend, {motion} {shape}", wall, updates)
+
+
+def band_row(model, motion, shape, settings, cells, every_cell, goal):
+    """The V-gamma product's narrow band (core/hj/band.py), not used for the Citation sets: its
+    masks against the every-cell solve of the same grid."""
+    _, _, tubes, wall, updates = solve_pair(model, motion, shape, dataclasses.replace(settings, band_cells=cells))
+    report(f"{motion} {shape} WENO5 + RK3 pair, {cells}-cell band", wall, updates, goal)
+    agree = [iou(tubes[d].final <= 0, every_cell[d].final <= 0) for d in ("forward", "backward")]
+    print(f"  IoU vs every-cell solve forward {agree[0]:.4f}, backward {agree[1]:.4f} "
+          f"(steps {tubes['forward'].steps}/{tubes['backward'].steps})")
+    return tubes
+
+
+def lateral_reference(model, shape, refine: int, path: Path):
+    """Masks {v <= 0} of the lateral tubes at the output times on the grid refined `refine` times
+    (every coarse node is a fine node), WENO5 + RK3, CFL 0.75, float64, every cell; cached."""
+    n = tuple((k - 1) * refine + 1 for k in shape)
+    if path.exists():
+        z = np.load(path)
+        if tuple(z["shape"]) == n:
+            return {d: z[d] for d in ("forward", "backward")}, float(z["solve_s"])
+    settings = SolverSettings(cfl=0.75, dtype="float64", n_outputs=4)
+    _, _, tubes, wall, _ = solve_pair(model, "lateral", n, settings)
+    masks = {d: tubes[d].values[:, ::refine, ::refine] <= 0 for d in tubes}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, shape=n, solve_s=wall, **masks)
+    return masks, wall
 
 
 def query_bench(system, target, tubes):
@@ -101,6 +133,9 @@ def query_bench(system, target, tubes):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="61^3 / 101^2 instead of 100^3 / 200^2")
+    parser.add_argument("--lateral-reference", type=int, default=0, metavar="K",
+                        help="also score the lateral masks against the grid refined K times (K = 3: "
+                             "598^2, about 7 min on 2 cores, cached in ~/.cache/sfe); 0: skip")
     args = parser.parse_args()
     lon_shape = (61,) * 3 if args.quick else reach.LONGITUDINAL_SHAPE
     lat_shape = (101,) * 2 if args.quick else reach.LATERAL_SHAPE
@@ -121,27 +156,32 @@ def main() -> None:
     _, _, eno_tubes, eno_wall, eno_updates = solve_pair(model, "longitudinal", lon_shape, eno)
     report(f"longitudinal {lon_shape} ENO2 + RK2 pair", eno_wall, eno_updates, 15.0)
     print(f"  ENO2 vs WENO5 backward-set IoU {iou(tubes['backward'].final <= 0, eno_tubes['backward'].final <= 0):.4f}")
+    band_row(model, "longitudinal", lon_shape, weno, 8, tubes, 15.0)
 
     _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno)
     ns = report(f"lateral {lat_shape} WENO5 + RK3 pair", lat_wall, lat_updates, 0.5)
     print(f"  steps per direction {lat_tubes['forward'].steps}")
     base = numpy_baseline(model, "lateral", (61, 61), weno)
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
-    _, _, _, w, u = solve_pair(model, "lateral", lat_shape, eno)
+    _, _, eno_lat, w, u = solve_pair(model, "lateral", lat_shape, eno)
     report(f"lateral {lat_shape} ENO2 + RK2 pair", w, u, 0.5)
-    for cells in (8, 16):       # the V-gamma product's narrow band (core/hj/band.py), not used here
-        _, _, band_tubes, w, u = solve_pair(model, "lateral", lat_shape, dataclasses.replace(weno, band_cells=cells))
-        report(f"lateral {lat_shape} WENO5 + RK3 pair, {cells}-cell band", w, u, 0.5)
-        agree = [iou(band_tubes[d].final <= 0, lat_tubes[d].final <= 0) for d in ("forward", "backward")]
-        print(f"  IoU vs every-cell solve forward {agree[0]:.4f}, backward {agree[1]:.4f} "
-              f"(steps {band_tubes['forward'].steps}/{band_tubes['backward'].steps})")
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, weno)
-    numba.set_num_threads(threads)
-    one = report(f"  baseline: 1 thread, lateral {lat_shape} WENO5 + RK3 pair", w1, u1)
-    print(f"  ratio 1 thread / {threads} threads: {one / ns:.2f}x (a loaded machine makes every parallel "
-          f"stage wait for a time slice)")
+    rows = {"WENO5, every cell": lat_tubes, "ENO2, every cell": eno_lat}
+    for cells in (8, 16):
+        rows[f"WENO5, {cells}-cell band"] = band_row(model, "lateral", lat_shape, weno, cells, lat_tubes, 0.5)
+    if args.lateral_reference:
+        k = args.lateral_reference
+        path = Path.home() / ".cache" / "sfe" / f"citation_lateral_reference_{lat_shape[0]}x{k}.npz"
+        ref, ref_s = lateral_reference(model, lat_shape, k, path)
+        times = lat_tubes["forward"].times[1:]
+        print(f"  IoU against the {(lat_shape[0] - 1) * k + 1}^2 reference (CFL 0.75, float64, every cell; "
+              f"solve {ref_s:.0f} s) at t = {', '.join(f'{t:g}' for t in times)} s:")
+        for label, row in rows.items():
+            scores = [f"{d} " + " ".join(f"{iou(row[d].values[j] <= 0, ref[d][j]):.4f}" for j in range(1, len(times) + 1))
+                      for d in ("forward", "backward")]
+            print(f"    {label:22s} {'   '.join(scores)}")
+    _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, dataclasses.replace(weno, parallel=False), False)
+    one = report(f"  baseline: 1 thread, lateral {lat_shape} WENO5 + RK3, one direction after the other", w1, u1)
+    print(f"  ratio 1 thread / side by side on {numba.get_num_threads()} cores: {one / ns:.2f}x")
 
     query_bench(system, target, tubes)
 

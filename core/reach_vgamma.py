@@ -26,10 +26,9 @@ from .vgamma import VGammaModel
 # Layout of the parameter vector handed to the compiled Hamiltonian.
 _K, _G, _MASS, _TMIN, _TMAX, _AMIN, _AMAX, _COSPHI, _SIDE, _KAPPA = range(10)
 _C = 10          # c_hat: CD0, CDa, CDa2, CL0, CLa
-_SIGMA = 15      # 5 x 5 covariance, row-major (kept for the dissipation bounds)
-_QUAD = 40       # robust-term polynomial coefficients in alpha, see `_robust_polynomials`
-_ACC_MIN, _ACC_MAX = 52, 53    # T_min / m, T_max / m
-N_PARAMS = 54
+_QUAD = 15       # robust-term polynomial coefficients in alpha, see `_robust_polynomials`
+_ACC_MIN, _ACC_MAX = 27, 28    # T_min / m, T_max / m
+N_PARAMS = 29
 
 
 def _robust_polynomials(sig: np.ndarray) -> np.ndarray:
@@ -60,8 +59,7 @@ def hamiltonian_params(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, 
     prm = np.zeros(N_PARAMS)
     prm[:_C] = [model.k, model.g, model.mass, model.T_min, model.T_max, model.alpha_min, model.alpha_max,
                 np.cos(phi), -model.k * model.CYb * beta * np.sin(phi), kappa if sigma is not None else 0.0]
-    prm[_C:_SIGMA] = model.c
-    prm[_SIGMA:_QUAD] = sig.ravel()
+    prm[_C:_QUAD] = model.c
     prm[_QUAD:_ACC_MIN] = _robust_polynomials(sig)
     prm[_ACC_MIN:] = model.T_min / model.mass, model.T_max / model.mass
     return prm
@@ -142,28 +140,31 @@ def vgamma_value_nominal(gamma, V, p_gamma, p_V, time_sign, prm, g_drift, v_drif
 def dissipation_bounds(prm: np.ndarray, states) -> np.ndarray:
     """a_gamma(x), a_V(x) >= max over T, alpha, c of |gammadot|, |Vdot| (Lax-Friedrichs bounds).
 
-    |Vdot| is a parabola in alpha (extremes at the bounds or the drag vertex), gammadot is linear in
-    alpha; the robust spread kappa * sqrt(e_i^T G Sigma G^T e_i) is maximised over a dense alpha sample
-    and given 5 % margin, since an LF bound may exceed the true maximum but must not fall short.
+    Vdot is linear in the drag coefficient, a parabola in alpha, and gammadot is linear in alpha, so
+    both are extreme at the alpha bounds or the drag vertex: those three alphas give the exact
+    nominal bounds. The robust spread kappa * sqrt(e_i^T G Sigma G^T e_i) is maximised over a dense
+    alpha sample and given 5 % margin, since an LF bound may exceed the true maximum but must not
+    fall short.
     """
     gamma, V = states
     k, g, m = prm[_K], prm[_G], prm[_MASS]
-    c, sig, kappa = prm[_C:_SIGMA], prm[_SIGMA:_QUAD].reshape(5, 5), prm[_KAPPA]
+    c, kappa = prm[_C:_QUAD], prm[_KAPPA]
     a_lo, a_hi = prm[_AMIN], prm[_AMAX]
-    alphas = np.concatenate([np.linspace(a_lo, a_hi, 17), [np.clip(-c[1] / (2 * c[2]), a_lo, a_hi)]])
-    A = alphas.reshape((-1,) + (1,) * gamma.ndim)
+    extremes = np.array([a_lo, a_hi, np.clip(-c[1] / (2 * c[2]), a_lo, a_hi)]).reshape((-1,) + (1,) * gamma.ndim)
     kv2, kvc = k * V**2, k * V * prm[_COSPHI]
-    drag = kv2 * (c[0] + c[1] * A + c[2] * A**2)
-    vdot = np.maximum(np.abs(prm[_TMAX] / m - g * np.sin(gamma) - drag),
-                      np.abs(prm[_TMIN] / m - g * np.sin(gamma) - drag)).max(axis=0)
-    gdot = np.abs(-g / V * np.cos(gamma) + prm[_SIDE] * V + kvc * (c[3] + c[4] * A)).max(axis=0)
+    drag = kv2 * (c[0] + c[1] * extremes + c[2] * extremes**2)
+    weight = g * np.sin(gamma)
+    vdot = np.maximum(np.abs(prm[_TMAX] / m - weight - drag), np.abs(prm[_TMIN] / m - weight - drag)).max(axis=0)
+    gdot = np.abs(-g / V * np.cos(gamma) + prm[_SIDE] * V + kvc * (c[3] + c[4] * extremes)).max(axis=0)
     if kappa > 0:
-        one, zero = np.ones_like(A * V), np.zeros_like(A * V)
-        gv = -kv2 * np.stack([one, A * one, A**2 * one, zero, zero])
-        gg = kvc * np.stack([zero, zero, zero, one, A * one])
-        spread = lambda w: np.sqrt(np.maximum(np.einsum("i...,ij,j...->...", w, sig, w), 0.0)).max(axis=0)  # noqa: E731
-        vdot = vdot + 1.05 * kappa * spread(gv)
-        gdot = gdot + 1.05 * kappa * spread(gg)
+        # e_V^T G Sigma G^T e_V = (k V^2)^2 A(alpha) and e_gamma^T G Sigma G^T e_gamma = (k V cos phi)^2
+        # C(alpha) (`_robust_polynomials`): the alpha maximum is one number per polynomial
+        alphas = np.append(np.linspace(a_lo, a_hi, 17), extremes[2])
+        quad = prm[_QUAD:_ACC_MIN]
+        drag_spread = np.sqrt(max(np.polyval(quad[4::-1], alphas).max(), 0.0))
+        lift_spread = np.sqrt(max(np.polyval(quad[11:8:-1], alphas).max(), 0.0))
+        vdot = vdot + 1.05 * kappa * np.abs(kv2) * drag_spread
+        gdot = gdot + 1.05 * kappa * np.abs(kvc) * lift_spread
     return np.stack([gdot, vdot])
 
 

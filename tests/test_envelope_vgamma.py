@@ -138,3 +138,33 @@ def test_bad_arguments_name_the_field():
         maneuvering_envelope(model, sigma=np.eye(3))
     with pytest.raises(ValueError, match="horizon_s"):
         maneuvering_envelope(model, horizon_s=-1.0)
+
+
+@pytest.mark.parametrize("robust", [False, True])
+def test_dissipation_bounds_cover_every_input_and_coefficient(robust):
+    """The Lax-Friedrichs bounds a_i(x) >= |f_i(x, T, alpha, c)| for every thrust, alpha in its bounds
+    and c in the kappa-ellipsoid (eq. 9 from core.vgamma, not the Hamiltonian's own algebra); the
+    nominal bounds are attained (they are exact, the robust ones carry a 5 % margin)."""
+    from core.reach_vgamma import dissipation_bounds, hamiltonian_params
+    from core.vgamma import dynamics
+    from core.hj import Grid
+    model = model_of("icing")
+    phi, beta, kappa = 0.4, 0.03, 2.0
+    sigma = _coefficient_covariance(0.05) if robust else None
+    grid = Grid((-0.4, 45.0), (0.4, 150.0), (9, 11))
+    gamma, V = grid.states()
+    bounds = dissipation_bounds(hamiltonian_params(model, phi, beta, sigma, kappa), (gamma, V))
+    rng = np.random.default_rng(3)
+    worst = np.zeros_like(bounds)
+    directions = rng.normal(size=(64, 5)) if robust else np.zeros((1, 5))
+    for d in directions:
+        c = model.c.copy()
+        if robust:        # a point on the ellipsoid's surface: c_hat + kappa L d / |d|, Sigma = L L^T
+            c = c + kappa * np.linalg.cholesky(sigma) @ (d / np.linalg.norm(d))
+        for T in (model.T_min, model.T_max):
+            for alpha in np.linspace(model.alpha_min, model.alpha_max, 41):
+                vdot, gdot = dynamics(model, V, gamma, T, alpha, phi, beta, c)
+                worst = np.maximum(worst, np.abs(np.stack([gdot, vdot])))
+    assert np.all(worst <= bounds * (1 + 1e-12))
+    if not robust:
+        np.testing.assert_allclose(worst, bounds, rtol=1e-3)

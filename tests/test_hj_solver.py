@@ -156,3 +156,31 @@ def test_bad_settings_name_the_field():
     g = _grid(21)
     with pytest.raises(ValueError, match="direction"):
         solve(g, examples.advection((1.0, 0.0)), sets.ball(g, (0, 0), 0.5), 1.0, "sideways")
+
+
+def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
+    """Other source versions of a kernel unused for a week go, with numba's cache files; the one in
+    use, recently used versions and other kernels stay."""
+    import os
+    import time
+    from core.hj.solver import prune_stale_kernels
+    prefix = "sfe_hj_core_reach_vgamma_vgamma_value_2d_ser"
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    week = 7 * 24 * 3600
+    files = {"current": f"{prefix}_aaaaaaaaaaaa", "old": f"{prefix}_bbbbbbbbbbbb", "recent": f"{prefix}_cccccccccccc",
+             "unhashed": prefix, "other": "sfe_hj_core_reach_vgamma_vgamma_value_nominal_2d_ser_dddddddddddd"}
+    for key, stem in files.items():
+        (tmp_path / f"{stem}.py").write_text("# kernel")
+        (cache / f"{stem}.stage_weno5-10.py311.nbi").write_text("index")
+        age = 0 if key in ("current", "recent") else 2 * week
+        stamp = time.time() - age
+        for f in (tmp_path / f"{stem}.py", cache / f"{stem}.stage_weno5-10.py311.nbi"):
+            os.utime(f, (stamp, stamp))
+    removed = prune_stale_kernels(tmp_path, prefix, keep=files["current"])
+    assert sorted(removed) == sorted([files["old"], files["unhashed"]])
+    left = sorted(p.name.split(".")[0] for p in tmp_path.glob("*.py"))
+    assert left == sorted([files["current"], files["recent"], files["other"]])
+    assert sorted(p.name.split(".")[0] for p in cache.iterdir()) == left
+    os.utime(tmp_path / f"{files['current']}.py", (0, 0))      # the one in use is kept at any age
+    assert prune_stale_kernels(tmp_path, prefix, keep=files["current"]) == []

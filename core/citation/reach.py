@@ -17,10 +17,10 @@ an input) is
     c_j = s p . B[:, j],
 
 the bang-bang law of eq. 24 / eq. 30 (s = time_sign, -1 for the forward set). The drift is not
-re-derived here: `dynamics.py` evaluates it once on the grid nodes and the compiled Hamiltonian
-reads it at the node index `cell` the solver hands it (core/hj/solver.py, value functions with a
-trailing `cell`). That keeps a single copy of the flight physics and replaces the trigonometry of
-every stage by n loads.
+re-derived here: `dynamics.py` evaluates it once on the grid nodes and the solver hands its
+components to the compiled Hamiltonian as per-node fields (core/hj/solver.py `Hamiltonian.fields`),
+loaded beside the dissipation bounds. That keeps a single copy of the flight physics and replaces
+the trigonometry of every stage by n loads.
 
 The dissipation bounds a_i(x) = max over the input-box vertices of |f0_i(x) + B_i u| are exact,
 because each rate is affine in u.
@@ -37,7 +37,7 @@ import numpy as np
 
 from ..hj import sets
 from ..hj.grid import Grid
-from ..hj.solver import Hamiltonian, ReachTube, SolverSettings, solve
+from ..hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
 from .dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
 from .model import CitationModel
 from .trim import lateral_trim_set, longitudinal_trim_envelope
@@ -57,66 +57,44 @@ RATE_THICKNESS = 0.01        # rad/s: |q| <= 0.01 (Sec. V.B), |r| <= 0.01 (Sec. 
 MOTIONS = ("longitudinal", "lateral")
 TARGETS = ("box", "trim")
 
-# Parameter vector of the compiled Hamiltonians: a header, then the tabulated drift fields.
-#   [0]          number of grid nodes N
-#   [1]          number of inputs m
-#   then m blocks (u_lo, u_hi, B_0j .. B_(n-1)j), then n drift fields of N values (C order)
-_N_IN_3D = 2
-_N_IN_2D = 1
+# Parameter vector of the compiled Hamiltonians: per input j, (u_lo_j, u_hi_j, B_0j .. B_(n-1)j)
 
 
-@nb.njit(cache=True, inline="always")
-def _header_size(ndim, n_inputs):
-    return 2 + n_inputs * (2 + ndim)
-
-
-def affine_params(grid: Grid, drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
-    """Parameter vector of `affine_value_2d/3d`: node count, input box, gain B (n, m), drift (n, *shape)."""
+def affine_params(gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
+    """Parameter vector of `affine_value_2d/3d`: the input box and the gain B (n, m), input by input."""
     n, m = gain.shape
-    if drift.shape != (n,) + grid.shape:
-        raise ValueError(f"drift: shape {drift.shape}, expected {(n,) + grid.shape}")
-    head = [int(np.prod(grid.shape)), m]
-    for j in range(m):
-        head += [u_lo[j], u_hi[j], *gain[:, j]]
-    return np.concatenate([np.asarray(head, dtype=float), drift.reshape(-1)])
+    return np.array([v for j in range(m) for v in (u_lo[j], u_hi[j], *gain[:, j])], dtype=float)
 
 
 @nb.njit(fastmath=True, cache=True, inline="always")
-def _input_terms(q0, q1, q2, ndim, n_inputs, prm):
-    """sum_j min_u (q . B_j) u over [u_lo_j, u_hi_j] (eq. 24 / 30 bang-bang)."""
-    total = q0 * 0      # in the solver's float type
-    base = 2
-    for j in range(n_inputs):
-        blk = base + j * (2 + ndim)
-        c = q0 * prm[blk + 2] + q1 * prm[blk + 3]
-        if ndim == 3:
-            c += q2 * prm[blk + 4]
-        total += min(c * prm[blk], c * prm[blk + 1])
-    return total
+def _bang_bang(c, prm, blk):
+    """min over u in [u_lo, u_hi] of c u for the input whose block starts at prm[blk] (eq. 24 / 30)."""
+    at_lo, at_hi = c * prm[blk], c * prm[blk + 1]
+    return at_lo if at_lo < at_hi else at_hi
 
 
+# Written so that LLVM vectorises the stage kernel's innermost loop (it did not, and a 3-D cell-
+# stage took 21 ns): the inputs are spelled out instead of looped over, and the minimum is a
+# select, since two calls of the builtin `min` in the loop body also kept it scalar (probed on the
+# generated 3-D stage: the assembly had scalar divisions only).
 @nb.njit(fastmath=True, cache=True, inline="always")
-def affine_value_3d(x0, x1, x2, p0, p1, p2, time_sign, prm, cell):
-    """min_u (time_sign p) . (f0(x) + B u) at node `cell` for a tabulated 3-D drift and constant gain
-    (module docstring)."""
-    size = int(prm[0])
-    off = _header_size(3, _N_IN_3D)
+def affine_value_3d(x0, x1, x2, p0, p1, p2, time_sign, prm, f0, f1, f2):
+    """min_u (time_sign p) . (f0(x) + B u) for the drift (f0, f1, f2) at the node, a constant gain
+    and two inputs (module docstring)."""
     q0 = time_sign * p0
     q1 = time_sign * p1
     q2 = time_sign * p2
-    drift = q0 * prm[off + cell] + q1 * prm[off + size + cell] + q2 * prm[off + 2 * size + cell]
-    return drift + _input_terms(q0, q1, q2, 3, _N_IN_3D, prm)
+    c_flap = q0 * prm[2] + q1 * prm[3] + q2 * prm[4]
+    c_elevator = q0 * prm[7] + q1 * prm[8] + q2 * prm[9]
+    return q0 * f0 + q1 * f1 + q2 * f2 + _bang_bang(c_flap, prm, 0) + _bang_bang(c_elevator, prm, 5)
 
 
 @nb.njit(fastmath=True, cache=True, inline="always")
-def affine_value_2d(x0, x1, p0, p1, time_sign, prm, cell):
-    """2-D twin of `affine_value_3d` (the solver calls H with a fixed number of arguments)."""
-    size = int(prm[0])
-    off = _header_size(2, _N_IN_2D)
+def affine_value_2d(x0, x1, p0, p1, time_sign, prm, f0, f1):
+    """2-D, one-input twin of `affine_value_3d` (the solver calls H with a fixed number of arguments)."""
     q0 = time_sign * p0
     q1 = time_sign * p1
-    drift = q0 * prm[off + cell] + q1 * prm[off + size + cell]
-    return drift + _input_terms(q0, q1, q0 * 0, 2, _N_IN_2D, prm)
+    return q0 * f0 + q1 * f1 + _bang_bang(q0 * prm[2] + q1 * prm[3], prm, 0)
 
 
 def affine_dissipation(drift: np.ndarray, gain: np.ndarray, u_lo, u_hi) -> np.ndarray:
@@ -150,10 +128,14 @@ class ReducedSystem:
     inputs: tuple[str, ...]
 
     def hamiltonian(self) -> Hamiltonian:
-        prm = affine_params(self.grid, self.drift, self.gain, self.u_lo, self.u_hi)
+        prm = affine_params(self.gain, self.u_lo, self.u_hi)
         value = affine_value_3d if self.grid.ndim == 3 else affine_value_2d
+        if self.gain.shape[1] != (2 if self.grid.ndim == 3 else 1):
+            raise ValueError(f"{self.motion}: the compiled Hamiltonians take 2 inputs in 3-D, 1 in 2-D; "
+                             f"got {self.gain.shape[1]}")
         alphas = affine_dissipation(self.drift, self.gain, self.u_lo, self.u_hi)
-        return Hamiltonian(value, prm, lambda states: alphas, ndim=self.grid.ndim)
+        return Hamiltonian(value, prm, lambda states: alphas, ndim=self.grid.ndim,
+                           fields=lambda states: self.drift)
 
 
 def longitudinal_grid(shape=LONGITUDINAL_SHAPE) -> Grid:
@@ -297,8 +279,10 @@ def envelopes(model: CitationModel, motion: str, shape=None, horizon: float = 1.
     s = settings or SolverSettings()
     s = SolverSettings(**{**s.__dict__, "n_outputs": n_outputs})
     ham = system.hamiltonian()
-    tubes = {d: solve(system.grid, ham, tgt.values, horizon, d, s) for d in ("forward", "backward")}
-    return Envelopes(motion, system, tgt, tubes["forward"], tubes["backward"])
+    # side by side, one single-threaded kernel each (100^3 pair 54.2 -> 48.8 s against two
+    # parallel solves in turn, bench/citation_reach.py)
+    forward, backward = solve_concurrently([(system.grid, ham, tgt.values, horizon, d) for d in ("forward", "backward")], s)
+    return Envelopes(motion, system, tgt, forward, backward)
 
 
 # ----------------------------------------------------------------------------- Monte Carlo (Fig. 20)

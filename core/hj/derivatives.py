@@ -28,10 +28,12 @@ def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx, T):
     def one_sided(v1, v2, v3, v4, v5):
         # the five divided differences ordered along the upwind direction (O&F eqs. 3.28-3.35).
         # Squares are written as products: numba lowers `x ** 2` to a loop, which stops LLVM
-        # from vectorising the kernel.
-        phi1 = v1 / T(3) - T(7) * v2 / T(6) + T(11) * v3 / T(6)
-        phi2 = -v2 / T(6) + T(5) * v3 / T(6) + v4 / T(3)
-        phi3 = v3 / T(3) + T(5) * v4 / T(6) - v5 / T(6)
+        # from vectorising the kernel. The stencil weights are multiplied, not divided by: the
+        # stage kernels do not let LLVM turn x / 6 into x * (1 / 6) (no approximate reciprocals,
+        # solver.py FASTMATH), so each would stay a division (42 -> 6 in the 3-D stage's vector loop).
+        phi1 = v1 * T(1.0 / 3.0) - v2 * T(7.0 / 6.0) + v3 * T(11.0 / 6.0)
+        phi2 = -v2 * T(1.0 / 6.0) + v3 * T(5.0 / 6.0) + v4 * T(1.0 / 3.0)
+        phi3 = v3 * T(1.0 / 3.0) + v4 * T(5.0 / 6.0) - v5 * T(1.0 / 6.0)
         r1, t1 = v1 - T(2) * v2 + v3, v1 - T(4) * v2 + T(3) * v3
         r2, t2 = v2 - T(2) * v3 + v4, v2 - v4
         r3, t3 = v3 - T(2) * v4 + v5, T(3) * v3 - T(4) * v4 + v5

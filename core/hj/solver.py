@@ -28,8 +28,7 @@ How the solver stays generic yet fast. The Hamiltonian is a numba-jitted *scalar
 dissipation bounds (`Hamiltonian` below). Whatever depends on x alone (a tabulated drift, sin or
 cos of a state) need not be recomputed in every Runge-Kutta stage: a value function may take more
 arguments after `params`, per-node fields f_0..f_{k-1} that `Hamiltonian.fields` evaluates once per
-solve and the kernel loads at the node (stored beside the dissipation bounds in one array), and
-last an argument named `cell`, the node's flat C-order index (for tables kept in `params`). The
+solve and the kernel loads at the node (stored beside the dissipation bounds in one array). The
 whole Runge-Kutta stage (both one-sided derivatives on every axis, H, dissipation, the tube clamp
 and the RK combination) is one fused `prange` pass over N-d indexed arrays; the time loop runs
 inside compiled code as well. A jitted function passed as an argument or captured in a
@@ -49,6 +48,7 @@ import hashlib
 import importlib.util
 import inspect
 import os
+import re
 import sys
 import threading
 import time
@@ -94,7 +94,7 @@ class Hamiltonian:
 
     def fields_on(self, grid: Grid, dtype) -> np.ndarray:
         """(k, n_nodes) C-contiguous fields for the kernel; k = 0 without `fields`."""
-        k, _ = value_extras(self.value, grid.ndim)
+        k = value_extras(self.value, grid.ndim)
         if (self.fields is None) != (k == 0):
             raise ValueError(f"Hamiltonian: value takes {k} per-node fields but fields is "
                              f"{'missing' if self.fields is None else 'given'}")
@@ -106,15 +106,13 @@ class Hamiltonian:
         return np.ascontiguousarray(f.reshape(k, -1))
 
 
-def value_extras(value: Callable, ndim: int) -> tuple[int, bool]:
-    """(number of per-node field arguments, whether the last argument is the node index `cell`)."""
+def value_extras(value: Callable, ndim: int) -> int:
+    """Number of per-node field arguments of a value function (those after `params`)."""
     names = list(inspect.signature(getattr(value, "py_func", value)).parameters)
     if len(names) < 2 * ndim + 2:
         raise ValueError(f"Hamiltonian.value: takes {len(names)} arguments; a {ndim}-D one takes at least "
                          f"{2 * ndim + 2} (x.., p.., time_sign, params)")
-    extras = names[2 * ndim + 2:]
-    cell = bool(extras) and extras[-1] == "cell"
-    return len(extras) - cell, cell
+    return len(names) - (2 * ndim + 2)
 
 
 @dataclass(frozen=True)
@@ -379,16 +377,13 @@ def march_{scheme}(v, {coords}, inv_dx, node, prm, time_sign, rate, cfl, interva
 '''
 
 
-def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: int, cell: bool) -> str:
+def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: int) -> str:
     """Source of the generated kernel module for one Hamiltonian and dimension; the value function
-    takes n_fields per-node fields and (`cell`) the flat node index after params."""
+    takes n_fields per-node fields after params."""
     ax = range(ndim)
     at = ", ".join(f"i{k}" for k in ax)            # node index (interior)
     padded_at = ", ".join(f"I{k}" for k in ax)     # the same node in the padded arrays
-    flat = "i0"
-    for k in range(1, ndim):
-        flat = f"({flat}) * n{k} + i{k}"
-    extra = "".join(f", node[{ndim + j}, {at}]" for j in range(n_fields)) + (f", {flat}" if cell else "")
+    extra = "".join(f", node[{ndim + j}, {at}]" for j in range(n_fields))
     coords = ", ".join(f"c{k}" for k in ax)
 
     def stencil(axis, offsets, fn):
@@ -437,7 +432,7 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
     sizes = "\n".join(f"    n{k} = src.shape[{k}] - {2 * G}" for k in ax)
     field_loops = "\n".join([f"    n{k} = out.shape[{k}]" for k in ax]
                             + ["    " * (k + 1) + f"for i{k} in range(n{k}):" for k in ax])
-    field_extra = "".join(f", fields[{j}, {at}]" for j in range(n_fields)) + (f", {flat}" if cell else "")
+    field_extra = "".join(f", fields[{j}, {at}]" for j in range(n_fields))
     field_call = (f"hamiltonian({', '.join(f'c{k}[i{k}]' for k in ax)}, "
                   f"{', '.join(f'p{k}[{at}]' for k in ax)}, time_sign, prm{field_extra})")
     def view3(name, k):
@@ -518,6 +513,33 @@ def kernel_dir() -> Path:
     return Path(os.environ.get("SFE_KERNEL_DIR", Path.home() / ".cache" / "sfe" / "hj_kernels"))
 
 
+STALE_KERNEL_AGE_S = 7 * 24 * 3600
+
+
+def prune_stale_kernels(directory: Path, prefix: str, keep: str, max_age_s: float = STALE_KERNEL_AGE_S) -> list[str]:
+    """Delete the other versions of one kernel (same Hamiltonian, dimension and threading, another
+    source hash, or the unhashed name of older releases) unused for `max_age_s`, with numba's
+    cache files of them; returns the module names removed. Every edit of the numerics writes a new
+    version, so without this the directory only grows (124 MB after a few weeks of development).
+    A version loaded within the age limit is kept: another checkout sharing the directory may use it."""
+    pattern = re.compile(re.escape(prefix) + r"(_[0-9a-f]{12})?\.py")
+    removed = []
+    now = time.time()
+    for path in directory.glob(f"{prefix}*.py"):
+        if path.stem == keep or not pattern.fullmatch(path.name):
+            continue
+        try:
+            if now - path.stat().st_mtime < max_age_s:
+                continue
+            for cached in (directory / "__pycache__").glob(f"{path.stem}.*"):
+                cached.unlink(missing_ok=True)
+            path.unlink(missing_ok=True)
+        except OSError:              # a concurrent prune or a read-only directory: nothing to undo
+            continue
+        removed.append(path.stem)
+    return removed
+
+
 _LOADED: dict = {}
 _LOADING = threading.Lock()      # threads of solve_concurrently may ask for the same kernel at once
 
@@ -542,18 +564,20 @@ def _load_kernels(py, ndim: int, parallel: bool):
     digest = hashlib.sha256()
     for path in (inspect.getsourcefile(py), derivatives.__file__, band.__file__, __file__):
         digest.update(Path(path).read_bytes())
-    source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel, *value_extras(py, ndim))
+    source = (_kernel_source(py.__module__, py.__qualname__, ndim, parallel, value_extras(py, ndim))
               + f"# inputs sha256 {digest.hexdigest()}\n")
     # the source's hash in the name: checkouts of different versions sharing the kernel directory
     # never replace each other's module (and force numba to recompile) while one is running
-    name = (f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
-            f"_{hashlib.sha256(source.encode()).hexdigest()[:12]}")
+    prefix = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
+    name = f"{prefix}_{hashlib.sha256(source.encode()).hexdigest()[:12]}"
     path = kernel_dir() / f"{name}.py"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists():           # the name carries the source's hash: an existing file is this source
         tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         tmp.write_text(source)
         os.replace(tmp, path)        # atomic: a concurrent process never imports half a file
+    os.utime(path)                   # last use, for `prune_stale_kernels` in other checkouts
+    prune_stale_kernels(path.parent, prefix, keep=name)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
