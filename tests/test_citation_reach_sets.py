@@ -46,7 +46,7 @@ def test_tabulated_hamiltonian_is_the_bang_bang_minimum_of_the_dynamics(time_sig
         states = system.grid.states()
         p = [rng.normal(size=system.grid.shape) for _ in states]
         out = np.empty(system.grid.shape)
-        fields = ham.fields_on(system.grid, np.float64).reshape((-1,) + system.grid.shape)
+        fields = ham.fields_on(system.grid, np.float64)
         compiled_kernels(ham.value, len(shape)).hamiltonian_field(*system.grid.axes, *p, time_sign, ham.params,
                                                                   fields, out)
         if motion == "longitudinal":

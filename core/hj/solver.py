@@ -93,17 +93,17 @@ class Hamiltonian:
     fields: Callable | None = None
 
     def fields_on(self, grid: Grid, dtype) -> np.ndarray:
-        """(k, n_nodes) C-contiguous fields for the kernel; k = 0 without `fields`."""
+        """(k, *grid.shape) C-contiguous fields for the kernel; k = 0 without `fields`."""
         k = value_extras(self.value, grid.ndim)
         if (self.fields is None) != (k == 0):
             raise ValueError(f"Hamiltonian: value takes {k} per-node fields but fields is "
                              f"{'missing' if self.fields is None else 'given'}")
         if k == 0:
-            return np.empty((0, int(np.prod(grid.shape))), dtype=dtype)
+            return np.empty((0,) + grid.shape, dtype=dtype)
         f = np.asarray(self.fields(grid.states()), dtype=dtype)
         if f.shape != (k,) + grid.shape:
             raise ValueError(f"Hamiltonian.fields: shape {f.shape}, expected {(k,) + grid.shape}")
-        return np.ascontiguousarray(f.reshape(k, -1))
+        return np.ascontiguousarray(f)
 
 
 def value_extras(value: Callable, ndim: int) -> int:
@@ -250,7 +250,7 @@ def _march_numpy(grid, hamiltonian, target, alphas, interval, time_sign, setting
     inv_dx = (1.0 / grid.spacing).astype(dtype)
     coords = [a.astype(dtype) for a in grid.axes]
     prm = np.asarray(hamiltonian.params, dtype=dtype)
-    fields = hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)
+    fields = hamiltonian.fields_on(grid, dtype)
     h_field = np.empty(grid.shape, dtype=dtype)
 
     def padded_of(values):
@@ -298,7 +298,7 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
     rate = np.zeros(padded.shape)            # CFL rate sum_i a_i / dx_i per node, 0 in the ghosts
     rate[interior] = cfl_rate(grid, alphas)
     # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
-    node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype).reshape((-1,) + grid.shape)])
+    node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype)])
     every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
     march = getattr(kernels, f"march_{settings.scheme}")
     return int(march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype),
