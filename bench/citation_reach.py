@@ -5,9 +5,12 @@ queries (issue 8).
 * lateral beta-r, 200^2 nodes, T = 1 s, forward + backward (goal: pair <= 0.5 s);
 * an interpolated database query on a 100^3 database (goal: <= 10 ms).
 
-Times are wall times after a warm-up that compiles (or loads) the kernels; a pair runs its two
-directions side by side, one single-threaded kernel each (core.citation.reach.envelopes);
-cell-updates/s counts nodes x time steps x Runge-Kutta stages. Baseline, in the same process: the plain-numpy backend of
+The product pair uses the database's settings (core.envelope_db.CitationCase: WENO5 + RK3, CFL 1.2,
+a 16-cell narrow band); the every-cell solve of the same grid is the yardstick of its masks (IoU at
+each output time) and gives the kernel's cost per cell-stage. Times are wall times after a warm-up
+that compiles (or loads) the kernels; a pair runs its two directions side by side, one
+single-threaded kernel each (core.citation.reach.envelopes); cell-updates/s counts every node x time
+steps x Runge-Kutta stages (for a banded solve an effective rate: frozen nodes count too). Baseline, in the same process: the plain-numpy backend of
 the identical scheme (core/hj/solver.py `backend="numpy"`) on a smaller grid, per cell-stage.
 
     python bench/citation_reach.py [--quick]      (--quick: 61^3 / 101^2, for a smoke run)
@@ -28,27 +31,33 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from core.citation import reach  # noqa: E402
 from core.citation.model import citation_model  # noqa: E402
-from core.envelope_db import EnvelopeDatabase, Method  # noqa: E402
+from core.envelope_db import CitationCase, EnvelopeDatabase, Method  # noqa: E402
 from core.envelope_store import CaseResult, EnvelopeStore  # noqa: E402
 from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import SolverSettings, solve, solve_concurrently  # noqa: E402
 
-STAGES = {1: 1, 2: 2, 3: 3}
 
-
-def solve_pair(model, motion, shape, settings, side_by_side=True):
+def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1):
+    """Forward and backward tubes over 1 s; wall time of one pair, the median of `repeats`."""
     system, target = reach.reduced_case(model, motion, shape)
     ham = system.hamiltonian()
-    t0 = time.perf_counter()
-    if settings.backend == "numpy" or not side_by_side:
-        tubes = {d: solve(system.grid, ham, target.values, 1.0, d, settings) for d in ("forward", "backward")}
-    else:      # the product path (core.citation.reach.envelopes): both directions side by side
-        pair = solve_concurrently([(system.grid, ham, target.values, 1.0, d) for d in ("forward", "backward")], settings)
-        tubes = dict(zip(("forward", "backward"), pair))
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        if settings.backend == "numpy" or not side_by_side:
+            tubes = {d: solve(system.grid, ham, target.values, 1.0, d, settings) for d in ("forward", "backward")}
+        else:      # the product path (core.citation.reach.envelopes): both directions side by side
+            pair = solve_concurrently([(system.grid, ham, target.values, 1.0, d) for d in ("forward", "backward")],
+                                      settings)
+            tubes = dict(zip(("forward", "backward"), pair))
+        walls.append(time.perf_counter() - t0)
+    wall = float(np.median(walls))
     cells = int(np.prod(shape))
-    updates = sum(t.steps for t in tubes.values()) * cells * STAGES[settings.order]
+    updates = sum(t.steps for t in tubes.values()) * cells * settings.order
     return system, target, tubes, wall, updates
+
+
+LATERAL_REPEATS = 5
 
 
 def report(label, wall, updates, goal=None):
@@ -64,13 +73,18 @@ def numpy_baseline(model, motion, shape, settings):
     return report(f"  baseline: numpy backend, {motion} {shape}", wall, updates)
 
 
-def band_row(model, motion, shape, settings, cells, every_cell, goal):
-    """The V-gamma product's narrow band (core/hj/band.py), not used for the Citation sets: its
-    masks against the every-cell solve of the same grid."""
-    _, _, tubes, wall, updates = solve_pair(model, motion, shape, dataclasses.replace(settings, band_cells=cells))
-    report(f"{motion} {shape} WENO5 + RK3 pair, {cells}-cell band", wall, updates, goal)
-    agree = [iou(tubes[d].final <= 0, every_cell[d].final <= 0) for d in ("forward", "backward")]
-    print(f"  IoU vs every-cell solve forward {agree[0]:.4f}, backward {agree[1]:.4f} "
+def agreement(tubes, every_cell) -> str:
+    """IoU of the masks against the every-cell solve of the same grid at each output time."""
+    return "   ".join(f"{d} " + " ".join(f"{iou(tubes[d].values[j] <= 0, every_cell[d].values[j] <= 0):.4f}"
+                                       for j in range(1, len(tubes[d].times)))
+                       for d in ("forward", "backward"))
+
+
+def variant_row(model, motion, shape, settings, label, every_cell, goal, repeats=1):
+    """A pair with other settings than the product's, and its masks against the every-cell solve."""
+    _, _, tubes, wall, updates = solve_pair(model, motion, shape, settings, repeats=repeats)
+    report(f"{motion} {shape} {label} pair", wall, updates, goal)
+    print(f"  IoU vs every-cell solve at t = 0.25 .. 1 s: {agreement(tubes, every_cell)} "
           f"(steps {tubes['forward'].steps}/{tubes['backward'].steps})")
     return tubes
 
@@ -139,35 +153,44 @@ def main() -> None:
     args = parser.parse_args()
     lon_shape = (61,) * 3 if args.quick else reach.LONGITUDINAL_SHAPE
     lat_shape = (101,) * 2 if args.quick else reach.LATERAL_SHAPE
+    lon_goal, lat_goal = (None, None) if args.quick else (15.0, 0.5)   # the goals are for the full sizes
     model = citation_model(0.0, 0.4, 0.0)
     print(f"numba threads: {numba.get_num_threads()}; Mach 0.4 sea level, nominal Citation II, T = 1 s")
-    weno = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=4)
-    eno = SolverSettings(scheme="eno2", order=2, cfl=1.2, n_outputs=4)
+    # the product's settings (core.envelope_db.CitationCase: WENO5 + RK3, CFL 1.2, 16-cell band)
+    weno = dataclasses.replace(CitationCase("longitudinal", 0.4, 0.0, 0.0).solver_settings(), n_outputs=4)
+    every = dataclasses.replace(weno, band_cells=0)
+    eno = dataclasses.replace(every, scheme="eno2", order=2)
+    print(f"product settings: {weno.scheme} RK{weno.order} CFL {weno.cfl:g}, {weno.band_cells}-cell band, {weno.dtype}")
     for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):   # compile / load kernels
-        for s in (weno, eno, dataclasses.replace(weno, band_cells=8)):
+        for s in (weno, eno):
             solve_pair(model, motion, small, s)
 
     system, target, tubes, wall, updates = solve_pair(model, "longitudinal", lon_shape, weno)
-    ns = report(f"longitudinal {lon_shape} WENO5 + RK3 pair", wall, updates, 15.0)
-    print(f"  steps per direction {tubes['forward'].steps}, forward {reach.percent_inside(tubes['forward'].final):.1f} %, "
-          f"backward {reach.percent_inside(tubes['backward'].final):.1f} % of the grid")
-    base = numpy_baseline(model, "longitudinal", (21, 21, 21), weno)
+    report(f"longitudinal {lon_shape} WENO5 + RK3 pair, {weno.band_cells}-cell band", wall, updates, lon_goal)
+    print(f"  steps per direction {tubes['forward'].steps}/{tubes['backward'].steps}, forward "
+          f"{reach.percent_inside(tubes['forward'].final):.1f} %, backward {reach.percent_inside(tubes['backward'].final):.1f} % "
+          f"of the grid")
+    _, _, every_lon, w, u = solve_pair(model, "longitudinal", lon_shape, every)
+    ns = report("  every cell (no band)", w, u, lon_goal)
+    print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon)}")
+    base = numpy_baseline(model, "longitudinal", (21, 21, 21), every)
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
-    _, _, eno_tubes, eno_wall, eno_updates = solve_pair(model, "longitudinal", lon_shape, eno)
-    report(f"longitudinal {lon_shape} ENO2 + RK2 pair", eno_wall, eno_updates, 15.0)
-    print(f"  ENO2 vs WENO5 backward-set IoU {iou(tubes['backward'].final <= 0, eno_tubes['backward'].final <= 0):.4f}")
-    band_row(model, "longitudinal", lon_shape, weno, 8, tubes, 15.0)
+    variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon, lon_goal)
 
-    _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno)
-    ns = report(f"lateral {lat_shape} WENO5 + RK3 pair", lat_wall, lat_updates, 0.5)
-    print(f"  steps per direction {lat_tubes['forward'].steps}")
-    base = numpy_baseline(model, "lateral", (61, 61), weno)
+    # the lateral pairs take a second or less: medians of LATERAL_REPEATS against the VM's noise
+    _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno, repeats=LATERAL_REPEATS)
+    report(f"lateral {lat_shape} WENO5 + RK3 pair, {weno.band_cells}-cell band", lat_wall, lat_updates, lat_goal)
+    print(f"  steps per direction {lat_tubes['forward'].steps}/{lat_tubes['backward'].steps}")
+    _, _, every_lat, w, u = solve_pair(model, "lateral", lat_shape, every, repeats=LATERAL_REPEATS)
+    ns = report("  every cell (no band)", w, u, lat_goal)
+    print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(lat_tubes, every_lat)}")
+    base = numpy_baseline(model, "lateral", (61, 61), every)
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
-    _, _, eno_lat, w, u = solve_pair(model, "lateral", lat_shape, eno)
-    report(f"lateral {lat_shape} ENO2 + RK2 pair", w, u, 0.5)
-    rows = {"WENO5, every cell": lat_tubes, "ENO2, every cell": eno_lat}
-    for cells in (8, 16):
-        rows[f"WENO5, {cells}-cell band"] = band_row(model, "lateral", lat_shape, weno, cells, lat_tubes, 0.5)
+    rows = {f"WENO5, {weno.band_cells}-cell band": lat_tubes, "WENO5, every cell": every_lat,
+            "WENO5, 8-cell band": variant_row(model, "lateral", lat_shape, dataclasses.replace(weno, band_cells=8),
+                                              "WENO5 + RK3, 8-cell band", every_lat, lat_goal, LATERAL_REPEATS),
+            "ENO2, every cell": variant_row(model, "lateral", lat_shape, eno, "ENO2 + RK2, every cell", every_lat, lat_goal,
+                                            LATERAL_REPEATS)}
     if args.lateral_reference:
         k = args.lateral_reference
         path = Path.home() / ".cache" / "sfe" / f"citation_lateral_reference_{lat_shape[0]}x{k}.npz"
@@ -179,8 +202,8 @@ def main() -> None:
             scores = [f"{d} " + " ".join(f"{iou(row[d].values[j] <= 0, ref[d][j]):.4f}" for j in range(1, len(times) + 1))
                       for d in ("forward", "backward")]
             print(f"    {label:22s} {'   '.join(scores)}")
-    _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, dataclasses.replace(weno, parallel=False), False)
-    one = report(f"  baseline: 1 thread, lateral {lat_shape} WENO5 + RK3, one direction after the other", w1, u1)
+    _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, dataclasses.replace(every, parallel=False), False)
+    one = report(f"  baseline: 1 thread, lateral {lat_shape} every cell, one direction after the other", w1, u1)
     print(f"  ratio 1 thread / side by side on {numba.get_num_threads()} cores: {one / ns:.2f}x")
 
     query_bench(system, target, tubes)

@@ -146,12 +146,24 @@ class CitationCase:
     scheme: str = "weno5"
     order: int = 3
     cfl: float = 1.2
+    # narrow band half-width in cells (core/hj/band.py), 0: every cell every step. 16 cells: the
+    # 200^2 lateral pair 2.2 -> 0.42 s, the 100^3 longitudinal pair 50 -> 36 s (bench/citation_reach.py,
+    # Dec 2026), masks within 0.005 IoU of the every-cell solve's own accuracy against a 598^2
+    # reference (lateral) and at IoU >= 0.995 with the every-cell masks (both motions, every output).
+    # 8 cells fail early on the thin lateral backward set (IoU 0.83 at 0.25 s): stale values at the
+    # band's edge flip the sign of the almost flat value function ahead of its tips.
+    band_cells: int = 16
     target: str = "box"
 
     @property
     def coords(self) -> dict:
         return {"motion": self.motion, "mach": float(self.mach), "altitude_m": float(self.altitude_m),
                 "tail_loss_percent": float(self.tail_loss_percent)}
+
+    def solver_settings(self) -> "SolverSettings":
+        from .hj.solver import SolverSettings
+        return SolverSettings(scheme=self.scheme, order=self.order, cfl=self.cfl, band_cells=self.band_cells,
+                              n_outputs=self.n_outputs)
 
     @property
     def n_outputs(self) -> int:
@@ -180,9 +192,8 @@ def solve_citation_case(case: CitationCase) -> CaseResult:
     """Case function of the Citation database: forward and backward tubes of one case."""
     from .citation.model import citation_model
     from .citation.reach import envelopes
-    from .hj.solver import SolverSettings
     model = citation_model(case.tail_loss_percent, case.mach, case.altitude_m)
-    settings = SolverSettings(scheme=case.scheme, order=case.order, cfl=case.cfl)
+    settings = case.solver_settings()
     t0 = time.perf_counter()
     env = envelopes(model, case.motion, case.shape, case.horizon_s, case.n_outputs, settings, case.target)
     solve_s = time.perf_counter() - t0

@@ -5,14 +5,17 @@ reduced grids: longitudinal 33^3 (Table 3 domain; odd so that q = 0 is a node), 
 Numbers reproduced: N6, N7 (Fig. 19), N9 (Figs. 25-29), N10 (Table 7), N11 (Table 8)."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from core.citation import reach
 from core.citation.dynamics import lateral_affine, longitudinal_affine
 from core.citation.model import citation_model
-from core.envelope_db import EnvelopeDatabase, Method, build, paper_cases, solve_citation_case
+from core.envelope_db import CitationCase, EnvelopeDatabase, Method, build, paper_cases, solve_citation_case
 from core.envelope_store import EnvelopeStore
+from core.hj.sets import iou
 from core.hj.solver import compiled_kernels
 
 pytestmark = pytest.mark.slow
@@ -229,6 +232,25 @@ def test_interpolated_grid_counts_against_direct_solves_N10_N11(lateral):
     assert worst["local", "distance"][2] < 20.0
     # the raw tube values are no distances: interpolating them is markedly worse
     assert worst["local", "value"][2] > 1.5 * worst["local", "distance"][2]
+
+
+def test_database_band_keeps_the_every_cell_masks_on_the_table_6_grid():
+    """The database's narrow band (CitationCase.band_cells) on Table 6's 200^2 grid, where it freezes
+    most nodes (it covers about everything on the reduced test grids): at every output time its
+    forward and backward masks agree with the every-cell solve's to IoU >= 0.98, and it is faster.
+    Measured: >= 0.994 except backward at 0.25 s, 0.985, where the two differ most from each other
+    but not in accuracy: against a 598^2 reference (bench/citation_reach.py --lateral-reference 3)
+    the band scores 0.942 there and every cell 0.928; at every output time the band is within 0.005
+    IoU of every cell's score against that reference."""
+    case = CitationCase("lateral", 0.4, 0.0, 0.0, horizon_s=1.0)
+    assert case.band_cells > 0
+    banded = solve_citation_case(case)
+    every = solve_citation_case(dataclasses.replace(case, band_cells=0))
+    for d in ("forward", "backward"):
+        scores = [iou(b <= 0, e <= 0) for b, e in zip(getattr(banded, d)[1:], getattr(every, d)[1:])]
+        print(f"lateral 200^2 {d}: band vs every cell IoU {np.round(scores, 4)}")
+        assert min(scores) >= 0.98
+    assert banded.solve_s < every.solve_s
 
 
 # ----------------------------------------------------------------------------- Monte Carlo (N12)

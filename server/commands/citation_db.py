@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from core.envelope_db import (MAX_HORIZON_S, EnvelopeDatabase, Method, build, paper_cases,
+from core.envelope_db import (MAX_HORIZON_S, CitationCase, EnvelopeDatabase, Method, build, paper_cases,
                               solve_citation_case)
 from core.envelope_store import EnvelopeStore
 
@@ -33,6 +33,18 @@ def _losses(text: str) -> tuple[float, ...]:
     if not values or any(not 0.0 <= v <= 100.0 for v in values):
         raise argparse.ArgumentTypeError(f"{text!r}: every tail loss must lie in [0, 100] %")
     return values
+
+
+def _band_cells(text: str) -> int:
+    """0 (every cell) or a narrow-band half-width the solver accepts (SolverSettings.band_cells)."""
+    from core.hj.solver import SolverSettings
+    try:
+        cells = int(text)
+        SolverSettings(band_cells=cells)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"{text!r}: {e}" if "band_cells" in str(e) else
+                                         f"{text!r} is not a whole number of cells") from None
+    return cells
 
 
 def _add(p: argparse.ArgumentParser, *flags, **kw) -> None:
@@ -62,6 +74,8 @@ def add_build_arguments(p: argparse.ArgumentParser) -> None:
          help="longest horizon; snapshots every 0.25 s (default 1.5)")
     _add(p, "--scheme", choices=("weno5", "eno2"), default="weno5", help="upwind scheme (default weno5)")
     _add(p, "--order", type=bounded_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
+    _add(p, "--band-cells", type=_band_cells, default=CitationCase.band_cells, metavar="N",
+         help=f"narrow-band half-width in cells, 0: every cell (default {CitationCase.band_cells})")
     _add(p, "--no-progress", action="store_true", help="no progress bar")
 
 
@@ -85,7 +99,8 @@ def run_build(args) -> int:
     for motion in motions:
         shape = None if args.nodes is None else (args.nodes,) * (3 if motion == "longitudinal" else 2)
         cases += paper_cases(motion, losses=args.tail_losses, shape=shape, horizon_s=args.horizon_s,
-                             scheme=args.scheme, order=args.order)
+                             scheme=args.scheme, order=args.order,
+                             band_cells=args.band_cells)
     store = EnvelopeStore(args.store)
     report = build(store, cases, solve_citation_case, scheduler=args.scheduler, n_workers=args.workers,
                    progress=not args.no_progress)
