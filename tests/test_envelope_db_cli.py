@@ -45,6 +45,10 @@ def test_bad_arguments_exit_2(tmp_path):
     assert r.returncode == 2 and "--tail-losses" in r.stderr
     r = run("query", "--store", str(tmp_path / "missing.zarr"))
     assert r.returncode == 2 and "no such envelope store" in r.stderr
+    for cells, message in (("3", "must be 0 (off) or in [5, 64]"), ("1.5", "is not a whole number of cells")):
+        r = run("build", "--band-cells", cells, "--store", str(tmp_path / "x.zarr"))
+        assert r.returncode == 2 and "--band-cells" in r.stderr and message in r.stderr
+    assert not (tmp_path / "x.zarr").exists()
 
 
 def test_install_hook_routes_citation_and_keeps_the_rcam_command(monkeypatch):

@@ -40,10 +40,12 @@ def _band_cells(text: str) -> int:
     from core.hj.solver import SolverSettings
     try:
         cells = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of cells") from None
+    try:
         SolverSettings(band_cells=cells)
     except ValueError as e:
-        raise argparse.ArgumentTypeError(f"{text!r}: {e}" if "band_cells" in str(e) else
-                                         f"{text!r} is not a whole number of cells") from None
+        raise argparse.ArgumentTypeError(str(e)) from None
     return cells
 
 
