@@ -10,8 +10,9 @@ a 16-cell narrow band); the every-cell solve of the same grid is the yardstick o
 each output time) and gives the kernel's cost per cell-stage. Times are wall times after a warm-up
 that compiles (or loads) the kernels; a pair runs its two directions side by side, one
 single-threaded kernel each (core.citation.reach.envelopes); cell-updates/s counts every node x time
-steps x Runge-Kutta stages (for a banded solve an effective rate: frozen nodes count too). Baseline, in the same process: the plain-numpy backend of
-the identical scheme (core/hj/solver.py `backend="numpy"`) on a smaller grid, per cell-stage.
+steps x Runge-Kutta stages (for a banded solve an effective rate: frozen nodes count too).
+Baseline, in the same process: the plain-numpy backend of the identical scheme (core/hj/solver.py
+`backend="numpy"`) on a smaller grid, per cell-stage.
 
     python bench/citation_reach.py [--quick]      (--quick: 61^3 / 101^2, for a smoke run)
 """
