@@ -409,14 +409,32 @@ def test_web_screenshots_nominal_icing_stabilizer(page, server):
         assert path.stat().st_size > 10_000
 
 
+def steal_fraction_since(start: tuple[int, int] | None = None):
+    """(steal, total) CPU jiffies of this machine from /proc/stat, or, given an earlier reading,
+    the fraction of CPU time the hypervisor gave to other guests since then (0.0 where the kernel
+    does not report steal)."""
+    fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    now = (fields[7] if len(fields) > 7 else 0, sum(fields[:8]))
+    if start is None:
+        return now
+    return (now[0] - start[0]) / max(now[1] - start[1], 1)
+
+
+STOLEN_WINDOW = 0.10      # a measuring window with more steal than this is measured again
+WINDOW_TRIES = 3
+
+
 def test_web_render_time_per_frame_under_4ms(page):
     """Two measures of what one frame costs the page, both < 4 ms:
     * the page's own performance.now() around each streamed frame's handling (JSON parse + DOM
-      update), 95th percentile: this is wall time, and on the shared 2-core machine (load 6-7
-      while the team's tests run) single frames are pre-empted by other processes, so p99 and
-      the maximum are printed, not asserted;
+      update), 95th percentile over a 5 s window: this is wall time, and on the shared 2-core
+      machine (load 6-7 while the team's tests run) single frames are pre-empted by other
+      processes, so p99 and the maximum are printed, not asserted. A window in which the VM lost
+      more than 10 % of its CPU time to the hypervisor (steal time, /proc/stat) is measured again,
+      up to 3 windows: with 28 % steal the p95 was 7.8 ms against 1.1 ms on a quiet VM (stop 11),
+      which says nothing about the page. The last window is asserted whatever its steal;
     * main-thread CPU time (CDP Performance metrics in thread ticks, so pre-emption does not
-      count) of script + style recalculation + layout, averaged over 5 s of frames."""
+      count) of script + style recalculation + layout, averaged over the same window's frames."""
     cdp = page.context.new_cdp_session(page)
     cdp.send("Performance.enable", {"timeDomain": "threadTicks"})
 
@@ -424,18 +442,27 @@ def test_web_render_time_per_frame_under_4ms(page):
         m = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
         return m, page.evaluate("window.__pfd.frames")
 
-    m0, f0 = metrics()
-    page.wait_for_timeout(5000)
-    m1, f1 = metrics()
-    streamed = sorted(page.evaluate("window.__pfd.renderTimesMs().slice(10)"))   # after JIT warm-up
+    page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the first window
+    for attempt in range(1, WINDOW_TRIES + 1):
+        m0, f0 = metrics()
+        stolen_from = steal_fraction_since()
+        page.wait_for_timeout(5000)
+        stolen = steal_fraction_since(stolen_from)
+        m1, f1 = metrics()
+        if stolen <= STOLEN_WINDOW:
+            break
+        print(f"window {attempt}: {100 * stolen:.0f} % steal time, measured again")
+    ring = page.evaluate("window.__pfd.renderTimesMs()")     # frame k's time at k % its length
+    streamed = sorted(ring[k % len(ring)] for k in range(f0, f1))
     p50, p95, p99 = (streamed[int(q * (len(streamed) - 1))] for q in (0.5, 0.95, 0.99))
     per_frame = {k: (m1[k] - m0[k]) / (f1 - f0) * 1e3
                  for k in ("ScriptDuration", "RecalcStyleDuration", "LayoutDuration", "TaskDuration")}
     render_cpu = per_frame["ScriptDuration"] + per_frame["RecalcStyleDuration"] + per_frame["LayoutDuration"]
     print(f"streamed handling: n={len(streamed)} median {p50:.2f} ms, p95 {p95:.2f} ms, p99 {p99:.2f} ms, "
-          f"max {streamed[-1]:.2f} ms; "
+          f"max {streamed[-1]:.2f} ms, steal {100 * stolen:.1f} %; "
           f"CPU per frame over {f1 - f0} frames: " + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items()))
-    assert p95 < 4.0, f"per-frame handling p95 {p95:.2f} ms"
+    assert len(streamed) > 50, f"only {len(streamed)} frames handled in 5 s"
+    assert p95 < 4.0, f"per-frame handling p95 {p95:.2f} ms (steal time {100 * stolen:.0f} %)"
     assert render_cpu < 4.0, f"script + style + layout {render_cpu:.2f} ms per frame"
 
 
