@@ -163,17 +163,16 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     use, recently used versions and other kernels stay."""
     import os
     import time
-    from core.hj.solver import prune_stale_kernels
+    from core.hj.solver import STALE_KERNEL_AGE_S, prune_stale_kernels
     prefix = "sfe_hj_core_reach_vgamma_vgamma_value_2d_ser"
     cache = tmp_path / "__pycache__"
     cache.mkdir()
-    week = 7 * 24 * 3600
     files = {"current": f"{prefix}_aaaaaaaaaaaa", "old": f"{prefix}_bbbbbbbbbbbb", "recent": f"{prefix}_cccccccccccc",
              "unhashed": prefix, "other": "sfe_hj_core_reach_vgamma_vgamma_value_nominal_2d_ser_dddddddddddd"}
     for key, stem in files.items():
         (tmp_path / f"{stem}.py").write_text("# kernel")
         (cache / f"{stem}.stage_weno5-10.py311.nbi").write_text("index")
-        age = 0 if key in ("current", "recent") else 2 * week
+        age = 0 if key in ("current", "recent") else 2 * STALE_KERNEL_AGE_S
         stamp = time.time() - age
         for f in (tmp_path / f"{stem}.py", cache / f"{stem}.stage_weno5-10.py311.nbi"):
             os.utime(f, (stamp, stamp))

@@ -409,15 +409,11 @@ def test_web_screenshots_nominal_icing_stabilizer(page, server):
         assert path.stat().st_size > 10_000
 
 
-def steal_fraction_since(start: tuple[int, int] | None = None):
-    """(steal, total) CPU jiffies of this machine from /proc/stat, or, given an earlier reading,
-    the fraction of CPU time the hypervisor gave to other guests since then (0.0 where the kernel
-    does not report steal)."""
+def cpu_jiffies() -> tuple[int, int]:
+    """(steal, total) CPU time of this machine so far, from /proc/stat's first line; steal is the
+    time the hypervisor gave to other guests (0 where the kernel does not report it)."""
     fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    now = (fields[7] if len(fields) > 7 else 0, sum(fields[:8]))
-    if start is None:
-        return now
-    return (now[0] - start[0]) / max(now[1] - start[1], 1)
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
 
 
 STOLEN_WINDOW = 0.10      # a measuring window with more steal than this is measured again
@@ -445,9 +441,10 @@ def test_web_render_time_per_frame_under_4ms(page):
     page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the first window
     for attempt in range(1, WINDOW_TRIES + 1):
         m0, f0 = metrics()
-        stolen_from = steal_fraction_since()
+        steal0, total0 = cpu_jiffies()
         page.wait_for_timeout(5000)
-        stolen = steal_fraction_since(stolen_from)
+        steal1, total1 = cpu_jiffies()
+        stolen = (steal1 - steal0) / max(total1 - total0, 1)
         m1, f1 = metrics()
         if stolen <= STOLEN_WINDOW:
             break
