@@ -115,13 +115,19 @@ def test_coordinated_turn_start_holds_bank():
     assert max(abs(h - 500.0) for h in heights) < 50.0
 
 
-def test_simulator_at_least_50x_faster_than_real_time():
+def test_simulator_at_least_50x_faster_than_real_time(unstolen):
+    """30 s of the icing flight at 100 Hz, wall time (timed again if the VM's CPU was stolen, conftest)."""
     sim = Simulator(load_scenario("icing"), seed=0)
     sim.step(10)
-    t = time.perf_counter()
-    sim.step(3000)
-    factor = 30.0 / (time.perf_counter() - t)
-    print(f"simulator: {factor:.0f}x real time at 100 Hz")
+
+    def thirty_seconds():
+        t = time.perf_counter()
+        sim.step(3000)
+        return time.perf_counter() - t
+
+    wall, stolen = unstolen(thirty_seconds)
+    factor = 30.0 / wall
+    print(f"simulator: {factor:.0f}x real time at 100 Hz (steal {100 * stolen:.0f} %)")
     assert factor >= 50.0
 
 

@@ -409,26 +409,14 @@ def test_web_screenshots_nominal_icing_stabilizer(page, server):
         assert path.stat().st_size > 10_000
 
 
-def cpu_jiffies() -> tuple[int, int]:
-    """(steal, total) CPU time of this machine so far, from /proc/stat's first line; steal is the
-    time the hypervisor gave to other guests (0 where the kernel does not report it)."""
-    fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
-
-
-STOLEN_WINDOW = 0.10      # a measuring window with more steal than this is measured again
-WINDOW_TRIES = 3
-
-
-def test_web_render_time_per_frame_under_4ms(page):
+def test_web_render_time_per_frame_under_4ms(page, unstolen):
     """Two measures of what one frame costs the page, both < 4 ms:
     * the page's own performance.now() around each streamed frame's handling (JSON parse + DOM
       update), 95th percentile over a 5 s window: this is wall time, and on the shared 2-core
       machine (load 6-7 while the team's tests run) single frames are pre-empted by other
       processes, so p99 and the maximum are printed, not asserted. A window in which the VM lost
-      more than 10 % of its CPU time to the hypervisor (steal time, /proc/stat) is measured again,
-      up to 3 windows: with 28 % steal the p95 was 7.8 ms against 1.1 ms on a quiet VM (stop 11),
-      which says nothing about the page. The last window is asserted whatever its steal;
+      more than 10 % of its CPU time to the hypervisor is measured again (`unstolen`, conftest):
+      with 28 % steal the p95 was 7.8 ms against 1.1 ms on a quiet VM (stop 11);
     * main-thread CPU time (CDP Performance metrics in thread ticks, so pre-emption does not
       count) of script + style recalculation + layout, averaged over the same window's frames."""
     cdp = page.context.new_cdp_session(page)
@@ -438,17 +426,13 @@ def test_web_render_time_per_frame_under_4ms(page):
         m = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
         return m, page.evaluate("window.__pfd.frames")
 
-    page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the first window
-    for attempt in range(1, WINDOW_TRIES + 1):
-        m0, f0 = metrics()
-        steal0, total0 = cpu_jiffies()
+    def window():
+        start = metrics()
         page.wait_for_timeout(5000)
-        steal1, total1 = cpu_jiffies()
-        stolen = (steal1 - steal0) / max(total1 - total0, 1)
-        m1, f1 = metrics()
-        if stolen <= STOLEN_WINDOW:
-            break
-        print(f"window {attempt}: {100 * stolen:.0f} % steal time, measured again")
+        return start, metrics()
+
+    page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the first window
+    ((m0, f0), (m1, f1)), stolen = unstolen(window)
     ring = page.evaluate("window.__pfd.renderTimesMs()")     # frame k's time at k % its length
     streamed = sorted(ring[k % len(ring)] for k in range(f0, f1))
     p50, p95, p99 = (streamed[int(q * (len(streamed) - 1))] for q in (0.5, 0.95, 0.99))
