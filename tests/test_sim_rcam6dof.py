@@ -2,6 +2,7 @@
 speed, stall, stabilizer saturation, events."""
 import math
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -116,19 +117,24 @@ def test_coordinated_turn_start_holds_bank():
 
 
 def test_simulator_at_least_50x_faster_than_real_time(unstolen):
-    """30 s of the icing flight at 100 Hz, wall time (timed again if the VM's CPU was stolen, conftest)."""
+    """30 s of the icing flight at 100 Hz in under 0.6 s of this thread's CPU time, and of wall time
+    where the VM's CPU was not stolen meanwhile (conftest `unstolen`)."""
     sim = Simulator(load_scenario("icing"), seed=0)
     sim.step(10)
 
     def thirty_seconds():
-        t = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.thread_time()
         sim.step(3000)
-        return time.perf_counter() - t
+        return time.perf_counter() - wall, time.thread_time() - cpu
 
-    wall, stolen = unstolen(thirty_seconds)
-    factor = 30.0 / wall
-    print(f"simulator: {factor:.0f}x real time at 100 Hz (steal {100 * stolen:.0f} %)")
-    assert factor >= 50.0
+    (wall, cpu), quiet, stolen = unstolen(thirty_seconds)
+    print(f"simulator: {30.0 / wall:.0f}x real time at 100 Hz, {30.0 / cpu:.0f}x per CPU second "
+          f"(steal {100 * stolen:.0f} %)")
+    assert 30.0 / cpu >= 50.0
+    if quiet:
+        assert 30.0 / wall >= 50.0
+    else:
+        warnings.warn(f"simulator wall time ({30.0 / wall:.0f}x real time) not judged: {100 * stolen:.0f} % steal")
 
 
 def test_pilot_event_changes_speed_and_bank():

@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import httpx
@@ -416,7 +417,8 @@ def test_web_render_time_per_frame_under_4ms(page, unstolen):
       machine (load 6-7 while the team's tests run) single frames are pre-empted by other
       processes, so p99 and the maximum are printed, not asserted. A window in which the VM lost
       more than 10 % of its CPU time to the hypervisor is measured again (`unstolen`, conftest):
-      with 28 % steal the p95 was 7.8 ms against 1.1 ms on a quiet VM (stop 11);
+      with 28 % steal the p95 was 7.8 ms against 1.1 ms on a quiet VM (stop 11). If all three
+      windows are stolen, this bar is not judged (a warning says so);
     * main-thread CPU time (CDP Performance metrics in thread ticks, so pre-emption does not
       count) of script + style recalculation + layout, averaged over the same window's frames."""
     cdp = page.context.new_cdp_session(page)
@@ -432,7 +434,7 @@ def test_web_render_time_per_frame_under_4ms(page, unstolen):
         return start, metrics()
 
     page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the first window
-    ((m0, f0), (m1, f1)), stolen = unstolen(window)
+    ((m0, f0), (m1, f1)), quiet, stolen = unstolen(window)
     ring = page.evaluate("window.__pfd.renderTimesMs()")     # frame k's time at k % its length
     streamed = sorted(ring[k % len(ring)] for k in range(f0, f1))
     p50, p95, p99 = (streamed[int(q * (len(streamed) - 1))] for q in (0.5, 0.95, 0.99))
@@ -443,7 +445,10 @@ def test_web_render_time_per_frame_under_4ms(page, unstolen):
           f"max {streamed[-1]:.2f} ms, steal {100 * stolen:.1f} %; "
           f"CPU per frame over {f1 - f0} frames: " + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items()))
     assert len(streamed) > 50, f"only {len(streamed)} frames handled in 5 s"
-    assert p95 < 4.0, f"per-frame handling p95 {p95:.2f} ms (steal time {100 * stolen:.0f} %)"
+    if quiet:
+        assert p95 < 4.0, f"per-frame handling p95 {p95:.2f} ms (steal time {100 * stolen:.0f} %)"
+    else:
+        warnings.warn(f"per-frame wall-time p95 {p95:.2f} ms not judged: {100 * stolen:.0f} % steal time")
     assert render_cpu < 4.0, f"script + style + layout {render_cpu:.2f} ms per frame"
 
 
