@@ -14,7 +14,10 @@ steps x Runge-Kutta stages (for a banded solve an effective rate: frozen nodes c
 Baseline, in the same process: the plain-numpy backend of the identical scheme (core/hj/solver.py
 `backend="numpy"`) on a smaller grid, per cell-stage.
 
-    python bench/citation_reach.py [--quick]      (--quick: 61^3 / 101^2, for a smoke run)
+    python bench/citation_reach.py [--quick] [--longitudinal-reference 2] [--lateral-reference 3]
+
+--quick: 61^3 / 101^2, for a smoke run. The reference options score the masks against the grid
+refined K times (grid convergence; cached in ~/.cache/sfe after the first, long, solve).
 """
 from __future__ import annotations
 
@@ -90,20 +93,34 @@ def variant_row(model, motion, shape, settings, label, every_cell, goal, repeats
     return tubes
 
 
-def lateral_reference(model, shape, refine: int, path: Path):
-    """Masks {v <= 0} of the lateral tubes at the output times on the grid refined `refine` times
-    (every coarse node is a fine node), WENO5 + RK3, CFL 0.75, float64, every cell; cached."""
+def reference(model, motion, shape, refine: int, settings, path: Path):
+    """Masks {v <= 0} of the tubes at the output times on the grid refined `refine` times (every
+    coarse node is a fine node), every cell, with `settings`; cached at `path`."""
     n = tuple((k - 1) * refine + 1 for k in shape)
     if path.exists():
         z = np.load(path)
         if tuple(z["shape"]) == n:
             return {d: z[d] for d in ("forward", "backward")}, float(z["solve_s"])
-    settings = SolverSettings(cfl=0.75, dtype="float64", n_outputs=4)
-    _, _, tubes, wall, _ = solve_pair(model, "lateral", n, settings)
-    masks = {d: tubes[d].values[:, ::refine, ::refine] <= 0 for d in tubes}
+    _, _, tubes, wall, _ = solve_pair(model, motion, n, dataclasses.replace(settings, band_cells=0, n_outputs=4))
+    coarse = (slice(None),) + (slice(None, None, refine),) * len(n)
+    masks = {d: tubes[d].values[coarse] <= 0 for d in tubes}
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, shape=n, solve_s=wall, **masks)
     return masks, wall
+
+
+def score_against_reference(model, motion, shape, refine, settings, rows, note):
+    """Print the IoU of each row's masks against the refined grid's at every output time."""
+    path = Path.home() / ".cache" / "sfe" / f"citation_{motion}_reference_{shape[0]}x{refine}.npz"
+    ref, ref_s = reference(model, motion, shape, refine, settings, path)
+    times = next(iter(rows.values()))["forward"].times[1:]
+    fine = "x".join(str((k - 1) * refine + 1) for k in shape)
+    print(f"  IoU against the {fine} reference ({note}; solve {ref_s:.0f} s) at t = "
+          f"{', '.join(f'{t:g}' for t in times)} s:")
+    for label, row in rows.items():
+        scores = [f"{d} " + " ".join(f"{iou(row[d].values[j] <= 0, ref[d][j]):.4f}" for j in range(1, len(times) + 1))
+                  for d in ("forward", "backward")]
+        print(f"    {label:22s} {'   '.join(scores)}")
 
 
 def query_bench(system, target, tubes):
@@ -148,6 +165,9 @@ def query_bench(system, target, tubes):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="61^3 / 101^2 instead of 100^3 / 200^2")
+    parser.add_argument("--longitudinal-reference", type=int, default=0, metavar="K",
+                        help="also score the longitudinal masks against the grid refined K times (K = 2: "
+                             "199^3 with the product's kernel every cell, about 15 min on 2 cores, cached); 0: skip")
     parser.add_argument("--lateral-reference", type=int, default=0, metavar="K",
                         help="also score the lateral masks against the grid refined K times (K = 3: "
                              "598^2, about 7 min on 2 cores, cached in ~/.cache/sfe); 0: skip")
@@ -176,7 +196,12 @@ def main() -> None:
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon)}")
     base = numpy_baseline(model, "longitudinal", (21, 21, 21), every)
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
-    variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon, lon_goal)
+    eno_lon = variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon, lon_goal)
+    if args.longitudinal_reference:
+        # float32 at CFL 1.2 (the product's kernel, every cell): float64 at CFL 0.75 would take ~45 min
+        score_against_reference(model, "longitudinal", lon_shape, args.longitudinal_reference, every,
+                                {f"WENO5, {weno.band_cells}-cell band": tubes, "WENO5, every cell": every_lon,
+                                 "ENO2, every cell": eno_lon}, "WENO5 + RK3, CFL 1.2, float32, every cell")
 
     # the lateral pairs take a second or less: medians of LATERAL_REPEATS against the VM's noise
     _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno, repeats=LATERAL_REPEATS)
@@ -193,16 +218,8 @@ def main() -> None:
             "ENO2, every cell": variant_row(model, "lateral", lat_shape, eno, "ENO2 + RK2, every cell", every_lat, lat_goal,
                                             LATERAL_REPEATS)}
     if args.lateral_reference:
-        k = args.lateral_reference
-        path = Path.home() / ".cache" / "sfe" / f"citation_lateral_reference_{lat_shape[0]}x{k}.npz"
-        ref, ref_s = lateral_reference(model, lat_shape, k, path)
-        times = lat_tubes["forward"].times[1:]
-        print(f"  IoU against the {(lat_shape[0] - 1) * k + 1}^2 reference (CFL 0.75, float64, every cell; "
-              f"solve {ref_s:.0f} s) at t = {', '.join(f'{t:g}' for t in times)} s:")
-        for label, row in rows.items():
-            scores = [f"{d} " + " ".join(f"{iou(row[d].values[j] <= 0, ref[d][j]):.4f}" for j in range(1, len(times) + 1))
-                      for d in ("forward", "backward")]
-            print(f"    {label:22s} {'   '.join(scores)}")
+        score_against_reference(model, "lateral", lat_shape, args.lateral_reference,
+                                SolverSettings(cfl=0.75, dtype="float64"), rows, "CFL 0.75, float64, every cell")
     _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, dataclasses.replace(every, parallel=False), False)
     one = report(f"  baseline: 1 thread, lateral {lat_shape} every cell, one direction after the other", w1, u1)
     print(f"  ratio 1 thread / side by side on {numba.get_num_threads()} cores: {one / ns:.2f}x")

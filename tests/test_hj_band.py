@@ -21,14 +21,18 @@ def _crossings(grid, v):
     return out
 
 
-def test_dilation_is_the_box_dilation_of_scipy():
+@pytest.mark.parametrize("width", [0, 1, 3, 12])
+def test_dilation_is_the_box_dilation_of_scipy(width):
+    """The running-count window against scipy, up to windows wider than an axis (12 > 11 cells),
+    with marks on the faces of the box, where the window is clipped."""
     rng = np.random.default_rng(3)
     mask = rng.random((13, 17, 11)) < 0.02
+    mask[0, 5, 5] = mask[12, 16, 10] = mask[6, 0, 10] = True
     ours, scratch = mask.copy(), np.zeros_like(mask)
     for axis in range(3):
         shape = (int(np.prod(mask.shape[:axis])), mask.shape[axis], int(np.prod(mask.shape[axis + 1:])))
-        band.dilate_axis(ours.reshape(shape), 3, scratch.reshape(shape))
-    expected = ndimage.binary_dilation(mask, structure=np.ones((7, 7, 7), bool))
+        band.dilate_axis(ours.reshape(shape), width, scratch.reshape(shape))
+    expected = ndimage.binary_dilation(mask, structure=np.ones((2 * width + 1,) * 3, bool))
     assert np.array_equal(ours, expected)
 
 

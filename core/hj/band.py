@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numba as nb
+import numpy as np
 
 ALIGN = 8           # cells: one AVX-512 vector of float64, half of one of float32
 
@@ -58,19 +59,38 @@ def mark_sign_changes(v, mask):
 
 
 @nb.njit(cache=True, nogil=True)
+def copy_all(src, dst):
+    """dst := src (same shape, C-contiguous). A flat loop, which LLVM turns into a memcpy: numba's
+    dst[:] = src on an N-d array indexes every element (106^3 float32: 1.6 ms against 0.7)."""
+    flat_src, flat_dst = src.reshape(-1), dst.reshape(-1)
+    for i in range(flat_src.size):
+        flat_dst[i] = flat_src[i]
+
+
+@nb.njit(cache=True, nogil=True)
 def dilate_axis(mask, width, scratch):
     """mask := cells within `width` cells of a marked cell along axis 1 (scratch: same shape).
-    An OR over the window, vectorised over axis 2; the last axis of the grid (axis 2 of length 1)
-    is cheaper in `line_spans`, which widens the runs it finds."""
+    A running count of the marked cells in the window [i - width, i + width], vectorised over
+    axis 2: two updates per cell instead of an OR over 2 width + 1 of them (16-cell band on the
+    206^2 padded lateral grid: 0.43 -> 0.03 ms a rebuild). The last axis of the grid (axis 2 of
+    length 1) is cheaper in `line_spans`, which widens the runs it finds."""
     n = mask.shape[1]
+    count = np.zeros(mask.shape[2], dtype=np.int32)
     for a in range(mask.shape[0]):
-        for i in range(n):
+        count[:] = 0
+        for j in range(min(width, n)):
             for b in range(mask.shape[2]):
-                scratch[a, i, b] = False
-            for j in range(max(0, i - width), min(n, i + width + 1)):
-                for b in range(mask.shape[2]):
-                    scratch[a, i, b] |= mask[a, j, b]
-    mask[:] = scratch
+                count[b] += mask[a, j, b]
+        for i in range(n):
+            # cell i + width enters the window, i - width - 1 leaves it; as 0/1 factors on
+            # clamped rows, so the loop over axis 2 is one branch-free vector loop
+            enters, leaves = i + width < n, i > width
+            row_in, row_out = min(i + width, n - 1), max(i - width - 1, 0)
+            for b in range(mask.shape[2]):
+                c = count[b] + enters * mask[a, row_in, b] - leaves * mask[a, row_out, b]
+                count[b] = c
+                scratch[a, i, b] = c > 0
+    copy_all(scratch, mask)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -104,15 +124,6 @@ def line_spans(mask, rate, ghost, width, spans, nspans):
             for k in range(spans[line, 2 * s], spans[line, 2 * s + 1]):
                 top = max(top, rate[line, k + ghost])
     return top
-
-
-@nb.njit(cache=True, nogil=True)
-def copy_spans(src, dst, ghost, spans, nspans):
-    """dst := src on the cells the spans cover (src, dst: (lines, padded last axis))."""
-    for line in range(src.shape[0]):
-        for s in range(nspans[line]):
-            for k in range(spans[line, 2 * s], spans[line, 2 * s + 1]):
-                dst[line, k + ghost] = src[line, k + ghost]
 
 
 @nb.njit(cache=True, nogil=True)

@@ -321,7 +321,9 @@ def march_{scheme}(v, {coords}, inv_dx, node, prm, time_sign, rate, cfl, interva
     # (u_new = w_base u_n + ..., written over u_n) fails LLVM's run-time overlap check and runs
     # the scalar loop instead of the vectorised one. The step's result lands in `a`; swap.
     # Band (width > 0): frozen cells hold the same value in w, a and b, so any stage may read
-    # them; cells leaving the band get w's value in a and b before it is rebuilt.
+    # them; before a rebuild a and b get w's values, so cells leaving the band stay consistent
+    # (a whole-array copy: outside the band they hold w's values already, and a plain copy is
+    # cheaper than walking the band's spans, 0.13 -> 0.01 ms on the 206^2 lateral grid).
     # every constant a T = the value's type: a float64 literal would widen float32 stages
     T = v.dtype.type
     zero, one = T(0), T(1)
@@ -346,8 +348,8 @@ def march_{scheme}(v, {coords}, inv_dx, node, prm, time_sign, rate, cfl, interva
         left = interval
         while left > 0:
             if width > 0 and since >= every:
-                copy_spans(w.reshape((lines, n_last)), a.reshape((lines, n_last)), {G}, spans, nspans)
-                copy_spans(w.reshape((lines, n_last)), b.reshape((lines, n_last)), {G}, spans, nspans)
+                copy_all(w, a)
+                copy_all(w, b)
                 top = rebuild_band(w, mask, scratch, rate, width, spans, nspans)
                 since = 0
             n = max(1, int(np.ceil(left / (cfl / top) - 1e-9))) if top > 0 else 1
@@ -457,7 +459,7 @@ def _kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: 
 import numba as nb
 import numpy as np
 
-from core.hj.band import copy_spans, dilate_axis, full_spans, line_spans, mark_sign_changes, max_spans
+from core.hj.band import copy_all, dilate_axis, full_spans, line_spans, mark_sign_changes, max_spans
 from core.hj.derivatives import eno2_nb, weno5_nb
 from {module} import {name} as hamiltonian
 
