@@ -77,18 +77,24 @@ def numpy_baseline(model, motion, shape, settings):
     return report(f"  baseline: numpy backend, {motion} {shape}", wall, updates)
 
 
-def agreement(tubes, every_cell) -> str:
-    """IoU of the masks against the every-cell solve of the same grid at each output time."""
-    return "   ".join(f"{d} " + " ".join(f"{iou(tubes[d].values[j] <= 0, every_cell[d].values[j] <= 0):.4f}"
+def masks_of(tubes) -> dict:
+    """{direction: (n_times, *shape) masks v <= 0} of a pair of tubes."""
+    return {d: t.values <= 0 for d, t in tubes.items()}
+
+
+def agreement(tubes, masks) -> str:
+    """IoU of the tubes' masks against `masks` (as `masks_of` gives) at each output time after 0."""
+    return "   ".join(f"{d} " + " ".join(f"{iou(tubes[d].values[j] <= 0, masks[d][j]):.4f}"
                                        for j in range(1, len(tubes[d].times)))
                        for d in ("forward", "backward"))
 
 
-def variant_row(model, motion, shape, settings, label, every_cell, goal, repeats=1):
-    """A pair with other settings than the product's, and its masks against the every-cell solve."""
+def variant_row(model, motion, shape, settings, label, every_masks, goal, repeats=1):
+    """A pair with other settings than the product's, and its masks against the every-cell solve's
+    (`every_masks`: masks_of that pair)."""
     _, _, tubes, wall, updates = solve_pair(model, motion, shape, settings, repeats=repeats)
     report(f"{motion} {shape} {label} pair", wall, updates, goal)
-    print(f"  IoU vs every-cell solve at t = 0.25 .. 1 s: {agreement(tubes, every_cell)} "
+    print(f"  IoU vs every-cell solve at t = 0.25 .. 1 s: {agreement(tubes, every_masks)} "
           f"(steps {tubes['forward'].steps}/{tubes['backward'].steps})")
     return tubes
 
@@ -103,7 +109,7 @@ def reference(model, motion, shape, refine: int, settings, path: Path):
             return {d: z[d] for d in ("forward", "backward")}, float(z["solve_s"])
     _, _, tubes, wall, _ = solve_pair(model, motion, n, dataclasses.replace(settings, band_cells=0, n_outputs=4))
     coarse = (slice(None),) + (slice(None, None, refine),) * len(n)
-    masks = {d: tubes[d].values[coarse] <= 0 for d in tubes}
+    masks = {d: m[coarse] for d, m in masks_of(tubes).items()}
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, shape=n, solve_s=wall, **masks)
     return masks, wall
@@ -118,9 +124,7 @@ def score_against_reference(model, motion, shape, refine, settings, rows, note):
     print(f"  IoU against the {fine} reference ({note}; solve {ref_s:.0f} s) at t = "
           f"{', '.join(f'{t:g}' for t in times)} s:")
     for label, row in rows.items():
-        scores = [f"{d} " + " ".join(f"{iou(row[d].values[j] <= 0, ref[d][j]):.4f}" for j in range(1, len(times) + 1))
-                  for d in ("forward", "backward")]
-        print(f"    {label:22s} {'   '.join(scores)}")
+        print(f"    {label:22s} {agreement(row, ref)}")
 
 
 def query_bench(system, target, tubes):
@@ -193,10 +197,11 @@ def main() -> None:
           f"of the grid")
     _, _, every_lon, w, u = solve_pair(model, "longitudinal", lon_shape, every)
     ns = report("  every cell (no band)", w, u, lon_goal)
-    print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon)}")
+    every_lon_masks = masks_of(every_lon)
+    print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon_masks)}")
     base = numpy_baseline(model, "longitudinal", (21, 21, 21), every)
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
-    eno_lon = variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon, lon_goal)
+    eno_lon = variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon_masks, lon_goal)
     if args.longitudinal_reference:
         # float32 at CFL 1.2 (the product's kernel, every cell): float64 at CFL 0.75 would take ~45 min
         score_against_reference(model, "longitudinal", lon_shape, args.longitudinal_reference, every,
@@ -209,13 +214,14 @@ def main() -> None:
     print(f"  steps per direction {lat_tubes['forward'].steps}/{lat_tubes['backward'].steps}")
     _, _, every_lat, w, u = solve_pair(model, "lateral", lat_shape, every, repeats=LATERAL_REPEATS)
     ns = report("  every cell (no band)", w, u, lat_goal)
-    print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(lat_tubes, every_lat)}")
+    every_lat_masks = masks_of(every_lat)
+    print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(lat_tubes, every_lat_masks)}")
     base = numpy_baseline(model, "lateral", (61, 61), every)
     print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
     rows = {f"WENO5, {weno.band_cells}-cell band": lat_tubes, "WENO5, every cell": every_lat,
             "WENO5, 8-cell band": variant_row(model, "lateral", lat_shape, dataclasses.replace(weno, band_cells=8),
-                                              "WENO5 + RK3, 8-cell band", every_lat, lat_goal, LATERAL_REPEATS),
-            "ENO2, every cell": variant_row(model, "lateral", lat_shape, eno, "ENO2 + RK2, every cell", every_lat, lat_goal,
+                                              "WENO5 + RK3, 8-cell band", every_lat_masks, lat_goal, LATERAL_REPEATS),
+            "ENO2, every cell": variant_row(model, "lateral", lat_shape, eno, "ENO2 + RK2, every cell", every_lat_masks, lat_goal,
                                             LATERAL_REPEATS)}
     if args.lateral_reference:
         score_against_reference(model, "lateral", lat_shape, args.lateral_reference,
