@@ -5,7 +5,7 @@ queries (issue 8).
 * lateral beta-r, 200^2 nodes, T = 1 s, forward + backward (goal: pair <= 0.5 s);
 * an interpolated database query on a 100^3 database (goal: <= 10 ms).
 
-The product pair uses the database's settings (core.envelope_db.CitationCase: WENO5 + RK3, CFL 1.2,
+The product pair uses the database's settings (core.envdb.build.CitationCase: WENO5 + RK3, CFL 1.2,
 a 16-cell narrow band); the every-cell solve of the same grid is the yardstick of its masks (IoU at
 each output time) and gives the kernel's cost per cell-stage. Times are wall times after a warm-up
 that compiles (or loads) the kernels; a pair runs its two directions side by side, one
@@ -35,8 +35,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from core.citation import reach  # noqa: E402
 from core.citation.model import citation_model  # noqa: E402
-from core.envelope_db import CitationCase, EnvelopeDatabase, Method  # noqa: E402
-from core.envelope_store import CaseResult, EnvelopeStore  # noqa: E402
+from core.envdb.build import CitationCase, EnvelopeDatabase, Method  # noqa: E402
+from core.envdb.store import CaseResult, EnvelopeStore  # noqa: E402
 from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import SolverSettings, solve, solve_concurrently  # noqa: E402
 
@@ -181,7 +181,7 @@ def main() -> None:
     lon_goal, lat_goal = (None, None) if args.quick else (15.0, 0.5)   # the goals are for the full sizes
     model = citation_model(0.0, 0.4, 0.0)
     print(f"numba threads: {numba.get_num_threads()}; Mach 0.4 sea level, nominal Citation II, T = 1 s")
-    # the product's settings (core.envelope_db.CitationCase: WENO5 + RK3, CFL 1.2, 16-cell band)
+    # the product's settings (core.envdb.build.CitationCase: WENO5 + RK3, CFL 1.2, 16-cell band)
     weno = dataclasses.replace(CitationCase("longitudinal", 0.4, 0.0, 0.0).solver_settings(), n_outputs=4)
     every = dataclasses.replace(weno, band_cells=0)
     eno = dataclasses.replace(every, scheme="eno2", order=2)

@@ -14,13 +14,13 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize
 
-from core.aircraft import load_rcam
+from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
 from core.identification import (IdentificationPrior, OnlineIdentifier, block_stats, log_posterior, map_estimate,
                                  process_stats)
-from core.rcam6dof import derivative, environment, load_rcam6dof, rk4_integrate, trim
+from core.rcam.truth.rcam6dof import derivative, environment, load_rcam6dof, rk4_integrate, trim
 from core.scenario import load_scenario
-from core.simulator import Simulator
+from core.rcam.truth.simulator import Simulator
 
 
 def best_of(fn, repeats):

@@ -1,7 +1,7 @@
 """Benchmark of the 5 s forward + backward V-gamma tubes (issue 3, Performance).
 
 Prints, per grid: wall time of the forward + backward pair (median of --repeat warm calls) for
-  * `concurrent`: the product path (core.envelope): one single-threaded fused kernel per
+  * `concurrent`: the product path (core.rcam.envelope): one single-threaded fused kernel per
                  direction side by side (solve_concurrently), narrow band of ENVELOPE_SETTINGS,
   * `full`:      the same without the band (every cell, every step, the grid's CFL step),
   * `parallel`:  both directions one after the other, each stage split over all cores (prange),
@@ -28,13 +28,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.aircraft import load_rcam  # noqa: E402
-from core.envelope import ENVELOPE_SETTINGS, rectangle_in, trim_margin  # noqa: E402
+from core.rcam.parameters import load_rcam  # noqa: E402
+from core.rcam.envelope import ENVELOPE_SETTINGS, rectangle_in, trim_margin  # noqa: E402
 from core.hj import Grid, sets, solve  # noqa: E402
 from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import solve_concurrently  # noqa: E402
-from core.reach_vgamma import vgamma_hamiltonian  # noqa: E402
-from core.vgamma import vgamma_model  # noqa: E402
+from core.rcam.hamiltonian import vgamma_hamiltonian  # noqa: E402
+from core.rcam.vgamma import vgamma_model  # noqa: E402
 
 V_RANGE, GAMMA_RANGE, HORIZON = (45.0, 150.0), (-0.4, 0.4), 5.0
 

@@ -50,7 +50,7 @@ def free_port() -> int:
 
 
 def small_database(path: Path) -> Path:
-    from core.value_db import ValueDatabase
+    from core.rcam.database import ValueDatabase
     lattice = {"lift_scale": (0.8, 1.0), "drag_scale": (1.0, 1.2),
                "alpha_max_rad": tuple(np.radians((8.0, 14.5))), "bank_rad": (0.0, math.radians(10.0))}
     return ValueDatabase.build(lattice=lattice, progress=True).save(path)

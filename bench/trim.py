@@ -15,9 +15,9 @@ import time
 import numpy as np
 from scipy.optimize import root
 
-from core.aircraft import load_rcam
-from core.trim import elevator_trim, trim_envelope, trim_stable
-from core.vgamma import dynamics, vgamma_model
+from core.rcam.parameters import load_rcam
+from core.rcam.trim import elevator_trim, trim_envelope, trim_stable
+from core.rcam.vgamma import dynamics, vgamma_model
 
 V_GRID = np.linspace(40.0, 160.0, 107)
 GAMMA_GRID = np.radians(np.linspace(-15.0, 15.0, 47))      # 107 x 47 = 5029 points

@@ -5,7 +5,7 @@ Three linear-Gaussian measurement processes, all linear in the unknowns:
 
 * state process (eq. 15), midpoint Euler on x = (V, gamma):
       x(k+1) - x(k) - h f0(x~, u~) = h G(x~, u~) c + tau,   tau ~ N(0, h S^-1)
-  f0, G of eq. 9 (core.vgamma) with the thrust kept at its exact projection (T cos(alpha) cos(beta)
+  f0, G of eq. 9 (core.rcam.vgamma) with the thrust kept at its exact projection (T cos(alpha) cos(beta)
   along the path, T sin(alpha) normal to it): T and alpha are known inputs, so this costs nothing and
   removes eq. 3-4's small-angle bias (about 1 % of CL) without touching the linearity in c.
 * accelerometer process: forces from the specific forces (eq. 11), the aerodynamic X force being
@@ -43,10 +43,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .aircraft import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
-from .atmosphere import density_fast
-from .sensors import SAMPLE_FIELDS, SensorSample
-from .vgamma import drift, regressor, vgamma_model
+from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
+from core.atmosphere import density_fast
+from core.sensors import SAMPLE_FIELDS, SensorSample
+from core.rcam.vgamma import drift, regressor, vgamma_model
 
 _F = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 # fields each process reads (a NaN in any of them drops the block)

@@ -16,7 +16,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
-from .condition import AircraftCondition
+from core.condition import AircraftCondition
 
 
 class _Strict(BaseModel):

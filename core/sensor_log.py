@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sensors import SAMPLE_FIELDS
+from core.sensors import SAMPLE_FIELDS
 
 # Columns the identification does not read; a log may leave them out (they are then NaN).
 OPTIONAL_COLUMNS = ("theta_rad", "psi_rad")

@@ -1,9 +1,9 @@
 """3-D envelope viewer (viser): Citation alpha-theta-q sets and the RCAM V-gamma-phi trim volume.
 
 * Citation II (seed 001, Figs. 16-18): isosurfaces {v = 0} of the forward and backward reachable
-  sets and of the trim target, interpolated from the envelope database (core/envelope_db.py) at the
+  sets and of the trim target, interpolated from the envelope database (core/envdb/build.py) at the
   tail loss, Mach, altitude and horizon picked on sliders.
-* RCAM (seed 000): the stable trim envelope of `core.trim.trim_envelope` swept over bank angle phi,
+* RCAM (seed 000): the stable trim envelope of `core.rcam.trim.trim_envelope` swept over bank angle phi,
   a volume in (V, gamma, phi).
 
 Isosurfaces come from scikit-image's marching cubes. Values are padded by one layer of "outside"
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .hj.grid import Grid
+from core.hj.grid import Grid
 
 COLORS = {"forward": (230, 120, 40), "backward": (60, 140, 230), "target": (40, 180, 80), "rcam": (200, 60, 160)}
 CITATION_DISPLAY = (("alpha", "deg", np.degrees), ("theta", "deg", np.degrees), ("q", "deg/s", np.degrees))
@@ -67,7 +67,7 @@ class TrimVolume:
 
 def rcam_trim_volume(model, V, gamma, phi) -> TrimVolume:
     """Stable RCAM trim envelope of seed 000 Sec. 2.2 on a (V, gamma) grid for every bank angle phi."""
-    from .trim import trim_envelope
+    from core.rcam.trim import trim_envelope
     V, gamma, phi = (np.asarray(a, dtype=float) for a in (V, gamma, phi))
     slabs = [trim_envelope(model, V, gamma, phi=float(p)).safe_trim.T for p in phi]   # (nV, ngamma) each
     return TrimVolume(Grid.from_axes(V, gamma, phi), np.stack(slabs, axis=-1))

@@ -24,10 +24,10 @@ from fastapi.staticfiles import StaticFiles
 
 from core.scenario import AIRCRAFT_EVENTS, ScenarioError, list_scenarios, load_scenario, scenario_dir
 
-from .api_models import EVENT_UNION, InjectRequest, ScenarioRequest, error_body, validation_errors
-from .broadcast import Hub
-from .runtime import Runtime, RuntimeConfig
-from .security import TokenGuard
+from server.api_models import EVENT_UNION, InjectRequest, ScenarioRequest, error_body, validation_errors
+from server.broadcast import Hub
+from server.runtime import Runtime, RuntimeConfig
+from server.security import TokenGuard
 
 log = logging.getLogger("sfe.app")
 

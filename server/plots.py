@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from core.trim import TrimEnvelope  # noqa: E402
+from core.rcam.trim import TrimEnvelope  # noqa: E402
 
 
 def _shade(ax, env: TrimEnvelope, values, label, cmap):

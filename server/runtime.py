@@ -2,13 +2,13 @@
 
 Three threads and one worker process, so that no heavy numerics ever run on the asyncio event loop:
 
-* simulator thread: steps `core.simulator.Simulator` at its own rate (100 Hz of simulated time),
+* simulator thread: steps `core.rcam.truth.simulator.Simulator` at its own rate (100 Hz of simulated time),
   paced to wall time times `speed` (real time by default);
 * identification thread (identified mode only): feeds sensor samples to
   `core.identification.OnlineIdentifier` and updates the estimate;
 * frame thread: at `frame_rate_hz` (>= 20 Hz) builds the current estimate, keeps the manoeuvring
   envelope current (`EnvelopeManager`) and turns it into the `limits` object of
-  shared/INTERFACES.md (core.pfd_limits), handed to `publish` (the WebSocket hub);
+  shared/INTERFACES.md (core.estimator.pfd_limits), handed to `publish` (the WebSocket hub);
 * worker process (`concurrent.futures.ProcessPoolExecutor`, spawn): the exact reachability
   re-solve, swapped in when it is ready.
 
@@ -54,12 +54,12 @@ from typing import Callable
 
 import numpy as np
 
-from core.aircraft import FORCE_COEFFICIENTS, load_rcam
+from core.rcam.parameters import FORCE_COEFFICIENTS, load_rcam
 from core.atmosphere import FPM_PER_MPS, FT_PER_M, density, tas_to_ias_kt
 from core.condition import AircraftCondition
-from core.pfd_limits import PfdBands, TapeScales, pfd_bands, trim_exists
+from core.estimator.pfd_limits import PfdBands, TapeScales, pfd_bands, trim_exists
 from core.scenario import Scenario, load_scenario
-from core.vgamma import VGammaModel, drag_coefficient, lift_coefficient, vgamma_model
+from core.rcam.vgamma import VGammaModel, drag_coefficient, lift_coefficient, vgamma_model
 
 log = logging.getLogger("sfe.runtime")
 
@@ -142,15 +142,15 @@ def envelope_problem(env) -> str | None:
 
 
 def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
-    """Worker-process entry point: one exact forward + backward solve (core.envelope), returned
+    """Worker-process entry point: one exact forward + backward solve (core.rcam.envelope), returned
     without the intermediate snapshots (the display needs the final tubes only)."""
-    from core.envelope import maneuvering_envelope
+    from core.rcam.envelope import maneuvering_envelope
     env = maneuvering_envelope(model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
     return replace(env, forward_tube=None, backward_tube=None)
 
 
 def _warm_worker():
-    from core.envelope import warm_up
+    from core.rcam.envelope import warm_up
     warm_up()
 
 
@@ -293,7 +293,7 @@ class DatabaseBuild:
         return self.proc.poll() is not None
 
     def result(self):
-        from core.value_db import ValueDatabase
+        from core.rcam.database import ValueDatabase
         if self.proc.returncode != 0:
             log.error("background database build failed (exit %s); exact solves only", self.proc.returncode)
             return None
@@ -382,7 +382,7 @@ class RuntimeConfig:
     identification_window_s: float = 30.0
     max_envelope_age_s: float = 1.0
     exact_solve: bool = True
-    value_db_path: str | None = None     # None: core.value_db's default database
+    value_db_path: str | None = None     # None: core.rcam.database's default database
     build_database: bool = True          # build a missing or stale database in a background process
     seed: int = 0
     scales: TapeScales = TapeScales()
@@ -414,11 +414,11 @@ class Runtime:
     # -- set-up
     def _envelope_sources(self):
         """The value database if a current one has been built, and the exact-solve grid: the
-        database's, else core.envelope's product grid. A missing or stale database is built in a
+        database's, else core.rcam.envelope's product grid. A missing or stale database is built in a
         background process (minutes of solves, `DatabaseBuild`) and picked up when it is ready;
         until then envelopes come from exact solves alone."""
-        from core import value_db
-        from core.envelope import DEFAULT_GAMMA, DEFAULT_V
+        from core.rcam import database as value_db
+        from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V
         path = self.config.value_db_path or value_db.default_path()
         try:
             db = value_db.ValueDatabase.load(path)
@@ -450,7 +450,7 @@ class Runtime:
         log.info("value database built in the background (%s conditions) and in use", db.meta.get("conditions"))
 
     def _new_simulator(self, scenario: Scenario) -> None:
-        from core.simulator import Simulator
+        from core.rcam.truth.simulator import Simulator
         sim = Simulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz)
         identifier = None
         if self.config.mode == "identified":

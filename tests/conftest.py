@@ -3,16 +3,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.aircraft import load_rcam
+from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
-from core.vgamma import vgamma_model
+from core.rcam.vgamma import vgamma_model
 
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_envelope_kernels():
     """Compile (or load) the V-gamma kernels once, before any test times a solve: a first compile
     on a fresh machine takes ~30 s per kernel (`sfe serve` does the same at start, `warm_up`)."""
-    from core.envelope import warm_up
+    from core.rcam.envelope import warm_up
     warm_up()
 
 

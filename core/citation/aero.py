@@ -4,7 +4,7 @@ q_hat = q c-bar / 2V, p_hat = p b / 2V, r_hat = r b / 2V. Body axes, stability-a
 the elevator's lift term CLde (eq. 24) is kept in CL although eq. 15 leaves it out."""
 from __future__ import annotations
 
-from .derivatives import Derivatives
+from core.citation.derivatives import Derivatives
 
 
 def lift_coefficient(d: Derivatives, alpha, q_hat, flap, elevator):

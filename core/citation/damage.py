@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from .params import CitationParameters, HorizontalTail, NominalMass, VerticalTail
+from core.citation.params import CitationParameters, HorizontalTail, NominalMass, VerticalTail
 
 TOTAL_LOSS = 1.0 - 1e-9    # fractions at or above this are the 100 % case of eq. 12
 

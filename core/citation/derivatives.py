@@ -14,10 +14,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from .damage import MassProperties, mass_properties
-from .params import CitationParameters, LongitudinalDerivatives
-from .tailplane import tailplane_terms
-from .vertical_tail import vertical_tail_terms
+from core.citation.damage import MassProperties, mass_properties
+from core.citation.params import CitationParameters, LongitudinalDerivatives
+from core.citation.tailplane import tailplane_terms
+from core.citation.vertical_tail import vertical_tail_terms
 
 
 @dataclass(frozen=True)

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .aero import (drag_coefficient, lift_coefficient, pitch_coefficient, roll_coefficient,
+from core.citation.aero import (drag_coefficient, lift_coefficient, pitch_coefficient, roll_coefficient,
                    side_force_coefficient, yaw_coefficient)
-from .model import CitationModel
+from core.citation.model import CitationModel
 
 
 def _constants(model: CitationModel):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..atmosphere import density, speed_of_sound
-from .damage import MassProperties, check_loss_fraction, mass_properties
-from .derivatives import Derivatives, damaged_derivatives
-from .params import CitationParameters, load_citation
+from core.atmosphere import density, speed_of_sound
+from core.citation.damage import MassProperties, check_loss_fraction, mass_properties
+from core.citation.derivatives import Derivatives, damaged_derivatives
+from core.citation.params import CitationParameters, load_citation
 
 MACH_RANGE = (0.1, 0.7)          # the linear aerodynamic model is subsonic; the paper flies 0.2-0.4
 ALTITUDE_RANGE_M = (0.0, 12000.0)

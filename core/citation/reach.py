@@ -35,12 +35,12 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from ..hj import sets
-from ..hj.grid import Grid
-from ..hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
-from .dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
-from .model import CitationModel
-from .trim import lateral_trim_set, longitudinal_trim_envelope
+from core.hj import sets
+from core.hj.grid import Grid
+from core.hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
+from core.citation.dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
+from core.citation.model import CitationModel
+from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope
 
 DEG = np.pi / 180.0
 # Table 3: alpha [-20, 20] deg x theta [-45, 45] deg x q [-45.8, 45.8] deg/s, 100^3 nodes, T = 1 s
@@ -301,7 +301,7 @@ def monte_carlo_longitudinal(model: CitationModel, start, box, horizon: float = 
     (n, n_switches, 2)). A history reaches the target when its state enters `box` (alpha, theta, q)
     at a step, or q changes sign within a step with alpha and theta inside the box, since the box
     is only 2 x 0.01 rad/s thick in q."""
-    from .dynamics import clipped_thrust, longitudinal_rates, thrust_for_constant_speed
+    from core.citation.dynamics import clipped_thrust, longitudinal_rates, thrust_for_constant_speed
     rng = np.random.default_rng(seed)
     b = model.params.bounds
     lo, hi = np.array([b.flap_min, b.elevator_min]), np.array([b.flap_max, b.elevator_max])

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import CitationParameters
+from core.citation.params import CitationParameters
 
 
 @dataclass(frozen=True)

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .box_lsq import box_least_squares
-from .dynamics import (clipped_thrust, lateral_rates, lateral_thrust_for_constant_speed, longitudinal_rates,
+from core.citation.box_lsq import box_least_squares
+from core.citation.dynamics import (clipped_thrust, lateral_rates, lateral_thrust_for_constant_speed, longitudinal_rates,
                        thrust_for_constant_speed)
-from .model import CitationModel
+from core.citation.model import CitationModel
 
 
 def trim_grid(lo: float, hi: float, resolution: float) -> np.ndarray:

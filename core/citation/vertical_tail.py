@@ -13,8 +13,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .damage import MassProperties, tip_chord
-from .params import CitationParameters, Geometry, VerticalTail
+from core.citation.damage import MassProperties, tip_chord
+from core.citation.params import CitationParameters, Geometry, VerticalTail
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@
     band         narrow band: which cells a step updates, band-limited time step
     examples     model problems with exact answers (advection, growing/shrinking disk, double integrator)
 """
-from .grid import Grid
-from .solver import Hamiltonian, ReachTube, SolverSettings, solve
+from core.hj.grid import Grid
+from core.hj.solver import Hamiltonian, ReachTube, SolverSettings, solve
 
 __all__ = ["Grid", "Hamiltonian", "ReachTube", "SolverSettings", "solve"]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .solver import Hamiltonian
+from core.hj.solver import Hamiltonian
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")

@@ -10,7 +10,7 @@ import numba as nb
 import numpy as np
 from scipy import ndimage
 
-from .grid import Grid
+from core.hj.grid import Grid
 
 
 def _normalised(grid: Grid, states=None):

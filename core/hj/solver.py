@@ -37,7 +37,7 @@ for a given Hamiltonian is *generated as a small module file* that imports that 
 and is compiled with `cache=True`. The file embeds a hash of the Hamiltonian's module, the derivative
 module and this template, so editing any of them rewrites the file and numba recompiles; otherwise a
 new process loads machine code from the cache and never waits for a compile (`warm_up`). The
-dynamics live in their own module (e.g. core.reach_vgamma); this one only sees the scalar function.
+dynamics live in their own module (e.g. core.rcam.hamiltonian); this one only sees the scalar function.
 
 A plain-numpy implementation of the identical scheme (`backend="numpy"`, n-dimensional) serves as
 the in-process baseline of bench/reach.py and as a cross-check of the fused kernel in the tests.
@@ -58,9 +58,9 @@ from typing import Callable
 
 import numpy as np
 
-from . import band, derivatives
-from .derivatives import GHOST_LAYERS, SCHEMES
-from .grid import Grid
+from core.hj import band, derivatives
+from core.hj.derivatives import GHOST_LAYERS, SCHEMES
+from core.hj.grid import Grid
 
 # numba's OpenMP pool spins while it waits at the end of every parallel stage. On the shared
 # 2-core machine, with other processes running, that made a 101 x 101 pair take a median 7 s
@@ -207,7 +207,7 @@ def solve_concurrently(jobs, settings: SolverSettings = SolverSettings()) -> lis
     Backward and forward tubes are independent, so running them side by side costs one thread
     start per solve instead of one parallel launch per Runge-Kutta stage; on the 2-core machine
     that is faster than two `solve` calls with parallel=True (bench/reach.py), and it is what
-    core.envelope uses for the forward/backward pair."""
+    core.rcam.envelope uses for the forward/backward pair."""
     from concurrent.futures import ThreadPoolExecutor
     from dataclasses import replace
     serial = replace(settings, parallel=False)

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.bank import max_bank_angle
+from core.rcam.bank import max_bank_angle
 
-from .common import add_scenario_arguments, bounded, print_json, scenario_model
+from server.commands.common import add_scenario_arguments, bounded, print_json, scenario_model
 
 
 def register(sub) -> None:

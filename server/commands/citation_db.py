@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
-from core.envelope_db import (MAX_HORIZON_S, CitationCase, EnvelopeDatabase, Method, build, paper_cases,
+from core.envdb.build import (MAX_HORIZON_S, CitationCase, EnvelopeDatabase, Method, build, paper_cases,
                               solve_citation_case)
-from core.envelope_store import EnvelopeStore
+from core.envdb.store import EnvelopeStore
 
-from .common import bounded, bounded_int, print_json
+from server.commands.common import bounded, bounded_int, print_json
 
 DEFAULT_STORE = os.environ.get("SFE_CITATION_DB", "citation_envelopes.zarr")
 MOTIONS = ("longitudinal", "lateral")

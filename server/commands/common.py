@@ -8,10 +8,10 @@ import sys
 
 import numpy as np
 
-from core.aircraft import load_rcam
+from core.rcam.parameters import load_rcam
 from core.atmosphere import density
 from core.scenario import Scenario, condition_at, load_scenario
-from core.vgamma import VGammaModel, vgamma_model
+from core.rcam.vgamma import VGammaModel, vgamma_model
 
 
 def grid(text: str) -> tuple[float, float, int]:

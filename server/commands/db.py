@@ -1,13 +1,13 @@
-"""`sfe db build` / `sfe db info`: the precomputed value-function database (core/value_db.py)."""
+"""`sfe db build` / `sfe db info`: the precomputed value-function database (core/rcam/database.py)."""
 from __future__ import annotations
 
 import json
 import time
 
-from core.value_db import ValueDatabase, default_path
+from core.rcam.database import ValueDatabase, default_path
 
-from . import citation_db
-from .common import bounded, print_json
+from server.commands import citation_db
+from server.commands.common import bounded, print_json
 
 
 def register(sub) -> None:

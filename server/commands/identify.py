@@ -2,11 +2,11 @@
 (seed 000 eq. 11-18; columns in README.md, section Sensor logs)."""
 from __future__ import annotations
 
-from core.aircraft import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_rcam
+from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_rcam
 from core.identification import identify_samples
 from core.sensor_log import MAX_NAN_RUN_S, read_sensor_log
 
-from .common import bounded, print_json
+from server.commands.common import bounded, print_json
 
 
 def register(sub) -> None:

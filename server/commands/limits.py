@@ -1,6 +1,6 @@
 """`sfe limits`: the PFD `limits` object (shared/INTERFACES.md) for one state, offline.
 
-The envelope is an exact solve (core.envelope, its product grid) for the scenario's aircraft
+The envelope is an exact solve (core.rcam.envelope, its product grid) for the scenario's aircraft
 condition with oracle coefficients, at the given bank angle and the ISA density of the given altitude; the state's
 angle of attack is the trim angle (NaN/null where no trim exists) and sideslip is zero.
 """
@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import math
 
-from core.aircraft import load_rcam
+from core.rcam.parameters import load_rcam
 from core.atmosphere import density
-from core.pfd_limits import pfd_bands, trim_exists
+from core.estimator.pfd_limits import pfd_bands, trim_exists
 from core.scenario import condition_at, load_scenario
-from core.trim import trim_inputs
-from core.vgamma import vgamma_model
+from core.rcam.trim import trim_inputs
+from core.rcam.vgamma import vgamma_model
 from server.runtime import (RuntimeConfig, envelope_problem, frame_status, limits_object, oracle_estimate,
                             state_fields)
 
-from .common import bounded, print_json
+from server.commands.common import bounded, print_json
 
 
 def register(sub) -> None:
@@ -37,7 +37,7 @@ def register(sub) -> None:
 
 def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, altitude_m: float,
                      at_s: float | None = None, config: RuntimeConfig = RuntimeConfig()) -> dict:
-    from core.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
+    from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
     params = load_rcam()
     sc = load_scenario(scenario_name)
     if sc.aircraft != "rcam":

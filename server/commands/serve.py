@@ -8,7 +8,7 @@ import threading
 
 from core.scenario import load_scenario
 
-from .common import bounded, bounded_int
+from server.commands.common import bounded, bounded_int
 
 log = logging.getLogger("sfe.serve")
 
@@ -35,7 +35,7 @@ class BackgroundViewer:
         self._thread.start()
 
     def _start(self, port: int) -> None:
-        from .view import start_viewer
+        from server.commands.view import start_viewer
         try:
             self.viewer = start_viewer(port)
             log.info("3-D envelope viewer at %s", self.url())

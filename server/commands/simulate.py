@@ -9,9 +9,9 @@ import numpy as np
 
 from core.scenario import load_scenario
 from core.sensor_log import write_sensor_log
-from core.simulator import Simulator
+from core.rcam.truth.simulator import Simulator
 
-from .common import bounded
+from server.commands.common import bounded
 
 
 def register(sub) -> None:

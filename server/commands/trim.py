@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.trim import TrimEnvelope, trim_envelope
+from core.rcam.trim import TrimEnvelope, trim_envelope
 
-from .common import (add_scenario_arguments, bounded, grid, json_array, linspace, print_json,
+from server.commands.common import (add_scenario_arguments, bounded, grid, json_array, linspace, print_json,
                      scenario_model)
 
 

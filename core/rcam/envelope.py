@@ -1,0 +1,181 @@
+"""The 5 s manoeuvring envelope of seed 000 Sec. 2.3 / Fig. 9: trim, forward, backward and safe sets.
+
+* trim: the stable, controllable trim envelope (core/rcam/trim.py, `safe_trim`), the a-priori safe set,
+  here as an implicit function (`trim_margin`);
+* target K: by default the largest-area rectangle inscribed in the trim envelope (Fig. 9, L10), or the
+  trim envelope itself (`target="trim"`);
+* backward: states from which K can be reached within the horizon (the survivable envelope);
+* forward: states reachable from K within the horizon (time-reversed dynamics);
+* safe = forward & backward.
+
+Both tubes come from the generic level-set solver (core/hj) with the robust V-gamma Hamiltonian
+(core/rcam/hamiltonian.py); the value functions are kept (negative inside, hj_reachability convention)
+together with the intermediate-horizon snapshots that minimum-time feedback needs.
+
+Default product grid: V in [45, 150] m/s x gamma in [-0.4, 0.4] rad (literature 6.4), 101 x 101
+nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK3, CFL 1.2 (masks checked against CFL 0.75 in
+tests/test_envelope_vgamma.py), float32 (every constant of the kernel, the derivatives and the
+Hamiltonian typed as the values, so the stage runs 16 lanes per vector: masks identical to
+float64 on the bench grids, |value difference| <= 3e-5; 101 x 101 pair 118 -> 75 ms),
+10 snapshots (every 0.5 s of a 5 s horizon). The two tubes are solved side by side, one
+single-threaded kernel per core (hj.solver.solve_concurrently), faster on 2 cores than the two
+tubes one after the other with every stage split over both cores (bench/reach.py times both).
+
+Narrow band of 8 cells (hj/band.py): only cells within 8 cells of the front are updated and the
+time step follows the band's CFL bound (310 -> ~175 steps at 101 x 101). Over icing, alpha_max 8
+deg, bank 30/45 deg and robust conditions the masks differ from the full-grid solve in 0-3 cells
+(IoU >= 0.9994, tests/test_envelope_vgamma.py), well inside the full solve's own error against an
+801 x 801 reference (IoU 0.989 / 0.992); the pair takes 2-2.6x less time. Away from the front the
+value functions are frozen (their sign is kept, their magnitude is not).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.hj import Grid, ReachTube, SolverSettings, sets
+from core.hj.solver import solve_concurrently
+from core.rcam.hamiltonian import vgamma_hamiltonian
+from core.rcam.trim import elevator_trim, trim_inputs
+from core.rcam.vgamma import VGammaModel, state_jacobian
+
+DEFAULT_V = np.linspace(45.0, 150.0, 101)
+DEFAULT_GAMMA = np.linspace(-0.4, 0.4, 101)
+ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float32", band_cells=8)
+TARGETS = ("rectangle", "trim")
+
+
+@dataclass
+class ManeuveringEnvelope:
+    V: np.ndarray                       # (N,) m/s
+    gamma: np.ndarray                   # (M,) rad
+    target: np.ndarray                  # (M, N) bool
+    trim: np.ndarray                    # (M, N) bool, stable trimmable
+    forward: np.ndarray                 # (M, N) bool
+    backward: np.ndarray                # (M, N) bool
+    safe: np.ndarray                    # (M, N) bool
+    forward_value: np.ndarray           # (M, N) float, forward = {forward_value <= 0}
+    backward_value: np.ndarray          # (M, N) float, backward = {backward_value <= 0}
+    horizon_s: float
+    solve_s: float                      # wall time of the forward + backward solves
+    source: str                         # "exact" | "database"
+    target_value: np.ndarray | None = field(default=None, repr=False)   # l(x), target = {l <= 0}
+    trim_value: np.ndarray | None = field(default=None, repr=False)     # trim margin, trim = {<= 0}
+    forward_tube: ReachTube | None = field(default=None, repr=False)    # all snapshots (exact solves)
+    backward_tube: ReachTube | None = field(default=None, repr=False)
+    target_box: tuple | None = None     # ((gamma_lo, V_lo), (gamma_hi, V_hi)) of the rectangle target
+
+    @property
+    def grid(self) -> Grid:
+        return Grid.from_axes(self.gamma, self.V)
+
+
+def _check_axes(V, gamma):
+    V = DEFAULT_V if V is None else np.asarray(V, dtype=float)
+    gamma = DEFAULT_GAMMA if gamma is None else np.asarray(gamma, dtype=float)
+    if V.min() <= 0:
+        raise ValueError(f"V: airspeeds must be > 0 m/s, got min {V.min():g}")
+    if np.abs(gamma).max() >= np.pi / 2:
+        raise ValueError(f"gamma: must lie in (-pi/2, pi/2) rad, got max |gamma| {np.abs(gamma).max():g}")
+    return V, gamma
+
+
+def trim_margin(model: VGammaModel, V, gamma, phi: float = 0.0, beta: float = 0.0) -> np.ndarray:
+    """The stable trim envelope as an implicit function: (M, N), negative inside.
+
+    The largest normalised violation of the trim conditions of core/rcam/trim.py (thrust, alpha and
+    elevator within bounds; trace < 0 and det > 0 of the 2x2 Jacobian). Its sign reproduces
+    `trim_envelope(...).safe_trim` node by node, and unlike a distance transform of that mask it
+    moves continuously with the aircraft condition, which the value database relies on.
+    """
+    VV, GG = np.meshgrid(V, gamma)
+    alpha, thrust = trim_inputs(model, VV, GG, phi, beta)
+    elevator = elevator_trim(model, VV, alpha, thrust)
+    J11, J12, J21, J22 = state_jacobian(model, VV, GG, alpha, phi, beta)
+
+    def outside(x, lo, hi):
+        return np.maximum(lo - x, x - hi) / (hi - lo)
+
+    eps = 1e-12
+    return np.max(np.stack([
+        outside(thrust, model.T_min, model.T_max),
+        outside(alpha, model.alpha_min, model.alpha_max),
+        outside(elevator, model.elevator_min, model.elevator_max),
+        (J11 + J22) / (np.abs(J11) + np.abs(J22) + eps),
+        -(J11 * J22 - J12 * J21) / (np.abs(J11 * J22) + np.abs(J12 * J21) + eps),
+    ]), axis=0)
+
+
+def rectangle_in(grid: Grid, margin: np.ndarray):
+    """Largest-area rectangle inside {margin <= 0} (the Fig. 9 target) as ((gamma_lo, V_lo), (gamma_hi, V_hi)).
+
+    The largest rectangle of inside nodes, then each edge moved outward to the nearest zero crossing
+    of the linearly interpolated margin along its side, so the rectangle follows the trim boundary
+    to sub-cell accuracy instead of jumping a cell at a time.
+    """
+    rows, cols = sets.largest_rectangle(margin <= 0)
+    r0, r1, c0, c1 = rows.start, rows.stop - 1, cols.start, cols.stop - 1
+    (g_axis, v_axis), (dg, dv) = grid.axes, grid.spacing
+
+    def reach(inner, outer):
+        """Fraction of a cell the edge can move: the first zero crossing along the side."""
+        crossing = np.where(outer > 0, inner / np.minimum(inner - outer, -1e-30), 1.0)
+        return float(np.clip(crossing, 0.0, 1.0).min())
+
+    M, N = margin.shape
+    g_lo = g_axis[r0] - (dg * reach(margin[r0, c0:c1 + 1], margin[r0 - 1, c0:c1 + 1]) if r0 > 0 else 0.0)
+    g_hi = g_axis[r1] + (dg * reach(margin[r1, c0:c1 + 1], margin[r1 + 1, c0:c1 + 1]) if r1 < M - 1 else 0.0)
+    v_lo = v_axis[c0] - (dv * reach(margin[r0:r1 + 1, c0], margin[r0:r1 + 1, c0 - 1]) if c0 > 0 else 0.0)
+    v_hi = v_axis[c1] + (dv * reach(margin[r0:r1 + 1, c1], margin[r0:r1 + 1, c1 + 1]) if c1 < N - 1 else 0.0)
+    return (g_lo, v_lo), (g_hi, v_hi)
+
+
+def target_function(grid: Grid, margin: np.ndarray, target: str = "rectangle"):
+    """Implicit target l(x) (negative inside) from the trim margin and, for the rectangle, its corners."""
+    if target not in TARGETS:
+        raise ValueError(f"target: {target!r} not in {list(TARGETS)}")
+    if not (margin <= 0).any():
+        raise ValueError("trim envelope is empty on this grid: no stable trim point to reach")
+    if target == "trim":
+        return margin, None
+    lo, hi = rectangle_in(grid, margin)
+    return sets.rectangle(grid, lo, hi), (lo, hi)
+
+
+def maneuvering_envelope(model: VGammaModel, V=None, gamma=None, phi: float = 0.0, beta: float = 0.0,
+                         horizon_s: float = 5.0, target: str = "rectangle", sigma=None, kappa: float = 2.0,
+                         settings: SolverSettings | None = None) -> ManeuveringEnvelope:
+    """Trim, forward, backward and safe sets over `horizon_s` (robust to N(c_hat, sigma) at kappa)."""
+    V, gamma = _check_axes(V, gamma)
+    if not 0.0 < horizon_s <= 60.0:
+        raise ValueError(f"horizon_s: {horizon_s} outside (0, 60] s")
+    settings = ENVELOPE_SETTINGS if settings is None else settings
+    grid = Grid.from_axes(gamma, V)
+    margin = trim_margin(model, V, gamma, phi, beta)
+    l, box = target_function(grid, margin, target)
+    hamiltonian = vgamma_hamiltonian(model, phi, beta, sigma, kappa)
+    t0 = time.perf_counter()
+    backward, forward = solve_concurrently(
+        [(grid, hamiltonian, l, horizon_s, direction) for direction in ("backward", "forward")], settings)
+    solve_s = time.perf_counter() - t0
+    return ManeuveringEnvelope(
+        V=V, gamma=gamma, target=l <= 0, trim=margin <= 0,
+        forward=forward.final <= 0, backward=backward.final <= 0,
+        safe=(forward.final <= 0) & (backward.final <= 0),
+        forward_value=forward.final, backward_value=backward.final,
+        horizon_s=float(horizon_s), solve_s=solve_s, source="exact",
+        target_value=l, trim_value=margin,
+        forward_tube=forward, backward_tube=backward, target_box=box)
+
+
+def warm_up() -> None:
+    """Load (or, the first time on a machine, compile and cache) the V-gamma kernels, so that a
+    server never waits for numba on its first envelope."""
+    from core.rcam.parameters import load_rcam
+    from core.rcam.vgamma import vgamma_model
+    model = vgamma_model(load_rcam())
+    V, gamma = np.linspace(45.0, 150.0, 15), np.linspace(-0.4, 0.4, 15)
+    for sigma in (None, np.zeros((5, 5))):          # nominal and robust kernels
+        maneuvering_envelope(model, V, gamma, horizon_s=0.2, sigma=sigma)

@@ -1,0 +1,244 @@
+"""The truth simulator: 6-DOF RCAM + autopilot + Dryden turbulence + sensors, driven by a scenario.
+
+Scenario events act as their `at_s` passes: airframe events (aero_scale, alpha_max, stabilizer,
+thrust_limit) through core.scenario.apply_event on the truth's AircraftCondition, `pilot` on the
+autopilot's commands, `turbulence` on the gust filters, `sensor` on the sensor suite.
+Fixed-step RK4 at `rate_hz` (>= 100 Hz); the sensors sample every rate_hz / sensor_rate_hz steps.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.atmosphere import density_fast
+from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
+from core.condition import AircraftCondition
+from core.rcam.truth.rcam6dof import (aero_coefficients, air_data, derivative_h, environment, flight_path_angle,
+                       forces_moments, load_rcam6dof, rk4_step, trim)
+from core.scenario import Scenario, apply_event
+from core.sensors import SensorSample, SensorSuite
+from core.turbulence import DrydenTurbulence
+
+
+
+@dataclass(frozen=True)
+class TruthState:
+    t_s: float
+    tas_mps: float
+    alpha_rad: float
+    beta_rad: float
+    phi_rad: float
+    theta_rad: float
+    psi_rad: float
+    gamma_rad: float
+    altitude_m: float
+    p_radps: float
+    q_radps: float
+    r_radps: float
+    thrust_N: float
+    elevator_rad: float
+    i_h_rad: float
+    vs_mps: float
+    aileron_rad: float
+    rudder_rad: float
+    rho_kgpm3: float
+    CL: float               # truth's aerodynamic coefficients now (oracle)
+    CD: float
+
+
+@dataclass(frozen=True)
+class Recording:
+    sensors: np.ndarray     # (n, len(SAMPLE_FIELDS)) measured, NaN where dropped out
+    truth: np.ndarray       # (n, len(SAMPLE_FIELDS)) the same samples without noise, bias or dropout
+    CL: np.ndarray          # truth's aerodynamic coefficients at the samples
+    CD: np.ndarray
+
+
+class Simulator:
+    def __init__(self, scenario: Scenario, seed: int = 0, rate_hz: float = 100.0, excitation: bool = True,
+                 sensor_rate_hz: float | None = None):
+        """rate_hz: the fixed RK4 step rate (>= 100 Hz); sensor_rate_hz: the sample rate (default
+        rate_hz), rate_hz / sensor_rate_hz must be a whole number."""
+        if scenario.aircraft != "rcam":
+            raise ValueError(f"scenario {scenario.name!r}: the truth simulator flies 'rcam', not {scenario.aircraft!r}")
+        if not 100.0 <= rate_hz <= 2000.0:
+            raise ValueError(f"rate_hz = {rate_hz:g} is outside the allowed range [100, 2000] Hz")
+        sensor_rate_hz = rate_hz if sensor_rate_hz is None else sensor_rate_hz
+        ratio = rate_hz / sensor_rate_hz
+        if not (20.0 <= sensor_rate_hz <= rate_hz and abs(ratio - round(ratio)) < 1e-9):
+            raise ValueError(f"sensor_rate_hz = {sensor_rate_hz:g} must lie in [20, rate_hz] Hz and divide "
+                             f"rate_hz = {rate_hz:g} Hz")
+        self.steps_per_sample = int(round(ratio))
+        self._steps = 0
+        self.scenario = scenario
+        self.data = load_rcam6dof()
+        self.params = self.data.params
+        self.dt = 1.0 / rate_hz
+        self.t_s = 0.0
+        self.events_applied: list = []
+        self._settled_condition: tuple[int, AircraftCondition] | None = None
+        self._inputs_of: AircraftCondition | None = None
+        self._pending = scenario.sorted_events()
+        sensor_rng, gust_rng = np.random.default_rng(seed).spawn(2)
+        raw = self.data.raw
+        self.sensor_suite = SensorSuite(raw["sensors"], sensor_rng)
+        self.turbulence = DrydenTurbulence(vertical_scale_ratio=raw["turbulence"]["vertical_scale_ratio"], rng=gust_rng)
+        self._gust = np.zeros(3)
+        ini = scenario.initial
+        self.pilot = PilotCommands(tas_mps=ini.tas_mps, gamma_rad=math.radians(ini.gamma_deg),
+                                   phi_rad=math.radians(ini.phi_deg), excitation=excitation)
+        self._apply_due_events()                 # events at t = 0 act on the trimmed start
+        tp = trim(self.data, ini.tas_mps, self.pilot.gamma_rad, ini.altitude_m,
+                  self._rho(ini.altitude_m), self.condition(), self.pilot.phi_rad)
+        self.x = tp.state.copy()
+        self.controls = tp.controls.copy()
+        self.autopilot = Autopilot(self.params, raw["autopilot"], Excitation.from_config(raw["excitation"]))
+        self.autopilot.initialise(self._flight_state(self._env()), self.pilot, tp.controls)
+        self._sample = self._measure(self._env())
+
+    # -- events -------------------------------------------------------------------------------
+    def _apply_due_events(self) -> None:
+        while self._pending and self._pending[0].at_s <= self.t_s + 1e-9:
+            self._apply(self._pending.pop(0))
+
+    def _apply(self, ev) -> None:
+        match ev.kind:
+            case "pilot":
+                self.pilot.apply_event(ev)
+            case "turbulence":
+                self.turbulence.set(ev.intensity_mps, ev.scale_length_m)
+            case "sensor":
+                self.sensor_suite.apply_event(ev, self.t_s)
+        self.events_applied.append(ev)
+
+    def apply_event(self, event) -> None:
+        """Apply a validated event now (its at_s is replaced by the current time, so ramps start now)."""
+        self._apply(event.model_copy(update={"at_s": self.t_s}))
+
+    def condition(self) -> AircraftCondition:
+        """The truth's airframe condition now (oracle mode)."""
+        n = len(self.events_applied)
+        if self._settled_condition is not None and self._settled_condition[0] == n:
+            return self._settled_condition[1]
+        cond = AircraftCondition()
+        for ev in self.events_applied:          # pilot, turbulence, sensor events leave it as it is
+            cond = apply_event(cond, ev, self.t_s)
+        # once every ramp has run out the condition stays as it is until the next event, so it is
+        # kept rather than rebuilt at every step (the rebuild was a tenth of the step's cost)
+        if all(self.t_s >= ev.at_s + getattr(ev, "ramp_s", 0.0) for ev in self.events_applied):
+            self._settled_condition = (n, cond)
+        return cond
+
+    # -- dynamics -----------------------------------------------------------------------------
+    def _rho(self, h: float) -> float:
+        return float(density_fast(h))
+
+    def _env(self) -> np.ndarray:
+        return environment(self.data, self.condition(), self._rho(self.x[11]), self._gust)
+
+    def _limits(self, cond: AircraftCondition) -> ControlLimits:
+        p = self.params
+        return ControlLimits(aileron=self.data.aileron_limits, elevator=(p.elevator_min, p.elevator_max),
+                             rudder=self.data.rudder_limits, thrust_min=p.T_min,
+                             thrust_max=p.T_max * cond.thrust_max_fraction)
+
+    def _step_inputs(self, cond: AircraftCondition) -> tuple[np.ndarray, ControlLimits]:
+        """(environment vector without density and gust, control limits) of a condition, rebuilt only
+        when the condition object changes (it is kept while no ramp runs, see `condition`)."""
+        if self._inputs_of is not cond:
+            self._inputs_of = cond
+            self._inputs = environment(self.data, cond, 0.0), self._limits(cond)
+        return self._inputs
+
+    def _flight_state(self, env: np.ndarray) -> FlightState:
+        Va, alpha, beta = air_data(self.x, env)
+        _, _, _, p, q, r, phi, theta, *_ = self.x.tolist()   # Python floats: the loops' arithmetic is scalar
+        return FlightState(tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=phi, theta_rad=theta,
+                           gamma_rad=flight_path_angle(self.x), p_radps=p, q_radps=q, r_radps=r,
+                           rho=float(env[4]))
+
+    def step(self, n: int = 1) -> None:
+        """Advance n fixed RK4 steps; events whose at_s has passed are applied first."""
+        d = self.data
+        for _ in range(int(n)):
+            self._apply_due_events()
+            env_base, limits = self._step_inputs(self.condition())
+            u, v, w, *_, h = self.x.tolist()
+            self._gust = self.turbulence.step(self.dt, math.sqrt(u * u + v * v + w * w))
+            env = env_base.copy()
+            env[4], env[5:8] = self._rho(h), self._gust
+            self.controls = self.autopilot.control(self.t_s, self.dt, self._flight_state(env), self.pilot, limits)
+            self.x = rk4_step(self.x, self.controls, env, d.packed, d.inertia_inv, d.inertia, self.dt)
+            self.t_s += self.dt
+            self._steps += 1
+            if self._steps % self.steps_per_sample == 0:
+                self._sample = self._measure(env)
+
+    def run_until(self, t_end_s: float) -> None:
+        self.step(max(0, int(round((t_end_s - self.t_s) / self.dt))))
+
+    # -- outputs ------------------------------------------------------------------------------
+    def _truth_vector(self, env: np.ndarray) -> np.ndarray:
+        """Truth values in SAMPLE_FIELDS order (specific force from the current forces)."""
+        Fx, Fy, Fz, _, _, _, Va, alpha, beta = forces_moments(self.x, self.controls, env, self.data.packed)
+        m = self.params.mass
+        x, u = self.x.tolist(), self.controls.tolist()
+        return np.array([self.t_s, Va, alpha, beta, Fx / m, Fy / m, Fz / m, x[3], x[4], x[5], x[6], x[7],
+                         x[8], flight_path_angle(self.x), x[11], u[3], u[1], float(env[0])])
+
+    def _measure(self, env: np.ndarray) -> np.ndarray:
+        self._truth_row = self._truth_vector(env)
+        return self.sensor_suite.measure(self._truth_row)
+
+    def record(self, duration_s: float) -> "Recording":
+        """Fly on for duration_s and return every sensor sample with the truth behind it."""
+        n = int(round(duration_s / (self.dt * self.steps_per_sample)))
+        width = len(self._sample)
+        sensors, truth, coeffs = np.empty((n, width)), np.empty((n, width)), np.empty((n, 2))
+        for k in range(n):
+            self.step(self.steps_per_sample)
+            sensors[k], truth[k] = self._sample, self._truth_row
+            t = self.truth()
+            coeffs[k] = t.CL, t.CD
+        return Recording(sensors=sensors, truth=truth, CL=coeffs[:, 0], CD=coeffs[:, 1])
+
+    def sensors(self) -> SensorSample | None:
+        """The latest sensor sample, or None while any channel is dropped out."""
+        if np.isnan(self._sample).any():
+            return None
+        return SensorSample.from_array(self._sample)
+
+    def sensor_row(self) -> np.ndarray:
+        """The latest sample as an array in SAMPLE_FIELDS order, NaN in dropped-out channels (for logs)."""
+        return self._sample.copy()
+
+    def truth(self) -> TruthState:
+        env = self._env()
+        x, u = self.x, self.controls
+        Va, alpha, beta = air_data(x, env)
+        CL, CD, *_ = aero_coefficients(self.data.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2],
+                                       env[0], env[1], env[2], env[3])
+        return TruthState(t_s=self.t_s, tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=x[6], theta_rad=x[7],
+                          psi_rad=x[8], gamma_rad=flight_path_angle(x), altitude_m=x[11], p_radps=x[3],
+                          q_radps=x[4], r_radps=x[5], thrust_N=u[3], elevator_rad=u[1], i_h_rad=env[0],
+                          vs_mps=derivative_h(x),
+                          aileron_rad=u[0], rudder_rad=u[2], rho_kgpm3=env[4], CL=CL, CD=CD)
+
+    def oracle_coefficients(self) -> np.ndarray:
+        """Oracle mode: the truth's own polynomial as c = [CD0, CDa, CDa2, CL0, CLa], expanded at the
+        current tail incidence (elevator, stabilizer) and pitch rate, with icing applied. Unlike
+        vgamma_model(params, condition), which scales Table 1, this includes the tail term."""
+        d, env = self.data, self._env()
+        x, u = self.x, self.controls
+        Va, alpha, beta = air_data(x, env)
+        v = d.value
+        ds, ls = env[2], env[1]
+        cd = ds * np.array([v("cd_min") + v("cd_k") * v("cd_off") ** 2,
+                            2 * v("cd_k") * v("cd_slope") * v("cd_off"), v("cd_k") * v("cd_slope") ** 2])
+        cla = ls * (v("n") + v("tail_slope") * v("St") / v("S") * (1.0 - v("deps")))
+        CL, *_ = aero_coefficients(d.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2],
+                                   env[0], env[1], env[2], env[3])
+        return np.array([*cd, CL - cla * alpha, cla])
+

@@ -1,0 +1,367 @@
+"""Display server (issue 5) against a real `sfe serve` in a subprocess on a free loopback port,
+driven by httpx and `websockets` clients: the `limits` stream, icing injection moving the
+speed-tape limits (L8) and the bank limit (L6, L7) within 1 s in oracle mode, bad input, clients
+that misbehave, and scenario restarts that keep every connection."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.sync.client import connect
+
+from core.rcam.parameters import load_rcam
+from core.atmosphere import density, tas_to_ias_kt
+from core.rcam.bank import max_bank_angle
+from core.condition import AircraftCondition
+from core.rcam.trim import trim_envelope
+from core.rcam.vgamma import vgamma_model
+
+REPO = Path(__file__).resolve().parents[2]
+START_S = 60.0            # start-up, first envelope included (worker spawn and JIT warm-up)
+LIMITS_KEYS = {"schema", "t_s", "status", "source", "envelope_age_s", "state", "speed_tape", "vs_tape",
+               "bank", "coefficients", "scenario", "seq"}
+STATE_KEYS = {"tas_mps", "ias_kt", "altitude_ft", "vs_fpm", "gamma_deg", "phi_deg", "theta_deg", "beta_deg",
+              "alpha_deg"}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    def __init__(self, proc: subprocess.Popen, host: str, port: int, token: str | None):
+        self.proc, self.port, self.token = proc, port, token
+        self.url = f"http://127.0.0.1:{port}"
+        self.ws_url = f"ws://127.0.0.1:{port}/ws/pfd"
+        self.http = httpx.Client(base_url=self.url, timeout=10.0, trust_env=False)
+
+    def auth(self) -> dict:
+        return {"Authorization": f"Bearer {self.token}"} if self.token else {}
+
+    def post(self, path: str, body=None, **kw) -> httpx.Response:
+        headers = {**self.auth(), **kw.pop("headers", {})}
+        return self.http.post(path, json=body, headers=headers, **kw)
+
+    def limits(self) -> dict:
+        return self.http.get("/api/limits").json()
+
+    def stream(self, **kw):
+        return connect(self.ws_url, proxy=None, open_timeout=10, **kw)
+
+
+@contextmanager
+def running_server(*args: str, host: str = "127.0.0.1", env: dict | None = None, wait_ok: bool = True):
+    """`sfe serve` in a subprocess (its own process group, output to files); yields once
+    /api/limits answers (with status ok if wait_ok); stops it with SIGTERM and records the exit."""
+    port = free_port()
+    out = tempfile.TemporaryFile("w+")
+    err = tempfile.TemporaryFile("w+")
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--host", host, "--port", str(port),
+                             "--no-db-build", *args, *(() if "--viewer-port" in args else ("--no-viewer",))], cwd=REPO, env={**os.environ, **(env or {})}, start_new_session=True,
+                            stdout=out, stderr=err, text=True)
+    token = None
+    if "--token" in args:
+        token = args[args.index("--token") + 1]
+    elif env and "SFE_TOKEN" in env:
+        token = env["SFE_TOKEN"]
+    server = Server(proc, host, port, token)
+    try:
+        deadline = time.monotonic() + START_S
+        while True:
+            if proc.poll() is not None:
+                err.seek(0)
+                raise AssertionError(f"server exited: {err.read()[-3000:]}")
+            assert time.monotonic() < deadline, "server did not become ready"
+            try:
+                r = server.http.get("/api/limits")
+                if r.status_code == 200 and (not wait_ok or r.json()["status"] == "ok"):
+                    break
+            except httpx.TransportError:
+                pass
+            time.sleep(0.2)
+        out.seek(0)
+        server.stdout = out.read()
+        yield server
+    finally:
+        server.http.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)      # a worker process left behind, if any
+        except ProcessLookupError:
+            pass
+        server.exit_code = proc.returncode
+        err.seek(0)
+        server.stderr = err.read()
+        out.close()
+        err.close()
+
+
+def build_small_database(path: Path) -> Path:
+    """A 2x2x2x2 value database spanning nominal and icing + alpha_max 8 deg on the product grid,
+    so that the server's database path is exercised (the full default lattice takes minutes)."""
+    from core.rcam.database import ValueDatabase
+    lattice = {"lift_scale": (0.8, 1.0), "drag_scale": (1.0, 1.2),
+               "alpha_max_rad": tuple(np.radians((8.0, 14.5))), "bank_rad": (0.0, math.radians(10.0))}
+    return ValueDatabase.build(lattice=lattice, progress=False).save(path)
+
+
+@pytest.fixture(scope="session")
+def small_database(tmp_path_factory) -> Path:
+    return build_small_database(tmp_path_factory.mktemp("db") / "vgamma_db.npz")
+
+
+@pytest.fixture(scope="module")
+def server(small_database):
+    with running_server("--mode", "oracle", env={"SFE_DB": str(small_database)}) as s:
+        yield s
+
+
+def next_frame(ws, predicate, timeout_s: float) -> tuple[dict, float]:
+    """The first frame satisfying predicate, and the wall time it took."""
+    t0 = time.monotonic()
+    while True:
+        left = timeout_s - (time.monotonic() - t0)
+        if left <= 0:
+            raise AssertionError(f"no matching frame within {timeout_s} s")
+        frame = json.loads(ws.recv(timeout=left))
+        if predicate(frame):
+            return frame, time.monotonic() - t0
+
+
+def low_edge(bands) -> float:
+    """Top of the band that starts at the bottom of the tape (the low-speed limit)."""
+    assert bands and bands[0][0] == 0.0, bands
+    return bands[0][1]
+
+
+def trim_low_edge_kt(condition: AircraftCondition, frame: dict) -> float:
+    """Reference: trim envelope's low-speed edge (core.rcam.trim on a 0.005 m/s grid) at the frame's
+    gamma, bank and altitude, in IAS knots."""
+    s = frame["state"]
+    alt = s["altitude_ft"] * 0.3048
+    model = vgamma_model(load_rcam(), condition, rho=density(alt))
+    V = np.linspace(40.0, 120.0, 16001)
+    ok = trim_envelope(model, V, np.array([math.radians(s["gamma_deg"])]), math.radians(s["phi_deg"]),
+                       math.radians(s["beta_deg"])).trimmable[0]
+    return float(tas_to_ias_kt(V[ok].min(), alt))
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def test_rest_endpoints_follow_the_contract(server):
+    time.sleep(1.5)                                # a rate needs a few frames
+    h = server.http.get("/api/health").json()
+    assert h["schema"] == "sfe/health/v1" and h["status"] in ("ok", "degraded") and h["version"]
+    assert h["frame_rate_hz"] >= 20.0 and h["mode"] == "oracle"
+    assert h["viewer_url"] is None                 # started with --no-viewer
+    lim = server.limits()
+    assert LIMITS_KEYS <= lim.keys() and STATE_KEYS <= lim["state"].keys()
+    assert lim["schema"] == "sfe/limits/v1" and lim["source"] == "oracle"
+    assert lim["status"] == "ok" and lim["envelope_source"] in ("database", "exact")
+    assert h["value_database"] is True
+    assert set(lim["coefficients"]) >= {"CL0", "CLa", "CD0", "CDa", "CDa2", "sigma"}
+    assert lim["bank"]["amber_deg"] == 35.0
+    names = {s["name"] for s in server.http.get("/api/scenarios").json()["scenarios"]}
+    assert {"nominal", "icing", "icing_stall"} <= names
+
+
+def test_stream_snapshot_sequence_and_rate(server):
+    with server.stream() as ws:
+        first = json.loads(ws.recv(timeout=1.0))              # snapshot at once
+        t0 = time.monotonic()
+        seqs = [first["seq"]]
+        while time.monotonic() - t0 < 2.0:
+            frame = json.loads(ws.recv(timeout=1.0))
+            seqs.append(frame["seq"])
+            assert frame["envelope_age_s"] is not None
+        rate = (len(seqs) - 1) / (time.monotonic() - t0)
+    assert rate >= 20.0
+    assert all(b > a for a, b in zip(seqs, seqs[1:]))
+
+
+def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
+    """Oracle mode. Ice (lift x0.8, drag x1.2) takes phi_max at 75 m/s from about 60 to about
+    51 deg (Table 3, L6/L7); alpha_max 8 deg then lifts the low-speed amber edge to the trim
+    envelope's (about 53 -> 69.5 m/s TAS at sea level, L8). Both within 1 s of the POST; the red
+    low-speed limit follows by a comparable amount."""
+    params = load_rcam()
+    with server.stream() as ws:
+        base, _ = next_frame(ws, lambda f: f["status"] == "ok", 10.0)
+        a0, r0 = low_edge(base["speed_tape"]["amber"]), low_edge(base["speed_tape"]["red"])
+        assert a0 == pytest.approx(trim_low_edge_kt(AircraftCondition(), base), abs=0.3)
+        assert base["bank"]["phi_max_deg"] == pytest.approx(60.0, abs=1.5)
+
+        t_post = time.monotonic()
+        r = server.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
+        assert r.status_code == 200, r.text
+        iced, dt = next_frame(ws, lambda f: f["bank"]["phi_max_deg"] is not None and f["bank"]["phi_max_deg"] < 56, 1.0)
+        assert time.monotonic() - t_post < 1.0
+        V = iced["state"]["tas_mps"]
+        iced_model = vgamma_model(params, AircraftCondition(lift_scale=0.8, drag_scale=1.2))
+        assert iced["bank"]["phi_max_deg"] == pytest.approx(
+            math.degrees(max_bank_angle(iced_model, V, math.radians(iced["state"]["gamma_deg"]))[0]), abs=0.5)
+        assert iced["bank"]["phi_max_deg"] == pytest.approx(51.0, abs=1.5)
+
+        t_post = time.monotonic()
+        assert server.post("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0}).status_code == 200
+        ice8 = AircraftCondition(lift_scale=0.8, drag_scale=1.2, alpha_max_rad=math.radians(8.0))
+        frame, _ = next_frame(ws, lambda f: f["status"] == "ok" and low_edge(f["speed_tape"]["amber"]) > a0 + 20, 1.0)
+        a1 = low_edge(frame["speed_tape"]["amber"])
+        assert a1 == pytest.approx(trim_low_edge_kt(ice8, frame), abs=0.3)
+        assert a1 == pytest.approx(float(tas_to_ias_kt(69.5, frame["state"]["altitude_ft"] * 0.3048)), abs=1.0)
+        frame, _ = next_frame(ws, lambda f: low_edge(f["speed_tape"]["red"]) > r0 + 0.5 * (a1 - a0),
+                              max(0.05, 1.0 - (time.monotonic() - t_post)))
+        assert time.monotonic() - t_post < 1.0
+        r1 = low_edge(frame["speed_tape"]["red"])
+        assert r1 - r0 == pytest.approx(a1 - a0, rel=0.35)
+
+        assert server.post("/api/reset").status_code == 200
+        frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "nominal" and not f["scenario"]["events_applied"]
+                              and f["status"] == "ok", 2.0)
+        assert low_edge(frame["speed_tape"]["amber"]) == pytest.approx(a0, abs=0.5)
+
+
+def test_thrust_limit_without_equilibrium_reports_failed_with_no_bands(server):
+    """thrust_limit max_fraction 0.05 leaves T_max = T_min: no trim anywhere -> status failed,
+    every band list empty, phi_max null; reset brings the bands back."""
+    with server.stream() as ws:
+        assert server.post("/api/inject", {"kind": "thrust_limit", "max_fraction": 0.05}).status_code == 200
+        frame, _ = next_frame(ws, lambda f: f["status"] == "failed", 1.0)
+        assert frame["speed_tape"] == {"amber": [], "red": []} and frame["vs_tape"] == {"amber": [], "red": []}
+        assert frame["bank"]["phi_max_deg"] is None
+        assert any("trim envelope empty" in r for r in frame["status_reasons"])
+        assert server.post("/api/reset").status_code == 200
+        frame, _ = next_frame(ws, lambda f: f["status"] == "ok", 2.0)
+        assert frame["speed_tape"]["amber"] and frame["speed_tape"]["red"]
+
+
+@pytest.mark.parametrize("body, field, allowed", [
+    ({"kind": "aero_scale", "lift": 5.0}, "lift", "0.3 <= lift <= 1.5"),
+    ({"kind": "aero_scale", "lift": 0.8, "colour": "red"}, "colour", "fields: at_s, drag, kind, lift, ramp_s"),
+    ({"kind": "pilot", "phi_deg": -90}, "phi_deg", "-67 <= phi_deg <= 67"),
+    ({"kind": "weather"}, "kind", "kind: one of "),
+    ({"kind": "tail_loss", "percent": 20}, "kind", "one of: aero_scale"),     # Citation event on the RCAM
+    ({"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": 3.0}, "at_s", "0 (or omit at_s)"),
+])
+def test_bad_injections_get_422_naming_field_and_range_and_change_nothing(server, body, field, allowed):
+    before = server.limits()
+    r = server.post("/api/inject", body)
+    assert r.status_code == 422
+    detail = r.json()["detail"]
+    assert any(d["field"] == field and allowed in (d["allowed"] or "") for d in detail), detail
+    after = server.limits()
+    assert after["scenario"] == before["scenario"] and after["coefficients"] == before["coefficients"]
+
+
+def test_malformed_json_oversized_body_and_unknown_scenario(server):
+    before = server.limits()["scenario"]
+    r = server.http.post("/api/inject", content=b'{"kind": "aero_scale", "lift": ', headers={
+        "content-type": "application/json", **server.auth()})
+    assert r.status_code == 422 and "malformed JSON" in r.json()["detail"][0]["message"]
+    r = server.http.post("/api/inject", content=b'{"kind":"aero_scale","lift":0.8' + b" " * 100_000 + b"}",
+                         headers={"content-type": "application/json", **server.auth()})
+    assert r.status_code == 413 and "bytes" in r.json()["detail"][0]["allowed"]
+    r = server.post("/api/scenario", {"name": "no_such_scenario"})
+    assert r.status_code == 422
+    d = r.json()["detail"][0]
+    assert d["field"] == "name" and "icing" in d["allowed"] and "nominal" in d["allowed"]
+    r = server.post("/api/scenario", {"name": "icing", "scenario": {"name": "x"}})
+    assert r.status_code == 422
+    r = server.post("/api/scenario", {"scenario": {"name": "inline", "events": [{"kind": "aero_scale", "drag": 9}]}})
+    assert r.status_code == 422 and r.json()["detail"][0]["field"] == "scenario.events.0.drag"
+    assert "0.5 <= drag <= 3" in r.json()["detail"][0]["allowed"]
+    assert server.limits()["scenario"] == before
+
+
+def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
+    """One client sends garbage (closed with 1003 and a reason), one never reads (the kernel's socket
+    buffers take its frames for minutes before a send would block and the send timeout drop it);
+    meanwhile a well-behaved client keeps getting every frame at rate."""
+    with server.stream() as good:
+        with server.stream() as bad:
+            bad.send("{not json at all")
+            with pytest.raises(ConnectionClosed) as closed:
+                while True:
+                    bad.recv(timeout=2.0)
+            assert closed.value.rcvd.code == 1003 and "read-only" in closed.value.rcvd.reason
+
+        # never reads: a raw socket with a tiny receive buffer that completes the handshake only
+        stuck = socket.socket()
+        stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
+        stuck.connect(("127.0.0.1", server.port))
+        stuck.sendall(b"GET /ws/pfd HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                      b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n")
+        try:
+            while True:                          # drain what queued up while the test was busy above
+                try:
+                    good.recv(timeout=0.0)
+                except TimeoutError:
+                    break
+            gaps, seqs = [], []
+            t0 = last = time.monotonic()
+            while time.monotonic() - t0 < 4.0:
+                frame = json.loads(good.recv(timeout=1.0))
+                now = time.monotonic()
+                gaps.append(now - last)
+                last = now
+                seqs.append(frame["seq"])
+            assert max(gaps[1:]) < 0.25
+            assert len(seqs) / 4.0 >= 20.0
+            assert all(b - a == 1 for a, b in zip(seqs, seqs[1:])), f"the good client skipped frames: {seqs}"
+            health = server.http.get("/api/health").json()
+            assert health["clients"] == 2
+        finally:
+            stuck.close()
+    assert server.limits()["status"] == "ok"
+
+
+def test_origin_is_checked_on_the_stream(server):
+    with pytest.raises(InvalidStatus) as rejected:
+        with server.stream(origin="http://evil.example"):
+            pass
+    assert rejected.value.response.status_code == 403
+    with server.stream(origin=f"http://127.0.0.1:{server.port}") as ws:   # same origin: the PFD page
+        assert json.loads(ws.recv(timeout=1.0))["schema"] == "sfe/limits/v1"
+
+
+def test_scenario_restart_and_reset_keep_every_connection(server):
+    with server.stream() as a, server.stream() as b:
+        assert server.post("/api/scenario", {"name": "icing"}).status_code == 200
+        for ws in (a, b):
+            frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "icing", 2.0)
+            assert frame["t_s"] < 2.0                         # sim time restarted
+        inline = {"name": "inline_climb", "initial": {"tas_mps": 80.0, "gamma_deg": 2.0, "altitude_m": 500.0}}
+        assert server.post("/api/scenario", {"scenario": inline}).status_code == 200
+        next_frame(a, lambda f: f["scenario"]["name"] == "inline_climb", 2.0)
+        assert server.post("/api/reset").status_code == 200
+        for ws in (a, b):
+            frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "nominal", 2.0)
+        s1 = frame["seq"]
+        frame = json.loads(b.recv(timeout=1.0))
+        assert frame["seq"] == s1 + 1                          # one sequence across restarts
+    deadline = time.monotonic() + 3.0                          # closed clients are forgotten
+    while server.http.get("/api/health").json()["clients"] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert server.http.get("/api/health").json()["clients"] == 0

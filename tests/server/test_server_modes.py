@@ -1,0 +1,131 @@
+"""Display server (issue 5): identified mode, the exact re-solve without a database, the control
+token off loopback, graceful shutdown, and the rule that a failing computation never replaces a
+good envelope."""
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from core.rcam.parameters import load_rcam
+from core.condition import AircraftCondition
+from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
+from core.rcam.vgamma import vgamma_model
+from server.runtime import EnvelopeManager, EnvelopeRequest, coefficient_scales, envelope_problem
+from server.security import resolve_token
+from test_server_api import low_edge, next_frame, running_server, trim_low_edge_kt
+
+
+def test_token_required_off_loopback_and_graceful_sigterm(tmp_path):
+    """Bound to 0.0.0.0 without a token: one is generated and printed; control endpoints answer
+    401 without it or with a wrong one, read-only endpoints stay open. SIGTERM stops cleanly."""
+    with running_server("--mode", "oracle", "--no-exact", host="0.0.0.0", wait_ok=False,
+                        env={"SFE_DB": str(tmp_path / "none.npz"), "SFE_TOKEN": ""}) as s:
+        line = [ln for ln in s.stdout.splitlines() if "control token" in ln]
+        assert line, s.stdout
+        token = line[0].rsplit(" ", 1)[-1]
+        assert len(token) >= 24
+        assert s.http.post("/api/reset").status_code == 401
+        r = s.http.post("/api/inject", json={"kind": "alpha_max", "alpha_max_deg": 8.0},
+                        headers={"Authorization": "Bearer " + "x" * len(token)})
+        assert r.status_code == 401
+        assert s.http.get("/api/limits").status_code == 200 and s.http.get("/api/health").status_code == 200
+        r = s.http.post("/api/reset", headers={"Authorization": f"Bearer {token}"})
+        assert r.status_code == 200
+        assert s.http.get("/api/health").json()["token_required"] is True
+    # uvicorn finishes the shutdown, then re-raises the signal it caught (exit by SIGTERM)
+    assert s.exit_code in (0, -signal.SIGTERM), s.stderr[-2000:]
+    assert "runtime stopped" in s.stderr and "Application shutdown complete" in s.stderr
+
+
+def test_resolve_token_rules(monkeypatch):
+    monkeypatch.delenv("SFE_TOKEN", raising=False)
+    assert resolve_token("127.0.0.1", None) == (None, False)
+    assert resolve_token("::1", None) == (None, False)
+    token, generated = resolve_token("0.0.0.0", None)
+    assert generated and len(token) >= 24
+    assert resolve_token("127.0.0.1", "given") == ("given", False)
+    monkeypatch.setenv("SFE_TOKEN", "from-env")
+    assert resolve_token("192.168.1.5", None) == ("from-env", False)
+
+
+def test_coefficient_scales_recover_icing_factors():
+    c0 = load_rcam().c
+    model = vgamma_model(load_rcam(), AircraftCondition(lift_scale=0.8, drag_scale=1.2))
+    assert coefficient_scales(model.c, c0, model.alpha_min, model.alpha_max) == pytest.approx((0.8, 1.2))
+
+
+def test_failing_computations_never_replace_a_good_envelope():
+    """A database that starts returning NaN values or an empty safe set (or raises) leaves the last
+    good envelope on display and records why."""
+    params = load_rcam()
+    good = maneuvering_envelope(vgamma_model(params), DEFAULT_V, DEFAULT_GAMMA)
+    assert envelope_problem(good) is None
+
+    class Database:
+        V, gamma = DEFAULT_V, DEFAULT_GAMMA
+
+        def __init__(self):
+            self.answer = good
+
+        def interpolate(self, condition, phi=0.0):
+            if isinstance(self.answer, Exception):
+                raise self.answer
+            return self.answer
+
+    db = Database()
+    mgr = EnvelopeManager(db, exact=False)
+
+    def request(lift):
+        cond = AircraftCondition(lift_scale=lift)
+        return EnvelopeRequest(model=vgamma_model(params, cond), condition=cond, phi=0.0, beta=0.0, sigma=None,
+                               altitude_m=0.0)
+
+    mgr.update(request(1.0), now=0.0)
+    assert mgr.shown.envelope is good and mgr.shown.source == "database"
+    nan = good.__class__(**{**good.__dict__, "forward_value": np.full_like(good.forward_value, np.nan)})
+    empty = good.__class__(**{**good.__dict__, "safe": np.zeros_like(good.safe)})
+    for lift, bad, reason in ((0.95, nan, "NaN"), (0.9, empty, "empty"), (0.85, RuntimeError("disk"), "disk")):
+        db.answer = bad
+        mgr.update(request(lift), now=1.0)
+        assert mgr.shown.envelope is good
+        assert reason in mgr.problems["database"]
+        assert mgr.shown.matched_wall == 0.0          # and its age keeps growing
+
+
+@pytest.mark.slow
+def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path):
+    """Identified mode, exact re-solves only (no database). Identification fits the reduced model to
+    the 6-DOF truth, whose lift includes the tail, so its nominal trim edge is not Table 1's; what
+    must hold is the move: after icing + alpha_max 8 deg, once the 30 s window holds only iced data
+    (5x real time: 6 s wall), the identified CL0 and CLa are about 0.8 of their earlier values and the
+    low-speed amber edge has risen by the ratio the trim envelope predicts (L8: 53.3 -> 69.5 m/s)."""
+    nominal_edge = trim_low_edge_kt(AircraftCondition(), {"state": {"altitude_ft": 0, "gamma_deg": 0, "phi_deg": 0,
+                                                                    "beta_deg": 0}})
+    ice8 = AircraftCondition(lift_scale=0.8, drag_scale=1.2, alpha_max_rad=math.radians(8.0))
+    iced_edge = trim_low_edge_kt(ice8, {"state": {"altitude_ft": 0, "gamma_deg": 0, "phi_deg": 0, "beta_deg": 0}})
+    with running_server("--mode", "identified", "--speed", "5", wait_ok=False,
+                        env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+        with s.stream() as ws:
+            frame, _ = next_frame(ws, lambda f: f["source"] == "identified" and f["status"] == "ok"
+                                  and abs(f["state"]["gamma_deg"]) < 1.0, 60.0)
+            assert frame["envelope_source"] == "exact" and frame["status_reasons"] == []
+            a0 = low_edge(frame["speed_tape"]["amber"])
+            c0 = frame["coefficients"]
+            r = s.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
+            assert s.post("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0}).status_code == 200
+            t_inject = r.json()["t_s"]
+            t0 = time.monotonic()
+            frame, _ = next_frame(ws, lambda f: f["t_s"] > t_inject + 32.0 and f["status"] == "ok"
+                                  and f["envelope_source"] == "exact" and abs(f["state"]["gamma_deg"]) < 1.0, 40.0)
+            c1 = frame["coefficients"]
+            assert c1["CL0"] / c0["CL0"] == pytest.approx(0.8, abs=0.05)
+            assert c1["CLa"] / c0["CLa"] == pytest.approx(0.8, abs=0.08)
+            a1 = low_edge(frame["speed_tape"]["amber"])
+            assert a1 / a0 == pytest.approx(iced_edge / nominal_edge, rel=0.03)
+            assert frame["speed_tape"]["red"] and frame["vs_tape"]["amber"]
+            print(f"identified: amber low edge {a0:.1f} -> {a1:.1f} kt (ratio {a1 / a0:.3f}, trim envelope "
+                  f"predicts {iced_edge / nominal_edge:.3f}), {time.monotonic() - t0:.1f} s wall after the POST")
