@@ -118,7 +118,7 @@ class IdentificationResult:
         return np.sqrt(np.diag(self.m_cov))
 
     def as_dict(self) -> dict:
-        """The `sfe/identify/v1` payload (shared/INTERFACES.md)."""
+        """The `sfe/identify/v1` payload (docs/INTERFACES.md)."""
         return {
             "schema": "sfe/identify/v1",
             "c": dict(zip(FORCE_COEFFICIENTS, map(float, self.c))),

@@ -1,4 +1,4 @@
-"""Scenario files (`scenarios/*.toml`, format in shared/INTERFACES.md) and the aircraft condition
+"""Scenario files (`scenarios/*.toml`, format in docs/INTERFACES.md) and the aircraft condition
 they impose over time.
 
 Validation is pydantic v2 with `extra="forbid"` everywhere: an unknown kind or field, or a value

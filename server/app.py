@@ -1,4 +1,4 @@
-"""FastAPI app of `sfe serve` (contract: shared/INTERFACES.md, "REST and WebSocket").
+"""FastAPI app of `sfe serve` (contract: docs/INTERFACES.md, "REST and WebSocket").
 
 `create_app(config)` builds the app; its lifespan starts the runtime loop (server/runtime.py) and
 stops it on shutdown (uvicorn turns SIGINT/SIGTERM into that shutdown). The static PFD from web/

@@ -1,4 +1,4 @@
-"""`sfe` command line (contract: shared/INTERFACES.md). Each subcommand is its own module in
+"""`sfe` command line (contract: docs/INTERFACES.md). Each subcommand is its own module in
 `server/commands/` exposing `register(subparsers)`; the module sets `func` on its parser."""
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ Three threads and one worker process, so that no heavy numerics ever run on the 
   `core.identification.OnlineIdentifier` and updates the estimate;
 * frame thread: at `frame_rate_hz` (>= 20 Hz) builds the current estimate, keeps the manoeuvring
   envelope current (`EnvelopeManager`) and turns it into the `limits` object of
-  shared/INTERFACES.md (core.estimator.pfd_limits), handed to `publish` (the WebSocket hub);
+  docs/INTERFACES.md (core.estimator.pfd_limits), handed to `publish` (the WebSocket hub);
 * worker process (`concurrent.futures.ProcessPoolExecutor`, spawn): the exact reachability
   re-solve, swapped in when it is ready.
 
@@ -350,7 +350,7 @@ def frame_status(trim_exists_now: bool, have_envelope: bool, age_s: float, max_a
 def limits_object(*, t_s: float, status: str, reasons: list[str], estimate: Estimate, state: dict,
                   bands: PfdBands | None, envelope_source: str | None, envelope_age_s: float | None,
                   horizon_s: float | None, scenario_name: str, events_applied: list[dict]) -> dict:
-    """The `limits` object of shared/INTERFACES.md, plus the additive fields `status_reasons`,
+    """The `limits` object of docs/INTERFACES.md, plus the additive fields `status_reasons`,
     `envelope_source` and `horizon_s`. With status `failed` every band list is empty."""
     show = bands is not None and status != "failed"
     empty = {"amber": [], "red": []}

@@ -1,7 +1,7 @@
 // Primary flight display with safe-flight-envelope limits (seed 000 Sec. 3, Fig. 7).
 //
 // The SVG is built once at load; every element is then updated in place from the `limits`
-// frames streamed at WS /ws/pfd (shared/INTERFACES.md), so a frame allocates no DOM nodes.
+// frames streamed at WS /ws/pfd (docs/INTERFACES.md), so a frame allocates no DOM nodes.
 // Bands are ranges to avoid on the tape's own scale: amber = no equilibrium at the current
 // flight-path angle, red/black barber = manoeuvring envelope left. When the envelope status is
 // `failed`, or no frame arrived for STALE_MS, the bands are hidden and red flags shown.

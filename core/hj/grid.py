@@ -1,6 +1,6 @@
 """Cartesian node grid for the level-set solver (any number of dimensions).
 
-Nodes include both ends of every axis, as in the `LO:HI:N` grids of INTERFACES.md. Axis order is
+Nodes include both ends of every axis, as in the `LO:HI:N` grids of docs/INTERFACES.md. Axis order is
 the array order: a 2-D problem whose arrays are "rows indexed by gamma, columns by V" puts gamma on
 axis 0 and V on axis 1.
 """

@@ -1,4 +1,4 @@
-"""`sfe limits`: the PFD `limits` object (shared/INTERFACES.md) for one state, offline.
+"""`sfe limits`: the PFD `limits` object (docs/INTERFACES.md) for one state, offline.
 
 The envelope is an exact solve (core.rcam.envelope, its product grid) for the scenario's aircraft
 condition with oracle coefficients, at the given bank angle and the ISA density of the given altitude; the state's

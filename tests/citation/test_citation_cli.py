@@ -1,4 +1,4 @@
-"""`sfe damage` through the installed console script (contract: INTERFACES.md)."""
+"""`sfe damage` through the installed console script (contract: docs/INTERFACES.md)."""
 import json
 import subprocess
 

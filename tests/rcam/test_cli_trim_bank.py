@@ -1,4 +1,4 @@
-"""`sfe trim` and `sfe bank` through the installed console script (contract: INTERFACES.md)."""
+"""`sfe trim` and `sfe bank` through the installed console script (contract: docs/INTERFACES.md)."""
 import json
 import subprocess
 

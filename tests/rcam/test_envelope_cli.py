@@ -1,4 +1,4 @@
-"""`sfe envelope` and `sfe db` through the installed console script (contract: INTERFACES.md)."""
+"""`sfe envelope` and `sfe db` through the installed console script (contract: docs/INTERFACES.md)."""
 import json
 import subprocess
 
