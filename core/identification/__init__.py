@@ -1,0 +1,61 @@
+"""Bayesian identification of the reduced model's coefficients from sensor data (seed 000 Sec. 2.1.2,
+eq. 11-18; closed forms of literature section 1.3).
+
+Three linear-Gaussian measurement processes, all linear in the unknowns:
+
+* state process (eq. 15), midpoint Euler on x = (V, gamma):
+      x(k+1) - x(k) - h f0(x~, u~) = h G(x~, u~) c + tau,   tau ~ N(0, h S^-1)
+  f0, G of eq. 9 (core.rcam.vgamma) with the thrust kept at its exact projection (T cos(alpha) cos(beta)
+  along the path, T sin(alpha) normal to it): T and alpha are known inputs, so this costs nothing and
+  removes eq. 3-4's small-angle bias (about 1 % of CL) without touching the linearity in c.
+* accelerometer process: forces from the specific forces (eq. 11), the aerodynamic X force being
+  m A_x - T (eq. 12 prints T - X_tot; with X_tot = m A_x including thrust the physical aerodynamic
+  force is X_tot - T), rotated to the aerodynamic frame (eq. 13, with the standard order R_z(beta) R_y(alpha):
+  eq. 13 prints R_y(alpha) R_z(beta), identical at beta = 0) -> x_a = [C_D, C_L] = A c + tau_a.
+* moment process: C_m from eq. 14 with qdot from the gyro, regressed on eq. 10's
+  M = [1, alpha, q c/V, delta_e, i_h, T / (qbar d_eng^2)] -> m, scalar precision S_m.
+
+Rows are summed over blocks of `block_s` (default 0.05 s): the same processes aggregated over the
+block (the state noise covariance scales with the block duration, the others with the sample count).
+Summing keeps the information but divides the errors-in-variables bias that regressor noise
+(alpha, V) causes by the number of samples per block; the qdot of the moment process telescopes to
+(q_end - q_start) / duration, so gyro noise is not amplified by differentiation.
+
+The accelerometer precision S_a is diagonal by default (`accel_precision="full"` gives the paper's
+full matrix): the lift row's residual holds the tail/pitch-rate term the reduced model lacks, which
+is deterministic, not noise; through the CD-CL noise correlation (common airspeed and alpha noise) a
+full S_a lets it leak into the drag estimates (measured on 50 seeds: 2-sigma coverage of the drag
+coefficients 86 % full, 93 % on 600 noise draws diagonal).
+
+Each block contributes sufficient statistics (sums of H^T H, H^T y, y y^T per output pair); the
+MAP (eq. 18) is found by block-coordinate ascent over the coefficients and the noise precisions
+with conjugate priors (Gaussian on c and m, Wishart on S and S_a, Gamma = 1-D Wishart on S_m),
+every step an exact maximiser; the posterior covariance is Lambda^-1 and the log model evidence
+the closed form of literature 1.3 at the estimated precisions. OnlineIdentifier keeps running sums
+of the statistics over a sliding window of blocks, so an update costs a few block-coordinate
+iterations of 5x5 / 6x6 solves, whatever the window length.
+
+Modules: `processes` (rows of the three processes, block statistics), `posterior` (MAP, covariance,
+evidence), `online` (sliding window, batch identification of a log, the truth's effective fit).
+"""
+from core.identification.online import IdentificationResult, OnlineIdentifier, identify_samples, truth_fit
+from core.identification.posterior import (
+                                           IdentificationPrior,
+                                           MapSolution,
+                                           gaussian_posterior,
+                                           log_posterior,
+                                           map_estimate,
+)
+from core.identification.processes import (
+                                           BlockStats,
+                                           ProcessStats,
+                                           accelerometer_rows,
+                                           block_stats,
+                                           moment_rows,
+                                           process_stats,
+                                           state_rows,
+)
+
+__all__ = ["BlockStats", "IdentificationPrior", "IdentificationResult", "MapSolution", "OnlineIdentifier",
+           "ProcessStats", "accelerometer_rows", "block_stats", "gaussian_posterior", "identify_samples",
+           "log_posterior", "map_estimate", "moment_rows", "process_stats", "state_rows", "truth_fit"]

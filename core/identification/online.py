@@ -1,0 +1,178 @@
+"""Front ends: the sliding-window OnlineIdentifier, batch identification of a whole log, and the
+truth's effective coefficients (`truth_fit`)."""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.identification.posterior import IdentificationPrior, map_estimate
+from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats
+from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
+from core.sensors import SAMPLE_FIELDS, SensorSample
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    c: np.ndarray            # (5,) [CD0, CDa, CDa2, CL0, CLa]
+    c_cov: np.ndarray        # (5, 5) posterior covariance
+    m: np.ndarray            # (6,) [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
+    m_cov: np.ndarray        # (6, 6)
+    log_evidence: float      # force model (state + accelerometer processes)
+    m_log_evidence: float    # moment model
+    n_samples: int           # sensor samples in the window
+    converged: bool          # both MAP iterations converged and the window holds enough data
+    S: np.ndarray = field(repr=False)    # state-process precision (2x2)
+    S_a: np.ndarray = field(repr=False)  # accelerometer precision (2x2)
+    S_m: float = 0.0
+    window_s: float = 0.0    # time span of the data used
+
+    @property
+    def c_sigma(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.c_cov))
+
+    @property
+    def m_sigma(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.m_cov))
+
+    def as_dict(self) -> dict:
+        """The `sfe/identify/v1` payload (docs/INTERFACES.md)."""
+        return {
+            "schema": "sfe/identify/v1",
+            "c": dict(zip(FORCE_COEFFICIENTS, map(float, self.c))),
+            "c_sigma": dict(zip(FORCE_COEFFICIENTS, map(float, self.c_sigma))),
+            "m": dict(zip(MOMENT_COEFFICIENTS, map(float, self.m))),
+            "m_sigma": dict(zip(MOMENT_COEFFICIENTS, map(float, self.m_sigma))),
+            "log_evidence": float(self.log_evidence),
+            "m_log_evidence": float(self.m_log_evidence),
+            "n_samples": int(self.n_samples),
+            "window_s": float(self.window_s),
+            "converged": bool(self.converged),
+        }
+
+
+class OnlineIdentifier:
+    """Sliding-window identification of c and m from a stream of sensor samples."""
+
+    def __init__(self, params: RcamParameters, window_s: float = 30.0, block_s: float = 0.05,
+                 prior: IdentificationPrior = IdentificationPrior(), min_window_s: float = 5.0,
+                 c_free=None, rate_hz: float = 100.0, accel_precision: str = "diagonal"):
+        if accel_precision not in ("diagonal", "full"):
+            raise ValueError(f"accel_precision = {accel_precision!r} (allowed: 'diagonal', 'full')")
+        self.accel_diagonal = accel_precision == "diagonal"
+        if not 1.0 <= window_s <= 86400.0:
+            raise ValueError(f"window_s = {window_s:g} is outside the allowed range [1, 86400] s")
+        if not 0.0 < block_s <= min(window_s, 5.0):
+            raise ValueError(f"block_s = {block_s:g} must lie in (0, min(window_s, 5)] s")
+        self.params, self.window_s, self.prior = params, window_s, prior
+        self.min_window_s = min_window_s
+        self.per_block = max(1, int(round(block_s * rate_hz)))
+        self.c_free = None if c_free is None else np.asarray(c_free, bool)
+        self._c0, self._Lc = prior.gaussian(params.c)
+        self._m0, self._Lm = prior.gaussian(params.m)
+        self.reset()
+
+    def add(self, sample: SensorSample | np.ndarray) -> None:
+        """Queue one sample; complete blocks are turned into statistics in batches of ~0.5 s
+        (vectorised) and at every update()."""
+        row = sample.as_array() if isinstance(sample, SensorSample) else np.asarray(sample, dtype=float)
+        self._pending.append(row)
+        if len(self._pending) > 10 * self.per_block:
+            self._flush()
+
+    def add_many(self, samples: np.ndarray) -> None:
+        """Add samples (n, len(SAMPLE_FIELDS)) in one vectorised pass (same blocks as repeated add)."""
+        self._pending.extend(np.asarray(samples, dtype=float).reshape(-1, len(SAMPLE_FIELDS)))
+        self._flush()
+
+    def _flush(self) -> None:
+        nb = (len(self._pending) - 1) // self.per_block
+        if nb <= 0:
+            return
+        rows = np.array(self._pending[: nb * self.per_block + 1])
+        self._push(block_stats(self.params, rows, self.per_block))
+        self._pending = self._pending[nb * self.per_block:]
+
+    def _push(self, b: BlockStats) -> None:
+        """Append blocks and drop those older than the window, keeping running sums of the sufficient
+        statistics (re-summed from scratch every 1000 blocks so rounding cannot accumulate)."""
+        for k in range(b.t_end.size):
+            block = (b.t_end[k], b.n_samples[k], tuple(x[k] for x in b.state),
+                     tuple(x[k] for x in b.accel), tuple(x[k] for x in b.moment))
+            self._blocks.append(block)
+            self._accumulate(block, +1.0)
+            self._pushes += 1
+        if b.t_end.size:
+            self._t_last = float(b.t_end[-1])
+        while self._blocks and self._blocks[0][0] <= self._t_last - self.window_s + 1e-9:
+            self._accumulate(self._blocks.popleft(), -1.0)
+        if self._pushes >= 1000:
+            self._resum()
+
+    def _accumulate(self, block, sign: float) -> None:
+        if self._sums is None:
+            self._sums = [[np.zeros_like(a) for a in block[j]] for j in (2, 3, 4)]
+            self._n = 0
+        for acc, parts in zip(self._sums, block[2:]):
+            for a, x in zip(acc, parts):
+                a += sign * x
+        self._n += int(sign)
+
+    def _resum(self) -> None:
+        self._sums, self._pushes = None, 0
+        for block in self._blocks:
+            self._accumulate(block, +1.0)
+
+    def reset(self) -> None:
+        self._pending, self._blocks, self._t_last = [], deque(), -math.inf
+        self._sums, self._n, self._pushes = None, 0, 0
+
+    def update(self) -> IdentificationResult:
+        """MAP, covariance and evidence over the current window."""
+        self._flush()
+        if len(self._blocks) < 3:
+            raise ValueError(f"too few samples for identification: {len(self._blocks)} blocks of "
+                             f"{self.per_block} samples in the window (need at least 3)")
+        blocks = self._blocks
+        state, accel, moment = (ProcessStats(HtH=a[0], Hty=a[1], yy=a[2], n=self._n, sum_log_s=float(a[3]))
+                                for a in self._sums)
+        w0 = self.prior.w0_inv
+        force = map_estimate([state, accel], self._c0, self._Lc, free=self.c_free, w0_inv=w0,
+                             diagonal=[False, self.accel_diagonal])
+        mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
+        span = blocks[-1][0] - blocks[0][0] + (blocks[1][0] - blocks[0][0])
+        return IdentificationResult(
+            c=force.theta, c_cov=force.cov, m=mom.theta, m_cov=mom.cov,
+            log_evidence=force.log_evidence, m_log_evidence=mom.log_evidence,
+            n_samples=int(sum(b[1] for b in blocks)),
+            converged=force.converged and mom.converged and span >= self.min_window_s,
+            S=force.precisions[0], S_a=force.precisions[1], S_m=float(mom.precisions[0][0, 0]),
+            window_s=float(span))
+
+
+def truth_fit(alpha: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
+    """The effective coefficients: the noise-free least-squares fit of the reduced model (eq. 6-7)
+    to the truth's own CL, CD at its own alpha (what identification converges to without noise)."""
+    alpha = np.asarray(alpha, dtype=float)
+    one = np.ones_like(alpha)
+    cd = np.linalg.lstsq(np.stack([one, alpha, alpha**2], 1), CD, rcond=None)[0]
+    cl = np.linalg.lstsq(np.stack([one, alpha], 1), CL, rcond=None)[0]
+    return np.concatenate([cd, cl])
+
+
+def identify_samples(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
+                     prior: IdentificationPrior = IdentificationPrior(), c_free=None,
+                     accel_precision: str = "diagonal") -> IdentificationResult:
+    """Identification over all of `samples` (n, len(SAMPLE_FIELDS)), e.g. a whole sensor log."""
+    samples = np.asarray(samples, dtype=float)
+    t = samples[:, FIELD_INDEX["t_s"]]
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    if not dt > 0.0:
+        raise ValueError("sample times must increase")
+    ident = OnlineIdentifier(params, window_s=max(1.0, t[-1] - t[0] + 10.0 * dt), block_s=block_s,
+                             prior=prior, min_window_s=0.0, c_free=c_free, rate_hz=1.0 / dt,
+                             accel_precision=accel_precision)
+    ident.add_many(samples)
+    return ident.update()

@@ -1,0 +1,130 @@
+"""MAP of eq. 18 by block-coordinate ascent, the Gaussian posterior and the log model evidence
+(literature 1.3), over the sufficient statistics of core.identification.processes."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.identification.processes import ProcessStats
+
+
+@dataclass(frozen=True)
+class IdentificationPrior:
+    """Conjugate priors. Coefficients: Gaussian around the nominal database (rcam.toml) with a 1-sigma
+    of `relative_sigma` times the magnitude (at least `min_sigma`: Table 1's Cm0 = -0.015 is not the
+    RCAM value, literature 3.5, so a small coefficient must not get a tight prior); noise precisions:
+    Wishart with nu0 = d + 1 and W0^-1 = `w0_inv` I (the vague limit: the updates become N R^-1)."""
+    relative_sigma: float = 1.0
+    min_sigma: float = 1.0
+    w0_inv: float = 1e-12
+
+    def gaussian(self, mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        sigma = np.maximum(self.relative_sigma * np.abs(mean), self.min_sigma)
+        return np.asarray(mean, dtype=float), np.diag(1.0 / sigma**2)
+
+
+@dataclass(frozen=True)
+class MapSolution:
+    theta: np.ndarray
+    cov: np.ndarray
+    precisions: list[np.ndarray]
+    log_evidence: float
+    iterations: int
+    converged: bool
+
+
+def _weighted(st: ProcessStats, S: np.ndarray, free: np.ndarray):
+    HtH = np.einsum("ij,ijpq->pq", S, st.HtH)[np.ix_(free, free)]
+    Hty = np.einsum("ij,ijp->p", S, st.Hty)[free]
+    return HtH, Hty
+
+
+def _residual_scatter(st: ProcessStats, theta: np.ndarray) -> np.ndarray:
+    """R = sum_k r_k r_k^T / s_k with r = y - H theta, from the sufficient statistics."""
+    cross = np.einsum("p,ijp->ij", theta, st.Hty)
+    R = st.yy - cross - cross.T + np.einsum("p,ijpq,q->ij", theta, st.HtH, theta)
+    return 0.5 * (R + R.T)
+
+
+def _precision_mode(st: ProcessStats, R: np.ndarray, w0_inv: float, diagonal: bool) -> np.ndarray:
+    """Exact maximiser over the precision: the Wishart mode (nu0 = d + 1) (nu0 + N - d - 1)(W0^-1 + R)^-1,
+    or for a diagonal precision the Gamma modes N / (w0_inv + R_ii)."""
+    if diagonal:
+        return np.diag(st.n / (w0_inv + np.diag(R)))
+    return st.n * np.linalg.inv(w0_inv * np.eye(st.d) + R)
+
+
+def map_estimate(processes: list[ProcessStats], mean0: np.ndarray, Lambda0: np.ndarray,
+                 free: np.ndarray | None = None, w0_inv: float = 1e-12, diagonal=None,
+                 max_iter: int = 200, tol: float = 1e-10) -> MapSolution:
+    """Maximise p(theta, S_1..S_P | data) (eq. 18) by exact block updates (literature 1.3).
+
+    Coefficients outside `free` are held at zero (model-structure selection). `diagonal[k]` restricts
+    process k's precision to a diagonal matrix (independent Gamma priors, literature 1.3)."""
+    P = mean0.size
+    free = np.ones(P, bool) if free is None else np.asarray(free, bool)
+    m0, L0 = mean0[free], Lambda0[np.ix_(free, free)]
+    # initial precisions: each output normalised by its own scatter (a first ordinary least squares)
+    S = [np.diag(1.0 / np.maximum(np.diag(st.yy) / max(st.n, 1), 1e-300)) for st in processes]
+    theta = np.zeros(P)
+    converged, it = False, 0
+    for it in range(1, max_iter + 1):
+        Lam, eta = L0.copy(), L0 @ m0
+        for st, Sk in zip(processes, S):
+            a, b = _weighted(st, Sk, free)
+            Lam += a
+            eta += b
+        new = np.zeros(P)
+        new[free] = np.linalg.solve(Lam, eta)
+        S = [_precision_mode(st, _residual_scatter(st, new), w0_inv, diag)
+             for st, diag in zip(processes, diagonal or [False] * len(processes))]
+        step = np.max(np.abs(new - theta) / (np.abs(new) + 1e-12))
+        theta = new
+        if step < tol:
+            converged = True
+            break
+    theta, cov, log_ev = gaussian_posterior(processes, S, mean0, Lambda0, free)
+    return MapSolution(theta=theta, cov=cov, precisions=S, log_evidence=log_ev,
+                       iterations=it, converged=converged)
+
+
+def gaussian_posterior(processes: list[ProcessStats], S: list[np.ndarray], mean0: np.ndarray,
+                       Lambda0: np.ndarray, free: np.ndarray | None = None):
+    """Posterior mean, covariance Lambda^-1 and log evidence log p(data | S, model) of the
+    coefficients at fixed noise precisions (literature 1.3, completing the square)."""
+    P = mean0.size
+    free = np.ones(P, bool) if free is None else np.asarray(free, bool)
+    m0, L0 = mean0[free], Lambda0[np.ix_(free, free)]
+    Lam, eta = L0.copy(), L0 @ m0
+    quad, logdet_noise, n_out = 0.0, 0.0, 0
+    for st, Sk in zip(processes, S):
+        a, b = _weighted(st, Sk, free)
+        Lam += a
+        eta += b
+        quad += float(np.einsum("ij,ij->", Sk, st.yy))
+        logdet_noise += st.n * np.linalg.slogdet(Sk)[1] - st.d * st.sum_log_s
+        n_out += st.n * st.d
+    cov_free = np.linalg.inv(Lam)
+    theta = np.zeros(P)
+    theta[free] = cov_free @ eta
+    cov = np.zeros((P, P))
+    cov[np.ix_(free, free)] = cov_free
+    log_ev = (-0.5 * n_out * math.log(2 * math.pi) + 0.5 * logdet_noise
+              + 0.5 * np.linalg.slogdet(L0)[1] - 0.5 * np.linalg.slogdet(Lam)[1]
+              - 0.5 * (quad + m0 @ L0 @ m0 - eta @ cov_free @ eta))
+    return theta, cov, float(log_ev)
+
+
+def log_posterior(processes: list[ProcessStats], theta: np.ndarray, S: list[np.ndarray],
+                  mean0: np.ndarray, Lambda0: np.ndarray, w0_inv: float = 1e-12) -> float:
+    """The log of eq. 17 up to a constant (literature 1.3): the objective the block updates ascend.
+    Wishart priors with nu0 = d + 1, so the log|S| factor carries N / 2."""
+    r = theta - mean0
+    out = -0.5 * r @ Lambda0 @ r
+    for st, Sk in zip(processes, S):
+        R = _residual_scatter(st, theta)
+        out += (-0.5 * np.einsum("ij,ij->", Sk, R) + 0.5 * st.n * np.linalg.slogdet(Sk)[1]
+                - 0.5 * w0_inv * np.trace(Sk))
+    return float(out)
