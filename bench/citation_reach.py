@@ -5,7 +5,7 @@ queries (issue 8).
 * lateral beta-r, 200^2 nodes, T = 1 s, forward + backward (goal: pair <= 0.5 s);
 * an interpolated database query on a 100^3 database (goal: <= 10 ms).
 
-The product pair uses the database's settings (core.envdb.build.CitationCase: WENO5 + RK3, CFL 1.2,
+The product pair uses the database's settings (core.citation.cases.CitationCase: WENO5 + RK3, CFL 1.2,
 a 16-cell narrow band); the every-cell solve of the same grid is the yardstick of its masks (IoU at
 each output time) and gives the kernel's cost per cell-stage. Times are wall times after a warm-up
 that compiles (or loads) the kernels; a pair runs its two directions side by side, one
@@ -34,8 +34,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from core.citation import reach  # noqa: E402
+from core.citation.cases import CitationCase  # noqa: E402
+from core.citation.database import open_database  # noqa: E402
 from core.citation.model import citation_model  # noqa: E402
-from core.envdb.build import CitationCase, EnvelopeDatabase, Method  # noqa: E402
+from core.envdb.interpolate import Method  # noqa: E402
 from core.envdb.store import CaseResult, EnvelopeStore  # noqa: E402
 from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import SolverSettings, solve, solve_concurrently  # noqa: E402
@@ -53,7 +55,7 @@ def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1):
         else:      # the product path (core.citation.reach.envelopes): both directions side by side
             pair = solve_concurrently([(system.grid, ham, target.values, 1.0, d) for d in ("forward", "backward")],
                                       settings)
-            tubes = dict(zip(("forward", "backward"), pair))
+            tubes = dict(zip(("forward", "backward"), pair, strict=True))
         walls.append(time.perf_counter() - t0)
     wall = float(np.median(walls))
     cells = int(np.prod(shape))
@@ -140,7 +142,7 @@ def query_bench(system, target, tubes):
                           (0.4, 0.0, 75.0)):
             result.coords = {"motion": "longitudinal", "mach": m, "altitude_m": h, "tail_loss_percent": d}
             store.write(result)
-        db = EnvelopeDatabase(store, "longitudinal")
+        db = open_database("longitudinal", store)
         q = dict(mach=0.4, altitude_m=0.0, tail_loss_percent=40.0, horizon_s=1.0, method=Method(damage_degree=2))
         t0 = time.perf_counter()
         db.value("backward", **q)
@@ -181,7 +183,7 @@ def main() -> None:
     lon_goal, lat_goal = (None, None) if args.quick else (15.0, 0.5)   # the goals are for the full sizes
     model = citation_model(0.0, 0.4, 0.0)
     print(f"numba threads: {numba.get_num_threads()}; Mach 0.4 sea level, nominal Citation II, T = 1 s")
-    # the product's settings (core.envdb.build.CitationCase: WENO5 + RK3, CFL 1.2, 16-cell band)
+    # the product's settings (core.citation.cases.CitationCase: WENO5 + RK3, CFL 1.2, 16-cell band)
     weno = dataclasses.replace(CitationCase("longitudinal", 0.4, 0.0, 0.0).solver_settings(), n_outputs=4)
     every = dataclasses.replace(weno, band_cells=0)
     eno = dataclasses.replace(every, scheme="eno2", order=2)

@@ -1,7 +1,7 @@
 """3-D envelope viewer (viser): Citation alpha-theta-q sets and the RCAM V-gamma-phi trim volume.
 
 * Citation II (seed 001, Figs. 16-18): isosurfaces {v = 0} of the forward and backward reachable
-  sets and of the trim target, interpolated from the envelope database (core/envdb/build.py) at the
+  sets and of the trim target, interpolated from the envelope database (core/citation/database.py) at the
   tail loss, Mach, altitude and horizon picked on sliders.
 * RCAM (seed 000): the stable trim envelope of `core.rcam.trim.trim_envelope` swept over bank angle phi,
   a volume in (V, gamma, phi).

@@ -73,7 +73,7 @@ class CaseResult:
     forward_distance: np.ndarray | None = field(default=None, repr=False)
     backward_distance: np.ndarray | None = field(default=None, repr=False)
 
-    def with_distances(self) -> "CaseResult":
+    def with_distances(self) -> CaseResult:
         """Fill the signed-distance fields from the value snapshots (done on the worker)."""
         for d in ("forward", "backward"):
             if getattr(self, f"{d}_distance") is None:

@@ -3,7 +3,7 @@
 `server/commands/db.py` owns `sfe db`; this module adds the Citation options to its `build` parser,
 a `query` verb, and routes `--aircraft citation` here, in one call at the end of `db.register`:
 `citation_db.install(b, verbs)`.
-Options the db parsers already define (e.g. --scheduler) are reused, not redefined. Stand-alone:
+Options the db parsers already define (e.g. --horizon-s) are reused, not redefined. Stand-alone:
 `python -m server.commands.citation_db build|query ...` (the same options).
 """
 from __future__ import annotations
@@ -12,16 +12,18 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from core.envdb.build import (MAX_HORIZON_S, CitationCase, EnvelopeDatabase, Method, build, paper_cases,
-                              solve_citation_case)
+from core.citation.cases import MAX_HORIZON_S, CitationCase, paper_cases, solve_citation_case
+from core.citation.database import DEFAULT_STORE, open_database
+from core.envdb.build import build
+from core.envdb.interpolate import Method
 from core.envdb.store import EnvelopeStore
-
 from server.commands.common import bounded, bounded_int, print_json
 
-DEFAULT_STORE = os.environ.get("SFE_CITATION_DB", "citation_envelopes.zarr")
+AddOption = Callable[..., None]      # argparse's add_argument signature: flags, then keywords
 MOTIONS = ("longitudinal", "lateral")
 
 
@@ -49,50 +51,44 @@ def _band_cells(text: str) -> int:
     return cells
 
 
-def _add(p: argparse.ArgumentParser, *flags, **kw) -> None:
-    """Add an option unless the parser already has it (the db command may define it itself)."""
-    if not any(f in p._option_string_actions for f in flags):
-        p.add_argument(*flags, **kw)
+def _common_arguments(add: AddOption) -> None:
+    add("--aircraft", choices=("rcam", "citation"), default="rcam", help="which aircraft's database")
+    add("--store", default=DEFAULT_STORE, metavar="PATH",
+        help=f"Zarr envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE})")
+    add("--json", action="store_true", help="print a JSON object")
 
 
-def _common_arguments(p) -> None:
-    _add(p, "--aircraft", choices=("rcam", "citation"), default="rcam", help="which aircraft's database")
-    _add(p, "--store", default=DEFAULT_STORE, metavar="PATH",
-         help=f"Zarr envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE})")
-    _add(p, "--json", action="store_true", help="print a JSON object")
+def add_build_arguments(add: AddOption) -> None:
+    _common_arguments(add)
+    add("--motion", choices=MOTIONS + ("both",), default="both", help="which reduced motion (default both)")
+    add("--scheduler", default="local", metavar="ADDRESS",
+        help="'local' (a dask LocalCluster, default), 'serial' (this process) or a dask scheduler address")
+    add("--workers", type=bounded_int(1, 64), default=2, help="LocalCluster worker processes (default 2)")
+    add("--nodes", type=bounded_int(11, 400), default=None, metavar="N",
+        help="nodes per axis instead of Table 3 (100^3) / Table 6 (200^2)")
+    add("--tail-losses", type=_losses, default=None, metavar="L1,L2,..",
+        help="tail losses in %% (default 0,25,50,75,100 longitudinal; 0,25,50,75 lateral)")
+    add("--horizon-s", type=bounded(0.25, 5.0, "s"), default=MAX_HORIZON_S,
+        help="longest horizon; snapshots every 0.25 s (default 1.5)")
+    add("--scheme", choices=("weno5", "eno2"), default="weno5", help="upwind scheme (default weno5)")
+    add("--order", type=bounded_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
+    add("--band-cells", type=_band_cells, default=CitationCase.band_cells, metavar="N",
+        help=f"narrow-band half-width in cells, 0: every cell (default {CitationCase.band_cells})")
+    add("--no-progress", action="store_true", help="no progress bar")
 
 
-def add_build_arguments(p: argparse.ArgumentParser) -> None:
-    _common_arguments(p)
-    _add(p, "--motion", choices=MOTIONS + ("both",), default="both", help="which reduced motion (default both)")
-    _add(p, "--scheduler", default="local", metavar="ADDRESS",
-         help="'local' (a dask LocalCluster, default), 'serial' (this process) or a dask scheduler address")
-    _add(p, "--workers", type=bounded_int(1, 64), default=2, help="LocalCluster worker processes (default 2)")
-    _add(p, "--nodes", type=bounded_int(11, 400), default=None, metavar="N",
-         help="nodes per axis instead of Table 3 (100^3) / Table 6 (200^2)")
-    _add(p, "--tail-losses", type=_losses, default=None, metavar="L1,L2,..",
-         help="tail losses in %% (default 0,25,50,75,100 longitudinal; 0,25,50,75 lateral)")
-    _add(p, "--horizon-s", type=bounded(0.25, 5.0, "s"), default=MAX_HORIZON_S,
-         help="longest horizon; snapshots every 0.25 s (default 1.5)")
-    _add(p, "--scheme", choices=("weno5", "eno2"), default="weno5", help="upwind scheme (default weno5)")
-    _add(p, "--order", type=bounded_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
-    _add(p, "--band-cells", type=_band_cells, default=CitationCase.band_cells, metavar="N",
-         help=f"narrow-band half-width in cells, 0: every cell (default {CitationCase.band_cells})")
-    _add(p, "--no-progress", action="store_true", help="no progress bar")
-
-
-def add_query_arguments(p: argparse.ArgumentParser) -> None:
-    _common_arguments(p)
-    _add(p, "--motion", choices=MOTIONS, default="longitudinal", help="which reduced motion")
-    _add(p, "--mach", type=bounded(0.1, 0.7, ""), default=0.4, help="Mach number")
-    _add(p, "--altitude-m", type=bounded(0.0, 12000.0, "m"), default=0.0, help="ISA altitude")
-    _add(p, "--tail-loss", type=bounded(0.0, 100.0, "%"), default=0.0, help="vertical-tail span lost, %%")
-    _add(p, "--horizon-s", type=bounded(0.0, 5.0, "s"), default=1.0, help="horizon (default 1)")
-    _add(p, "--mode", choices=("local", "fit"), default="local",
-         help="interpolate the nearest nodes (local) or least-squares fit all nodes (fit, Tables 7-8)")
-    _add(p, "--damage-degree", type=bounded_int(1, 2), default=2, help="polynomial degree in tail loss (default 2)")
-    _add(p, "--source", choices=("distance", "value"), default="distance",
-         help="interpolate the stored signed distances of the sets (default) or the raw value functions")
+def add_query_arguments(add: AddOption) -> None:
+    _common_arguments(add)
+    add("--motion", choices=MOTIONS, default="longitudinal", help="which reduced motion")
+    add("--mach", type=bounded(0.1, 0.7, ""), default=0.4, help="Mach number")
+    add("--altitude-m", type=bounded(0.0, 12000.0, "m"), default=0.0, help="ISA altitude")
+    add("--tail-loss", type=bounded(0.0, 100.0, "%"), default=0.0, help="vertical-tail span lost, %%")
+    add("--horizon-s", type=bounded(0.0, 5.0, "s"), default=1.0, help="horizon (default 1)")
+    add("--mode", choices=("local", "fit"), default="local",
+        help="interpolate the nearest nodes (local) or least-squares fit all nodes (fit, Tables 7-8)")
+    add("--damage-degree", type=bounded_int(1, 2), default=2, help="polynomial degree in tail loss (default 2)")
+    add("--source", choices=("distance", "value"), default="distance",
+        help="interpolate the stored signed distances of the sets (default) or the raw value functions")
 
 
 def run_build(args) -> int:
@@ -124,7 +120,7 @@ def run_build(args) -> int:
 def run_query(args) -> int:
     if not os.path.exists(args.store):
         raise ValueError(f"--store {args.store}: no such envelope store (build it with `sfe db build --aircraft citation`)")
-    db = EnvelopeDatabase(args.store, args.motion)
+    db = open_database(args.motion, args.store)
     method = Method(damage_degree=args.damage_degree, mode=args.mode)
     q = dict(mach=args.mach, altitude_m=args.altitude_m, tail_loss_percent=args.tail_loss, horizon_s=args.horizon_s,
              method=method)
@@ -167,16 +163,25 @@ def _dispatch(previous, citation, defaults: dict):
     return run
 
 
-def _install_one(parser: argparse.ArgumentParser, add_arguments, citation) -> None:
-    before = {a.dest: a.default for a in parser._actions}
-    own = argparse.ArgumentParser(add_help=False)
-    add_arguments(own)
-    add_arguments(parser)
+def _install_one(parser: argparse.ArgumentParser, add_arguments: Callable[[AddOption], None], citation) -> None:
+    """Add the Citation options to `parser`, except those whose flags it already has (the db
+    command's own, e.g. --horizon-s); of those, each aircraft keeps its own default."""
+    shared: dict[str, object] = {}      # dest -> the Citation default of an option the parser has
+
+    def add(*flags, **kw) -> None:
+        mine = argparse.ArgumentParser(add_help=False).add_argument(*flags, **kw)
+        try:
+            parser.add_argument(*flags, **kw)
+        except argparse.ArgumentError:      # a flag in use: argparse's default conflict_handler="error"
+            shared[mine.dest] = mine.default
+
+    add_arguments(add)
     defaults = {}
-    for action in own._actions:
-        if action.dest in before and before[action.dest] != action.default and action.dest != "aircraft":
-            defaults[action.dest] = {"rcam": before[action.dest], "citation": action.default}
-            parser.set_defaults(**{action.dest: None})
+    for dest, citation_default in shared.items():
+        rcam_default = parser.get_default(dest)
+        if rcam_default != citation_default and dest != "aircraft":
+            defaults[dest] = {"rcam": rcam_default, "citation": citation_default}
+            parser.set_defaults(**{dest: None})
     parser.set_defaults(func=_dispatch(parser.get_default("func"), citation, defaults))
 
 

@@ -7,10 +7,9 @@ from __future__ import annotations
 import os
 import time
 
+from core.citation.database import DEFAULT_STORE, open_database
 from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
-
-from server.commands.citation_db import DEFAULT_STORE
 from server.commands.common import bounded, bounded_int
 
 HOST = "127.0.0.1"
@@ -28,9 +27,8 @@ def register(sub) -> None:
 
 def start_viewer(port: int = 8081, db_path: str | None = DEFAULT_STORE):
     """Start the viewer and return it (also what `sfe serve` can call to run it beside the PFD)."""
-    from core.envdb.build import EnvelopeDatabase
     from core.viewer import EnvelopeViewer
-    database = EnvelopeDatabase(db_path, "longitudinal") if db_path and os.path.exists(db_path) else None
+    database = open_database("longitudinal", db_path) if db_path and os.path.exists(db_path) else None
     return EnvelopeViewer(database, vgamma_model(load_rcam()), host=HOST, port=port)
 
 

@@ -6,14 +6,18 @@ Numbers reproduced: N6, N7 (Fig. 19), N9 (Figs. 25-29), N10 (Table 7), N11 (Tabl
 from __future__ import annotations
 
 import dataclasses
+from itertools import pairwise
 
 import numpy as np
 import pytest
 
 from core.citation import reach
+from core.citation.cases import CitationCase, paper_cases, solve_citation_case
+from core.citation.database import open_database
 from core.citation.dynamics import lateral_affine, longitudinal_affine
 from core.citation.model import citation_model
-from core.envdb.build import CitationCase, EnvelopeDatabase, Method, build, paper_cases, solve_citation_case
+from core.envdb.build import build
+from core.envdb.interpolate import Method
 from core.envdb.store import EnvelopeStore
 from core.hj.sets import iou
 from core.hj.solver import compiled_kernels
@@ -62,7 +66,7 @@ def test_tabulated_hamiltonian_is_the_bang_bang_minimum_of_the_dynamics(time_sig
         for vertex in np.ndindex(*(2,) * system.u_lo.size):
             u = np.array([(system.u_lo, system.u_hi)[v][j] for j, v in enumerate(vertex)])
             f = drift + np.einsum("ij...,j->i...", gain, u)
-            best = np.minimum(best, sum(time_sign * pk * fk for pk, fk in zip(p, f)))
+            best = np.minimum(best, sum(time_sign * pk * fk for pk, fk in zip(p, f, strict=True)))
             assert np.all(np.abs(f) <= bounds + 1e-9)
         u_mid = 0.5 * (system.u_lo + system.u_hi)
         assert np.all(np.abs(drift + np.einsum("ij...,j->i...", gain, u_mid)) <= bounds + 1e-9)
@@ -99,7 +103,7 @@ def longitudinal_db(tmp_path_factory):
              + paper_cases("longitudinal", losses=(50.0, 100.0), flight_conditions=[REF, (0.4, 10000.0)],
                            shape=LON, horizon_s=1.0))
     report = build(store, cases, solve_citation_case, scheduler="serial", progress=False)
-    return EnvelopeDatabase(store, "longitudinal"), report
+    return open_database("longitudinal", store), report
 
 
 def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitudinal_db):
@@ -125,7 +129,7 @@ def test_longitudinal_sets_grow_with_horizon(longitudinal_db):
     hz = (0.25, 0.5, 0.75, 1.0)
     for d in ("forward", "backward"):
         sizes = [db.percent_inside(d, 0.4, 10000.0, 0.0, h) for h in hz]
-        assert all(a < b for a, b in zip(sizes, sizes[1:]))
+        assert all(a < b for a, b in pairwise(sizes))
 
 
 def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
@@ -158,7 +162,7 @@ def lateral(tmp_path_factory):
                                                    shape=LAT, horizon_s=1.0)[0])
               for key in ((0.35, 0.0, 0.0), (0.4, 7500.0, 0.0), (0.4, 0.0, 40.0), (0.4, 0.0, 60.0))
               for (m, h, loss) in [key]}
-    return EnvelopeDatabase(store, "lateral"), direct
+    return open_database("lateral", store), direct
 
 
 def test_lateral_sets_follow_speed_altitude_damage_and_horizon_N9(lateral):
@@ -174,13 +178,13 @@ def test_lateral_sets_follow_speed_altitude_damage_and_horizon_N9(lateral):
         assert by_mach[0] < by_mach[1] < by_mach[2] and by_alt[0] > by_alt[1] > by_alt[2]
         assert linear_r2(alts, by_alt) > 0.95
         assert by_loss[-1] < 0.5 * by_loss[0]
-        assert all(a < b for a, b in zip(by_hz, by_hz[1:])) and linear_r2(hz, by_hz) > 0.95
+        assert all(a < b for a, b in pairwise(by_hz)) and linear_r2(hz, by_hz) > 0.95
         # "declines almost quadratically" (Fig. 29d): the decline accelerates from 0-25 % to 25-50 %
         res = [np.sum((by_loss - np.polyval(np.polyfit(losses, by_loss, k), losses)) ** 2) for k in (1, 2)]
         print(f"    residual sum of squares: linear {res[0]:.1f}, quadratic {res[1]:.1f}")
         assert by_loss[0] - by_loss[1] < by_loss[1] - by_loss[2] and res[1] < res[0]
     backward = [db.percent_inside("backward", 0.4, SL, x) for x in losses]
-    assert all(a > b for a, b in zip(backward, backward[1:]))
+    assert all(a > b for a, b in pairwise(backward))
 
 
 def _table(db, direct, method, field):
@@ -247,7 +251,7 @@ def test_database_band_keeps_the_every_cell_masks_on_the_table_6_grid():
     banded = solve_citation_case(case)
     every = solve_citation_case(dataclasses.replace(case, band_cells=0))
     for d in ("forward", "backward"):
-        scores = [iou(b <= 0, e <= 0) for b, e in zip(getattr(banded, d)[1:], getattr(every, d)[1:])]
+        scores = [iou(b <= 0, e <= 0) for b, e in zip(getattr(banded, d)[1:], getattr(every, d)[1:], strict=True)]
         print(f"lateral 200^2 {d}: band vs every cell IoU {np.round(scores, 4)}")
         assert min(scores) >= 0.98
     assert banded.solve_s < every.solve_s

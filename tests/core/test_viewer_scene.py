@@ -5,15 +5,17 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
+from itertools import pairwise
 
 import httpx
 import numpy as np
 import pytest
 
-from core.rcam.parameters import load_rcam
-from core.envdb.build import EnvelopeDatabase, build
+from core.citation.database import open_database
+from core.envdb.build import build
 from core.envdb.store import EnvelopeStore
 from core.hj.grid import Grid
+from core.rcam.parameters import load_rcam
 from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
 from core.viewer import EnvelopeViewer, isosurface, mask_isosurface, rcam_trim_volume
@@ -59,7 +61,7 @@ def test_rcam_trim_volume_is_the_trim_sweep_over_bank():
     np.testing.assert_array_equal(vol.mask, vol.mask[:, :, ::-1])      # lift needs cos(phi): symmetric in phi
     # banking needs more lift: the slowest trimmable speed rises with |phi| (seed 000 eq. 19)
     v_min = [V[vol.mask[:, :, k].any(axis=1)].min() for k in (12, 16, 20, 24)]
-    assert all(a <= b for a, b in zip(v_min, v_min[1:])) and v_min[-1] > v_min[0] + 15.0   # 1/sqrt(cos 60) = 1.41
+    assert all(a <= b for a, b in pairwise(v_min)) and v_min[-1] > v_min[0] + 15.0   # 1/sqrt(cos 60) = 1.41
 
 
 def synthetic_3d(case):
@@ -85,7 +87,7 @@ def viewer(tmp_path_factory):
     store = EnvelopeStore(tmp_path_factory.mktemp("view") / "lon.zarr")
     cases = [Synthetic3D(m, h, d) for (m, h) in ((0.2, 0.0), (0.4, 0.0), (0.4, 10000.0)) for d in (0, 50, 100)]
     build(store, cases, synthetic_3d, scheduler="serial", progress=False)
-    v = EnvelopeViewer(EnvelopeDatabase(store, "longitudinal"), vgamma_model(load_rcam()), port=free_port(),
+    v = EnvelopeViewer(open_database("longitudinal", store), vgamma_model(load_rcam()), port=free_port(),
                        rcam_V=np.linspace(45, 130, 35), rcam_gamma_deg=np.linspace(-10, 10, 21),
                        rcam_phi_deg=np.linspace(-60, 60, 25))
     yield v

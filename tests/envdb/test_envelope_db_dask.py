@@ -7,7 +7,8 @@ import logging
 import numpy as np
 import pytest
 
-from core.envdb.build import build, paper_cases, solve_citation_case
+from core.citation.cases import paper_cases, solve_citation_case
+from core.envdb.build import build
 from core.envdb.store import FIELDS, EnvelopeStore
 
 pytestmark = pytest.mark.slow

@@ -1,11 +1,12 @@
 """Envelope store (Zarr layout, lazy reads, resumability) and the interpolation weights of the
-envelope database (core/envdb/store.py, core/envdb/build.py)."""
+envelope database (core/envdb/store.py, core/envdb/build.py, core/envdb/interpolate.py)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from core.envdb.build import EnvelopeDatabase, Method, build, polynomial_weights
+from core.envdb.build import build
+from core.envdb.interpolate import EnvelopeDatabase, Method, polynomial_weights
 from core.envdb.store import SCHEMA, CaseResult, EnvelopeStore, case_id
 from core.hj.grid import Grid
 
@@ -35,6 +36,7 @@ def synthetic_case(case) -> CaseResult:
 
 
 PAPER_LIKE = [(0.2, 0.0), (0.3, 0.0), (0.4, 0.0), (0.4, 5000.0), (0.4, 10000.0)]
+PAPER_CORNER = (0.4, 0.0)
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +98,7 @@ def test_polynomial_weights_reproduce_polynomials():
 
 
 def test_flight_condition_weights_follow_the_L_of_the_paper(synthetic_store):
-    db = EnvelopeDatabase(synthetic_store, "synthetic")
+    db = EnvelopeDatabase(synthetic_store, "synthetic", corner=PAPER_CORNER)
     w = db.weights(0.35, 0.0, 0.0, Method(mode="local"))
     assert w == pytest.approx({(0.3, 0.0, 0.0): 0.5, (0.4, 0.0, 0.0): 0.5})
     w = db.weights(0.4, 7500.0, 0.0, Method(mode="local"))
@@ -111,10 +113,28 @@ def test_flight_condition_weights_follow_the_L_of_the_paper(synthetic_store):
         db.weights(0.4, 0.0, 110.0)
 
 
+def test_the_corner_of_the_L_is_the_callers(tmp_path):
+    """The interpolator knows no aircraft: the same plane through an L with its corner at Mach 0.2."""
+    store = EnvelopeStore(tmp_path / "corner.zarr")
+    lattice = [(0.2, 0.0), (0.3, 0.0), (0.4, 0.0), (0.2, 5000.0), (0.2, 10000.0)]
+    build(store, [SyntheticCase(m, h, 0.0) for (m, h) in lattice], synthetic_case, scheduler="serial", progress=False)
+    db = EnvelopeDatabase(store, "synthetic", corner=(0.2, 0.0))
+    w = db.weights(0.3, 5000.0, 0.0, Method(mode="local"))
+    assert w == pytest.approx({(0.3, 0.0, 0.0): 1.0, (0.2, 5000.0, 0.0): 1.0, (0.2, 0.0, 0.0): -1.0})
+    direct = synthetic_case(SyntheticCase(0.3, 5000.0, 0.0))
+    np.testing.assert_allclose(db.value("forward", 0.3, 5000.0, 0.0, 0.25, source="value"), direct.forward[1],
+                               atol=2e-5)
+    # the paper's corner on this lattice: Mach 0.4 has no altitude line
+    with pytest.raises(ValueError, match=r"altitude_m 5000 is outside the database range \[0, 0\]"):
+        EnvelopeDatabase(store, "synthetic", corner=PAPER_CORNER).weights(0.4, 5000.0, 0.0)
+    with pytest.raises(ValueError, match="lacks the reference condition Mach 0.25 at 0 m"):
+        EnvelopeDatabase(store, "synthetic", corner=(0.25, 0.0)).weights(0.3, 5000.0, 0.0)
+
+
 def test_interpolation_is_exact_for_the_model_it_assumes(synthetic_store):
     """v is linear in Mach and altitude and quadratic in loss here, so linear x quadratic
     interpolation of the value functions reproduces the directly computed one to round-off."""
-    db = EnvelopeDatabase(synthetic_store, "synthetic")
+    db = EnvelopeDatabase(synthetic_store, "synthetic", corner=PAPER_CORNER)
     for mach, alt, loss, hz in ((0.35, 0.0, 40.0, 0.5), (0.4, 7500.0, 60.0, 0.25), (0.25, 2500.0, 10.0, 0.4)):
         direct = synthetic_case(SyntheticCase(mach, alt, loss))
         hi = np.searchsorted(direct.horizons_s, hz)
