@@ -49,10 +49,13 @@ def build(store: EnvelopeStore, cases: Sequence, case_function: Callable, schedu
     LocalCluster of `n_workers` processes), "serial" (this process), or a scheduler address."""
     t0 = time.perf_counter()
     report = BuildReport(scheduler=scheduler)
-    pending = []
+    pending: list = []
     for case in cases:
-        (report.skipped if store.has(case_id(case.coords)) else pending).append(case)
-    report.skipped = [case_id(c.coords) for c in report.skipped]
+        cid = case_id(case.coords)
+        if store.has(cid):
+            report.skipped.append(cid)
+        else:
+            pending.append(case)
     from tqdm import tqdm
     bar = tqdm(total=len(pending), desc=f"envelope cases ({len(report.skipped)} already stored)",
                unit="case", file=sys.stderr, disable=not progress)

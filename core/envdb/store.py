@@ -24,7 +24,8 @@ Layout of a store directory `NAME.zarr/`:
                         signed distance to the boundary of {v <= 0} in normalised coordinates (each axis
                         divided by its span; core/hj/sets.from_mask), negative inside. The solver's v
                         is no distance (the tube clamp freezes it), so sets of neighbouring cases are
-                        interpolated far more faithfully through these (tests/test_citation_reach_sets.py).
+                        interpolated far more faithfully through these
+                        (tests/citation/test_citation_reach_sets.py).
 
 Arrays are chunked one snapshot at a time, split along the first grid axis into blocks of at most
 CHUNK_CELLS cells, so a viewer or a point query reads only the slabs it touches.
