@@ -3,6 +3,10 @@
 // Pure functions of their arguments and of the fixed geometry below, so that the browser tests
 // can call them (page.evaluate("PFDScales.vsToY(2000)")) and compare rendered positions with the
 // `limits` frame. All coordinates are SVG user units of the 760 x 560 PFD viewBox.
+//
+// Written as a plain script without import/export, so that it runs both standalone as a classic
+// <script> (the tests load it into an empty page) and as the instruments' side-effect import
+// (`import "../scales.js"`; an ES module evaluates once per page, so they share one PFDScales).
 "use strict";
 
 const PFDScales = (() => {

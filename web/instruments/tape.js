@@ -1,0 +1,66 @@
+// Parts shared by the vertical tapes: the moving scale with a recycled pool of ticks (FBW
+// VerticalTape pattern) and a pool of band rectangles, both updated in place per frame.
+
+import "../scales.js";   // a plain script defining window.PFDScales (see its header)
+import { clipRect, el, setText, show, textEl } from "../svg.js";
+
+const S = window.PFDScales;
+
+/**
+ * A tape's frame, its clip window (`inner`, which moves under a fixed readout) and nTicks ticks.
+ * @returns {{g: SVGGElement, inner: SVGGElement, ticks: Array<{g: SVGGElement, text: SVGTextElement, value: number}>}}
+ */
+export function buildTape(svg, defs, id, geo, nTicks, labelRight) {
+  const g = el("g", { id }, svg);
+  const top = geo.yCenter - geo.halfHeight;
+  el("rect", { x: geo.x, y: top, width: geo.width, height: 2 * geo.halfHeight,
+               fill: "#333a44", stroke: "#fff", "stroke-width": 1 }, g);
+  const inner = el("g", { "clip-path": clipRect(defs, `${id}-clip`, geo.x, top, geo.width, 2 * geo.halfHeight) }, g);
+  const ticks = [];
+  for (let i = 0; i < nTicks; i++) {
+    const tg = el("g", {}, inner);
+    const x0 = labelRight ? geo.x : geo.x + geo.width;
+    const dx = labelRight ? 12 : -12;
+    el("line", { x1: x0, y1: 0, x2: x0 + dx, y2: 0, stroke: "#fff", "stroke-width": 2 }, tg);
+    // Labels sit inside the readout box's width so that the box hides the one behind it.
+    const t = textEl({ x: labelRight ? geo.x + 18 : geo.x + geo.width - 24, y: 6, fill: "#fff",
+                       "font-size": 17, "text-anchor": labelRight ? "start" : "end" }, tg, "");
+    ticks.push({ g: tg, text: t, value: NaN });
+  }
+  return { g, inner, ticks };
+}
+
+// Ticks every `step` about `centre`, labelled every `labelStep` (non-negative values only).
+export function updateTicks(tape, centre, step, labelStep, toY) {
+  const first = Math.floor(centre / step) * step - step * Math.floor(tape.ticks.length / 2);
+  for (let i = 0; i < tape.ticks.length; i++) {
+    const tk = tape.ticks[i];
+    const v = first + i * step;
+    tk.g.setAttribute("transform", `translate(0 ${toY(v, centre).toFixed(2)})`);
+    if (tk.value !== v) {
+      tk.value = v;
+      setText(tk.text, v % labelStep === 0 && v >= 0 ? String(v) : "");
+    }
+  }
+}
+
+// A pool of band rectangles; band i of the frame is drawn by element i (data-index).
+export function bandPool(parent, cls, x, width, fill, size) {
+  const els = [];
+  const grow = () => els.push(el("rect", { class: `band ${cls}`, "data-index": els.length, x, width,
+                                           y: 0, height: 0, fill, display: "none" }, parent));
+  while (els.length < size) grow();
+  return {
+    update(bands, toY, wLo, wHi) {
+      while (els.length < bands.length) grow();   // only up to the largest band count ever seen
+      for (let i = 0; i < els.length; i++) {
+        const c = i < bands.length ? S.clampBand(bands[i], wLo, wHi) : null;
+        if (c === null) { show(els[i], false); continue; }
+        const yTop = toY(c[1]), yBot = toY(c[0]);
+        els[i].setAttribute("y", yTop.toFixed(2));
+        els[i].setAttribute("height", (yBot - yTop).toFixed(2));
+        show(els[i], true);
+      }
+    },
+  };
+}
