@@ -53,7 +53,8 @@
  * @property {FrameScenario} scenario
  */
 
-// Dotted paths into the message; a path ending at an object or a list copies it whole.
+// Dotted paths into the message; a path ending at an object or a list copies it whole. `schema`
+// is drawn by nothing: it keeps the contract version on the frame that window.__pfd.lastFrame shows.
 export const FRAME_FIELDS = Object.freeze([
   "schema",
   "t_s",
