@@ -14,6 +14,7 @@ import logging
 import os
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
+from importlib.metadata import version
 from typing import Callable
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from server.security import TokenGuard
 
 log = logging.getLogger("sfe.app")
 
-VERSION = "0.1.0"
+VERSION = version("sfe")      # pyproject.toml is the one place the version is written
 
 
 def web_dir() -> Path:

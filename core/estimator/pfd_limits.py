@@ -81,10 +81,11 @@ def outside_intervals(x: np.ndarray, margin: np.ndarray) -> list[tuple[float, fl
     edges = x[i] + np.clip(frac, 0.0, 1.0) * (x[i + 1] - x[i])
     bounds = []
     start = float(x[0]) if not inside[0] else None
-    for e, enters_outside in zip(edges, inside[i]):
+    for e, enters_outside in zip(edges, inside[i], strict=True):
         if enters_outside:
             start = float(e)
         else:
+            assert start is not None      # crossings alternate: a run that ends has begun
             bounds.append((start, float(e)))
             start = None
     if start is not None:

@@ -1,22 +1,21 @@
-"""`sfe limits`: the PFD `limits` object (docs/INTERFACES.md) for one state, offline.
+"""`sfe limits`: the PFD `limits` object (docs/INTERFACES.md, docs/limits.schema.json) for one state, offline.
 
 The envelope is an exact solve (core.rcam.envelope, its product grid) for the scenario's aircraft
 condition with oracle coefficients, at the given bank angle and the ISA density of the given altitude; the state's
-angle of attack is the trim angle (NaN/null where no trim exists) and sideslip is zero.
+angle of attack is the trim angle (NaN/null where no trim exists) and sideslip is zero. The frame is
+built by the server's own pipeline (core.estimator.pipeline.limits_frame).
 """
 from __future__ import annotations
 
 import math
 
+from core.estimator.envelope_manager import EnvelopeView, envelope_problem
+from core.estimator.estimate import estimate_model, oracle_estimate
+from core.estimator.frame import LimitsFrame
+from core.estimator.pipeline import FlightState, limits_frame
 from core.rcam.parameters import load_rcam
-from core.atmosphere import density
-from core.estimator.pfd_limits import pfd_bands, trim_exists
-from core.scenario import condition_at, load_scenario
 from core.rcam.trim import trim_inputs
-from core.rcam.vgamma import vgamma_model
-from server.runtime import (RuntimeConfig, envelope_problem, frame_status, limits_object, oracle_estimate,
-                            state_fields)
-
+from core.scenario import condition_at, load_scenario
 from server.commands.common import bounded, print_json
 
 
@@ -36,33 +35,25 @@ def register(sub) -> None:
 
 
 def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, altitude_m: float,
-                     at_s: float | None = None, config: RuntimeConfig = RuntimeConfig()) -> dict:
+                     at_s: float | None = None) -> LimitsFrame:
     from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
     params = load_rcam()
     sc = load_scenario(scenario_name)
     if sc.aircraft != "rcam":
         raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}; this command needs 'rcam'")
-    cond = condition_at(sc, at_s)
-    est = oracle_estimate(params, cond)
-    model = vgamma_model(params, cond, rho=density(altitude_m))
-    Vg, gg = DEFAULT_V, DEFAULT_GAMMA
-    env = maneuvering_envelope(model, Vg, gg, phi=phi)
+    est = oracle_estimate(params, condition_at(sc, at_s))
+    model = estimate_model(params, est, altitude_m)
+    env = maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, phi=phi)
     problem = envelope_problem(env)
-    status, reasons = frame_status(trim_exists(model, Vg, gg, phi), problem is None, 0.0,
-                                   config.max_envelope_age_s, True, False)
-    if problem is not None:
-        reasons = reasons + [problem]
-    bands = pfd_bands(model, env if problem is None else None, V, gamma, phi, 0.0, altitude_m,
-                      params.bank_amber, config.scales)
+    envelope = EnvelopeView(V=DEFAULT_V, gamma=DEFAULT_GAMMA, horizon_s=env.horizon_s,
+                            envelope=env if problem is None else None, source="exact", age_s=0.0, problem=problem)
     alpha, _ = trim_inputs(model, V, gamma, phi)
     alpha = float(alpha) if model.alpha_min <= alpha <= model.alpha_max else None
-    state = state_fields(V, altitude_m, gamma, phi, None if alpha is None else alpha + gamma, 0.0, alpha,
-                         V * math.sin(gamma))
-    out = limits_object(t_s=0.0, status=status, reasons=reasons, estimate=est, state=state, bands=bands,
-                        envelope_source="exact", envelope_age_s=0.0, horizon_s=env.horizon_s,
-                        scenario_name=sc.name, events_applied=[e.model_dump() for e in sc.sorted_events()])
-    out["envelope_solve_s"] = round(float(env.solve_s), 4)
-    return out
+    state = FlightState(tas_mps=V, altitude_m=altitude_m, gamma_rad=gamma, phi_rad=phi, beta_rad=0.0,
+                        theta_rad=None if alpha is None else alpha + gamma, alpha_rad=alpha, vs_mps=V * math.sin(gamma))
+    frame = limits_frame(t_s=0.0, state=state, estimate=est, model=model, envelope=envelope,
+                         bank_amber_rad=params.bank_amber, scenario_name=sc.name, events_applied=sc.sorted_events())
+    return frame.model_copy(update={"envelope_solve_s": round(float(env.solve_s), 4)})
 
 
 def _bands_text(bands) -> str:
@@ -71,7 +62,7 @@ def _bands_text(bands) -> str:
 
 def run(args) -> int:
     out = limits_for_state(args.scenario, args.V_mps, math.radians(args.gamma_deg), math.radians(args.phi_deg),
-                           args.altitude_m, args.at_s)
+                           args.altitude_m, args.at_s).to_wire()
     if args.json:
         print_json(out)
         return 0

@@ -14,7 +14,8 @@ from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
 from core.rcam.vgamma import vgamma_model
-from server.runtime import EnvelopeManager, EnvelopeRequest, coefficient_scales, envelope_problem
+from core.estimator.envelope_manager import EnvelopeManager, EnvelopeRequest, envelope_problem
+from core.estimator.estimate import coefficient_scales
 from server.security import resolve_token
 from test_server_api import low_edge, next_frame, running_server, trim_low_edge_kt
 

@@ -1,0 +1,223 @@
+"""The envelope shown on the PFD and its cache policy: database at once, exact re-solve in the background.
+
+When the estimate moves to a new condition the envelope is interpolated from the precomputed value
+database at once (`"envelope_source": "database"`); an exact solve for the estimate follows in a
+worker process (`concurrent.futures.ProcessPoolExecutor`, spawn) and replaces it
+(`"envelope_source": "exact"`) unless the database already shows the estimate that is current when
+the solve ends; an exact envelope for an estimate that has moved on since is still shown (it is the
+newest there is), aged from its submission. A computation that fails or returns NaN or an empty
+safe set is rejected: the last good envelope stays and `problems` says why.
+
+`EnvelopeView` is what a frame needs to know about the shown envelope (core.estimator.pipeline);
+`envelope_age_s` is the time since the shown envelope last matched the current estimate (0 while it
+does; it grows while a newer condition waits for its envelope).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import multiprocessing
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from core.condition import AircraftCondition
+from core.estimator.frame import EnvelopeSource
+from core.rcam.vgamma import VGammaModel
+
+# The manager works for the display loop: its records go to the runtime's logger.
+log = logging.getLogger("sfe.runtime")
+
+
+@dataclass(frozen=True)
+class EnvelopeRequest:
+    """What an envelope is computed for; `key` decides whether a shown envelope still applies."""
+    model: VGammaModel
+    condition: AircraftCondition
+    phi: float
+    beta: float
+    sigma: np.ndarray | None
+    altitude_m: float
+
+    @property
+    def key(self) -> tuple:
+        # Resolution of the envelope's inputs: finer changes reuse the shown envelope.
+        c = self.condition
+        return (round(c.lift_scale / 0.005), round(c.drag_scale / 0.005),
+                None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / 0.1),
+                round(math.degrees(c.i_h_rad) / 0.1), round(c.thrust_max_fraction / 0.005),
+                round(math.degrees(self.phi) / 2.0), round(self.altitude_m / 100.0))
+
+
+@dataclass(frozen=True)
+class EnvelopeView:
+    """The envelope a frame is built from."""
+    V: np.ndarray                  # the envelope grid, also where trim existence is checked
+    gamma: np.ndarray
+    horizon_s: float
+    envelope: object | None        # a ManeuveringEnvelope (core.rcam.envelope); None: none to show
+    source: EnvelopeSource | None
+    age_s: float | None            # None without an envelope
+    exact_failed: bool = False     # the exact solve failed and no exact envelope is shown
+    problem: str | None = None     # why the envelope was rejected, if it is to be reported
+
+
+def envelope_problem(env) -> str | None:
+    """Why an envelope cannot be shown (None if it can): NaN values, wrong shapes, empty safe set."""
+    shape = (np.size(env.gamma), np.size(env.V))
+    for name in ("forward_value", "backward_value", "safe"):
+        if np.shape(getattr(env, name)) != shape:
+            return f"{name} has shape {np.shape(getattr(env, name))}, expected {shape}"
+    if not (np.isfinite(env.forward_value).all() and np.isfinite(env.backward_value).all()):
+        return "value function contains NaN or inf"
+    if not np.asarray(env.safe).any():
+        return "safe manoeuvring envelope is empty"
+    return None
+
+
+def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
+    """Worker-process entry point: one exact forward + backward solve (core.rcam.envelope), returned
+    without the intermediate snapshots (the display needs the final tubes only)."""
+    from core.rcam.envelope import maneuvering_envelope
+    env = maneuvering_envelope(model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
+    return replace(env, forward_tube=None, backward_tube=None)
+
+
+def _warm_worker():
+    from core.rcam.envelope import warm_up
+    warm_up()
+
+
+@dataclass
+class Shown:
+    envelope: object
+    key: tuple
+    source: EnvelopeSource
+    matched_wall: float    # last time its key equalled the estimate's
+
+
+class EnvelopeManager:
+    """Keeps the envelope shown on the PFD current. Called from the frame thread only."""
+
+    def __init__(self, db=None, V=None, gamma=None, horizon_s: float = 5.0, exact: bool = True,
+                 on_solved: Callable[[], None] | None = None):
+        """on_solved: called (from the pool's thread) when an exact solve ends, so the frame thread
+        can show it at once instead of at its next tick (up to a frame period later)."""
+        self.db = db
+        self.on_solved = on_solved
+        self.V = np.asarray(V if V is not None else db.V, dtype=float)
+        self.gamma = np.asarray(gamma if gamma is not None else db.gamma, dtype=float)
+        self.horizon_s = horizon_s
+        self.exact = exact
+        self.shown: Shown | None = None
+        self.problems: dict[str, str] = {}      # "database" / "exact" -> last failure
+        self.last_exact_solve_s: float | None = None
+        self.last_database_s: float | None = None
+        self.exact_solves = 0
+        self._pool: ProcessPoolExecutor | None = None
+        self._future: Future | None = None
+        self._future_key: tuple | None = None
+        self._future_submitted = 0.0
+        self._exact_key_done: tuple | None = None
+        self._database_key_tried: tuple | None = None
+
+    # -- worker process
+    def start(self) -> None:
+        if self.exact and self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_warm_worker)
+
+    def stop(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+    # -- per frame
+    def update(self, req: EnvelopeRequest, now: float) -> None:
+        key = req.key
+        if self.shown is not None and self.shown.key == key:
+            self.shown.matched_wall = now
+        elif self.db is not None and self._database_key_tried != key:
+            self._from_database(req, now)
+        self._poll_exact(req, now)
+
+    def view(self, now: float) -> EnvelopeView:
+        """The shown envelope as of `now` (after `update`). The manager's `problems` are not
+        reported per frame: a rejected computation leaves the last good envelope on display."""
+        shown = self.shown
+        exact_failed = "exact" in self.problems and (shown is None or shown.source != "exact")
+        return EnvelopeView(V=self.V, gamma=self.gamma, horizon_s=self.horizon_s,
+                            envelope=None if shown is None else shown.envelope,
+                            source=None if shown is None else shown.source,
+                            age_s=None if shown is None else now - shown.matched_wall, exact_failed=exact_failed)
+
+    def _show(self, env, key, source, now) -> None:
+        self.shown = Shown(envelope=env, key=key, source=source, matched_wall=now)
+
+    def _from_database(self, req: EnvelopeRequest, now: float) -> None:
+        self._database_key_tried = req.key
+        t0 = time.perf_counter()
+        try:
+            env = self.db.interpolate(req.condition, phi=req.phi)
+            problem = envelope_problem(env)
+        except ValueError as err:     # a condition the lattice does not span: the exact solve covers it
+            log.info("database does not cover the condition (%s); waiting for the exact solve", err)
+            problem = f"database: {err}"
+        except Exception as err:  # a failing computation never kills the loop
+            log.exception("database interpolation failed")
+            problem = f"database interpolation failed: {err}"
+        self.last_database_s = time.perf_counter() - t0
+        if problem is None:
+            self._show(env, req.key, "database", now)
+            self.problems.pop("database", None)
+        else:
+            self.problems["database"] = problem
+
+    def _poll_exact(self, req: EnvelopeRequest, now: float) -> None:
+        if self._pool is None:
+            return
+        key = req.key
+        if self._future is not None and self._future.done():
+            fut, fkey = self._future, self._future_key
+            self._future = None
+            self._exact_key_done = fkey
+            try:
+                env = fut.result()
+                problem = envelope_problem(env)
+            except BrokenProcessPool as err:
+                log.error("exact-solve worker died; starting a new one")
+                problem = f"exact solve failed: worker process died ({err})"
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
+                self.start()
+            except Exception as err:
+                log.exception("exact solve failed")
+                problem = f"exact solve failed: {err}"
+            if problem is None:
+                self.exact_solves += 1
+                self.last_exact_solve_s = float(getattr(env, "solve_s", math.nan))
+                self.problems.pop("exact", None)
+                # The solve is for the estimate at submission (about one solve time ago): newer than
+                # anything shown unless a database envelope for the current estimate is up.
+                current_db = self.shown is not None and self.shown.source == "database" and self.shown.key == key
+                if fkey == key or not current_db:
+                    self._show(env, fkey, "exact", now if fkey == key else self._future_submitted)
+            else:
+                self.problems["exact"] = problem
+        shown_exact = self.shown is not None and self.shown.source == "exact" and self.shown.key == key
+        if self._future is None and not shown_exact and self._exact_key_done != key and self._pool is not None:
+            self._future_key = key
+            self._future_submitted = now
+            self._future = self._pool.submit(_exact_solve, req.model, self.V, self.gamma, req.phi, req.beta,
+                                             req.sigma, self.horizon_s)
+            on_solved = self.on_solved
+            if on_solved is not None:
+                self._future.add_done_callback(lambda _: on_solved())
+
+    @property
+    def solving(self) -> bool:
+        return self._future is not None

@@ -1,0 +1,145 @@
+"""The `limits` frame (docs/INTERFACES.md, "The `limits` object") as a pydantic model.
+
+One model describes both consumers: the frames the server publishes (`GET /api/limits`,
+`WS /ws/pfd`) carry `seq` and `wall_time_s` in front; `sfe limits --json` carries
+`envelope_solve_s` at the end instead. `LimitsFrame.to_wire()` is the JSON object, with the absent
+one of these left out (not written as null). Every field has a description and a unit (`"-"` where
+the field is no quantity); NaN and inf are rejected, non-finite numbers are written as null.
+
+`python -m core.estimator.frame` prints the JSON Schema; the checked-in copy is
+docs/limits.schema.json (a test keeps the two equal).
+"""
+from __future__ import annotations
+
+import json
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from core.scenario import Event
+
+LIMITS_SCHEMA = "sfe/limits/v1"
+
+Status = Literal["ok", "degraded", "failed"]
+CoefficientSource = Literal["oracle", "identified"]
+EnvelopeSource = Literal["database", "exact"]
+
+
+def rounded(x: float | None, digits: int = 4) -> float | None:
+    """x rounded for the wire; None (JSON null) where it is missing or not finite."""
+    return None if x is None or not math.isfinite(x) else round(float(x), digits)
+
+
+def quantity(description: str, unit: str, **kwargs: Any) -> Any:
+    """A field with its description and its unit (a `unit` keyword in the JSON Schema)."""
+    return Field(description=description, json_schema_extra={"unit": unit}, **kwargs)
+
+
+class _Part(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class State(_Part):
+    """The aircraft state the limits are for. A value that is not finite (or not known, as the
+    angle of attack where no trim exists in `sfe limits`) is null."""
+    tas_mps: float | None = quantity("true airspeed", "m/s")
+    ias_kt: float | None = quantity("indicated airspeed (ISA at the current altitude)", "kt")
+    altitude_ft: float | None = quantity("altitude", "ft")
+    vs_fpm: float | None = quantity("vertical speed", "ft/min")
+    gamma_deg: float | None = quantity("flight-path angle", "deg")
+    phi_deg: float | None = quantity("bank angle", "deg")
+    theta_deg: float | None = quantity("pitch angle", "deg")
+    beta_deg: float | None = quantity("sideslip angle", "deg")
+    alpha_deg: float | None = quantity("angle of attack", "deg")
+
+
+Band = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+class Tape(_Part):
+    """Ranges to avoid on one tape, each [lo, hi] on the tape's scale; an empty list is no limit."""
+    amber: list[Band] = quantity("no equilibrium exists (the trim inputs of eq. 19 / eq. 32 leave "
+                                 "their bounds)", "tape scale")
+    red: list[Band] = quantity("outside the safe manoeuvring envelope (forward and backward reachable "
+                               "sets over the horizon, Sec. 2.3) or outside the computed grid", "tape scale")
+
+
+class Bank(_Part):
+    amber_deg: float = quantity("fixed amber mark of the bank scale (the cap of eq. 29)", "deg")
+    phi_max_deg: float | None = quantity("red beyond: maximum bank angle of eq. 28, uncapped; null with "
+                                         "status failed", "deg")
+
+
+class CoefficientValues(_Part):
+    """The reduced model's force coefficients c (eq. 9): CD = CD0 + CDa alpha + CDa2 alpha^2,
+    CL = CL0 + CLa alpha (alpha in rad), in the order of core.rcam.parameters.FORCE_COEFFICIENTS."""
+    CD0: float | None = quantity("drag coefficient at zero angle of attack", "1")
+    CDa: float | None = quantity("linear drag term", "1/rad")
+    CDa2: float | None = quantity("quadratic drag term", "1/rad^2")
+    CL0: float | None = quantity("lift coefficient at zero angle of attack", "1")
+    CLa: float | None = quantity("lift-curve slope", "1/rad")
+
+
+class Coefficients(CoefficientValues):
+    sigma: CoefficientValues = quantity("standard deviations of the coefficients (square root of the "
+                                        "covariance diagonal); 0 in oracle mode", "as the coefficient")
+
+
+class ScenarioSummary(_Part):
+    name: str = quantity("scenario name", "-")
+    events_applied: list[Event] = quantity("events applied so far (server) or all the scenario's events "
+                                           "(sfe limits), each as in a scenario file", "-")
+
+
+class LimitsFrame(_Part):
+    """One PFD frame: the bands of the speed tape, the vertical-speed tape and the bank scale for
+    the current state and estimate (seed 000 Sec. 3, core.estimator.pfd_limits)."""
+    seq: int | None = quantity("frame number of the server's stream (server only; a client sees what "
+                               "it skipped)", "-", default=None)
+    wall_time_s: float | None = quantity("Unix time the server published the frame (server only)", "s",
+                                         default=None)
+    schema_id: Literal["sfe/limits/v1"] = quantity("schema and version of this object", "-",
+                                                   alias="schema", default=LIMITS_SCHEMA)
+    t_s: float | None = quantity("simulated time of the state (0 in sfe limits)", "s")
+    status: Status = quantity(
+        "failed: no equilibrium at the current bank or no envelope yet (every band list empty, "
+        "phi_max_deg null); degraded: envelope older than the limit, identification not converged, "
+        "or the exact solve failed; else ok", "-")
+    status_reasons: list[str] = quantity("why the status is not ok (empty when ok)", "-")
+    source: CoefficientSource = quantity("where the coefficients come from", "-")
+    envelope_source: EnvelopeSource | None = quantity(
+        "where the shown envelope comes from: the value database (interpolated) or an exact solve; "
+        "null before the first", "-")
+    envelope_age_s: float | None = quantity("time since the shown envelope last matched the current "
+                                            "estimate; null without an envelope", "s")
+    horizon_s: float = quantity("reachability horizon of the envelope", "s")
+    state: State = quantity("the aircraft state", "-")
+    speed_tape: Tape = quantity("speed-tape bands", "kt (IAS)")
+    vs_tape: Tape = quantity("vertical-speed-tape bands", "ft/min")
+    bank: Bank = quantity("bank-scale limits", "deg")
+    coefficients: Coefficients = quantity("the estimate's force coefficients", "-")
+    scenario: ScenarioSummary = quantity("the scenario flown (server) or evaluated (sfe limits)", "-")
+    envelope_solve_s: float | None = quantity("wall time of the exact forward + backward solve (sfe "
+                                              "limits only)", "s", default=None)
+
+    def to_wire(self) -> dict:
+        """The JSON object: field names as on the wire, the absent server-only or command-only
+        fields left out."""
+        absent = {name for name in ("seq", "wall_time_s", "envelope_solve_s") if getattr(self, name) is None}
+        return self.model_dump(by_alias=True, exclude=absent)
+
+
+def json_schema() -> dict:
+    """JSON Schema (2020-12) of the `limits` object."""
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": LIMITS_SCHEMA,
+            **LimitsFrame.model_json_schema(by_alias=True)}
+
+
+def schema_text() -> str:
+    """docs/limits.schema.json as it must read."""
+    return json.dumps(json_schema(), indent=2, ensure_ascii=False) + "\n"
+
+
+if __name__ == "__main__":
+    print(schema_text(), end="")

@@ -1,0 +1,131 @@
+"""State + estimate + envelope -> the `limits` frame: the one path the display server
+(server/runtime.py) and `sfe limits` (server/commands/limits.py) both take.
+
+Status of a frame: `failed` when no equilibrium exists anywhere on the envelope grid at the current
+bank, or no envelope is there to show (all bands empty, phi_max null: the PFD shows no bands);
+`degraded` when the envelope lags the estimate by more than `max_envelope_age_s`, identification
+has not converged, or the exact solve failed and the interpolated envelope is shown; else `ok`.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.atmosphere import FPM_PER_MPS, FT_PER_M, tas_to_ias_kt
+from core.estimator.envelope_manager import EnvelopeView
+from core.estimator.estimate import Estimate
+from core.estimator.frame import (
+    Bank,
+    Coefficients,
+    CoefficientValues,
+    LimitsFrame,
+    ScenarioSummary,
+    State,
+    Status,
+    Tape,
+    rounded,
+)
+from core.estimator.pfd_limits import PfdBands, TapeScales, pfd_bands, trim_exists
+from core.rcam.parameters import FORCE_COEFFICIENTS
+from core.rcam.vgamma import VGammaModel
+
+
+@dataclass(frozen=True)
+class FrameSettings:
+    max_envelope_age_s: float = 1.0     # older than this: status degraded
+    scales: TapeScales = TapeScales()
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """The state the limits are for, SI units and radians; None where not known."""
+    tas_mps: float
+    altitude_m: float
+    gamma_rad: float
+    phi_rad: float
+    beta_rad: float
+    theta_rad: float | None
+    alpha_rad: float | None
+    vs_mps: float
+
+    @classmethod
+    def from_truth(cls, truth) -> FlightState:
+        """From core.rcam.truth.simulator.TruthState."""
+        return cls(tas_mps=truth.tas_mps, altitude_m=truth.altitude_m, gamma_rad=truth.gamma_rad,
+                   phi_rad=truth.phi_rad, beta_rad=truth.beta_rad, theta_rad=truth.theta_rad,
+                   alpha_rad=truth.alpha_rad, vs_mps=truth.vs_mps)
+
+
+def _degrees(x: float | None) -> float | None:
+    return None if x is None else math.degrees(x)
+
+
+def state_part(s: FlightState) -> State:
+    return State(tas_mps=rounded(s.tas_mps), ias_kt=rounded(float(tas_to_ias_kt(s.tas_mps, s.altitude_m))),
+                 altitude_ft=rounded(s.altitude_m * FT_PER_M, 2), vs_fpm=rounded(s.vs_mps * FPM_PER_MPS, 2),
+                 gamma_deg=rounded(math.degrees(s.gamma_rad)), phi_deg=rounded(math.degrees(s.phi_rad)),
+                 theta_deg=rounded(_degrees(s.theta_rad)), beta_deg=rounded(math.degrees(s.beta_rad)),
+                 alpha_deg=rounded(_degrees(s.alpha_rad)))
+
+
+def coefficients_part(estimate: Estimate) -> Coefficients:
+    sig = np.zeros(5) if estimate.sigma is None else np.sqrt(np.clip(np.diag(estimate.sigma), 0.0, None))
+    def values(v) -> dict[str, float | None]:
+        return {n: rounded(x, 6) for n, x in zip(FORCE_COEFFICIENTS, v, strict=True)}
+    return Coefficients(**values(estimate.c), sigma=CoefficientValues(**values(sig)))
+
+
+def frame_status(trim_exists_now: bool, have_envelope: bool, age_s: float, max_age_s: float,
+                 converged: bool, exact_failed: bool) -> tuple[Status, list[str]]:
+    """(status, reasons) of the semantics in the module docstring."""
+    failed = []
+    if not trim_exists_now:
+        failed.append("no equilibrium exists at the current bank angle: trim envelope empty")
+    if not have_envelope:
+        failed.append("no manoeuvring envelope computed yet")
+    if failed:
+        return "failed", failed
+    degraded = []
+    if age_s > max_age_s:
+        degraded.append(f"envelope lags the estimate by {age_s:.1f} s (limit {max_age_s:g} s)")
+    if not converged:
+        degraded.append("identification not converged")
+    if exact_failed:
+        degraded.append("exact solve failed; interpolated envelope shown")
+    return ("degraded" if degraded else "ok"), degraded
+
+
+def _tapes(bands: PfdBands, show: bool) -> tuple[Tape, Tape]:
+    if not show:
+        return Tape(amber=[], red=[]), Tape(amber=[], red=[])
+    return (Tape(amber=bands.speed_amber_kt, red=bands.speed_red_kt),
+            Tape(amber=bands.vs_amber_fpm, red=bands.vs_red_fpm))
+
+
+def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: VGammaModel, envelope: EnvelopeView,
+                 bank_amber_rad: float, scenario_name: str, events_applied: Sequence,
+                 settings: FrameSettings = FrameSettings()) -> LimitsFrame:
+    """The frame for one state. `model` is the estimate's reduced model at the state's altitude
+    (core.estimator.estimate.estimate_model); `envelope.envelope` must have been computed at the
+    state's bank angle. With status `failed` every band list is empty and phi_max is null."""
+    status, reasons = frame_status(
+        trim_exists(model, envelope.V, envelope.gamma, state.phi_rad, state.beta_rad),
+        envelope.envelope is not None, envelope.age_s or 0.0, settings.max_envelope_age_s, estimate.converged,
+        envelope.exact_failed)
+    if envelope.problem is not None:
+        reasons = reasons + [envelope.problem]
+    bands = pfd_bands(model, envelope.envelope, state.tas_mps, state.gamma_rad, state.phi_rad, state.beta_rad,
+                      state.altitude_m, bank_amber_rad, settings.scales)
+    show = status != "failed"
+    speed, vs = _tapes(bands, show)
+    return LimitsFrame(
+        t_s=rounded(t_s, 3), status=status, status_reasons=reasons, source=estimate.source,
+        envelope_source=envelope.source, envelope_age_s=rounded(envelope.age_s, 3), horizon_s=envelope.horizon_s,
+        state=state_part(state), speed_tape=speed, vs_tape=vs,
+        bank=Bank(amber_deg=round(math.degrees(bands.bank_amber_rad), 3),
+                  phi_max_deg=rounded(math.degrees(bands.phi_max_rad), 3) if show else None),
+        coefficients=coefficients_part(estimate),
+        scenario=ScenarioSummary(name=scenario_name, events_applied=list(events_applied)))
