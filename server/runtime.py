@@ -263,13 +263,19 @@ class Runtime:
             t_s = self.sim.t_s
             scenario = self.scenario
             events = list(self.sim.events_applied)
-        est = self._estimate(truth_cond)
-        model = estimate_model(self.params, est, truth.altitude_m)
-        self.envelopes.update(EnvelopeRequest(model=model, condition=est.condition, phi=truth.phi_rad,
-                                              beta=truth.beta_rad, sigma=est.sigma, altitude_m=truth.altitude_m), now)
-        return limits_frame(t_s=t_s, state=FlightState.from_truth(truth), estimate=est, model=model,
-                            envelope=self.envelopes.view(now), bank_amber_rad=self.params.bank_amber,
-                            scenario_name=scenario.name, events_applied=events, settings=self.config.frame)
+        return self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events)
+
+    def frame_for(self, now: float, state: FlightState, truth_condition: AircraftCondition, t_s: float,
+                  scenario_name: str, events_applied: list) -> LimitsFrame:
+        """The frame for one state of the aircraft: the current estimate, the envelope kept current
+        for it, and core.estimator.pipeline.limits_frame. Frame thread only (the envelope manager)."""
+        est = self._estimate(truth_condition)
+        model = estimate_model(self.params, est, state.altitude_m)
+        self.envelopes.update(EnvelopeRequest(model=model, condition=est.condition, phi=state.phi_rad,
+                                              beta=state.beta_rad, sigma=est.sigma, altitude_m=state.altitude_m), now)
+        return limits_frame(t_s=t_s, state=state, estimate=est, model=model, envelope=self.envelopes.view(now),
+                            bank_amber_rad=self.params.bank_amber, scenario_name=scenario_name,
+                            events_applied=events_applied, settings=self.config.frame)
 
     # -- health
     def health(self) -> dict:

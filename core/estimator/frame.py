@@ -95,6 +95,9 @@ class ScenarioSummary(_Part):
 class LimitsFrame(_Part):
     """One PFD frame: the bands of the speed tape, the vertical-speed tape and the bank scale for
     the current state and estimate (seed 000 Sec. 3, core.estimator.pfd_limits)."""
+    # `schema` has a default (no caller passes it) but is always written: required on the wire.
+    model_config = ConfigDict(json_schema_extra=lambda schema: schema["required"].insert(0, "schema"))
+
     seq: int | None = quantity("frame number of the server's stream (server only; a client sees what "
                                "it skipped)", "-", default=None)
     wall_time_s: float | None = quantity("Unix time the server published the frame (server only)", "s",

@@ -15,6 +15,7 @@ from core.estimator.frame import LimitsFrame
 from core.estimator.pipeline import FlightState, limits_frame
 from core.rcam.parameters import load_rcam
 from core.rcam.trim import trim_inputs
+from core.rcam.vgamma import VGammaModel
 from core.scenario import condition_at, load_scenario
 from server.commands.common import bounded, print_json
 
@@ -34,8 +35,18 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def trimmed_state(model: VGammaModel, V: float, gamma: float, phi: float, altitude_m: float) -> FlightState:
+    """The state `sfe limits` evaluates: sideslip zero, angle of attack the trim angle
+    (None where it leaves the model's alpha bounds), pitch alpha + gamma, h_dot = V sin(gamma)."""
+    alpha, _ = trim_inputs(model, V, gamma, phi)
+    alpha = float(alpha) if model.alpha_min <= alpha <= model.alpha_max else None
+    return FlightState(tas_mps=V, altitude_m=altitude_m, gamma_rad=gamma, phi_rad=phi, beta_rad=0.0,
+                       theta_rad=None if alpha is None else alpha + gamma, alpha_rad=alpha, vs_mps=V * math.sin(gamma))
+
+
 def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, altitude_m: float,
                      at_s: float | None = None) -> LimitsFrame:
+    """The frame of `sfe limits` (module docstring), with the exact solve's wall time."""
     from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
     params = load_rcam()
     sc = load_scenario(scenario_name)
@@ -47,12 +58,9 @@ def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, alt
     problem = envelope_problem(env)
     envelope = EnvelopeView(V=DEFAULT_V, gamma=DEFAULT_GAMMA, horizon_s=env.horizon_s,
                             envelope=env if problem is None else None, source="exact", age_s=0.0, problem=problem)
-    alpha, _ = trim_inputs(model, V, gamma, phi)
-    alpha = float(alpha) if model.alpha_min <= alpha <= model.alpha_max else None
-    state = FlightState(tas_mps=V, altitude_m=altitude_m, gamma_rad=gamma, phi_rad=phi, beta_rad=0.0,
-                        theta_rad=None if alpha is None else alpha + gamma, alpha_rad=alpha, vs_mps=V * math.sin(gamma))
-    frame = limits_frame(t_s=0.0, state=state, estimate=est, model=model, envelope=envelope,
-                         bank_amber_rad=params.bank_amber, scenario_name=sc.name, events_applied=sc.sorted_events())
+    frame = limits_frame(t_s=0.0, state=trimmed_state(model, V, gamma, phi, altitude_m), estimate=est, model=model,
+                         envelope=envelope, bank_amber_rad=params.bank_amber, scenario_name=sc.name,
+                         events_applied=sc.sorted_events())
     return frame.model_copy(update={"envelope_solve_s": round(float(env.solve_s), 4)})
 
 
