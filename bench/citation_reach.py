@@ -28,10 +28,14 @@ import tempfile
 import time
 from pathlib import Path
 
-import numba
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from core.runtime_env import configure_process  # noqa: E402
+
+configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
 
 from core.citation import reach  # noqa: E402
 from core.citation.model import citation_model  # noqa: E402

@@ -12,12 +12,16 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-from scipy.optimize import minimize
+from core.runtime_env import configure_process
 
-from core.citation.dynamics import clipped_thrust, longitudinal_rates, thrust_for_constant_speed
-from core.citation.model import citation_model
-from core.citation.trim import longitudinal_trim_envelope
+configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+
+import numpy as np  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
+
+from core.citation.dynamics import clipped_thrust, longitudinal_rates, thrust_for_constant_speed  # noqa: E402
+from core.citation.model import citation_model  # noqa: E402
+from core.citation.trim import longitudinal_trim_envelope  # noqa: E402
 
 
 def per_point_trim(model, env):

@@ -10,17 +10,21 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import minimize
+from core.runtime_env import configure_process
 
-from core.rcam.parameters import load_rcam
-from core.condition import AircraftCondition
-from core.identification import (IdentificationPrior, OnlineIdentifier, block_stats, log_posterior, map_estimate,
+configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
+
+from core.rcam.parameters import load_rcam  # noqa: E402
+from core.condition import AircraftCondition  # noqa: E402
+from core.identification import (IdentificationPrior, OnlineIdentifier, block_stats, log_posterior, map_estimate,  # noqa: E402
                                  process_stats)
-from core.rcam.truth.rcam6dof import derivative, environment, load_rcam6dof, rk4_integrate, trim
-from core.scenario import load_scenario
-from core.rcam.truth.simulator import Simulator
+from core.rcam.truth.rcam6dof import derivative, environment, load_rcam6dof, rk4_integrate, trim  # noqa: E402
+from core.scenario import load_scenario  # noqa: E402
+from core.rcam.truth.simulator import Simulator  # noqa: E402
 
 
 def best_of(fn, repeats):

@@ -24,9 +24,13 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from core.runtime_env import configure_process  # noqa: E402
+
+configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+
+import numpy as np  # noqa: E402
 
 from core.rcam.parameters import load_rcam  # noqa: E402
 from core.rcam.envelope import ENVELOPE_SETTINGS, rectangle_in, trim_margin  # noqa: E402

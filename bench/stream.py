@@ -39,6 +39,11 @@ from websockets.asyncio.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))    # this checkout's core, as the server subprocess (cwd REPO) uses
+
+from core.runtime_env import configure_process  # noqa: E402
+
+configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+
 ICE = {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}
 TOGGLE = ({"kind": "alpha_max", "alpha_max_deg": 8.0}, {"kind": "alpha_max", "alpha_max_deg": 14.5})
 

@@ -12,12 +12,16 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-from scipy.optimize import root
+from core.runtime_env import configure_process
 
-from core.rcam.parameters import load_rcam
-from core.rcam.trim import elevator_trim, trim_envelope, trim_stable
-from core.rcam.vgamma import dynamics, vgamma_model
+configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+
+import numpy as np  # noqa: E402
+from scipy.optimize import root  # noqa: E402
+
+from core.rcam.parameters import load_rcam  # noqa: E402
+from core.rcam.trim import elevator_trim, trim_envelope, trim_stable  # noqa: E402
+from core.rcam.vgamma import dynamics, vgamma_model  # noqa: E402
 
 V_GRID = np.linspace(40.0, 160.0, 107)
 GAMMA_GRID = np.radians(np.linspace(-15.0, 15.0, 47))      # 107 x 47 = 5029 points

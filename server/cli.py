@@ -7,6 +7,7 @@ import importlib
 import re
 import sys
 
+from core.runtime_env import configure_process
 from core.scenario import ScenarioError
 
 COMMANDS = ["trim", "bank", "simulate", "identify", "serve", "limits", "damage", "envelope", "view", "db"]
@@ -33,6 +34,7 @@ def join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    configure_process()          # before the subcommands import numba, and before any worker starts
     parser = build_parser()
     args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
     try:

@@ -1,11 +1,15 @@
-from pathlib import Path
+from core.runtime_env import configure_process
 
-import numpy as np
-import pytest
+configure_process()     # as `sfe` does: before numba is imported here or in a worker the tests start
 
-from core.rcam.parameters import load_rcam
-from core.condition import AircraftCondition
-from core.rcam.vgamma import vgamma_model
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from core.condition import AircraftCondition  # noqa: E402
+from core.rcam.parameters import load_rcam  # noqa: E402
+from core.rcam.vgamma import vgamma_model  # noqa: E402
 
 
 @pytest.fixture(scope="session", autouse=True)

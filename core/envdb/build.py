@@ -41,6 +41,7 @@ import numba as nb
 import numpy as np
 
 from core.envdb.store import FIELDS, CaseResult, EnvelopeStore, case_id
+from core.runtime_env import configure_process
 
 DIRECTIONS = ("forward", "backward")
 SEA_LEVEL_MACHS = (0.2, 0.3, 0.4)
@@ -113,6 +114,9 @@ def _build_distributed(store, pending, case_function, scheduler, n_workers, thre
     else:
         cluster, client = None, Client(scheduler)
     try:
+        # the workers of a cluster started elsewhere did not inherit this process's numba / OpenMP
+        # settings (core/runtime_env.py); a LocalCluster's did, and there this changes nothing
+        client.run(configure_process)
         futures = [client.submit(_run_case, case_function, case, threads, pure=False, key=f"case-{case_id(case.coords)}")
                    for case in pending]
         by_key = {f.key: c for f, c in zip(futures, pending)}

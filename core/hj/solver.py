@@ -62,13 +62,6 @@ from core.hj import band, derivatives
 from core.hj.derivatives import GHOST_LAYERS, SCHEMES
 from core.hj.grid import Grid
 
-# numba's OpenMP pool spins while it waits at the end of every parallel stage. On the shared
-# 2-core machine, with other processes running, that made a 101 x 101 pair take a median 7 s
-# instead of 0.45 s (bench/reach.py timings, Dec 2026); passive waiting keeps it
-# graceful. Only a default: an OMP_WAIT_POLICY set by the user wins. Read by libgomp when numba
-# starts its pool, i.e. at the first parallel solve, after this import.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
 G = GHOST_LAYERS
 DIRECTIONS = {"backward": 1.0, "forward": -1.0}
 

@@ -18,6 +18,7 @@ import numpy as np
 from core.envdb.build import (MAX_HORIZON_S, CitationCase, EnvelopeDatabase, Method, build, paper_cases,
                               solve_citation_case)
 from core.envdb.store import EnvelopeStore
+from core.runtime_env import configure_process
 
 from server.commands.common import bounded, bounded_int, print_json
 
@@ -207,6 +208,7 @@ def standalone_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = standalone_parser().parse_args(argv)
+    configure_process()          # before the Dask workers start (they inherit the environment)
     try:
         return int(args.func(args) or 0)
     except ValueError as err:
