@@ -13,6 +13,8 @@ dissipation bounds. Axis 0 is x_0, axis 1 is x_1.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numba as nb
 import numpy as np
 
@@ -44,7 +46,8 @@ def speed_ball_3d_value(x0, x1, x2, p0, p1, p2, time_sign, prm):
 
 
 def speed_ball(grows: bool = True, ndim: int = 2) -> Hamiltonian:
-    value = {2: speed_ball_value, 3: speed_ball_3d_value}[ndim]
+    values: dict[int, Callable] = {2: speed_ball_value, 3: speed_ball_3d_value}
+    value = values[ndim]
     return Hamiltonian(value, np.array([-1.0 if grows else 1.0]),
                        lambda states: np.ones((ndim,) + states[0].shape), ndim=ndim)
 

@@ -37,7 +37,9 @@ class Grid:
             d = np.diff(a)
             if not np.allclose(d, d[0], rtol=1e-6, atol=0.0) or d[0] <= 0:
                 raise ValueError(f"Grid axis {k}: nodes must be increasing and uniformly spaced")
-            lo.append(float(a[0])), hi.append(float(a[-1])), shape.append(a.size)
+            lo.append(float(a[0]))
+            hi.append(float(a[-1]))
+            shape.append(a.size)
         return cls(tuple(lo), tuple(hi), tuple(shape))
 
     @property

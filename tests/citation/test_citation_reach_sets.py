@@ -15,8 +15,8 @@ from core.citation.dynamics import lateral_affine, longitudinal_affine
 from core.citation.model import citation_model
 from core.envdb.build import CitationCase, EnvelopeDatabase, Method, build, paper_cases, solve_citation_case
 from core.envdb.store import EnvelopeStore
+from core.hj.kernels import compiled_kernels
 from core.hj.sets import iou
-from core.hj.solver import compiled_kernels
 
 pytestmark = pytest.mark.slow
 
