@@ -73,8 +73,8 @@ def _bang_bang(c, prm, blk):
     return at_lo if at_lo < at_hi else at_hi
 
 
-# Written so that LLVM vectorises the stage kernel's innermost loop (it did not, and a 3-D cell-
-# stage took 21 ns): the inputs are spelled out instead of looped over, and the minimum is a
+# Written so that LLVM vectorises the stage kernel's innermost loop (a loop over the inputs kept
+# it scalar): the inputs are spelled out instead of looped over, and the minimum is a
 # select, since two calls of the builtin `min` in the loop body also kept it scalar (probed on the
 # generated 3-D stage: the assembly had scalar divisions only).
 @nb.njit(fastmath=True, cache=True, inline="always")
@@ -279,8 +279,8 @@ def envelopes(model: CitationModel, motion: str, shape=None, horizon: float = 1.
     s = settings or SolverSettings()
     s = SolverSettings(**{**s.__dict__, "n_outputs": n_outputs})
     ham = system.hamiltonian()
-    # side by side, one single-threaded kernel each (100^3 pair 54.2 -> 48.8 s against two
-    # parallel solves in turn, bench/citation_reach.py)
+    # side by side, one single-threaded kernel each: no parallel launch per Runge-Kutta stage
+    # (hj.solver.solve_concurrently; bench/citation_reach.py times both ways)
     forward, backward = solve_concurrently([(system.grid, ham, tgt.values, horizon, d) for d in ("forward", "backward")], s)
     return Envelopes(motion, system, tgt, forward, backward)
 

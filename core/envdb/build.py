@@ -150,13 +150,12 @@ class CitationCase:
     scheme: str = "weno5"
     order: int = 3
     cfl: float = 1.2
-    # narrow band half-width in cells (core/hj/band.py), 0: every cell every step. 16 cells: the
-    # 200^2 lateral pair 1.7-2.8 -> 0.42-0.49 s, the 100^3 longitudinal pair 50-52 -> 36-41 s
-    # (bench/citation_reach.py, 2 cores, Dec 2026); masks within 0.005 IoU of the every-cell solve's
-    # own accuracy against a 598^2 reference (lateral), and at IoU >= 0.995 with the every-cell masks
-    # (both motions, every output). 8 cells fail early on the thin lateral backward set (IoU 0.83 at
-    # 0.25 s): stale values at the band's edge flip the sign of the almost flat value function ahead
-    # of its tips.
+    # narrow band half-width in cells (core/hj/band.py), 0: every cell every step. 16 cells update
+    # only the cells near the front (bench/citation_reach.py times both ways) with masks within
+    # 0.005 IoU of the every-cell solve's own accuracy against a 598^2 reference (lateral), and at
+    # IoU >= 0.995 with the every-cell masks (both motions, every output). 8 cells fail early on the
+    # thin lateral backward set (IoU 0.83 at 0.25 s): stale values at the band's edge flip the sign
+    # of the almost flat value function ahead of its tips.
     band_cells: int = 16
     target: str = "box"
 

@@ -61,7 +61,7 @@ def mark_sign_changes(v, mask):
 @nb.njit(cache=True, nogil=True)
 def copy_all(src, dst):
     """dst := src (same shape, C-contiguous). A flat loop, which LLVM turns into a memcpy: numba's
-    dst[:] = src on an N-d array indexes every element (106^3 float32: 1.6 ms against 0.7)."""
+    dst[:] = src on an N-d array computes the index of every element."""
     flat_src, flat_dst = src.reshape(-1), dst.reshape(-1)
     for i in range(flat_src.size):
         flat_dst[i] = flat_src[i]
@@ -71,9 +71,9 @@ def copy_all(src, dst):
 def dilate_axis(mask, width, scratch):
     """mask := cells within `width` cells of a marked cell along axis 1 (scratch: same shape).
     A running count of the marked cells in the window [i - width, i + width], vectorised over
-    axis 2: two updates per cell instead of an OR over 2 width + 1 of them (16-cell band on the
-    206^2 padded lateral grid: 0.43 -> 0.03 ms a rebuild). The last axis of the grid (axis 2 of
-    length 1) is cheaper in `line_spans`, which widens the runs it finds."""
+    axis 2: two updates per cell instead of an OR over 2 width + 1 of them, whatever the width.
+    The last axis of the grid (axis 2 of length 1) is cheaper in `line_spans`, which widens the
+    runs it finds."""
     n = mask.shape[1]
     count = np.zeros(mask.shape[2], dtype=np.int32)
     for a in range(mask.shape[0]):

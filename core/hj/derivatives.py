@@ -6,7 +6,7 @@ Jiang-Peng WENO5 (Sec. 3.4, eqs. 3.28-3.39) with the fixed epsilon of hj_reachab
 right-biased p+ at the middle node from the values on a stencil along one axis.
 
 The functions use only arithmetic, so one source serves two callers: numba inlines the compiled
-scalar version (`weno5_nb`, `eno2_nb`) into the fused stage kernel of `solver.py`, and the
+scalar version (`weno5_nb`, `eno2_nb`) into the fused stage kernel (`kernels/templates.py`), and the
 plain-numpy baseline calls `weno5`, `eno2` on whole shifted arrays. There is no second copy of the
 scheme to drift apart.
 """
@@ -30,7 +30,8 @@ def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx, T):
         # Squares are written as products: numba lowers `x ** 2` to a loop, which stops LLVM
         # from vectorising the kernel. The stencil weights are multiplied, not divided by: the
         # stage kernels do not let LLVM turn x / 6 into x * (1 / 6) (no approximate reciprocals,
-        # solver.py FASTMATH), so each would stay a division (42 -> 6 in the 3-D stage's vector loop).
+        # kernels/templates.py FASTMATH), so each would stay a division, the costliest operation of
+        # the stage.
         phi1 = v1 * T(1.0 / 3.0) - v2 * T(7.0 / 6.0) + v3 * T(11.0 / 6.0)
         phi2 = -v2 * T(1.0 / 6.0) + v3 * T(5.0 / 6.0) + v4 * T(1.0 / 3.0)
         phi3 = v3 * T(1.0 / 3.0) + v4 * T(5.0 / 6.0) - v5 * T(1.0 / 6.0)

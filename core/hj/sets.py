@@ -71,7 +71,7 @@ def largest_rectangle(mask: np.ndarray) -> tuple[slice, ...]:
 
 @nb.njit(cache=True)
 def _largest_rectangle(mask):
-    # compiled: in Python the stack loop took 21 ms of a 0.15 s exact envelope (101 x 101)
+    # compiled: in Python the stack loop would cost a large part of an exact envelope's time
     rows, cols = mask.shape
     heights = np.zeros(cols + 1, dtype=np.int64)       # heights[cols] = 0 closes every row
     stack = np.empty(cols + 1, dtype=np.int64)

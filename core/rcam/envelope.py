@@ -14,19 +14,20 @@ together with the intermediate-horizon snapshots that minimum-time feedback need
 
 Default product grid: V in [45, 150] m/s x gamma in [-0.4, 0.4] rad (literature 6.4), 101 x 101
 nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK3, CFL 1.2 (masks checked against CFL 0.75 in
-tests/test_envelope_vgamma.py), float32 (every constant of the kernel, the derivatives and the
-Hamiltonian typed as the values, so the stage runs 16 lanes per vector: masks identical to
-float64 on the bench grids, |value difference| <= 3e-5; 101 x 101 pair 118 -> 75 ms),
+tests/rcam/test_envelope_vgamma.py), float32 (every constant of the kernel, the derivatives and
+the Hamiltonian typed as the values, so the stage runs 16 lanes per vector, twice float64's: masks
+identical to float64 on the bench grids, |value difference| <= 3e-5),
 10 snapshots (every 0.5 s of a 5 s horizon). The two tubes are solved side by side, one
 single-threaded kernel per core (hj.solver.solve_concurrently), faster on 2 cores than the two
 tubes one after the other with every stage split over both cores (bench/reach.py times both).
 
 Narrow band of 8 cells (hj/band.py): only cells within 8 cells of the front are updated and the
-time step follows the band's CFL bound (310 -> ~175 steps at 101 x 101). Over icing, alpha_max 8
-deg, bank 30/45 deg and robust conditions the masks differ from the full-grid solve in 0-3 cells
-(IoU >= 0.9994, tests/test_envelope_vgamma.py), well inside the full solve's own error against an
-801 x 801 reference (IoU 0.989 / 0.992); the pair takes 2-2.6x less time. Away from the front the
-value functions are frozen (their sign is kept, their magnitude is not).
+time step follows the band's CFL bound (the max of sum_i a_i / dx_i over the band's cells only,
+never more steps than the whole grid's bound). Over icing, alpha_max 8 deg, bank 30/45 deg and robust
+conditions the masks differ from the full-grid solve in 0-3 cells (IoU >= 0.9994,
+tests/rcam/test_envelope_vgamma.py), well inside the full solve's own error against an 801 x 801
+reference (IoU 0.989 / 0.992). Away from the front the value functions are frozen (their sign is
+kept, their magnitude is not).
 """
 from __future__ import annotations
 
