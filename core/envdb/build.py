@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numba as nb
 
 from core.envdb.store import CaseResult, EnvelopeStore, case_id
+from core.runtime_env import configure_process
 
 
 @dataclass
@@ -85,6 +86,9 @@ def _build_distributed(store, pending, case_function, scheduler, n_workers, thre
     else:
         cluster, client = None, Client(scheduler)
     try:
+        # the workers of a cluster started elsewhere did not inherit this process's numba / OpenMP
+        # settings (core/runtime_env.py); a LocalCluster's did, and there this changes nothing
+        client.run(configure_process)
         futures = [client.submit(_run_case, case_function, case, threads, pure=False, key=f"case-{case_id(case.coords)}")
                    for case in pending]
         by_key = {f.key: c for f, c in zip(futures, pending, strict=True)}

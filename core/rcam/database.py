@@ -48,7 +48,7 @@ FIELDS = ("forward", "backward", "target", "trim")
 # Default lattice: 7 x 4 x 4 x 6 = 672 conditions spanning the paper's cases (nominal, icing
 # lift 0.8 / drag 1.2, alpha_max 8 deg) and banks up to 50 deg; drag from 0.9 because identified
 # drag scatters around 1 on a nominal aircraft. Lift and bank move the envelope
-# most and get the finer spacing; drag moves it little (tests/test_value_db.py checks held-out
+# most and get the finer spacing; drag moves it little (tests/rcam/test_value_db.py checks held-out
 # conditions against exact solves).
 DEFAULT_LATTICE = {
     "lift_scale": (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0),

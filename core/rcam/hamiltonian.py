@@ -171,7 +171,7 @@ def dissipation_bounds(prm: np.ndarray, states) -> np.ndarray:
 def vgamma_hamiltonian(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, sigma=None,
                        kappa: float = 2.0) -> Hamiltonian:
     """The robust Hamiltonian; sigma=None compiles the nominal one (sigma = 0 gives the same sets,
-    tests/test_envelope_vgamma.py)."""
+    tests/rcam/test_envelope_vgamma.py)."""
     prm = hamiltonian_params(model, phi, beta, sigma, kappa)
     value = vgamma_value_nominal if sigma is None else vgamma_value
     return Hamiltonian(value, prm, lambda states: dissipation_bounds(prm, states),

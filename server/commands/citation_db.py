@@ -21,6 +21,7 @@ from core.citation.database import DEFAULT_STORE, open_database
 from core.envdb.build import build
 from core.envdb.interpolate import Method
 from core.envdb.store import EnvelopeStore
+from core.runtime_env import configure_process
 from server.commands.common import bounded, bounded_int, print_json
 
 AddOption = Callable[..., None]      # argparse's add_argument signature: flags, then keywords
@@ -212,6 +213,7 @@ def standalone_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = standalone_parser().parse_args(argv)
+    configure_process()          # before the Dask workers start (they inherit the environment)
     try:
         return int(args.func(args) or 0)
     except ValueError as err:

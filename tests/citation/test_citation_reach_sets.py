@@ -19,8 +19,8 @@ from core.citation.model import citation_model
 from core.envdb.build import build
 from core.envdb.interpolate import Method
 from core.envdb.store import EnvelopeStore
+from core.hj.kernels import compiled_kernels
 from core.hj.sets import iou
-from core.hj.solver import compiled_kernels
 
 pytestmark = pytest.mark.slow
 
