@@ -3,9 +3,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
+from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
+
+
+def pytest_configure(config):
+    """Every database a test (or a server it starts) opens by default lives in a fresh folder of this
+    run, never the user's ~/.cache/sfe or a store left in the working directory: a stale or foreign
+    database would decide what the tests see. Set here, before collection, because
+    server.commands.citation_db reads $SFE_CITATION_DB at import. The kernel cache stays shared
+    (SFE_KERNEL_DIR): it holds compiled code, not results."""
+    import os
+    import shutil
+    import tempfile
+    folder = Path(tempfile.mkdtemp(prefix="sfe-tests-"))
+    config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
+    os.environ["SFE_DB"] = str(folder / "vgamma_db.npz")
+    os.environ["SFE_CITATION_DB"] = str(folder / "citation_envelopes.zarr")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -4,10 +4,10 @@ import time
 import numpy as np
 import pytest
 
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
-from core.rcam.envelope import maneuvering_envelope
 from core.rcam.database import DEFAULT_LATTICE, FORMAT, ValueDatabase
+from core.rcam.envelope import maneuvering_envelope
+from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
 
 SMALL_V, SMALL_GAMMA = np.linspace(45.0, 150.0, 41), np.linspace(-0.4, 0.4, 41)
@@ -57,9 +57,10 @@ def test_interpolation_takes_under_5_ms_on_the_product_grid():
 
 
 def _timed(f, *args):
-    t = time.perf_counter()
+    """CPU seconds of this thread for one call (host steal does not inflate them)."""
+    t = time.thread_time()
     f(*args)
-    return time.perf_counter() - t
+    return time.thread_time() - t
 
 
 def test_outside_the_lattice_names_the_field(small_db):
