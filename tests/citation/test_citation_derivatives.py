@@ -42,11 +42,12 @@ def test_lift_curve_slope_limits():
 
 
 def test_N2_cnbeta_changes_sign_near_50_percent(series):
-    """N2 / Fig. 11: directionally stable up to about 50 % loss, unstable beyond."""
-    cnb = {x: citation_model(x, 0.4, 0.0).derivatives.Cnb for x in np.arange(0, 101, 5)}
-    assert cnb[0] > 0.1 and cnb[75] < 0 and cnb[100] < 0
-    crossing = min(x for x, v in cnb.items() if v <= 0.0)
-    assert 45 <= crossing <= 60
+    """N2 / Fig. 11: directionally stable up to about 50 % loss, unstable beyond. README: Cnbeta
+    +0.135 -> +0.0002 at 50 % -> -0.038 at 100 %; ours crosses zero between 50 and 51 %."""
+    cnb = {x: citation_model(x, 0.4, 0.0).derivatives.Cnb for x in range(0, 101)}
+    assert cnb[0] == pytest.approx(0.135, abs=5e-4) and cnb[100] == pytest.approx(-0.038, abs=5e-4)
+    assert cnb[50] == pytest.approx(0.0002, abs=5e-5)
+    assert min(x for x, v in cnb.items() if v <= 0.0) == 51
 
 
 def test_N2_yaw_damping_and_side_force_degrade(series):
@@ -55,23 +56,30 @@ def test_N2_yaw_damping_and_side_force_degrade(series):
         values = [getattr(series[x], name) for x in LOSSES]
         assert all(v < 0 for v in values), name
         assert np.all(np.diff(values) > 0), name          # less negative each step
-    assert series[100].Cnr / series[0].Cnr < 0.6
-    assert series[100].CYb / series[0].CYb < 0.4
+    # README: Cnr -0.206 -> -0.097, CYbeta -0.75 -> -0.21 at 100 % loss
+    assert series[0].Cnr == pytest.approx(-0.206, abs=5e-4) and series[100].Cnr == pytest.approx(-0.097, abs=5e-4)
+    assert series[0].CYb == pytest.approx(-0.75, abs=5e-3) and series[100].CYb == pytest.approx(-0.21, abs=5e-3)
 
 
 def test_N2_roll_due_to_yaw_rate_nearly_unchanged(series):
     """N2: Clr is almost unaffected: it is wing-dominated. Ours changes by 18 % at 75 % loss (the fin's
     l_v z_v term), much less than the yaw damping (51 %)."""
-    rel = lambda n, x: abs(getattr(series[x], n) / getattr(series[0], n) - 1.0)
+    def rel(n, x):
+        return abs(getattr(series[x], n) / getattr(series[0], n) - 1.0)
+
+    # README: Clr 0.238 -> 0.193 at 100 % loss
+    assert series[0].Clr == pytest.approx(0.238, abs=5e-4) and series[100].Clr == pytest.approx(0.193, abs=5e-4)
     assert rel("Clr", 75) < 0.2
     assert rel("Clr", 75) < 0.4 * rel("Cnr", 75)
 
 
 def test_N2_pitch_stiffness(series):
-    """N2: Cmalpha more negative with partial loss (CG forward, tailplane kept), positive at 100 %."""
+    """N2: Cmalpha more negative with partial loss (CG forward, tailplane kept), positive at 100 %.
+    README: -0.56 -> -0.77 (75 %) -> +0.07."""
     cma = [series[x].Cma for x in LOSSES]
     assert cma[0] > cma[1] > cma[2] > cma[3]
-    assert cma[4] > 0
+    assert cma[0] == pytest.approx(-0.56, abs=5e-3) and cma[3] == pytest.approx(-0.77, abs=5e-3)
+    assert cma[4] == pytest.approx(0.07, abs=5e-3)
 
 
 def test_rudder_scales_linearly_and_total_loss_removes_tail_terms(series):

@@ -6,6 +6,8 @@ Numbers reproduced: N6, N7 (Fig. 19), N9 (Figs. 25-29), N10 (Table 7), N11 (Tabl
 from __future__ import annotations
 
 import dataclasses
+import time
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -62,7 +64,7 @@ def test_tabulated_hamiltonian_is_the_bang_bang_minimum_of_the_dynamics(time_sig
         for vertex in np.ndindex(*(2,) * system.u_lo.size):
             u = np.array([(system.u_lo, system.u_hi)[v][j] for j, v in enumerate(vertex)])
             f = drift + np.einsum("ij...,j->i...", gain, u)
-            best = np.minimum(best, sum(time_sign * pk * fk for pk, fk in zip(p, f)))
+            best = np.minimum(best, sum(time_sign * pk * fk for pk, fk in zip(p, f, strict=True)))
             assert np.all(np.abs(f) <= bounds + 1e-9)
         u_mid = 0.5 * (system.u_lo + system.u_hi)
         assert np.all(np.abs(drift + np.einsum("ij...,j->i...", gain, u_mid)) <= bounds + 1e-9)
@@ -102,6 +104,10 @@ def longitudinal_db(tmp_path_factory):
     return EnvelopeDatabase(store, "longitudinal"), report
 
 
+N7_BY_MACH = {"forward": (17.9, 44.8, 64.7), "backward": (53.7, 78.9, 90.5)}          # Mach 0.2/0.3/0.4 SL
+N7_BY_ALTITUDE = {"forward": (64.7, 48.3, 25.0), "backward": (90.5, 70.5, 45.0)}      # Mach 0.4, 0/5000/10000 m
+
+
 def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitudinal_db):
     db, _ = longitudinal_db
     machs, alts = (0.2, 0.3, 0.4), (0.0, 5000.0, 10000.0)
@@ -112,7 +118,9 @@ def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitu
               f"Mach 0.4 at 0/5000/10000 m {np.round(by_alt, 2)} %")
         assert by_mach[0] < by_mach[1] < by_mach[2] and by_alt[0] > by_alt[1] > by_alt[2]
         assert linear_r2(machs, by_mach) > 0.95 and linear_r2(alts, by_alt) > 0.95
-        assert by_mach[2] - by_mach[0] > 20.0 and by_alt[0] - by_alt[2] > 20.0     # % of the grid
+        # README's N7 row, % of the 33^3 grid at 0.1 precision
+        np.testing.assert_allclose(by_mach, N7_BY_MACH[d], atol=0.05)
+        np.testing.assert_allclose(by_alt, N7_BY_ALTITUDE[d], atol=0.05)
     # N6: forward and backward differ (states reachable but not recoverable, and vice versa)
     f = db.value("forward", 0.4, SL, 0.0, 1.0) <= 0
     b = db.value("backward", 0.4, SL, 0.0, 1.0) <= 0
@@ -125,12 +133,13 @@ def test_longitudinal_sets_grow_with_horizon(longitudinal_db):
     hz = (0.25, 0.5, 0.75, 1.0)
     for d in ("forward", "backward"):
         sizes = [db.percent_inside(d, 0.4, 10000.0, 0.0, h) for h in hz]
-        assert all(a < b for a, b in zip(sizes, sizes[1:]))
+        assert all(a < b for a, b in pairwise(sizes))
 
 
 def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
     """Paper: 0.11 % of the grid at 100 % loss. Our pseudo-trim (eq. 21) exists at Mach 0.4, 10000 m
-    but not at Mach 0.4 sea level, where that case is reported failed instead."""
+    but not at Mach 0.4 sea level, where that case is reported failed instead. Ours at Mach 0.4,
+    10000 m (README): backward 0.11 % (41 of 33^3 nodes), forward 0.03 % (10 nodes)."""
     db, report = longitudinal_db
     failed = [cid for cid in report.failed if "tail_loss_percent-100" in cid]
     assert failed and all("no longitudinal trim point" in report.failed[c] for c in failed)
@@ -139,8 +148,10 @@ def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
     total = {d: db.percent_inside(d, 0.4, 10000.0, 100.0, 1.0) for d in ("forward", "backward")}
     print(f"N7 100 % loss at Mach 0.4, 10000 m: forward {total['forward']:.3f} %, backward {total['backward']:.3f} % "
           f"(paper 0.11 %); 0 %: {nominal}; 50 %: {partial}")
+    assert total["backward"] == pytest.approx(0.11, abs=0.005)
+    assert total["forward"] == pytest.approx(0.03, abs=0.005)
     for d in ("forward", "backward"):
-        assert total[d] < 0.5 and total[d] < 0.02 * nominal[d]
+        assert total[d] < 0.02 * nominal[d]
         # the fin alone barely matters longitudinally (Sec. V.A): 50 % within 2 % of nominal
         assert partial[d] == pytest.approx(nominal[d], rel=0.02)
 
@@ -174,13 +185,13 @@ def test_lateral_sets_follow_speed_altitude_damage_and_horizon_N9(lateral):
         assert by_mach[0] < by_mach[1] < by_mach[2] and by_alt[0] > by_alt[1] > by_alt[2]
         assert linear_r2(alts, by_alt) > 0.95
         assert by_loss[-1] < 0.5 * by_loss[0]
-        assert all(a < b for a, b in zip(by_hz, by_hz[1:])) and linear_r2(hz, by_hz) > 0.95
+        assert all(a < b for a, b in pairwise(by_hz)) and linear_r2(hz, by_hz) > 0.95
         # "declines almost quadratically" (Fig. 29d): the decline accelerates from 0-25 % to 25-50 %
         res = [np.sum((by_loss - np.polyval(np.polyfit(losses, by_loss, k), losses)) ** 2) for k in (1, 2)]
         print(f"    residual sum of squares: linear {res[0]:.1f}, quadratic {res[1]:.1f}")
         assert by_loss[0] - by_loss[1] < by_loss[1] - by_loss[2] and res[1] < res[0]
     backward = [db.percent_inside("backward", 0.4, SL, x) for x in losses]
-    assert all(a > b for a, b in zip(backward, backward[1:]))
+    assert all(a > b for a, b in pairwise(backward))
 
 
 def _table(db, direct, method, field):
@@ -223,13 +234,16 @@ def test_interpolated_grid_counts_against_direct_solves_N10_N11(lateral):
     for key, (m, s, c) in worst.items():
         print(f"largest |error| {key}: size metric {m:.2f} %, set from fields {s:.2f} %, cells {c:.2f} % "
               f"(paper, size metric: 6.68 %); median |error| {median[key][0]:.2f} %, {median[key][1]:.2f} %")
-    # Our errors on the 81^2 test grid reach about 2.5x the paper's worst (Mach 0.4 at 7500 m backward,
-    # 60 % loss under the least-squares fit); typical ones are of the paper's size.
-    for mode in ("fit", "local"):
-        assert worst[mode, "distance"][0] < 20.0
-    assert median["local", "distance"][0] < 6.68 and median["local", "distance"][1] < 6.68
-    # sets from interpolated distance fields agree with the direct sets cell by cell
-    assert worst["local", "distance"][2] < 20.0
+    # The paper's worst size-metric error is 6.68 %; ours on the 81^2 test grid (README, N10/N11) is
+    # 17.5 % under the least-squares fit (60 % loss forward) and 13.8 % under nearest-node
+    # interpolation (Mach 0.4 at 7500 m backward); the median local errors, 6.0 % (size metric) and
+    # 3.1 % (set from the fields), are of the paper's size. Asserted at 0.5 percentage points.
+    assert worst["fit", "distance"][0] == pytest.approx(17.5, abs=0.5)
+    assert worst["local", "distance"][0] == pytest.approx(13.8, abs=0.5)
+    assert median["local", "distance"][0] == pytest.approx(6.0, abs=0.5)
+    assert median["local", "distance"][1] == pytest.approx(3.1, abs=0.5)
+    # sets from interpolated distance fields agree with the direct sets cell by cell: worst 15.6 %
+    assert worst["local", "distance"][2] == pytest.approx(15.6, abs=0.5)
     # the raw tube values are no distances: interpolating them is markedly worse
     assert worst["local", "value"][2] > 1.5 * worst["local", "distance"][2]
 
@@ -244,13 +258,21 @@ def test_database_band_keeps_the_every_cell_masks_on_the_table_6_grid():
     IoU of every cell's score against that reference."""
     case = CitationCase("lateral", 0.4, 0.0, 0.0, horizon_s=1.0)
     assert case.band_cells > 0
-    banded = solve_citation_case(case)
-    every = solve_citation_case(dataclasses.replace(case, band_cells=0))
+    banded, banded_cpu = _cpu_timed(solve_citation_case, case)
+    every, every_cpu = _cpu_timed(solve_citation_case, dataclasses.replace(case, band_cells=0))
     for d in ("forward", "backward"):
-        scores = [iou(b <= 0, e <= 0) for b, e in zip(getattr(banded, d)[1:], getattr(every, d)[1:])]
+        scores = [iou(b <= 0, e <= 0) for b, e in zip(getattr(banded, d)[1:], getattr(every, d)[1:], strict=True)]
         print(f"lateral 200^2 {d}: band vs every cell IoU {np.round(scores, 4)}")
         assert min(scores) >= 0.98
-    assert banded.solve_s < every.solve_s
+    print(f"lateral 200^2 CPU time: band {banded_cpu:.2f} s, every cell {every_cpu:.2f} s")
+    assert banded_cpu < every_cpu
+
+
+def _cpu_timed(f, *args):
+    """(f(*args), CPU seconds of this process's threads): the solver's work, without host steal."""
+    t = time.process_time()
+    out = f(*args)
+    return out, time.process_time() - t
 
 
 # ----------------------------------------------------------------------------- Monte Carlo (N12)

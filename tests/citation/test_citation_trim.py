@@ -47,7 +47,7 @@ def test_batched_trim_equals_a_pointwise_optimiser():
         for j, a in enumerate(alpha):
             T = env.thrust[i, j]
 
-            def cost(u):
+            def cost(u, a=a, th=th, T=T):
                 f = np.clip(u[0], b.flap_min, b.flap_max)
                 e = np.clip(u[1], b.elevator_min, b.elevator_max)
                 Vd, ad, qd, td = longitudinal_rates(model, a, th, 0.0, T, f, e)
@@ -113,10 +113,10 @@ def test_N5_total_loss_pseudo_trim_is_much_smaller():
     nominal = longitudinal_trim_envelope(citation_model(0.0, 0.4, 0.0))
     total = longitudinal_trim_envelope(citation_model(100.0, 0.4, 0.0))
     assert total.pseudo and not nominal.pseudo
-    assert total.count < 0.1 * nominal.count
+    assert (nominal.count, total.count) == (107, 0)
     nominal_hi = longitudinal_trim_envelope(citation_model(0.0, 0.4, 10000.0))
     hi = longitudinal_trim_envelope(citation_model(100.0, 0.4, 10000.0))
-    assert 0 < hi.count < 0.25 * nominal_hi.count
+    assert (nominal_hi.count, hi.count) == (105, 18)          # README: 18 points vs 105
     A, TH = np.meshgrid(hi.alpha, hi.theta)
     vdot, theta = hi.Vdot[hi.trimmed], TH[hi.trimmed]
     assert np.corrcoef(theta, vdot)[0, 1] < -0.9
@@ -131,14 +131,16 @@ def lateral_sets(envelopes):
 
 def test_N8_beta_trim_set_nearly_unchanged(lateral_sets):
     """N8 / Fig. 22: the sideslip trim set hardly changes with partial loss (rudder power and the
-    side force due to sideslip fall together); ours widens from +-1.2 to +-1.6 deg by 75 %. At 100 %
-    no rudder is left and Cl = Cn = 0 cannot both be met by the aileron: only beta ~ 0 could trim
-    and that is not a grid point of Table 5."""
-    ref = lateral_sets[0].beta_range()
-    assert ref[0] < -0.5 * DEG and ref[1] > 0.5 * DEG
-    for x in (25, 40, 50, 60, 75):
-        lo, hi = lateral_sets[x].beta_range()
-        assert abs(lo - ref[0]) <= 1.0 * DEG and abs(hi - ref[1]) <= 1.0 * DEG
+    side force due to sideslip fall together). README: -1.15 / +1.26 deg at 0 and 25 %, -1.55 / +1.26
+    at 40 %, -1.55 / +1.66 deg at 50-75 %: each edge moves by at most one Table 5 grid step (0.4 deg).
+    At 100 % no rudder is left and Cl = Cn = 0 cannot both be met by the aileron: only beta ~ 0 could
+    trim and that is not a grid point of Table 5."""
+    expected = {0: (-1.15, 1.26), 25: (-1.15, 1.26), 40: (-1.55, 1.26), 50: (-1.55, 1.66),
+                60: (-1.55, 1.66), 75: (-1.55, 1.66)}
+    for x, edges in expected.items():
+        np.testing.assert_allclose(np.degrees(lateral_sets[x].beta_range()), edges, atol=0.005, err_msg=str(x))
+    step = np.degrees(np.diff(lateral_sets[0].beta[:2]))[0]
+    assert step == pytest.approx(0.4, abs=0.005)
     assert lateral_sets[100].count == 0
 
 

@@ -4,11 +4,12 @@ import json
 import numpy as np
 import pytest
 
-from core.identification import identify_samples
+from core.identification import identify_samples, truth_fit
+from core.rcam.parameters import FORCE_COEFFICIENTS
+from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensor_log import SensorLogError, read_sensor_log, write_sensor_log
 from core.sensors import SAMPLE_FIELDS
-from core.rcam.truth.simulator import Simulator
 from server.cli import main
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
@@ -91,7 +92,11 @@ def test_cli_simulate_then_identify(tmp_path, capsys):
     assert set(out["c"]) == {"CD0", "CDa", "CDa2", "CL0", "CLa"} == set(out["c_sigma"])
     assert set(out["m"]) == {"Cm0", "Cma", "Cmq", "Cmde", "Cm_ih", "Cm_T"} == set(out["m_sigma"])
     assert np.isfinite(out["log_evidence"]) and out["converged"]
-    assert out["c"]["CL0"] == pytest.approx(0.93, abs=0.02)
+    # the same flight again in memory: its truth's CL, CD give the effective coefficients (eq. 6-7)
+    rec = Simulator(load_scenario("nominal"), seed=2).record(30.0)
+    c_eff = dict(zip(FORCE_COEFFICIENTS, truth_fit(rec.truth[:, COL["alpha_rad"]], rec.CL, rec.CD), strict=True))
+    for name, value in c_eff.items():
+        assert abs(out["c"][name] - value) < 3.0 * out["c_sigma"][name], name
 
 
 def test_cli_bad_log_exits_2_with_the_reason(tmp_path, capsys):

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from core.rcam.truth.rcam6dof import load_rcam6dof
+from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario, validate_scenario
 from core.sensors import CHANNEL_FIELDS, SAMPLE_FIELDS, default_noise
-from core.rcam.truth.simulator import Simulator
 from core.turbulence import DrydenTurbulence
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
@@ -79,13 +79,14 @@ def test_turbulence_event_disturbs_the_air_data():
 
 
 def test_sensors_at_50_hz_with_rk4_at_100_hz(rcam):
-    from core.identification import identify_samples
+    from core.identification import identify_samples, truth_fit
     sim = Simulator(load_scenario("nominal"), seed=1, rate_hz=100.0, sensor_rate_hz=50.0)
     rec = sim.record(30.0)
     assert rec.sensors.shape[0] == 1500
     np.testing.assert_allclose(np.diff(rec.sensors[:, COL["t_s"]]), 0.02, atol=1e-9)
     assert sim.dt == 0.01
     r = identify_samples(rcam, rec.sensors)
-    assert r.converged and abs(r.c[3] - 0.93) < 0.02
+    c_eff = truth_fit(rec.truth[:, COL["alpha_rad"]], rec.CL, rec.CD)     # what the truth's CL, CD fit to
+    assert r.converged and np.all(np.abs(r.c - c_eff) < 3.0 * r.c_sigma)
     with pytest.raises(ValueError, match="rate_hz"):
         Simulator(load_scenario("nominal"), rate_hz=50.0)

@@ -4,11 +4,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from core.rcam.parameters import load_rcam
-from core.rcam.envelope import ENVELOPE_SETTINGS, maneuvering_envelope
 from core.hj.sets import iou
-from core.scenario import condition_at, load_scenario
+from core.rcam.envelope import ENVELOPE_SETTINGS, maneuvering_envelope
+from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
+from core.scenario import condition_at, load_scenario
 
 
 def model_of(name):
@@ -37,9 +37,14 @@ def test_L10_icing_shifts_safe_envelope_to_higher_speed_and_lower_gamma(envelope
 
 
 def test_L10_alpha_max_8deg_shrinks_safe_envelope_most_at_low_speed(envelopes):
+    """README (L9/L10): on the product's 101^2 grid (1.05 m/s between nodes) the iced safe envelope
+    spans 50.25-103.8 m/s; alpha_max 8 deg raises its minimum to 58.65 m/s and keeps its maximum."""
     ice, stall = envelopes["icing"], envelopes["icing_stall"]
     assert stall.safe.sum() < 0.85 * ice.safe.sum()
     V = np.broadcast_to(ice.V, ice.safe.shape)
+    for env, (v_min, v_max) in ((ice, (50.25, 103.8)), (stall, (58.65, 103.8))):
+        assert V[env.safe].min() == pytest.approx(v_min, abs=0.01)
+        assert V[env.safe].max() == pytest.approx(v_max, abs=0.01)
     lost = ice.safe & ~stall.safe
     middle = 0.5 * (V[ice.safe].min() + V[ice.safe].max())
     assert lost[V < middle].sum() > 5 * lost[V >= middle].sum()
@@ -53,7 +58,11 @@ def test_L10_backward_set_extends_beyond_trim_and_safe_contains_target(envelopes
     assert np.all(env.target <= env.trim)                     # the rectangle is inscribed
     assert (env.backward & ~env.trim).sum() > 2 * env.trim.sum()
     assert np.all(env.safe == (env.forward & env.backward))
-    assert env.source == "exact" and env.horizon_s == 5.0
+    # the march covered L10's whole 5 s horizon and the tubes still grew in its last output interval
+    assert env.source == "exact"
+    for tube in (env.backward_tube, env.forward_tube):
+        assert tube.steps * tube.dt >= 5.0 * (1 - 1e-6)
+        assert (tube.values[-1] <= 0).sum() > (tube.values[-2] <= 0).sum()
 
 
 def test_trim_target_contains_rectangle_target():
@@ -145,9 +154,9 @@ def test_dissipation_bounds_cover_every_input_and_coefficient(robust):
     """The Lax-Friedrichs bounds a_i(x) >= |f_i(x, T, alpha, c)| for every thrust, alpha in its bounds
     and c in the kappa-ellipsoid (eq. 9 from core.rcam.vgamma, not the Hamiltonian's own algebra); the
     nominal bounds are attained (they are exact, the robust ones carry a 5 % margin)."""
+    from core.hj import Grid
     from core.rcam.hamiltonian import dissipation_bounds, hamiltonian_params
     from core.rcam.vgamma import dynamics
-    from core.hj import Grid
     model = model_of("icing")
     phi, beta, kappa = 0.4, 0.03, 2.0
     sigma = _coefficient_covariance(0.05) if robust else None
