@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core.condition import AircraftCondition
-from core.rcam.trim import level_flight_speed_range, trim_envelope, trim_inputs
+from core.rcam.trim import elevator_trim, level_flight_speed_range, trim_envelope, trim_inputs
 from core.rcam.vgamma import vgamma_model
 
 V_FINE = np.linspace(40.0, 160.0, 12001)
@@ -38,12 +38,23 @@ def test_L12_elevator_inside_limits_and_envelope_unchanged_at_zero_incidence(rca
     assert de.min() == pytest.approx(-10.8, abs=0.3) and de.max() == pytest.approx(2.6, abs=0.3)
 
 
-def test_cm_ih_calibration_reproduces_L14(rcam):
-    """L14: level-flight maximum speed 135 -> 100 m/s at i_h = -8 deg (Cm_ih calibrated to it)."""
-    _, v_max_0 = level_flight_speed_range(stab_model(rcam, 0.0, True), V_FINE)
-    _, v_max_8 = level_flight_speed_range(stab_model(rcam, -8.0, True), V_FINE)
-    assert v_max_0 == pytest.approx(135.0, abs=0.05)
-    assert v_max_8 / v_max_0 == pytest.approx(100.0 / 135.0, abs=0.005)
+def test_calibrated_cm_ih_cuts_level_flight_at_the_elevator_stop(rcam):
+    """L14 is calibrated, not reproduced (README, Calibrated numbers): Cm_ih = -6.07 was fitted so
+    that V_max drops by 100/135 at i_h = -8 deg, and alpha_min was set to the trim alpha at 135 m/s,
+    so neither 135 nor the ratio is asserted here. What the fit does not fix, checked instead: the
+    fast level-flight limit at -8 deg is the elevator's +20 deg stop (eq. 32), not a lift or thrust
+    edge; the slow limit (alpha_max, 53.3 m/s) is untouched by the incidence; and -6 deg, on the
+    same calibration, keeps the elevator off its stop over the whole level-flight range."""
+    ranges = {ih: level_flight_speed_range(stab_model(rcam, ih, True), V_FINE) for ih in (0.0, -6.0, -8.0)}
+    assert {ih: r[0] for ih, r in ranges.items()} == pytest.approx({0.0: 53.3, -6.0: 53.3, -8.0: 53.3}, abs=0.005)
+    assert ranges[-6.0][1] == ranges[0.0][1]
+    m8 = stab_model(rcam, -8.0, True)
+    step = V_FINE[1] - V_FINE[0]
+    V = np.array([ranges[-8.0][1], ranges[-8.0][1] + step])      # last trimmable speed and the next
+    alpha, thrust = trim_inputs(m8, V, 0.0)
+    de = np.degrees(elevator_trim(m8, V, alpha, thrust))
+    assert de[0] <= 20.0 < de[1] and de[0] == pytest.approx(20.0, abs=0.01)
+    assert np.degrees(alpha[1]) > np.degrees(m8.alpha_min) and thrust[1] < m8.T_max   # only the elevator binds
 
 
 def test_L13_misalignment_saturates_elevator_inside_lift_drag_envelope(rcam):
@@ -68,7 +79,8 @@ def test_L13_misalignment_saturates_elevator_inside_lift_drag_envelope(rcam):
 
 def test_L14_through_the_shipped_scenario(rcam):
     """The stab_misalignment_8 scenario flies the paper's Sec. 4.2 envelope (alpha_min -6.2 deg):
-    level-flight V_max 135 m/s before the misalignment, 100 m/s after it."""
+    level-flight V_max 135 m/s before the misalignment, 100 m/s after it. Both figures are the
+    calibration's (above); what this checks is that the shipped scenario carries its settings."""
     from core.scenario import condition_at, load_scenario
     sc = load_scenario("stab_misalignment_8")
     before, after = (vgamma_model(rcam, condition_at(sc, t)) for t in (10.0, None))
