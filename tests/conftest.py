@@ -1,7 +1,11 @@
 from pathlib import Path
+from typing import NamedTuple
 
+import matplotlib.colors
+import matplotlib.image
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 
 from core.condition import AircraftCondition
 from core.rcam.parameters import load_rcam
@@ -82,3 +86,62 @@ def unstolen():
             print(f"timed window {attempt}: {100 * stolen:.0f} % steal time, timed again")
         return result, False, stolen
     return measure
+
+
+class SavedFigure(NamedTuple):
+    """A figure a command saved, with its file: a plot test checks the artists (data coordinates)
+    and the picture (the PNG's pixels inside an axes' box)."""
+    figure: Figure
+    path: Path
+    dpi: float
+
+    def image(self) -> np.ndarray:
+        return matplotlib.image.imread(self.path)[..., :3]
+
+    def to_pixel(self, ax, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """(row, column) in the PNG of data points (x, y) of `ax` (the file's dpi, rows downwards)."""
+        scale = self.dpi / self.figure.dpi
+        px = ax.transData.transform(np.column_stack([np.ravel(x), np.ravel(y)])) * scale
+        return self.image().shape[0] - px[:, 1], px[:, 0]
+
+    def _within(self, artist, rows, cols, height):
+        (x0, y0), (x1, y1) = artist.get_window_extent().get_points() * (self.dpi / self.figure.dpi)
+        return (cols >= x0) & (cols <= x1) & (height - rows >= y0) & (height - rows <= y1)
+
+    def pixels(self, ax, colour, tol: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, columns) of the PNG pixels drawn in exactly `colour` (None: in any colour that is not
+        a grey) inside `ax`'s box, outside its legend (whose handles carry the same colours)."""
+        img = self.image()
+        if colour is None:
+            match = np.ptp(img, axis=-1) > 0.15
+        else:
+            match = np.all(np.abs(img - matplotlib.colors.to_rgb(colour)) <= tol, axis=-1)
+        rows, cols = np.nonzero(match)
+        keep = self._within(ax, rows, cols, img.shape[0])
+        if ax.get_legend() is not None:
+            keep &= ~self._within(ax.get_legend(), rows, cols, img.shape[0])
+        return rows[keep], cols[keep]
+
+    def drawn_box(self, ax, colour) -> np.ndarray:
+        """(top, bottom, left, right) pixel of what is drawn in `colour` (see `pixels`) inside `ax`."""
+        rows, cols = self.pixels(ax, colour)
+        assert rows.size, f"nothing drawn in {colour} inside the axes"
+        return np.array([rows.min(), rows.max(), cols.min(), cols.max()])
+
+    def data_box(self, ax, x, y) -> np.ndarray:
+        """(top, bottom, left, right) pixel that data points (x, y) of `ax` span in the PNG."""
+        rows, cols = self.to_pixel(ax, x, y)
+        return np.array([rows.min(), rows.max(), cols.min(), cols.max()])
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """Every matplotlib figure saved during the test, in order (Figure.savefig still writes the file)."""
+    saved = []
+    save = Figure.savefig
+
+    def record(fig, fname, *args, **kwargs):
+        save(fig, fname, *args, **kwargs)
+        saved.append(SavedFigure(fig, Path(fname), kwargs.get("dpi", fig.dpi)))
+    monkeypatch.setattr(Figure, "savefig", record)
+    return saved

@@ -4,6 +4,14 @@ import subprocess
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_hex
+from matplotlib.contour import ContourSet
+
+from core.rcam.parameters import load_rcam
+from core.rcam.trim import trim_envelope
+from core.rcam.vgamma import vgamma_model
+from core.scenario import condition_at, load_scenario
+from server.cli import main
 
 
 def sfe(*args):
@@ -25,11 +33,32 @@ def test_trim_json_contract():
     assert speeds.min() == pytest.approx(54.0) and speeds.max() == pytest.approx(83.0)   # 53.3..83.3 on a 1 m/s grid
 
 
-def test_trim_plot_and_compare(tmp_path):
+def test_trim_plot_and_compare(tmp_path, saved_figures, capsys):
+    """Fig. 8: the icing_stall envelope (blue) and the nominal one (red) on the command's default
+    grid; each outline encloses exactly its trimmable nodes (half a cell outside the outermost), and
+    the PNG shows each outline there inside the axes (within 2 px): icing_stall starts 16 m/s to the
+    right of nominal (L8)."""
     png = tmp_path / "fig8.png"
-    r = sfe("trim", "--scenario", "icing_stall", "--compare", "nominal", "--plot", str(png))
-    assert r.returncode == 0, r.stderr
-    assert png.stat().st_size > 10_000
+    assert main(["trim", "--scenario", "icing_stall", "--compare", "nominal", "--plot", str(png)]) == 0
+    assert f"plot written to {png}" in capsys.readouterr().out
+    (saved,) = saved_figures
+    (ax,) = saved.figure.axes
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("V [m/s]", "gamma [deg]")
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["icing_stall", "nominal"]
+    V, gamma = np.linspace(40.0, 160.0, 121), np.linspace(-15.0, 15.0, 61)       # `sfe trim` defaults
+    outlines = [c for c in ax.collections if isinstance(c, ContourSet) and not c.filled]
+    left = {}
+    for name, colour, outline in zip(("icing_stall", "nominal"), ("tab:blue", "tab:red"), outlines, strict=True):
+        env = trim_envelope(vgamma_model(load_rcam(), condition_at(load_scenario(name))), V, np.radians(gamma))
+        G, VV = np.meshgrid(gamma, V, indexing="ij")
+        assert to_hex(outline.get_edgecolor()[0]) == to_hex(colour)
+        drawn = np.concatenate([path.vertices for path in outline.get_paths()])
+        np.testing.assert_allclose([drawn[:, 0].min(), drawn[:, 0].max(), drawn[:, 1].min(), drawn[:, 1].max()],
+                                   [VV[env.trimmable].min() - 0.5, VV[env.trimmable].max() + 0.5,
+                                    G[env.trimmable].min() - 0.25, G[env.trimmable].max() + 0.25])
+        np.testing.assert_allclose(saved.drawn_box(ax, colour), saved.data_box(ax, drawn[:, 0], drawn[:, 1]), atol=2.0)
+        left[name] = drawn[:, 0].min()
+    assert left["icing_stall"] - left["nominal"] == pytest.approx(16.0)
 
 
 def test_bank_json_reproduces_table3_with_ice():

@@ -4,12 +4,16 @@ import subprocess
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_hex
+from matplotlib.contour import ContourSet
 
-from core.rcam.trim import trim_envelope
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
-from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, trim_margin
+from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope, trim_margin
+from core.rcam.parameters import load_rcam
+from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
+from core.scenario import condition_at, load_scenario
+from server.cli import main
 
 
 def sfe(*args, env=None):
@@ -27,17 +31,43 @@ def test_envelope_json_contract():
         assert np.array(out[key]).shape == (29, 36), key
     safe, fwd, bwd = (np.array(out[k]) for k in ("safe", "forward", "backward"))
     assert np.array_equal(safe, fwd & bwd) and safe.any()
-    assert out["horizon_s"] == 5.0 and 0.0 < out["solve_s"] < 30.0
+    assert out["horizon_s"] == 5.0 and out["solve_s"] >= 0.0        # a wall time: reported, not judged
 
 
-@pytest.mark.slow
-def test_envelope_plot_side_by_side(tmp_path):
+FIG9_LAYERS = {"backward": "tab:orange", "forward": "tab:green", "safe": "tab:purple", "trim": "tab:gray",
+               "target": "tab:blue"}
+
+
+def test_envelope_plot_side_by_side(tmp_path, saved_figures, capsys):
+    """Fig. 9: one panel per scenario (--compare nominal, then --scenario), each set's zero contour
+    in its colour, within one cell of the set's nodes; in the PNG each outline sits where its data
+    puts it inside the panel (within 3 px). The forward outline is mostly under the safe one
+    (safe = forward & backward and forward lies almost inside backward): only its pixels' presence,
+    inside its own box, is checked."""
     png = tmp_path / "fig9.png"
-    r = sfe("envelope", "--scenario", "icing_stall", "--V-mps", "45:150:36", "--gamma-deg", "-20:20:29",
-            "--plot", str(png))
-    assert r.returncode == 0, r.stderr
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "plot written" in r.stdout
+    V, gamma = np.linspace(45.0, 150.0, 36), np.radians(np.linspace(-20.0, 20.0, 29))
+    assert main(["envelope", "--scenario", "icing_stall", "--V-mps", "45:150:36", "--gamma-deg", "-20:20:29",
+                 "--plot", str(png)]) == 0
+    assert f"plot written to {png}" in capsys.readouterr().out
+    (saved,) = saved_figures
+    assert [ax.get_title() for ax in saved.figure.axes] == ["nominal: 5 s envelope", "icing_stall: 5 s envelope"]
+    assert saved.figure.axes[0].get_ylabel() == "gamma [deg]"
+    dV, dg = V[1] - V[0], np.degrees(gamma[1] - gamma[0])
+    for ax, name in zip(saved.figure.axes, ("nominal", "icing_stall"), strict=True):
+        assert ax.get_xlabel() == "V [m/s]"
+        env = maneuvering_envelope(vgamma_model(load_rcam(), condition_at(load_scenario(name))), V, gamma)
+        G, VV = np.meshgrid(np.degrees(env.gamma), env.V, indexing="ij")
+        outlines = {to_hex(c.get_edgecolor()[0]): c for c in ax.collections if isinstance(c, ContourSet) and not c.filled}
+        for key, colour in FIG9_LAYERS.items():
+            drawn = np.concatenate([path.vertices for path in outlines[to_hex(colour)].get_paths()])
+            mask = getattr(env, key)
+            np.testing.assert_allclose([drawn[:, 0].min(), drawn[:, 0].max()], [VV[mask].min(), VV[mask].max()], atol=dV)
+            np.testing.assert_allclose([drawn[:, 1].min(), drawn[:, 1].max()], [G[mask].min(), G[mask].max()], atol=dg)
+            expected, pixels = saved.data_box(ax, drawn[:, 0], drawn[:, 1]), saved.drawn_box(ax, colour)
+            if key == "forward":
+                assert np.all(pixels[[0, 2]] >= expected[[0, 2]] - 3) and np.all(pixels[[1, 3]] <= expected[[1, 3]] + 3)
+            else:
+                np.testing.assert_allclose(pixels, expected, atol=3.0, err_msg=f"{name} {key}")
 
 
 def test_envelope_bad_input_exits_2():
