@@ -3,10 +3,17 @@ coordinate MAP against the same MAP by a general-purpose optimiser (scipy BFGS o
 factors of S, S_a); (2) simulator speed in simulated seconds per wall second, fixed-step RK4 (numba)
 against scipy.integrate.solve_ivp of the same 6-DOF model. Absolute times and ratios, same process.
 
-Run: python bench/ident.py
+Every row is timed the same way: one warm-up call, then the best of --repeat calls. BFGS gets
+finite-difference gradients (scipy's default: no analytic gradient of this log posterior is
+coded), so the bench also prints the BFGS time spent on objective calls and an estimate of BFGS
+with a free gradient (its time less the finite-difference calls, each at the measured cost of one
+objective call): the ratio's share that is the gradient's.
+
+Run: python bench/ident.py [--repeat 3] [--quick]
 """
 from __future__ import annotations
 
+import argparse
 import math
 import time
 
@@ -14,18 +21,28 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize
 
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
-from core.identification import (IdentificationPrior, OnlineIdentifier, block_stats, log_posterior, map_estimate,
-                                 process_stats)
+from core.identification import (
+    IdentificationPrior,
+    OnlineIdentifier,
+    block_stats,
+    log_posterior,
+    map_estimate,
+    process_stats,
+)
+from core.rcam.parameters import load_rcam
 from core.rcam.truth.rcam6dof import derivative, environment, load_rcam6dof, rk4_integrate, trim
-from core.scenario import load_scenario
 from core.rcam.truth.simulator import Simulator
+from core.scenario import load_scenario
+
+REPEAT = 3      # set by --repeat / --quick in main()
 
 
-def best_of(fn, repeats):
+def best_of(fn):
+    """(best seconds of REPEAT calls after one warm-up call, the last result)."""
+    fn()
     times = []
-    for _ in range(repeats):
+    for _ in range(REPEAT):
         t = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t)
@@ -37,12 +54,12 @@ def bench_identification() -> None:
     rec = Simulator(load_scenario("nominal"), seed=0).record(30.0)
     online = OnlineIdentifier(rcam, window_s=30.0)
     online.add_many(rec.sensors)
-    t_update, result = best_of(online.update, 20)
+    t_update, result = best_of(online.update)
 
     b = block_stats(rcam, rec.sensors, online.per_block)
     procs = [process_stats(b.state), process_stats(b.accel)]
     c0, L0 = IdentificationPrior().gaussian(rcam.c)
-    t_map, sol = best_of(lambda: map_estimate(procs, c0, L0, diagonal=[False, True]), 20)
+    t_map, sol = best_of(lambda: map_estimate(procs, c0, L0, diagonal=[False, True]))
     sigma = np.sqrt(np.diag(sol.cov))
 
     # the same posterior (state S full 2x2, accelerometer S_a diagonal) for a general optimiser
@@ -57,16 +74,21 @@ def bench_identification() -> None:
     L = np.linalg.cholesky(np.diag(procs[0].n / np.diag(procs[0].yy)))
     z0 = np.concatenate([rcam.c / sigma, [math.log(L[0, 0]), 0.0, math.log(L[1, 1])],
                          np.log(procs[1].n / np.diag(procs[1].yy))])
-    t_opt, res = best_of(lambda: minimize(objective, z0, method="BFGS", options={"gtol": 1e-8, "maxiter": 20000}), 3)
+    t_opt, res = best_of(lambda: minimize(objective, z0, method="BFGS", options={"gtol": 1e-8, "maxiter": 20000}))
+    t_eval, _ = best_of(lambda: objective(res.x))
+    t_free_gradient = t_opt - (res.nfev - res.nit - 1) * t_eval      # without the finite-difference calls
     c_opt, _ = unpack(res.x)
     gap = np.max(np.abs(c_opt - sol.theta) / sigma)
     lp_ours, lp_opt = log_posterior(procs, sol.theta, sol.precisions, c0, L0), -res.fun
     print(f"identification, 30 s window at 100 Hz ({result.n_samples} samples, {b.t_end.size} blocks)")
     print(f"  OnlineIdentifier.update (force + moment MAP, covariance, evidence): {t_update * 1e3:8.2f} ms")
     print(f"  block-coordinate MAP of c, S, S_a (closed-form steps, {sol.iterations} iterations): {t_map * 1e3:8.2f} ms")
-    print(f"  scipy.optimize BFGS on the same log posterior ({res.nit} iterations):       {t_opt * 1e3:8.2f} ms")
-    print(f"  ratio BFGS / block-coordinate: {t_opt / t_map:.0f}x; max |c_BFGS - c_MAP| = {gap:.3f} sigma; "
-          f"log posterior MAP {lp_ours:.4f} vs BFGS {lp_opt:.4f}")
+    print(f"  scipy.optimize BFGS, finite-difference gradient ({res.nit} iterations, {res.nfev} objective calls): "
+          f"{t_opt * 1e3:8.2f} ms, of which objective calls {res.nfev * t_eval * 1e3:.2f} ms")
+    print(f"  BFGS estimate with a free gradient (less {res.nfev - res.nit - 1} finite-difference calls):       "
+          f"{t_free_gradient * 1e3:8.2f} ms")
+    print(f"  ratio BFGS / block-coordinate: {t_opt / t_map:.0f}x as run, {t_free_gradient / t_map:.0f}x with a free "
+          f"gradient; max |c_BFGS - c_MAP| = {gap:.3f} sigma; log posterior MAP {lp_ours:.4f} vs BFGS {lp_opt:.4f}")
 
 
 def bench_simulator() -> None:
@@ -80,11 +102,13 @@ def bench_simulator() -> None:
     args = (data.packed, data.inertia_inv, data.inertia)
     T, dt = 60.0, 0.01
     rk4_integrate(x0, u, env, *args, dt, 10)          # compile outside the timing
-    t_rk4, x_rk4 = best_of(lambda: rk4_integrate(x0, u, env, *args, dt, int(T / dt)), 5)
+    t_rk4, x_rk4 = best_of(lambda: rk4_integrate(x0, u, env, *args, dt, int(T / dt)))
 
-    f = lambda t, x: derivative(x, u, env, *args)    # noqa: E731  same compiled model, Python-called
-    t_ivp, sol = best_of(lambda: solve_ivp(f, (0.0, T), x0, method="RK45", rtol=1e-8, atol=1e-10), 2)
-    t_ivp_loose, sol_loose = best_of(lambda: solve_ivp(f, (0.0, T), x0, method="RK45", rtol=1e-4, atol=1e-6), 2)
+    def f(t, x):                                      # the same compiled model, Python-called
+        return derivative(x, u, env, *args)
+
+    t_ivp, sol = best_of(lambda: solve_ivp(f, (0.0, T), x0, method="RK45", rtol=1e-8, atol=1e-10))
+    t_ivp_loose, sol_loose = best_of(lambda: solve_ivp(f, (0.0, T), x0, method="RK45", rtol=1e-4, atol=1e-6))
     err = np.max(np.abs(x_rk4[:9] - sol.y[:9, -1]))
 
     # as a simulator steps: controls held per 10 ms sample, one integrator call per sample
@@ -100,13 +124,13 @@ def bench_simulator() -> None:
         for k in range(n_held):
             x = solve_ivp(f, (k * dt, (k + 1) * dt), x, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]
         return x
-    t_held_rk4, xh = best_of(held_rk4, 3)
-    t_held_ivp, xi = best_of(held_ivp, 1)
+    t_held_rk4, xh = best_of(held_rk4)
+    t_held_ivp, xi = best_of(held_ivp)
     held_s = n_held * dt
 
     sim = Simulator(load_scenario("nominal"), seed=0)
     sim.step(10)
-    t_sim, _ = best_of(lambda: sim.step(int(T / dt)), 3)
+    t_sim, _ = best_of(lambda: sim.step(int(T / dt)))
     print(f"simulator, {T:g} s of flight")
     print(f"  fixed-step RK4 at 100 Hz (numba):                    {t_rk4 * 1e3:8.2f} ms  -> {T / t_rk4:10.0f} sim-s/s")
     print(f"  full Simulator.step (RK4 + autopilot + sensors):     {t_sim * 1e3:8.2f} ms  -> {T / t_sim:10.0f} sim-s/s")
@@ -121,6 +145,17 @@ def bench_simulator() -> None:
           f"difference after {held_s:g} s: {np.max(np.abs(xh[:9] - xi[:9])):.2e}")
 
 
-if __name__ == "__main__":
+def main() -> None:
+    global REPEAT
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="timed calls per row after one warm-up (default 3)")
+    ap.add_argument("--quick", action="store_true", help="one timed call per row (smoke test)")
+    args = ap.parse_args()
+    REPEAT = 1 if args.quick else args.repeat
+    print(f"best of {REPEAT} calls per row after one warm-up")
     bench_identification()
     bench_simulator()
+
+
+if __name__ == "__main__":
+    main()
