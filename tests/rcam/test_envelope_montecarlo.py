@@ -16,13 +16,15 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from core.rcam.parameters import load_rcam
 from core.rcam.envelope import maneuvering_envelope
 from core.rcam.hamiltonian import min_time_feedback, simulate_to_target
-from core.scenario import condition_at, load_scenario
+from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
+from core.scenario import condition_at, load_scenario
 
 N_STATES, N_RANDOM = 500, 16
+FULL_MODEL_REACH_FROM_ONE_CELL = {("nominal", "backward"): 1, ("nominal", "forward"): 0,
+                                  ("icing_stall", "backward"): 0, ("icing_stall", "forward"): 0}
 pytestmark = pytest.mark.slow
 
 
@@ -103,3 +105,6 @@ def test_L11_no_input_reaches_target_from_outside(case, direction):
           f"{100 * full.mean():.1f} % on the full model; from >= 2 cells outside {100 * full_2.mean():.1f} % (full)")
     assert not reduced.any()
     assert not full_2.any()
+    # README (L11): the full model's extra T sin(alpha) lift lets 1 of the 500 states one cell outside
+    # the nominal backward set reach; none elsewhere
+    assert int(full.sum()) == FULL_MODEL_REACH_FROM_ONE_CELL[name, direction]

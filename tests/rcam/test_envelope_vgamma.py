@@ -58,10 +58,10 @@ def test_L10_backward_set_extends_beyond_trim_and_safe_contains_target(envelopes
     assert np.all(env.target <= env.trim)                     # the rectangle is inscribed
     assert (env.backward & ~env.trim).sum() > 2 * env.trim.sum()
     assert np.all(env.safe == (env.forward & env.backward))
-    # the march covered L10's whole 5 s horizon and the tubes still grew in its last output interval
+    # the sets are the 5 s tubes' last snapshots, and the tubes still grew in L10's last output interval
     assert env.source == "exact"
-    for tube in (env.backward_tube, env.forward_tube):
-        assert tube.steps * tube.dt >= 5.0 * (1 - 1e-6)
+    for tube, mask in ((env.backward_tube, env.backward), (env.forward_tube, env.forward)):
+        assert np.array_equal(tube.final <= 0, mask)
         assert (tube.values[-1] <= 0).sum() > (tube.values[-2] <= 0).sum()
 
 
