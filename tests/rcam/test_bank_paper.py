@@ -5,10 +5,12 @@ import pytest
 from core.rcam.bank import max_bank_angle
 
 
-@pytest.mark.parametrize("V, phi_deg", [(75.0, 60.0), (59.0, 35.0), (53.0, 0.0)])
-def test_L5_table2(nominal, V, phi_deg):
+@pytest.mark.parametrize("V, phi_deg, ours_deg", [(75.0, 60.0, 59.7), (59.0, 35.0, 35.3), (53.0, 0.0, 0.0)])
+def test_L5_table2(nominal, V, phi_deg, ours_deg):
+    """Paper's Table 2 within 1 deg; ours (README) 59.7 / 35.3 / 0.0 deg to 0.05 deg."""
     phi, capped = max_bank_angle(nominal, V)
     assert np.degrees(phi) == pytest.approx(phi_deg, abs=1.0)
+    assert np.degrees(phi) == pytest.approx(ours_deg, abs=0.05)
     assert np.degrees(capped) == pytest.approx(min(phi_deg, 35.0), abs=1.0)
 
 

@@ -48,7 +48,7 @@ def test_L2_boundaries_are_input_saturations(nominal):
     assert alpha[level, cols.max() + 1] < nominal.alpha_min and thrust_ok[level, cols.max() + 1]
 
 
-def test_level_flight_speed_range_53_to_83(nominal):
+def test_L2_level_flight_speed_range_53_to_83(nominal):
     """L2 / literature 3.6: level trim from 53.3 to 83.3 m/s with alpha in [0, 14.5] deg."""
     lo, hi = level_flight_speed_range(nominal, V_FINE)
     assert lo == pytest.approx(53.3, abs=0.05)
@@ -56,10 +56,11 @@ def test_level_flight_speed_range_53_to_83(nominal):
 
 
 def test_L3_L4_minimum_drag_speed(nominal):
-    """L4: minimum-drag airspeed 69 m/s at alpha 4.5 deg; L3: more thrust needed below it."""
+    """L4: minimum-drag airspeed 69 m/s at alpha 4.5 deg (README: ours 69.21 m/s at 4.51 deg);
+    L3: more thrust needed below it."""
     V_md, alpha_md = minimum_drag_point(nominal)
-    assert V_md == pytest.approx(69.2, abs=0.1)
-    assert np.degrees(alpha_md) == pytest.approx(4.51, abs=0.02)
+    assert V_md == pytest.approx(69.21, abs=0.005)
+    assert np.degrees(alpha_md) == pytest.approx(4.51, abs=0.005)
     V = np.linspace(54.0, 83.0, 300)
     drag, _ = power_required(nominal, V)
     assert abs(V[np.argmin(drag)] - V_md) < 0.2
@@ -75,7 +76,7 @@ def test_L8_icing_stall_no_trim_below_70(iced_stall):
     Off level flight cos(gamma) < 1 lowers the lift needed, so the corner of the envelope at the
     steepest trimmable climb/descent sits slightly lower (68.9 m/s at gamma = -11 deg)."""
     lo, _ = level_flight_speed_range(iced_stall, V_FINE)
-    assert lo == pytest.approx(69.5, abs=0.1)
+    assert lo == pytest.approx(69.5, abs=0.05)
     env = trim_envelope(iced_stall, V_FINE, G_GRID)
     v_min = env.V[env.trimmable.any(axis=0)].min()
     assert 68.5 < v_min <= lo
