@@ -11,12 +11,18 @@ each output time) and gives the kernel's cost per cell-stage. Times are wall tim
 that compiles (or loads) the kernels; a pair runs its two directions side by side, one
 single-threaded kernel each (core.citation.reach.envelopes); cell-updates/s counts every node x time
 steps x Runge-Kutta stages (for a banded solve an effective rate: frozen nodes count too).
-Baseline, in the same process: the plain-numpy backend of the identical scheme (core/hj/solver.py
-`backend="numpy"`) on a smaller grid, per cell-stage.
+Baseline, in the same process and on the same grid: the plain-numpy backend of the identical
+scheme (core/hj/solver.py `backend="numpy"`), every cell, one thread, one direction after the
+other, warm (its first call is in the warm-up). The product's speed-up over it is printed as its
+factors, one row each: the compiled kernel alone (numpy / compiled per cell-stage, both every cell,
+one thread, one direction after the other, over the first KERNEL_HORIZON_S: numpy over the whole
+second would take tens of minutes at 100^3), the second core alone (that / the two directions side
+by side) and the band alone (every cell / the product's band), each pair timed alike (lateral:
+medians of LATERAL_REPEATS; longitudinal: one run each); the product's factor is their product.
 
     python bench/citation_reach.py [--quick] [--longitudinal-reference 2] [--lateral-reference 3]
 
---quick: 61^3 / 101^2, for a smoke run. The reference options score the masks against the grid
+--quick: 31^3 / 61^2, for a smoke run. The reference options score the masks against the grid
 refined K times (grid convergence; cached in ~/.cache/sfe after the first, long, solve).
 """
 from __future__ import annotations
@@ -41,19 +47,19 @@ from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import SolverSettings, solve, solve_concurrently  # noqa: E402
 
 
-def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1):
-    """Forward and backward tubes over 1 s; wall time of one pair, the median of `repeats`."""
+def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1, horizon_s=1.0):
+    """Forward and backward tubes over `horizon_s`; wall time of one pair, the median of `repeats`."""
     system, target = reach.reduced_case(model, motion, shape)
     ham = system.hamiltonian()
     walls = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         if settings.backend == "numpy" or not side_by_side:
-            tubes = {d: solve(system.grid, ham, target.values, 1.0, d, settings) for d in ("forward", "backward")}
+            tubes = {d: solve(system.grid, ham, target.values, horizon_s, d, settings) for d in ("forward", "backward")}
         else:      # the product path (core.citation.reach.envelopes): both directions side by side
-            pair = solve_concurrently([(system.grid, ham, target.values, 1.0, d) for d in ("forward", "backward")],
+            pair = solve_concurrently([(system.grid, ham, target.values, horizon_s, d) for d in ("forward", "backward")],
                                       settings)
-            tubes = dict(zip(("forward", "backward"), pair))
+            tubes = dict(zip(("forward", "backward"), pair, strict=True))
         walls.append(time.perf_counter() - t0)
     wall = float(np.median(walls))
     cells = int(np.prod(shape))
@@ -62,6 +68,7 @@ def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1):
 
 
 LATERAL_REPEATS = 5
+KERNEL_HORIZON_S = 0.1
 
 
 def report(label, wall, updates, goal=None):
@@ -71,10 +78,23 @@ def report(label, wall, updates, goal=None):
     return 1e9 * wall / updates
 
 
-def numpy_baseline(model, motion, shape, settings):
-    s = dataclasses.replace(settings, backend="numpy")
-    _, _, tubes, wall, updates = solve_pair(model, motion, shape, s)
-    return report(f"  baseline: numpy backend, {motion} {shape}", wall, updates)
+def speed_up_factors(model, motion, shape, every, every_wall, product_wall, repeats=1):
+    """The product's speed-up over the numpy baseline as its factors (module docstring), one row
+    each, every time on `shape` with `repeats` as the product's rows."""
+    one_thread = dataclasses.replace(every, parallel=False)
+    kernel = {}
+    for label, s in (("numpy", dataclasses.replace(one_thread, backend="numpy")), ("compiled", one_thread)):
+        *_, wall, u = solve_pair(model, motion, shape, s, False, repeats, KERNEL_HORIZON_S)
+        kernel[label] = report(f"  {label}, every cell, 1 thread, one direction after the other, "
+                               f"{KERNEL_HORIZON_S:g} s", wall, u)
+    *_, serial_wall, u = solve_pair(model, motion, shape, one_thread, False, repeats)
+    report("  compiled, every cell, 1 thread, one direction after the other", serial_wall, u)
+    factors = {"compiled kernel alone (per cell-stage)": kernel["numpy"] / kernel["compiled"],
+               f"second core alone ({numba.get_num_threads()} threads)": serial_wall / every_wall,
+               "band alone": every_wall / product_wall}
+    factors["product (all three)"] = float(np.prod(list(factors.values())))
+    for label, factor in factors.items():
+        print(f"  factor {label:40s} {factor:7.1f}x")
 
 
 def masks_of(tubes) -> dict:
@@ -168,7 +188,7 @@ def query_bench(system, target, tubes):
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--quick", action="store_true", help="61^3 / 101^2 instead of 100^3 / 200^2")
+    parser.add_argument("--quick", action="store_true", help="31^3 / 61^2 instead of 100^3 / 200^2")
     parser.add_argument("--longitudinal-reference", type=int, default=0, metavar="K",
                         help="also score the longitudinal masks against the grid refined K times (K = 2: "
                              "199^3 with the product's kernel every cell, about 15 min on 2 cores, cached); 0: skip")
@@ -176,8 +196,8 @@ def main() -> None:
                         help="also score the lateral masks against the grid refined K times (K = 3: "
                              "598^2, about 7 min on 2 cores, cached in ~/.cache/sfe); 0: skip")
     args = parser.parse_args()
-    lon_shape = (61,) * 3 if args.quick else reach.LONGITUDINAL_SHAPE
-    lat_shape = (101,) * 2 if args.quick else reach.LATERAL_SHAPE
+    lon_shape = (31,) * 3 if args.quick else reach.LONGITUDINAL_SHAPE
+    lat_shape = (61,) * 2 if args.quick else reach.LATERAL_SHAPE
     lon_goal, lat_goal = (None, None) if args.quick else (15.0, 0.5)   # the goals are for the full sizes
     model = citation_model(0.0, 0.4, 0.0)
     print(f"numba threads: {numba.get_num_threads()}; Mach 0.4 sea level, nominal Citation II, T = 1 s")
@@ -187,7 +207,8 @@ def main() -> None:
     eno = dataclasses.replace(every, scheme="eno2", order=2)
     print(f"product settings: {weno.scheme} RK{weno.order} CFL {weno.cfl:g}, {weno.band_cells}-cell band, {weno.dtype}")
     for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):   # compile / load kernels
-        for s in (weno, eno):
+        for s in (weno, eno, dataclasses.replace(every, parallel=False), dataclasses.replace(every, backend="numpy")):
+            solve_pair(model, motion, small, s, side_by_side=False)
             solve_pair(model, motion, small, s)
 
     system, target, tubes, wall, updates = solve_pair(model, "longitudinal", lon_shape, weno)
@@ -196,11 +217,10 @@ def main() -> None:
           f"{reach.percent_inside(tubes['forward'].final):.1f} %, backward {reach.percent_inside(tubes['backward'].final):.1f} % "
           f"of the grid")
     _, _, every_lon, w, u = solve_pair(model, "longitudinal", lon_shape, every)
-    ns = report("  every cell (no band)", w, u, lon_goal)
+    report("  every cell (no band)", w, u, lon_goal)
     every_lon_masks = masks_of(every_lon)
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon_masks)}")
-    base = numpy_baseline(model, "longitudinal", (21, 21, 21), every)
-    print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
+    speed_up_factors(model, "longitudinal", lon_shape, every, w, wall)
     eno_lon = variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon_masks, lon_goal)
     if args.longitudinal_reference:
         # float32 at CFL 1.2 (the product's kernel, every cell): float64 at CFL 0.75 would take ~45 min
@@ -213,11 +233,10 @@ def main() -> None:
     report(f"lateral {lat_shape} WENO5 + RK3 pair, {weno.band_cells}-cell band", lat_wall, lat_updates, lat_goal)
     print(f"  steps per direction {lat_tubes['forward'].steps}/{lat_tubes['backward'].steps}")
     _, _, every_lat, w, u = solve_pair(model, "lateral", lat_shape, every, repeats=LATERAL_REPEATS)
-    ns = report("  every cell (no band)", w, u, lat_goal)
+    report("  every cell (no band)", w, u, lat_goal)
     every_lat_masks = masks_of(every_lat)
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(lat_tubes, every_lat_masks)}")
-    base = numpy_baseline(model, "lateral", (61, 61), every)
-    print(f"  ratio numpy / fused kernel per cell-stage: {base / ns:.1f}x")
+    speed_up_factors(model, "lateral", lat_shape, every, w, lat_wall, LATERAL_REPEATS)
     rows = {f"WENO5, {weno.band_cells}-cell band": lat_tubes, "WENO5, every cell": every_lat,
             "WENO5, 8-cell band": variant_row(model, "lateral", lat_shape, dataclasses.replace(weno, band_cells=8),
                                               "WENO5 + RK3, 8-cell band", every_lat_masks, lat_goal, LATERAL_REPEATS),
@@ -226,9 +245,6 @@ def main() -> None:
     if args.lateral_reference:
         score_against_reference(model, "lateral", lat_shape, args.lateral_reference,
                                 SolverSettings(cfl=0.75, dtype="float64"), rows, "CFL 0.75, float64, every cell")
-    _, _, _, w1, u1 = solve_pair(model, "lateral", lat_shape, dataclasses.replace(every, parallel=False), False)
-    one = report(f"  baseline: 1 thread, lateral {lat_shape} every cell, one direction after the other", w1, u1)
-    print(f"  ratio 1 thread / side by side on {numba.get_num_threads()} cores: {one / ns:.2f}x")
 
     query_bench(system, target, tubes)
 
