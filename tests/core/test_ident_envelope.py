@@ -1,24 +1,26 @@
 """Excitation matters for the envelope too (issue 4): the robust 5 s manoeuvring envelope (core.rcam.envelope,
 robust to the identified N(c, c_cov) at 2 sigma) shrinks when the coefficients come from flight
 without excitation."""
-import numpy as np
 import pytest
 
-from core.rcam.envelope import maneuvering_envelope
 from core.identification import identify_samples
-from core.scenario import load_scenario, validate_scenario
+from core.rcam.envelope import maneuvering_envelope
 from core.rcam.truth.simulator import Simulator
 from core.rcam.vgamma import vgamma_model
+from core.scenario import load_scenario, validate_scenario
+from server.runtime import RuntimeConfig
 
 
 @pytest.mark.slow
 def test_robust_envelope_shrinks_without_excitation(rcam):
-    excited = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0).record(60.0).sensors)
+    """On the product's configuration: the server's 30 s identification window (RuntimeConfig) and
+    the envelope's own 101 x 101 grid."""
+    window_s = RuntimeConfig().identification_window_s
+    excited = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0).record(window_s).sensors)
     steady = validate_scenario({"name": "steady", "initial": {"tas_mps": 75.0, "altitude_m": 0.0}})
-    quiet = identify_samples(rcam, Simulator(steady, seed=0, excitation=False).record(60.0).sensors)
+    quiet = identify_samples(rcam, Simulator(steady, seed=0, excitation=False).record(window_s).sensors)
     model = vgamma_model(rcam, c=excited.c)          # same point estimate: only the uncertainty differs
-    V, gamma = np.linspace(45.0, 150.0, 41), np.linspace(-0.4, 0.4, 41)
-    safe = {name: int(maneuvering_envelope(model, V, gamma, sigma=cov, kappa=2.0).safe.sum())
+    safe = {name: int(maneuvering_envelope(model, sigma=cov, kappa=2.0).safe.sum())
             for name, cov in (("none", None), ("excited", excited.c_cov), ("quiet", quiet.c_cov))}
     print("safe-set grid points:", safe)
     assert safe["excited"] >= 0.97 * safe["none"]
