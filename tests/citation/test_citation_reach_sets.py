@@ -6,6 +6,7 @@ Numbers reproduced: N6, N7 (Fig. 19), N9 (Figs. 25-29), N10 (Table 7), N11 (Tabl
 from __future__ import annotations
 
 import dataclasses
+import time
 from itertools import pairwise
 
 import numpy as np
@@ -106,6 +107,10 @@ def longitudinal_db(tmp_path_factory):
     return open_database("longitudinal", store), report
 
 
+N7_BY_MACH = {"forward": (17.9, 44.8, 64.7), "backward": (53.7, 78.9, 90.5)}          # Mach 0.2/0.3/0.4 SL
+N7_BY_ALTITUDE = {"forward": (64.7, 48.3, 25.0), "backward": (90.5, 70.5, 45.0)}      # Mach 0.4, 0/5000/10000 m
+
+
 def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitudinal_db):
     db, _ = longitudinal_db
     machs, alts = (0.2, 0.3, 0.4), (0.0, 5000.0, 10000.0)
@@ -116,7 +121,9 @@ def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitu
               f"Mach 0.4 at 0/5000/10000 m {np.round(by_alt, 2)} %")
         assert by_mach[0] < by_mach[1] < by_mach[2] and by_alt[0] > by_alt[1] > by_alt[2]
         assert linear_r2(machs, by_mach) > 0.95 and linear_r2(alts, by_alt) > 0.95
-        assert by_mach[2] - by_mach[0] > 20.0 and by_alt[0] - by_alt[2] > 20.0     # % of the grid
+        # README's N7 row, % of the 33^3 grid at 0.1 precision
+        np.testing.assert_allclose(by_mach, N7_BY_MACH[d], atol=0.05)
+        np.testing.assert_allclose(by_alt, N7_BY_ALTITUDE[d], atol=0.05)
     # N6: forward and backward differ (states reachable but not recoverable, and vice versa)
     f = db.value("forward", 0.4, SL, 0.0, 1.0) <= 0
     b = db.value("backward", 0.4, SL, 0.0, 1.0) <= 0
@@ -134,7 +141,8 @@ def test_longitudinal_sets_grow_with_horizon(longitudinal_db):
 
 def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
     """Paper: 0.11 % of the grid at 100 % loss. Our pseudo-trim (eq. 21) exists at Mach 0.4, 10000 m
-    but not at Mach 0.4 sea level, where that case is reported failed instead."""
+    but not at Mach 0.4 sea level, where that case is reported failed instead. Ours at Mach 0.4,
+    10000 m (README): backward 0.11 % (41 of 33^3 nodes), forward 0.03 % (10 nodes)."""
     db, report = longitudinal_db
     failed = [cid for cid in report.failed if "tail_loss_percent-100" in cid]
     assert failed and all("no longitudinal trim point" in report.failed[c] for c in failed)
@@ -143,8 +151,10 @@ def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
     total = {d: db.percent_inside(d, 0.4, 10000.0, 100.0, 1.0) for d in ("forward", "backward")}
     print(f"N7 100 % loss at Mach 0.4, 10000 m: forward {total['forward']:.3f} %, backward {total['backward']:.3f} % "
           f"(paper 0.11 %); 0 %: {nominal}; 50 %: {partial}")
+    assert total["backward"] == pytest.approx(0.11, abs=0.005)
+    assert total["forward"] == pytest.approx(0.03, abs=0.005)
     for d in ("forward", "backward"):
-        assert total[d] < 0.5 and total[d] < 0.02 * nominal[d]
+        assert total[d] < 0.02 * nominal[d]
         # the fin alone barely matters longitudinally (Sec. V.A): 50 % within 2 % of nominal
         assert partial[d] == pytest.approx(nominal[d], rel=0.02)
 
@@ -227,13 +237,16 @@ def test_interpolated_grid_counts_against_direct_solves_N10_N11(lateral):
     for key, (m, s, c) in worst.items():
         print(f"largest |error| {key}: size metric {m:.2f} %, set from fields {s:.2f} %, cells {c:.2f} % "
               f"(paper, size metric: 6.68 %); median |error| {median[key][0]:.2f} %, {median[key][1]:.2f} %")
-    # Our errors on the 81^2 test grid reach about 2.5x the paper's worst (Mach 0.4 at 7500 m backward,
-    # 60 % loss under the least-squares fit); typical ones are of the paper's size.
-    for mode in ("fit", "local"):
-        assert worst[mode, "distance"][0] < 20.0
-    assert median["local", "distance"][0] < 6.68 and median["local", "distance"][1] < 6.68
-    # sets from interpolated distance fields agree with the direct sets cell by cell
-    assert worst["local", "distance"][2] < 20.0
+    # The paper's worst size-metric error is 6.68 %; ours on the 81^2 test grid (README, N10/N11) is
+    # 17.5 % under the least-squares fit (60 % loss forward) and 13.8 % under nearest-node
+    # interpolation (Mach 0.4 at 7500 m backward); the median local errors, 6.0 % (size metric) and
+    # 3.1 % (set from the fields), are of the paper's size. Asserted at 0.5 percentage points.
+    assert worst["fit", "distance"][0] == pytest.approx(17.5, abs=0.5)
+    assert worst["local", "distance"][0] == pytest.approx(13.8, abs=0.5)
+    assert median["local", "distance"][0] == pytest.approx(6.0, abs=0.5)
+    assert median["local", "distance"][1] == pytest.approx(3.1, abs=0.5)
+    # sets from interpolated distance fields agree with the direct sets cell by cell: worst 15.6 %
+    assert worst["local", "distance"][2] == pytest.approx(15.6, abs=0.5)
     # the raw tube values are no distances: interpolating them is markedly worse
     assert worst["local", "value"][2] > 1.5 * worst["local", "distance"][2]
 
@@ -248,13 +261,21 @@ def test_database_band_keeps_the_every_cell_masks_on_the_table_6_grid():
     IoU of every cell's score against that reference."""
     case = CitationCase("lateral", 0.4, 0.0, 0.0, horizon_s=1.0)
     assert case.band_cells > 0
-    banded = solve_citation_case(case)
-    every = solve_citation_case(dataclasses.replace(case, band_cells=0))
+    banded, banded_cpu = _cpu_timed(solve_citation_case, case)
+    every, every_cpu = _cpu_timed(solve_citation_case, dataclasses.replace(case, band_cells=0))
     for d in ("forward", "backward"):
         scores = [iou(b <= 0, e <= 0) for b, e in zip(getattr(banded, d)[1:], getattr(every, d)[1:], strict=True)]
         print(f"lateral 200^2 {d}: band vs every cell IoU {np.round(scores, 4)}")
         assert min(scores) >= 0.98
-    assert banded.solve_s < every.solve_s
+    print(f"lateral 200^2 CPU time: band {banded_cpu:.2f} s, every cell {every_cpu:.2f} s")
+    assert banded_cpu < every_cpu
+
+
+def _cpu_timed(f, *args):
+    """(f(*args), CPU seconds of this process's threads): the solver's work, without host steal."""
+    t = time.process_time()
+    out = f(*args)
+    return out, time.process_time() - t
 
 
 # ----------------------------------------------------------------------------- Monte Carlo (N12)
