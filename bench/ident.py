@@ -17,6 +17,10 @@ import argparse
 import math
 import time
 
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import minimize
+
 from core.condition import AircraftCondition
 from core.identification import (
     IdentificationPrior,
