@@ -34,7 +34,7 @@ def per_point_trim(model, env):
         for j, al in enumerate(env.alpha):
             T = clipped_thrust(model, thrust_for_constant_speed(model, al, th))
 
-            def rates(u):
+            def rates(u, al=al, th=th, T=T):
                 flap, elev = np.clip(u, lo, hi)    # fminsearch has no bounds: clip, as users do
                 return np.array(longitudinal_rates(model, al, th, 0.0, T, flap, elev), dtype=float)
 

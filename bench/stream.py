@@ -79,7 +79,7 @@ async def client(url: str, duration_s: float, out: dict) -> None:
         while time.monotonic() < t_end:
             try:
                 text = await asyncio.wait_for(ws.recv(), timeout=max(0.01, t_end - time.monotonic()))
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 break
             now = time.time()
             frame = json.loads(text)
@@ -131,7 +131,7 @@ async def injection_latency(base: str, url: str, n: int) -> dict:
             try:
                 while True:
                     await asyncio.wait_for(ws.recv(), timeout=0.001)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 pass
             t_post = time.perf_counter()
             r = await http.post("/api/inject", json=event)

@@ -57,7 +57,7 @@ class SensorSample:
         return np.array([getattr(self, f) for f in SAMPLE_FIELDS])
 
     @classmethod
-    def from_array(cls, a) -> "SensorSample":
+    def from_array(cls, a) -> SensorSample:
         return cls(*map(float, a))
 
 

@@ -27,8 +27,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.citation.aero import (drag_coefficient, lift_coefficient, pitch_coefficient, roll_coefficient,
-                   side_force_coefficient, yaw_coefficient)
+from core.citation.aero import (
+    drag_coefficient,
+    lift_coefficient,
+    pitch_coefficient,
+    roll_coefficient,
+    side_force_coefficient,
+    yaw_coefficient,
+)
 from core.citation.model import CitationModel
 
 

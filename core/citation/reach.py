@@ -35,12 +35,12 @@ from dataclasses import dataclass, field
 import numba as nb
 import numpy as np
 
-from core.hj import sets
-from core.hj.grid import Grid
-from core.hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
 from core.citation.dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
 from core.citation.model import CitationModel
 from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope
+from core.hj import sets
+from core.hj.grid import Grid
+from core.hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
 
 DEG = np.pi / 180.0
 # Table 3: alpha [-20, 20] deg x theta [-45, 45] deg x q [-45.8, 45.8] deg/s, 100^3 nodes, T = 1 s

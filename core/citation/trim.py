@@ -18,8 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.citation.box_lsq import box_least_squares
-from core.citation.dynamics import (clipped_thrust, lateral_rates, lateral_thrust_for_constant_speed, longitudinal_rates,
-                       thrust_for_constant_speed)
+from core.citation.dynamics import (
+    clipped_thrust,
+    lateral_rates,
+    lateral_thrust_for_constant_speed,
+    longitudinal_rates,
+    thrust_for_constant_speed,
+)
 from core.citation.model import CitationModel
 
 

@@ -117,7 +117,7 @@ class VerticalTailTerms:
     Clr: float = 0.0
     Clr_a: float = 0.0
 
-    def __sub__(self, other: "VerticalTailTerms") -> "VerticalTailTerms":
+    def __sub__(self, other: VerticalTailTerms) -> VerticalTailTerms:
         return VerticalTailTerms(**{f.name: getattr(self, f.name) - getattr(other, f.name) for f in fields(self)})
 
 

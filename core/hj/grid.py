@@ -27,7 +27,7 @@ class Grid:
                 raise ValueError(f"Grid axis {axis}: needs at least 7 nodes for the WENO5 stencil, got {n}")
 
     @classmethod
-    def from_axes(cls, *axes) -> "Grid":
+    def from_axes(cls, *axes) -> Grid:
         """A grid from 1-D node arrays, which must be uniformly spaced."""
         lo, hi, shape = [], [], []
         for k, a in enumerate(axes):

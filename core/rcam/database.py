@@ -35,10 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
-from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, ENVELOPE_SETTINGS, ManeuveringEnvelope, maneuvering_envelope
 from core.hj import SolverSettings
+from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, ENVELOPE_SETTINGS, ManeuveringEnvelope, maneuvering_envelope
+from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
 
 FORMAT = "sfe/vgamma-db/v1"
@@ -111,7 +111,7 @@ class ValueDatabase:
     @classmethod
     def build(cls, lattice: dict | None = None, V=None, gamma=None, horizon_s: float = 5.0,
               target: str = "rectangle", settings: SolverSettings | None = None,
-              progress: bool = True) -> "ValueDatabase":
+              progress: bool = True) -> ValueDatabase:
         """Solve every lattice condition exactly (tqdm progress bar when `progress`)."""
         lattice = {k: tuple(float(x) for x in v) for k, v in (lattice or DEFAULT_LATTICE).items()}
         if tuple(lattice) != AXES:
@@ -151,7 +151,7 @@ class ValueDatabase:
         return path
 
     @classmethod
-    def load(cls, path) -> "ValueDatabase":
+    def load(cls, path) -> ValueDatabase:
         with np.load(Path(path), allow_pickle=False) as z:
             if "format" not in z or str(z["format"]) != FORMAT:
                 raise ValueError(f"{path}: not a {FORMAT} database")

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from core.rcam.parameters import DRAG_INDICES, LIFT_INDICES, RcamParameters
 from core.condition import AircraftCondition
+from core.rcam.parameters import DRAG_INDICES, LIFT_INDICES, RcamParameters
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class VGammaModel:
     def weight(self) -> float:
         return self.mass * self.g
 
-    def with_coefficients(self, c) -> "VGammaModel":
+    def with_coefficients(self, c) -> VGammaModel:
         return replace(self, c=np.asarray(c, dtype=float))
 
 

@@ -4,10 +4,20 @@ import itertools
 import numpy as np
 import pytest
 
-from core.citation.dynamics import (clipped_thrust, lateral_affine, lateral_optimal_rudder, lateral_rates,
-                                    lateral_target, lateral_thrust_for_constant_speed, level_wings_aileron,
-                                    longitudinal_affine, longitudinal_optimal_inputs, longitudinal_rates,
-                                    longitudinal_target, thrust_for_constant_speed)
+from core.citation.dynamics import (
+    clipped_thrust,
+    lateral_affine,
+    lateral_optimal_rudder,
+    lateral_rates,
+    lateral_target,
+    lateral_thrust_for_constant_speed,
+    level_wings_aileron,
+    longitudinal_affine,
+    longitudinal_optimal_inputs,
+    longitudinal_rates,
+    longitudinal_target,
+    thrust_for_constant_speed,
+)
 from core.citation.model import citation_model
 
 
@@ -47,7 +57,8 @@ def test_eq24_inputs_extremise_the_hamiltonian(model):
     b = model.params.bounds
     for maximise in (False, True):
         uf, ue = longitudinal_optimal_inputs(model, gain, costate, maximise)
-        h = lambda f, e: np.einsum("i...,i...->...", costate, gain[:, 0] * f + gain[:, 1] * e)
+        def h(f, e):
+            return np.einsum("i...,i...->...", costate, gain[:, 0] * f + gain[:, 1] * e)
         best = h(uf, ue)
         for f, e in itertools.product((b.flap_min, b.flap_max), (b.elevator_min, b.elevator_max)):
             assert np.all(best >= h(f, e) - 1e-12) if maximise else np.all(best <= h(f, e) + 1e-12)

@@ -8,8 +8,15 @@ import pytest
 
 from core.atmosphere import FPM_PER_MPS, tas_to_ias_kt
 from core.condition import AircraftCondition
-from core.estimator.pfd_limits import (TapeScales, equilibrium_margin, outside_intervals, pfd_bands, speed_tape, trim_exists,
-                             vs_tape)
+from core.estimator.pfd_limits import (
+    TapeScales,
+    equilibrium_margin,
+    outside_intervals,
+    pfd_bands,
+    speed_tape,
+    trim_exists,
+    vs_tape,
+)
 from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
 

@@ -163,6 +163,7 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     use, recently used versions and other kernels stay."""
     import os
     import time
+
     from core.hj.kernels import STALE_KERNEL_AGE_S, prune_stale_kernels
     prefix = "sfe_hj_core_reach_vgamma_vgamma_value_2d_ser"
     cache = tmp_path / "__pycache__"

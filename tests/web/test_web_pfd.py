@@ -269,7 +269,7 @@ def test_web_scales_match_tape_specifications(browser):
     assert off[4000] == pytest.approx((p2 + p6) / 2)
     assert off[9000] == p6 and off[-9000] == -p6 and off[-1000] == -p1 and off[-2000] == -p2
     assert p1 / 1000 > (p2 - p1) / 1000 > (p6 - p2) / 4000 > 0   # finer near zero
-    for v, o, y in r["vs"]:
+    for _v, o, y in r["vs"]:
         assert y == pytest.approx(g["yCenter"] - o)
     # Bank arc: 0 deg at the top, a right bank left of it (sky pointer), radius kept.
     b = r["bank"]
@@ -448,7 +448,7 @@ def test_web_render_time_per_frame_under_4ms(page, unstolen):
     if quiet:
         assert p95 < 4.0, f"per-frame handling p95 {p95:.2f} ms (steal time {100 * stolen:.0f} %)"
     else:
-        warnings.warn(f"per-frame wall-time p95 {p95:.2f} ms not judged: {100 * stolen:.0f} % steal time")
+        warnings.warn(f"per-frame wall-time p95 {p95:.2f} ms not judged: {100 * stolen:.0f} % steal time", stacklevel=2)
     assert render_cpu < 4.0, f"script + style + layout {render_cpu:.2f} ms per frame"
 
 
