@@ -1,5 +1,9 @@
 """`sfe` command line (contract: docs/INTERFACES.md). Each subcommand is its own module in
-`server/commands/` exposing `register(subparsers)`; the module sets `func` on its parser."""
+`server/commands/` exposing `register(subparsers)`; the module sets `func` on its parser.
+
+Start-up cost: a command module imports its numerics (numpy, numba, scipy, fastapi, ...) inside
+`run`, and only the named command's module is imported at all, so `sfe bank` or `sfe limits --help`
+does not pay for the others."""
 from __future__ import annotations
 
 import argparse
@@ -7,15 +11,16 @@ import importlib
 import re
 import sys
 
-from core.scenario import ScenarioError
-
 COMMANDS = ["trim", "bank", "simulate", "identify", "serve", "limits", "damage", "envelope", "view", "db"]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser for `argv`: with only the subcommand argv names (its first non-option word), or
+    with every subcommand when it names none of them (overview, unknown command)."""
     parser = argparse.ArgumentParser(prog="sfe", description="On-line safe flight envelope tools")
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in COMMANDS:
+    named = next((a for a in argv or [] if not a.startswith("-")), None)
+    for name in [named] if named in COMMANDS else COMMANDS:
         importlib.import_module(f"server.commands.{name}").register(sub)
     return parser
 
@@ -33,11 +38,11 @@ def join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+    argv = join_negative_values(sys.argv[1:] if argv is None else argv)
+    args = build_parser(argv).parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, ValueError) as err:
+    except ValueError as err:           # core.scenario.ScenarioError included
         print(f"sfe {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -1,10 +1,6 @@
 """`sfe bank`: maximum bank angle of seed 000 eq. 29, uncapped and capped at 35 deg."""
 from __future__ import annotations
 
-import numpy as np
-
-from core.rcam.bank import max_bank_angle
-
 from server.commands.common import add_scenario_arguments, bounded, print_json, scenario_model
 
 
@@ -18,6 +14,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
+    from core.rcam.bank import max_bank_angle
     sc, model = scenario_model(args)
     phi, capped = max_bank_angle(model, args.V_mps, np.radians(args.gamma_deg))
     if args.json:

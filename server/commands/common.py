@@ -1,17 +1,20 @@
-"""Argument types and helpers the `sfe` subcommands share."""
+"""Argument types and helpers the `sfe` subcommands share.
+
+Imported by every command's parser, so it imports numpy and the core models only inside the
+helpers that use them (server/cli.py: start-up cost)."""
 from __future__ import annotations
 
 import argparse
 import json
 import math
 import sys
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
-from core.rcam.parameters import load_rcam
-from core.atmosphere import density
-from core.scenario import Scenario, condition_at, load_scenario
-from core.rcam.vgamma import VGammaModel, vgamma_model
+    from core.rcam.vgamma import VGammaModel
+    from core.scenario import Scenario
 
 
 def grid(text: str) -> tuple[float, float, int]:
@@ -51,6 +54,7 @@ def bounded_int(lo: int, hi: int):
 
 
 def linspace(spec: tuple[float, float, int]) -> np.ndarray:
+    import numpy as np
     return np.linspace(*spec)
 
 
@@ -64,16 +68,25 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def scenario_model(args, scenario: str | None = None) -> tuple[Scenario, VGammaModel]:
-    """The reduced model of the scenario's aircraft condition (oracle coefficients)."""
+    """The reduced model of the scenario's aircraft condition (oracle coefficients), at the parameter
+    file's sea-level density unless --altitude-m is given: the scenario's own altitude is where the
+    simulator flies it, not where the offline commands evaluate (the papers' numbers are sea level)."""
+    from core.rcam.parameters import load_rcam
+    from core.rcam.vgamma import vgamma_model
+    from core.scenario import condition_at, load_scenario
     sc = load_scenario(scenario or args.scenario)
     if sc.aircraft != "rcam":
         raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}; this command needs 'rcam'")
-    rho = None if getattr(args, "altitude_m", None) is None else density(args.altitude_m)
+    rho = None
+    if getattr(args, "altitude_m", None) is not None:
+        from core.atmosphere import density  # ambiance imports scipy.optimize: only when asked
+        rho = density(args.altitude_m)
     return sc, vgamma_model(load_rcam(), condition_at(sc, args.at_s), rho=rho)
 
 
 def json_array(a: np.ndarray, digits: int = 6):
     """Nested lists with NaN -> null (JSON has no NaN)."""
+    import numpy as np
     a = np.asarray(a)
     if a.dtype == bool:
         return a.tolist()

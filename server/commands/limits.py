@@ -7,17 +7,12 @@ angle of attack is the trim angle (NaN/null where no trim exists) and sideslip i
 from __future__ import annotations
 
 import math
-
-from core.rcam.parameters import load_rcam
-from core.atmosphere import density
-from core.estimator.pfd_limits import pfd_bands, trim_exists
-from core.scenario import condition_at, load_scenario
-from core.rcam.trim import trim_inputs
-from core.rcam.vgamma import vgamma_model
-from server.runtime import (RuntimeConfig, envelope_problem, frame_status, limits_object, oracle_estimate,
-                            state_fields)
+from typing import TYPE_CHECKING
 
 from server.commands.common import bounded, print_json
+
+if TYPE_CHECKING:
+    from server.runtime import RuntimeConfig
 
 
 def register(sub) -> None:
@@ -36,8 +31,24 @@ def register(sub) -> None:
 
 
 def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, altitude_m: float,
-                     at_s: float | None = None, config: RuntimeConfig = RuntimeConfig()) -> dict:
+                     at_s: float | None = None, config: RuntimeConfig | None = None) -> dict:
+    """config: the server's status and tape settings (default RuntimeConfig())."""
+    from core.atmosphere import density
+    from core.estimator.pfd_limits import pfd_bands, trim_exists
     from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
+    from core.rcam.parameters import load_rcam
+    from core.rcam.trim import trim_inputs
+    from core.rcam.vgamma import vgamma_model
+    from core.scenario import condition_at, load_scenario
+    from server.runtime import (
+        RuntimeConfig,
+        envelope_problem,
+        frame_status,
+        limits_object,
+        oracle_estimate,
+        state_fields,
+    )
+    config = RuntimeConfig() if config is None else config
     params = load_rcam()
     sc = load_scenario(scenario_name)
     if sc.aircraft != "rcam":

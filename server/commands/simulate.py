@@ -5,12 +5,6 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-
-from core.scenario import load_scenario
-from core.sensor_log import write_sensor_log
-from core.rcam.truth.simulator import Simulator
-
 from server.commands.common import bounded
 
 
@@ -30,6 +24,11 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
+    from core.rcam.truth.simulator import Simulator
+    from core.scenario import load_scenario
+    from core.sensor_log import write_sensor_log
     scenario = load_scenario(args.scenario)
     duration = scenario.duration_s if args.duration_s is None else args.duration_s
     sim = Simulator(scenario, seed=args.seed, rate_hz=args.rate_hz * math.ceil(100.0 / args.rate_hz - 1e-9),

@@ -1,5 +1,6 @@
 """`sfe trim` and `sfe bank` through the installed console script (contract: docs/INTERFACES.md)."""
 import json
+import resource
 import subprocess
 
 import numpy as np
@@ -38,6 +39,23 @@ def test_bank_json_reproduces_table3_with_ice():
     assert out["schema"] == "sfe/bank/v1"
     assert out["phi_max_deg"] == pytest.approx(50.0, abs=1.0)
     assert out["phi_max_capped_deg"] == pytest.approx(35.0)
+
+
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+@pytest.mark.parametrize("args", [("bank", "--V-mps", "70", "--json"), ("limits", "--help")])
+def test_cheap_commands_start_without_the_numerics(args):
+    """A command imports only its own module, and that module its numerics inside `run`
+    (server/cli.py): `sfe bank` measured 0.45 s of CPU (2.5 s when every command's imports were
+    paid), `sfe limits --help` 0.10 s (2.6 s). CPU time, not wall time: the host is shared."""
+    before = _children_cpu_s()
+    r = sfe(*args)
+    cpu = _children_cpu_s() - before
+    assert r.returncode == 0, r.stderr
+    assert cpu < (1.0 if args[0] == "bank" else 0.5), f"sfe {' '.join(args)}: {cpu:.2f} s CPU"
 
 
 @pytest.mark.parametrize("args, needle", [
