@@ -67,7 +67,15 @@ class PilotEvent(_Event):
     tas_mps: float | None = Field(None, ge=40.0, le=200.0)
     gamma_deg: float | None = Field(None, ge=-15.0, le=15.0)
     phi_deg: float | None = Field(None, ge=-67.0, le=67.0)
+    altitude_m: float | None = Field(None, ge=0.0, le=12000.0,
+                                     description="selected altitude: capture and hold it (ALT)")
     excitation: bool | None = Field(None, description="identification excitation on/off")
+
+    @model_validator(mode="after")
+    def _one_vertical_mode(self):
+        if self.gamma_deg is not None and self.altitude_m is not None:
+            raise ValueError("gamma_deg (fly a flight path) and altitude_m (hold an altitude) exclude each other")
+        return self
 
 
 class TurbulenceEvent(_Event):
@@ -113,8 +121,17 @@ class Scenario(_Strict):
     description: str = ""
     aircraft: Literal["rcam", "citation"] = "rcam"
     duration_s: float = Field(120.0, gt=0.0, le=86400.0)
+    terrain_elevation_m: float = Field(0.0, ge=-500.0, le=9000.0,
+                                       description="flat terrain under the flight; reaching it ends the run")
     initial: InitialState = InitialState()
     events: list[Event] = []
+
+    @model_validator(mode="after")
+    def _starts_above_terrain(self):
+        if self.initial.altitude_m <= self.terrain_elevation_m:
+            raise ValueError(f"initial.altitude_m = {self.initial.altitude_m:g} m must lie above "
+                             f"terrain_elevation_m = {self.terrain_elevation_m:g} m")
+        return self
 
     @model_validator(mode="after")
     def _events_fit_aircraft(self):

@@ -9,7 +9,7 @@ import pytest
 
 from core.condition import AircraftCondition
 from core.rcam.truth.rcam6dof import aero_coefficients, environment, load_rcam6dof, rk4_integrate, trim
-from core.scenario import condition_at, load_scenario, validate_event, validate_scenario
+from core.scenario import ScenarioError, condition_at, load_scenario, validate_event, validate_scenario
 from core.rcam.truth.simulator import Simulator
 
 
@@ -138,26 +138,57 @@ def test_simulator_at_least_50x_faster_than_real_time(unstolen):
 
 
 def test_pilot_event_changes_speed_and_bank():
+    """The soft speed loop (it must not chase the excitation's drag changes) settles the new speed
+    within about 80 s while altitude hold pitches for the turn's extra lift (measured: 79.7 m/s at
+    60 s, 80.06 at 90 s); the altitude stays within 3 m."""
     sc = validate_scenario({"name": "pilot", "initial": {"tas_mps": 75.0, "altitude_m": 500.0},
                             "events": [{"at_s": 1.0, "kind": "pilot", "tas_mps": 80.0, "phi_deg": 20.0}]})
     sim = Simulator(sc, seed=0, excitation=False)
-    sim.run_until(60.0)
+    sim.run_until(90.0)
     t = sim.truth()
     assert t.tas_mps == pytest.approx(80.0, abs=0.3)
     assert math.degrees(t.phi_rad) == pytest.approx(20.0, abs=0.2)
+    assert t.altitude_m == pytest.approx(500.0, abs=3.0)
+    assert sim.pilot.vertical_mode == "ALT"
+
+
+def test_pilot_event_selects_a_new_altitude_or_a_flight_path():
+    """`altitude_m` captures and holds a new altitude at the capture's 3 deg of flight path (the
+    flight-path loop overshoots it to 3.47 deg); `gamma_deg` leaves altitude hold for a flight
+    path; both at once are an error."""
+    sc = validate_scenario({"name": "climb", "initial": {"tas_mps": 75.0, "altitude_m": 500.0},
+                            "events": [{"at_s": 1.0, "kind": "pilot", "altitude_m": 700.0},
+                                       {"at_s": 120.0, "kind": "pilot", "gamma_deg": -2.0}]})
+    sim = Simulator(sc, seed=0, excitation=False)
+    gammas = []
+    while sim.t_s < 110.0:
+        sim.step(50)
+        gammas.append(math.degrees(sim.truth().gamma_rad))
+    assert sim.truth().altitude_m == pytest.approx(700.0, abs=2.0)
+    assert 2.9 < max(gammas) < 3.6
+    sim.run_until(180.0)
+    assert sim.pilot.vertical_mode == "FPA"
+    assert math.degrees(sim.truth().gamma_rad) == pytest.approx(-2.0, abs=0.2)
+    with pytest.raises(ScenarioError, match="exclude each other"):
+        validate_event({"kind": "pilot", "gamma_deg": 1.0, "altitude_m": 900.0})
 
 
 def test_stabilizer_misalignment_saturates_the_elevator_honestly():
     """i_h = -15 deg at 85 m/s needs ~21.5 deg of elevator (> +20): the elevator sits on its stop,
-    the unbalanced nose-up moment pitches the aircraft up, it climbs and slows down; the autopilot
-    cannot hold level flight at the commanded speed (seed 000 Sec. 4.2, cf. L13)."""
+    the unbalanced nose-up moment pitches the aircraft up, it climbs and slows down; in the first
+    seconds the autopilot cannot hold level flight at the commanded speed (seed 000 Sec. 4.2, cf. L13)."""
     sc = validate_scenario({"name": "stab15", "initial": {"tas_mps": 85.0, "altitude_m": 2000.0},
                             "events": [{"at_s": 2.0, "kind": "stabilizer", "i_h_deg": -15.0}]})
     sim = Simulator(sc, seed=0, excitation=False)
-    sim.run_until(15.0)
-    t = sim.truth()
-    assert math.degrees(t.elevator_rad) == pytest.approx(20.0, abs=1e-9)
-    assert math.degrees(t.gamma_rad) > 3.0 and t.tas_mps < 80.0
+    elevator, gamma, tas = [], [], []
+    while sim.t_s < 12.0:
+        sim.step(10)
+        t = sim.truth()
+        elevator.append(math.degrees(t.elevator_rad))
+        gamma.append(math.degrees(t.gamma_rad))
+        tas.append(t.tas_mps)
+    assert max(elevator) == pytest.approx(20.0, abs=1e-9)
+    assert max(gamma) > 3.0 and min(tas) < 80.0
 
 
 def test_condition_follows_scenario_events_and_injection():

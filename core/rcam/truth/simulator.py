@@ -4,6 +4,11 @@ Scenario events act as their `at_s` passes: airframe events (aero_scale, alpha_m
 thrust_limit) through core.scenario.apply_event on the truth's AircraftCondition, `pilot` on the
 autopilot's commands, `turbulence` on the gust filters, `sensor` on the sensor suite.
 Fixed-step RK4 at `rate_hz` (>= 100 Hz); the sensors sample every rate_hz / sensor_rate_hz steps.
+
+Terrain is flat at the scenario's `terrain_elevation_m`. The step that takes the aircraft down to it
+is a ground contact, which ends the flight: `ground_contact_t_s` records its time, the state stays
+where it touched (no ground dynamics are modelled, so nothing flies on underground) and later steps
+advance only the clock, so that a caller pacing the simulator to wall time does not fall behind.
 """
 from __future__ import annotations
 
@@ -46,6 +51,7 @@ class TruthState:
     rho_kgpm3: float
     CL: float               # truth's aerodynamic coefficients now (oracle)
     CD: float
+    ground_contact: bool    # the flight has ended on the terrain (Simulator.ground_contact_t_s)
 
 
 @dataclass(frozen=True)
@@ -73,6 +79,8 @@ class Simulator:
         self.steps_per_sample = int(round(ratio))
         self._steps = 0
         self.scenario = scenario
+        self.terrain_m = scenario.terrain_elevation_m
+        self.ground_contact_t_s: float | None = None
         self.data = load_rcam6dof()
         self.params = self.data.params
         self.dt = 1.0 / rate_hz
@@ -87,8 +95,10 @@ class Simulator:
         self.turbulence = DrydenTurbulence(vertical_scale_ratio=raw["turbulence"]["vertical_scale_ratio"], rng=gust_rng)
         self._gust = np.zeros(3)
         ini = scenario.initial
+        # a level start holds its altitude (ALT), a climbing or descending one its flight path (FPA)
         self.pilot = PilotCommands(tas_mps=ini.tas_mps, gamma_rad=math.radians(ini.gamma_deg),
-                                   phi_rad=math.radians(ini.phi_deg), excitation=excitation)
+                                   phi_rad=math.radians(ini.phi_deg), excitation=excitation,
+                                   altitude_m=ini.altitude_m if ini.gamma_deg == 0.0 else None)
         self._apply_due_events()                 # events at t = 0 act on the trimmed start
         tp = trim(self.data, ini.tas_mps, self.pilot.gamma_rad, ini.altitude_m,
                   self._rho(ini.altitude_m), self.condition(), self.pilot.phi_rad)
@@ -142,7 +152,8 @@ class Simulator:
         p = self.params
         return ControlLimits(aileron=self.data.aileron_limits, elevator=(p.elevator_min, p.elevator_max),
                              rudder=self.data.rudder_limits, thrust_min=p.T_min,
-                             thrust_max=p.T_max * cond.thrust_max_fraction)
+                             thrust_max=p.T_max * cond.thrust_max_fraction,
+                             alpha_max=p.alpha_max if cond.alpha_max_rad is None else cond.alpha_max_rad)
 
     def _step_inputs(self, cond: AircraftCondition) -> tuple[np.ndarray, ControlLimits]:
         """(environment vector without density and gust, control limits) of a condition, rebuilt only
@@ -157,12 +168,15 @@ class Simulator:
         _, _, _, p, q, r, phi, theta, *_ = self.x.tolist()   # Python floats: the loops' arithmetic is scalar
         return FlightState(tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=phi, theta_rad=theta,
                            gamma_rad=flight_path_angle(self.x), p_radps=p, q_radps=q, r_radps=r,
-                           rho=float(env[4]))
+                           rho=float(env[4]), altitude_m=self.x[11].item())
 
     def step(self, n: int = 1) -> None:
         """Advance n fixed RK4 steps; events whose at_s has passed are applied first."""
         d = self.data
         for _ in range(int(n)):
+            if self.ground_contact_t_s is not None:
+                self.t_s += self.dt
+                continue
             self._apply_due_events()
             env_base, limits = self._step_inputs(self.condition())
             u, v, w, *_, h = self.x.tolist()
@@ -175,6 +189,12 @@ class Simulator:
             self._steps += 1
             if self._steps % self.steps_per_sample == 0:
                 self._sample = self._measure(env)
+            if self.x[11] <= self.terrain_m:
+                self.ground_contact_t_s = self.t_s
+
+    @property
+    def ground_contact(self) -> bool:
+        return self.ground_contact_t_s is not None
 
     def run_until(self, t_end_s: float) -> None:
         self.step(max(0, int(round((t_end_s - self.t_s) / self.dt))))
@@ -193,16 +213,19 @@ class Simulator:
         return self.sensor_suite.measure(self._truth_row)
 
     def record(self, duration_s: float) -> "Recording":
-        """Fly on for duration_s and return every sensor sample with the truth behind it."""
+        """Fly on for duration_s and return every sensor sample with the truth behind it, up to a
+        ground contact (the recording then ends with the sample taken at the contact)."""
         n = int(round(duration_s / (self.dt * self.steps_per_sample)))
         width = len(self._sample)
         sensors, truth, coeffs = np.empty((n, width)), np.empty((n, width)), np.empty((n, 2))
-        for k in range(n):
+        k = 0
+        while k < n and not self.ground_contact:
             self.step(self.steps_per_sample)
             sensors[k], truth[k] = self._sample, self._truth_row
             t = self.truth()
             coeffs[k] = t.CL, t.CD
-        return Recording(sensors=sensors, truth=truth, CL=coeffs[:, 0], CD=coeffs[:, 1])
+            k += 1
+        return Recording(sensors=sensors[:k], truth=truth[:k], CL=coeffs[:k, 0], CD=coeffs[:k, 1])
 
     def sensors(self) -> SensorSample | None:
         """The latest sensor sample, or None while any channel is dropped out."""
@@ -224,7 +247,8 @@ class Simulator:
                           psi_rad=x[8], gamma_rad=flight_path_angle(x), altitude_m=x[11], p_radps=x[3],
                           q_radps=x[4], r_radps=x[5], thrust_N=u[3], elevator_rad=u[1], i_h_rad=env[0],
                           vs_mps=derivative_h(x),
-                          aileron_rad=u[0], rudder_rad=u[2], rho_kgpm3=env[4], CL=CL, CD=CD)
+                          aileron_rad=u[0], rudder_rad=u[2], rho_kgpm3=env[4], CL=CL, CD=CD,
+                          ground_contact=self.ground_contact)
 
     def oracle_coefficients(self) -> np.ndarray:
         """Oracle mode: the truth's own polynomial as c = [CD0, CDa, CDa2, CL0, CLa], expanded at the
