@@ -1,5 +1,6 @@
 """`sfe simulate`: fly a scenario with the 6-DOF truth simulator and write its sensor log (CSV,
-columns in README.md, section Sensor logs)."""
+columns in README.md, section Sensor logs). A ground contact ends the flight: the log stops at the
+contact, its metadata say `ground_contact: True` and the time, and so does the closing message."""
 from __future__ import annotations
 
 import math
@@ -36,12 +37,20 @@ def run(args) -> int:
     n = int(round(duration * args.rate_hz))
     rows = np.empty((n, sim.sensor_row().size))
     t0 = time.perf_counter()
-    for k in range(n):
+    k = 0
+    while k < n and not sim.ground_contact:
         sim.step(sim.steps_per_sample)
         rows[k] = sim.sensor_row()
+        k += 1
     wall = time.perf_counter() - t0
-    write_sensor_log(args.out, rows, {"scenario": scenario.name, "seed": args.seed, "rate_hz": args.rate_hz,
-                                      "excitation": not args.no_excitation, "source": "sfe simulate (RCAM 6-DOF truth)"})
-    print(f"scenario {scenario.name}: {duration:g} s simulated in {wall:.2f} s ({duration / wall:.0f}x real time), "
-          f"{n} samples written to {args.out}")
+    write_sensor_log(args.out, rows[:k], {
+        "scenario": scenario.name, "seed": args.seed, "rate_hz": args.rate_hz, "excitation": not args.no_excitation,
+        "source": "sfe simulate (RCAM 6-DOF truth)", "terrain_elevation_m": scenario.terrain_elevation_m,
+        "ground_contact": sim.ground_contact, "ground_contact_t_s": sim.ground_contact_t_s})
+    flown = sim.t_s
+    print(f"scenario {scenario.name}: {flown:g} s simulated in {wall:.2f} s ({flown / wall:.0f}x real time), "
+          f"{k} samples written to {args.out}")
+    if sim.ground_contact:
+        print(f"GROUND CONTACT at t = {sim.ground_contact_t_s:.2f} s (terrain {scenario.terrain_elevation_m:g} m): "
+              f"the flight ended there, {duration - flown:.2f} s of the {duration:g} s not flown")
     return 0

@@ -6,7 +6,7 @@ import pytest
 
 from core.rcam.envelope import maneuvering_envelope
 from core.identification import identify_samples
-from core.scenario import load_scenario, validate_scenario
+from core.scenario import load_scenario
 from core.rcam.truth.simulator import Simulator
 from core.rcam.vgamma import vgamma_model
 
@@ -14,8 +14,8 @@ from core.rcam.vgamma import vgamma_model
 @pytest.mark.slow
 def test_robust_envelope_shrinks_without_excitation(rcam):
     excited = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0).record(60.0).sensors)
-    steady = validate_scenario({"name": "steady", "initial": {"tas_mps": 75.0, "altitude_m": 0.0}})
-    quiet = identify_samples(rcam, Simulator(steady, seed=0, excitation=False).record(60.0).sensors)
+    # the same flight (3000 ft, 75 m/s) without the excitation
+    quiet = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(60.0).sensors)
     model = vgamma_model(rcam, c=excited.c)          # same point estimate: only the uncertainty differs
     V, gamma = np.linspace(45.0, 150.0, 41), np.linspace(-0.4, 0.4, 41)
     safe = {name: int(maneuvering_envelope(model, V, gamma, sigma=cov, kappa=2.0).safe.sum())

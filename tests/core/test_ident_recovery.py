@@ -14,7 +14,7 @@ from core.identification import (IdentificationPrior, OnlineIdentifier, ProcessS
                                  gaussian_posterior, identify_samples, log_posterior, map_estimate,
                                  process_stats, truth_fit)
 from core.rcam.truth.rcam6dof import load_rcam6dof
-from core.scenario import load_scenario, validate_scenario
+from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
 from core.rcam.truth.simulator import Simulator
 
@@ -78,8 +78,8 @@ def test_evidence_prefers_the_structure_with_cda2(rcam, nominal_60s, nominal_res
 
 
 def test_excitation_shrinks_the_posterior_5x(rcam, nominal_result):
-    steady = validate_scenario({"name": "steady", "initial": {"tas_mps": 75.0, "altitude_m": 0.0}})
-    quiet = identify_samples(rcam, Simulator(steady, seed=0, excitation=False).record(60.0).sensors)
+    # the same flight (3000 ft, 75 m/s) without the excitation
+    quiet = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(60.0).sensors)
     ratio = quiet.c_sigma / nominal_result.c_sigma
     print("sigma ratio without/with excitation", dict(zip(FORCE_COEFFICIENTS, ratio.round(1))))
     assert ratio[2] >= 5.0 and ratio[4] >= 5.0                  # CDa2, CLa
