@@ -8,11 +8,11 @@ validate `POST /api/inject` bodies.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import replace
-import os
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
@@ -101,8 +101,7 @@ class TailLossEvent(_Event):
     percent: float = Field(ge=0.0, le=100.0)
 
 
-Event = Annotated[Union[AeroScaleEvent, AlphaMaxEvent, AlphaMinEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
-                        TurbulenceEvent, SensorEvent, TailLossEvent], Field(discriminator="kind")]
+Event = Annotated[AeroScaleEvent | AlphaMaxEvent | AlphaMinEvent | StabilizerEvent | ThrustLimitEvent | PilotEvent | TurbulenceEvent | SensorEvent | TailLossEvent, Field(discriminator="kind")]
 EVENT_ADAPTER = TypeAdapter(Event)
 AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot",
                             "turbulence", "sensor"},
@@ -238,10 +237,11 @@ def _ramp(t: float, ev, before: float, after: float) -> float:
 
 
 def condition_at(scenario: Scenario, t: float | None = None,
-                 base: AircraftCondition = AircraftCondition()) -> AircraftCondition:
-    """The truth's aircraft condition at scenario time t (None: after the last event)."""
+                 base: AircraftCondition | None = None) -> AircraftCondition:
+    """The truth's aircraft condition at scenario time t (None: after the last event), from `base`
+    (default: the unimpaired aircraft)."""
     t = math.inf if t is None else t
-    cond = base
+    cond = AircraftCondition() if base is None else base
     for ev in scenario.sorted_events():
         if ev.at_s > t:
             break

@@ -20,8 +20,8 @@ if TYPE_CHECKING:
 def grid(text: str) -> tuple[float, float, int]:
     """`LO:HI:N` -> (LO, HI, N): N points from LO to HI inclusive."""
     try:
-        lo, hi, n = text.split(":")
-        lo, hi, n = float(lo), float(hi), int(n)
+        lo_text, hi_text, n_text = text.split(":")
+        lo, hi, n = float(lo_text), float(hi_text), int(n_text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not LO:HI:N (e.g. 40:160:121)") from None
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo or not 2 <= n <= 4001:

@@ -1,12 +1,24 @@
-"""`sfe envelope`: trim, forward, backward and safe sets over a horizon (seed 000 Sec. 2.3, Fig. 9)."""
+"""`sfe envelope`: trim, forward, backward and safe sets over a horizon (seed 000 Sec. 2.3, Fig. 9).
+
+A set that reaches the edge of the (V, gamma) grid may go on beyond it: the grid cut it off, so
+its extent there is the grid's, not the aircraft's. The command then warns on stderr and says so
+in its JSON (`touches_grid_edge`, `warnings`)."""
 from __future__ import annotations
+
+import sys
 
 import numpy as np
 
 from core.rcam.envelope import TARGETS, ManeuveringEnvelope, maneuvering_envelope
-
-from server.commands.common import (add_scenario_arguments, bounded, grid, json_array, linspace, print_json,
-                     scenario_model)
+from server.commands.common import (
+    add_scenario_arguments,
+    bounded,
+    grid,
+    json_array,
+    linspace,
+    print_json,
+    scenario_model,
+)
 
 
 def register(sub) -> None:
@@ -43,15 +55,41 @@ def envelope_for(args, scenario=None) -> tuple[str, ManeuveringEnvelope]:
     return sc.name, env
 
 
+SETS = ("trim", "target", "backward", "forward", "safe")
+
+
+def grid_edges_touched(mask: np.ndarray) -> list[str]:
+    """The grid edges a set's mask (rows gamma, columns V) reaches: V_min, V_max, gamma_min, gamma_max."""
+    m = np.asarray(mask, dtype=bool)
+    sides = {"V_min": m[:, 0], "V_max": m[:, -1], "gamma_min": m[0], "gamma_max": m[-1]}
+    return [name for name, side in sides.items() if side.any()]
+
+
+def edge_warnings(env: ManeuveringEnvelope) -> tuple[dict[str, bool], list[str]]:
+    """({set: touches an edge}, one warning per set that does, naming the edges and their values)."""
+    value = {"V_min": f"V = {env.V[0]:g} m/s", "V_max": f"V = {env.V[-1]:g} m/s",
+             "gamma_min": f"gamma = {np.degrees(env.gamma[0]):.1f} deg",
+             "gamma_max": f"gamma = {np.degrees(env.gamma[-1]):.1f} deg"}
+    touches, warnings = {}, []
+    for key in SETS:
+        edges = grid_edges_touched(getattr(env, key))
+        touches[key] = bool(edges)
+        if edges:
+            warnings.append(f"{key} set touches the grid edge at {', '.join(value[e] for e in edges)}: it may "
+                            "extend beyond the grid (widen --V-mps / --gamma-deg)")
+    return touches, warnings
+
+
 def plot_envelopes(path: str, envelopes: dict[str, ManeuveringEnvelope]) -> None:
     """Seed 000 Fig. 9: per panel the trim envelope, target, forward, backward and safe sets."""
-    from server.plots import plt
     from matplotlib.lines import Line2D
+
+    from server.plots import plt
     fig, axes = plt.subplots(1, len(envelopes), figsize=(6.5 * len(envelopes), 5), squeeze=False,
                              constrained_layout=True, sharey=True)
     layers = [("backward", "tab:orange", 0.20), ("forward", "tab:green", 0.20), ("safe", "tab:purple", 0.25),
               ("trim", "tab:gray", 0.35), ("target", "tab:blue", 0.0)]
-    for ax, (name, env) in zip(axes[0], envelopes.items()):
+    for ax, (name, env) in zip(axes[0], envelopes.items(), strict=True):
         g = np.degrees(env.gamma)
         # zero contours of the value functions (sub-cell boundaries), not of the node masks
         fields = {"backward": env.backward_value, "forward": env.forward_value,
@@ -80,6 +118,9 @@ def run(args) -> int:
             ref_name, ref = envelope_for(args, args.compare)
             panels = {ref_name: ref, name: env}
         plot_envelopes(args.plot, panels)
+    touches, warnings = edge_warnings(env)
+    for text in warnings:
+        print(f"sfe envelope: warning: {text}", file=sys.stderr)
     if args.json:
         print_json({
             "schema": "sfe/envelope/v1", "scenario": name,
@@ -87,16 +128,18 @@ def run(args) -> int:
             "target": env.target.tolist(), "trim": env.trim.tolist(), "forward": env.forward.tolist(),
             "backward": env.backward.tolist(), "safe": env.safe.tolist(),
             "horizon_s": env.horizon_s, "solve_s": round(env.solve_s, 4),
+            "touches_grid_edge": touches, "warnings": warnings,
         })
     else:
         V, G = np.meshgrid(env.V, np.degrees(env.gamma))
         print(f"scenario {name}: {env.horizon_s:g} s envelope on {env.V.size} x {env.gamma.size} grid, "
               f"solved in {env.solve_s:.3f} s")
-        for key in ("trim", "target", "backward", "forward", "safe"):
+        for key in SETS:
             m = getattr(env, key)
             extent = (f"V {V[m].min():.1f}..{V[m].max():.1f} m/s, gamma {G[m].min():.1f}..{G[m].max():.1f} deg"
                       if m.any() else "empty")
-            print(f"  {key:9s} {100 * m.mean():5.1f} % of grid, {extent}")
+            print(f"  {key:9s} {100 * m.mean():5.1f} % of grid, {extent}"
+                  + (" (cut off by the grid edge)" if touches[key] else ""))
         if args.plot:
             print(f"plot written to {args.plot}")
     return 0

@@ -4,11 +4,11 @@ without excitation."""
 import numpy as np
 import pytest
 
-from core.rcam.envelope import maneuvering_envelope
 from core.identification import identify_samples
-from core.scenario import load_scenario
+from core.rcam.envelope import maneuvering_envelope
 from core.rcam.truth.simulator import Simulator
 from core.rcam.vgamma import vgamma_model
+from core.scenario import load_scenario
 
 
 @pytest.mark.slow

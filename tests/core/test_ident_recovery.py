@@ -9,14 +9,23 @@ import pytest
 from scipy.optimize import minimize
 from scipy.stats import multivariate_normal
 
+from core.identification import (
+    IdentificationPrior,
+    OnlineIdentifier,
+    ProcessStats,
+    block_stats,
+    gaussian_posterior,
+    identify_samples,
+    log_posterior,
+    map_estimate,
+    process_stats,
+    truth_fit,
+)
 from core.rcam.parameters import FORCE_COEFFICIENTS
-from core.identification import (IdentificationPrior, OnlineIdentifier, ProcessStats, block_stats,
-                                 gaussian_posterior, identify_samples, log_posterior, map_estimate,
-                                 process_stats, truth_fit)
 from core.rcam.truth.rcam6dof import load_rcam6dof
+from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
-from core.rcam.truth.simulator import Simulator
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 
@@ -38,8 +47,8 @@ def _effective(rec):
 def test_recovery_within_2_sigma_of_effective_coefficients(nominal_60s, nominal_result):
     c_eff = _effective(nominal_60s)
     z = (nominal_result.c - c_eff) / nominal_result.c_sigma
-    print("effective", dict(zip(FORCE_COEFFICIENTS, c_eff.round(5))))
-    print("identified", dict(zip(FORCE_COEFFICIENTS, nominal_result.c.round(5))), "z", z.round(2))
+    print("effective", dict(zip(FORCE_COEFFICIENTS, c_eff.round(5), strict=True)))
+    print("identified", dict(zip(FORCE_COEFFICIENTS, nominal_result.c.round(5), strict=True)), "z", z.round(2))
     assert nominal_result.converged
     assert np.all(np.abs(z) < 2.0)
 
@@ -81,7 +90,7 @@ def test_excitation_shrinks_the_posterior_5x(rcam, nominal_result):
     # the same flight (3000 ft, 75 m/s) without the excitation
     quiet = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(60.0).sensors)
     ratio = quiet.c_sigma / nominal_result.c_sigma
-    print("sigma ratio without/with excitation", dict(zip(FORCE_COEFFICIENTS, ratio.round(1))))
+    print("sigma ratio without/with excitation", dict(zip(FORCE_COEFFICIENTS, ratio.round(1), strict=True)))
     assert ratio[2] >= 5.0 and ratio[4] >= 5.0                  # CDa2, CLa
 
 

@@ -1,15 +1,17 @@
 """`sfe envelope` and `sfe db` through the installed console script (contract: docs/INTERFACES.md)."""
 import json
 import subprocess
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from core.rcam.trim import trim_envelope
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, trim_margin
+from core.rcam.parameters import load_rcam
+from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
+from server.commands.envelope import SETS, edge_warnings, grid_edges_touched
 
 
 def sfe(*args, env=None):
@@ -38,6 +40,40 @@ def test_envelope_plot_side_by_side(tmp_path):
     assert r.returncode == 0, r.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "plot written" in r.stdout
+
+
+@pytest.mark.slow
+def test_envelope_warns_when_a_set_touches_the_grid_edge():
+    """On -20..20 deg the nominal backward, forward and safe sets run into both gamma edges and the
+    45 m/s edge (the issue's "V 45.0..94.3, gamma -22.9..22.9"): a warning per set on stderr and in
+    the JSON; on 30..200 m/s, -60..60 deg every set lies inside and nothing is said."""
+    r = sfe("envelope", "--json", "--V-mps", "45:150:36", "--gamma-deg", "-20:20:29")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["touches_grid_edge"] == {"trim": False, "target": False, "backward": True, "forward": True,
+                                        "safe": True}
+    assert len(out["warnings"]) == 3 and all(w in r.stderr for w in out["warnings"])
+    assert "safe set touches the grid edge at V = 45 m/s, gamma = -20.0 deg, gamma = 20.0 deg" in r.stderr
+    r = sfe("envelope", "--json", "--V-mps", "30:200:35", "--gamma-deg", "-60:60:25")
+    out = json.loads(r.stdout)
+    assert not any(out["touches_grid_edge"].values()) and out["warnings"] == [] and "warning" not in r.stderr
+
+
+def test_grid_edges_touched_names_each_edge():
+    m = np.zeros((5, 7), dtype=bool)
+    m[1:4, 2:5] = True
+    assert grid_edges_touched(m) == []
+    m[0, 3] = m[2, 6] = True
+    assert grid_edges_touched(m) == ["V_max", "gamma_min"]
+    m[4, 0] = True
+    assert grid_edges_touched(m) == ["V_min", "V_max", "gamma_min", "gamma_max"]
+    env = SimpleNamespace(V=np.linspace(40.0, 100.0, 7), gamma=np.radians(np.linspace(-10.0, 10.0, 5)),
+                          **{k: np.zeros((5, 7), dtype=bool) for k in SETS})
+    env.forward = m
+    touches, warnings = edge_warnings(env)
+    assert touches == {k: k == "forward" for k in SETS}
+    assert warnings == ["forward set touches the grid edge at V = 40 m/s, V = 100 m/s, gamma = -10.0 deg, "
+                        "gamma = 10.0 deg: it may extend beyond the grid (widen --V-mps / --gamma-deg)"]
 
 
 def test_envelope_bad_input_exits_2():

@@ -9,8 +9,8 @@ import pytest
 
 from core.condition import AircraftCondition
 from core.rcam.truth.rcam6dof import aero_coefficients, environment, load_rcam6dof, rk4_integrate, trim
-from core.scenario import ScenarioError, condition_at, load_scenario, validate_event, validate_scenario
 from core.rcam.truth.simulator import Simulator
+from core.scenario import ScenarioError, condition_at, load_scenario, validate_event, validate_scenario
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +79,8 @@ def test_rk4_is_fourth_order(data):
     x0[2] += 3.0
     u = tp.controls + np.array([0.05, -0.05, 0.02, 2e4])
     env = environment(data, AircraftCondition(), 1.225)
-    run = lambda dt: rk4_integrate(x0, u, env, data.packed, data.inertia_inv, data.inertia, dt, int(round(4.0 / dt)))
+    def run(dt):
+        return rk4_integrate(x0, u, env, data.packed, data.inertia_inv, data.inertia, dt, int(round(4.0 / dt)))
     ref = run(0.0025)
     errs = [np.max(np.abs(run(dt) - ref)[:9]) for dt in (0.08, 0.04, 0.02)]
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
@@ -134,7 +135,8 @@ def test_simulator_at_least_50x_faster_than_real_time(unstolen):
     if quiet:
         assert 30.0 / wall >= 50.0
     else:
-        warnings.warn(f"simulator wall time ({30.0 / wall:.0f}x real time) not judged: {100 * stolen:.0f} % steal")
+        warnings.warn(f"simulator wall time ({30.0 / wall:.0f}x real time) not judged: {100 * stolen:.0f} % steal",
+                      stacklevel=2)
 
 
 def test_pilot_event_changes_speed_and_bank():

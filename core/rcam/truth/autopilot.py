@@ -48,7 +48,7 @@ class Multisine:
     def __call__(self, t_s: float) -> float:
         w = 2.0 * math.pi * t_s
         total = 0.0
-        for f, ph in zip(self.frequencies_hz, self._phases):
+        for f, ph in zip(self.frequencies_hz, self._phases, strict=True):
             total += math.sin(w * f + ph)
         return self.amplitude * total
 
@@ -68,7 +68,7 @@ class Excitation:
     thrust: Multisine
 
     @classmethod
-    def from_config(cls, cfg: dict) -> "Excitation":
+    def from_config(cls, cfg: dict) -> Excitation:
         return cls(alpha=Multisine(math.radians(cfg["alpha_amplitude_deg"]), tuple(cfg["alpha_frequencies_hz"])),
                    elevator=Multisine(math.radians(cfg["elevator_amplitude_deg"]), tuple(cfg["elevator_frequencies_hz"])),
                    thrust=Multisine(cfg["thrust_amplitude_N"], tuple(cfg["thrust_frequencies_hz"])))

@@ -18,14 +18,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.atmosphere import density_fast
-from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
 from core.condition import AircraftCondition
-from core.rcam.truth.rcam6dof import (aero_coefficients, air_data, derivative_h, environment, flight_path_angle,
-                       forces_moments, load_rcam6dof, rk4_step, trim)
+from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
+from core.rcam.truth.rcam6dof import (
+    aero_coefficients,
+    air_data,
+    derivative_h,
+    environment,
+    flight_path_angle,
+    forces_moments,
+    load_rcam6dof,
+    rk4_step,
+    trim,
+)
 from core.scenario import Scenario, apply_event
 from core.sensors import SensorSample, SensorSuite
 from core.turbulence import DrydenTurbulence
-
 
 
 @dataclass(frozen=True)
@@ -212,7 +220,7 @@ class Simulator:
         self._truth_row = self._truth_vector(env)
         return self.sensor_suite.measure(self._truth_row)
 
-    def record(self, duration_s: float) -> "Recording":
+    def record(self, duration_s: float) -> Recording:
         """Fly on for duration_s and return every sensor sample with the truth behind it, up to a
         ground contact (the recording then ends with the sample taken at the contact)."""
         n = int(round(duration_s / (self.dt * self.steps_per_sample)))
