@@ -131,9 +131,18 @@ def small_database(tmp_path_factory) -> Path:
     return build_small_database(tmp_path_factory.mktemp("db") / "vgamma_db.npz")
 
 
+# The papers' numbers checked here (Table 3 phi_max, L6-L8) are sea-level numbers, and the shipped
+# scenarios fly at 3000 ft: this module's server starts on the nominal flight at 0 m, over terrain
+# put 100 m below so that the altitude hold's few metres stay clear of it.
+SEA_LEVEL = "nominal_sea_level"
+
+
 @pytest.fixture(scope="module")
-def server(small_database):
-    with running_server("--mode", "oracle", env={"SFE_DB": str(small_database)}) as s:
+def server(small_database, tmp_path_factory):
+    scenario = tmp_path_factory.mktemp("scenario") / f"{SEA_LEVEL}.toml"
+    scenario.write_text(f'name = "{SEA_LEVEL}"\nterrain_elevation_m = -100.0\n'
+                        '[initial]\ntas_mps = 75.0\ngamma_deg = 0.0\naltitude_m = 0.0\n')
+    with running_server("--mode", "oracle", "--scenario", str(scenario), env={"SFE_DB": str(small_database)}) as s:
         yield s
 
 
