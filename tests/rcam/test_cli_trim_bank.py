@@ -41,6 +41,16 @@ def test_bank_json_reproduces_table3_with_ice():
     assert out["phi_max_capped_deg"] == pytest.approx(35.0)
 
 
+def test_offline_commands_use_sea_level_unless_an_altitude_is_given():
+    """The nominal scenario flies at 3000 ft, but `sfe bank` evaluates at the parameter file's
+    sea-level density (Table 2, L5: about 60 deg at 75 m/s); --altitude-m 914.4 asks for the
+    thinner air there (eq. 29 with rho(914 m): 56.5 deg)."""
+    sea = json.loads(sfe("bank", "--V-mps", "75", "--json").stdout)
+    high = json.loads(sfe("bank", "--V-mps", "75", "--altitude-m", "914.4", "--json").stdout)
+    assert sea["phi_max_deg"] == pytest.approx(60.0, abs=1.0)
+    assert high["phi_max_deg"] == pytest.approx(56.5, abs=0.1)
+
+
 def _children_cpu_s() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
