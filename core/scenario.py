@@ -8,11 +8,11 @@ validate `POST /api/inject` bodies.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import replace
-import os
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
@@ -67,7 +67,15 @@ class PilotEvent(_Event):
     tas_mps: float | None = Field(None, ge=40.0, le=200.0)
     gamma_deg: float | None = Field(None, ge=-15.0, le=15.0)
     phi_deg: float | None = Field(None, ge=-67.0, le=67.0)
+    altitude_m: float | None = Field(None, ge=0.0, le=12000.0,
+                                     description="selected altitude: capture and hold it (ALT)")
     excitation: bool | None = Field(None, description="identification excitation on/off")
+
+    @model_validator(mode="after")
+    def _one_vertical_mode(self):
+        if self.gamma_deg is not None and self.altitude_m is not None:
+            raise ValueError("gamma_deg (fly a flight path) and altitude_m (hold an altitude) exclude each other")
+        return self
 
 
 class TurbulenceEvent(_Event):
@@ -93,8 +101,7 @@ class TailLossEvent(_Event):
     percent: float = Field(ge=0.0, le=100.0)
 
 
-Event = Annotated[Union[AeroScaleEvent, AlphaMaxEvent, AlphaMinEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
-                        TurbulenceEvent, SensorEvent, TailLossEvent], Field(discriminator="kind")]
+Event = Annotated[AeroScaleEvent | AlphaMaxEvent | AlphaMinEvent | StabilizerEvent | ThrustLimitEvent | PilotEvent | TurbulenceEvent | SensorEvent | TailLossEvent, Field(discriminator="kind")]
 EVENT_ADAPTER = TypeAdapter(Event)
 AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot",
                             "turbulence", "sensor"},
@@ -113,8 +120,17 @@ class Scenario(_Strict):
     description: str = ""
     aircraft: Literal["rcam", "citation"] = "rcam"
     duration_s: float = Field(120.0, gt=0.0, le=86400.0)
+    terrain_elevation_m: float = Field(0.0, ge=-500.0, le=9000.0,
+                                       description="flat terrain under the flight; reaching it ends the run")
     initial: InitialState = InitialState()
     events: list[Event] = []
+
+    @model_validator(mode="after")
+    def _starts_above_terrain(self):
+        if self.initial.altitude_m <= self.terrain_elevation_m:
+            raise ValueError(f"initial.altitude_m = {self.initial.altitude_m:g} m must lie above "
+                             f"terrain_elevation_m = {self.terrain_elevation_m:g} m")
+        return self
 
     @model_validator(mode="after")
     def _events_fit_aircraft(self):
@@ -221,10 +237,11 @@ def _ramp(t: float, ev, before: float, after: float) -> float:
 
 
 def condition_at(scenario: Scenario, t: float | None = None,
-                 base: AircraftCondition = AircraftCondition()) -> AircraftCondition:
-    """The truth's aircraft condition at scenario time t (None: after the last event)."""
+                 base: AircraftCondition | None = None) -> AircraftCondition:
+    """The truth's aircraft condition at scenario time t (None: after the last event), from `base`
+    (default: the unimpaired aircraft)."""
     t = math.inf if t is None else t
-    cond = base
+    cond = AircraftCondition() if base is None else base
     for ev in scenario.sorted_events():
         if ev.at_s > t:
             break

@@ -8,16 +8,14 @@ built by the server's own pipeline (core.estimator.pipeline.limits_frame).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from core.estimator.envelope_manager import EnvelopeView, envelope_problem
-from core.estimator.estimate import estimate_model, oracle_estimate
-from core.estimator.frame import LimitsFrame
-from core.estimator.pipeline import FlightState, limits_frame
-from core.rcam.parameters import load_rcam
-from core.rcam.trim import trim_inputs
-from core.rcam.vgamma import VGammaModel
-from core.scenario import condition_at, load_scenario
 from server.commands.common import bounded, print_json
+
+if TYPE_CHECKING:            # the estimator and the solver load in run(): `sfe limits --help` stays instant
+    from core.estimator.frame import LimitsFrame
+    from core.estimator.pipeline import FlightState
+    from core.rcam.vgamma import VGammaModel
 
 
 def register(sub) -> None:
@@ -38,6 +36,8 @@ def register(sub) -> None:
 def trimmed_state(model: VGammaModel, V: float, gamma: float, phi: float, altitude_m: float) -> FlightState:
     """The state `sfe limits` evaluates: sideslip zero, angle of attack the trim angle
     (None where it leaves the model's alpha bounds), pitch alpha + gamma, h_dot = V sin(gamma)."""
+    from core.estimator.pipeline import FlightState
+    from core.rcam.trim import trim_inputs
     alpha, _ = trim_inputs(model, V, gamma, phi)
     alpha = float(alpha) if model.alpha_min <= alpha <= model.alpha_max else None
     return FlightState(tas_mps=V, altitude_m=altitude_m, gamma_rad=gamma, phi_rad=phi, beta_rad=0.0,
@@ -47,7 +47,12 @@ def trimmed_state(model: VGammaModel, V: float, gamma: float, phi: float, altitu
 def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, altitude_m: float,
                      at_s: float | None = None) -> LimitsFrame:
     """The frame of `sfe limits` (module docstring), with the exact solve's wall time."""
+    from core.estimator.envelope_manager import EnvelopeView, envelope_problem
+    from core.estimator.estimate import estimate_model, oracle_estimate
+    from core.estimator.pipeline import limits_frame
     from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
+    from core.rcam.parameters import load_rcam
+    from core.scenario import condition_at, load_scenario
     params = load_rcam()
     sc = load_scenario(scenario_name)
     if sc.aircraft != "rcam":

@@ -7,7 +7,7 @@ from core.identification import identify_samples
 from core.rcam.envelope import maneuvering_envelope
 from core.rcam.truth.simulator import Simulator
 from core.rcam.vgamma import vgamma_model
-from core.scenario import load_scenario, validate_scenario
+from core.scenario import load_scenario
 from server.runtime import RuntimeConfig
 
 
@@ -17,8 +17,8 @@ def test_robust_envelope_shrinks_without_excitation(rcam):
     the envelope's own 101 x 101 grid."""
     window_s = RuntimeConfig().identification_window_s
     excited = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0).record(window_s).sensors)
-    steady = validate_scenario({"name": "steady", "initial": {"tas_mps": 75.0, "altitude_m": 0.0}})
-    quiet = identify_samples(rcam, Simulator(steady, seed=0, excitation=False).record(window_s).sensors)
+    # the same flight (3000 ft, 75 m/s) without the excitation
+    quiet = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(window_s).sensors)
     model = vgamma_model(rcam, c=excited.c)          # same point estimate: only the uncertainty differs
     safe = {name: int(maneuvering_envelope(model, sigma=cov, kappa=2.0).safe.sum())
             for name, cov in (("none", None), ("excited", excited.c_cov), ("quiet", quiet.c_cov))}

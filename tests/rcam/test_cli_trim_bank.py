@@ -1,5 +1,6 @@
 """`sfe trim` and `sfe bank` through the installed console script (contract: docs/INTERFACES.md)."""
 import json
+import resource
 import subprocess
 
 import numpy as np
@@ -67,6 +68,33 @@ def test_bank_json_reproduces_table3_with_ice():
     assert out["schema"] == "sfe/bank/v1"
     assert out["phi_max_deg"] == pytest.approx(50.0, abs=1.0)
     assert out["phi_max_capped_deg"] == pytest.approx(35.0)
+
+
+def test_offline_commands_use_sea_level_unless_an_altitude_is_given():
+    """The nominal scenario flies at 3000 ft, but `sfe bank` evaluates at the parameter file's
+    sea-level density (Table 2, L5: about 60 deg at 75 m/s); --altitude-m 914.4 asks for the
+    thinner air there (eq. 29 with rho(914 m): 56.5 deg)."""
+    sea = json.loads(sfe("bank", "--V-mps", "75", "--json").stdout)
+    high = json.loads(sfe("bank", "--V-mps", "75", "--altitude-m", "914.4", "--json").stdout)
+    assert sea["phi_max_deg"] == pytest.approx(60.0, abs=1.0)
+    assert high["phi_max_deg"] == pytest.approx(56.5, abs=0.1)
+
+
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+@pytest.mark.parametrize("args", [("bank", "--V-mps", "70", "--json"), ("limits", "--help")])
+def test_cheap_commands_start_without_the_numerics(args):
+    """A command imports only its own module, and that module its numerics inside `run`
+    (server/cli.py): `sfe bank` measured 0.45 s of CPU (2.5 s when every command's imports were
+    paid), `sfe limits --help` 0.10 s (2.6 s). CPU time, not wall time: the host is shared."""
+    before = _children_cpu_s()
+    r = sfe(*args)
+    cpu = _children_cpu_s() - before
+    assert r.returncode == 0, r.stderr
+    assert cpu < (1.0 if args[0] == "bank" else 0.5), f"sfe {' '.join(args)}: {cpu:.2f} s CPU"
 
 
 @pytest.mark.parametrize("args, needle", [
