@@ -1,7 +1,12 @@
-"""Request models of the REST API (pydantic v2, `extra="forbid"`) and the 422 error body.
+"""Request and response models of the REST API (pydantic v2) and the one error body.
 
-`POST /api/inject` takes one scenario event; its models are core.scenario's (the `Event`
-discriminated union), not copies. Every 422 names the field and what it allows:
+Requests are strict (`strict=True`, `extra="forbid"`): no string or bool is read as a number
+(`"lift": "0.9"`, `"lift": true`, `"ramp_s": true` are 422). The event models are core.scenario's,
+subclassed here (never copied) for what the server adds to them: strictness, the RCAM's event kinds
+only, `at_s` fixed to 0 for an injection (JSON Schema `const`), and field descriptions for the
+OpenAPI document. Response models document the bodies in OpenAPI; the routes return plain dicts.
+
+Every error, whatever its status (400, 401, 403, 404, 405, 413, 415, 422, 503), has one body:
 
     {"schema": "sfe/error/v1", "error": "invalid request",
      "detail": [{"field": "lift", "message": "Input should be ...", "allowed": "0.3 <= lift <= 1.5"}]}
@@ -14,17 +19,89 @@ from typing import Annotated, Any, Literal, Union
 
 import annotated_types as at
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic.fields import FieldInfo
 
-from core.scenario import Event, Scenario
+from core.scenario import AIRCRAFT_EVENTS, InitialState, Scenario
+from core.scenario import EVENT_MODELS as CORE_EVENT_MODELS
 
 ERROR_SCHEMA = "sfe/error/v1"
+STRICT = ConfigDict(extra="forbid", strict=True)
+
+# Descriptions of the core models' fields that carry none there, for the OpenAPI document.
+FIELD_DOCS: dict[tuple[str, str], str] = {
+    ("AlphaMaxEvent", "alpha_max_deg"): "stall angle of attack of the truth [deg]",
+    ("AlphaMinEvent", "alpha_min_deg"): "lower angle-of-attack bound of the envelope computations [deg]",
+    ("StabilizerEvent", "i_h_deg"): "stabilizer incidence i_h (negative: nose-down misalignment) [deg]",
+    ("StabilizerEvent", "ramp_s"): "linear ramp from the previous incidence [s]",
+    ("PilotEvent", "tas_mps"): "commanded true airspeed [m/s] (omitted: unchanged)",
+    ("PilotEvent", "gamma_deg"): "commanded flight-path angle [deg] (omitted: unchanged)",
+    ("PilotEvent", "phi_deg"): "commanded bank angle [deg] (omitted: unchanged)",
+    ("SensorEvent", "channel"): "the sensor channel the fault acts on",
+    ("InitialState", "tas_mps"): "true airspeed at t = 0 [m/s]",
+    ("InitialState", "gamma_deg"): "flight-path angle at t = 0 [deg]",
+    ("InitialState", "altitude_m"): "altitude at t = 0 [m]",
+    ("InitialState", "phi_deg"): "bank angle at t = 0 [deg]",
+    ("Scenario", "name"): "scenario name shown in every frame",
+    ("Scenario", "description"): "one line for the scenario list",
+    ("Scenario", "duration_s"): "simulated length of the scenario [s]",
+    ("Scenario", "initial"): "the trimmed flight the scenario starts from",
+    ("Scenario", "events"): "events applied at their `at_s` (scenario time)",
+}
+AT_S_DOC = "scenario time the event starts [s]"
+INJECT_AT_S_DOC = ("must be 0 (or omitted): an injected event applies now; events at a later time "
+                   "belong in a scenario (POST /api/scenario)")
+
+
+def _documented(model: type[BaseModel], name: str, **overrides: tuple[Any, Any]) -> type[BaseModel]:
+    """A strict subclass of `model` named `name`, with FIELD_DOCS descriptions merged into the
+    inherited fields and `overrides` (field -> (annotation, FieldInfo)) replacing fields."""
+    annotations: dict[str, Any] = {}
+    namespace: dict[str, Any] = {"model_config": STRICT, "__module__": __name__, "__qualname__": name,
+                                 "__doc__": model.__doc__}
+    for field_name, info in model.model_fields.items():
+        doc = FIELD_DOCS.get((model.__name__, field_name))
+        if field_name in overrides:
+            annotations[field_name], namespace[field_name] = overrides[field_name]
+        elif doc is not None and info.description is None:
+            annotations[field_name] = info.annotation
+            namespace[field_name] = FieldInfo.merge_field_infos(info, description=doc)
+    namespace["__annotations__"] = annotations
+    return typing.cast(type[BaseModel], type(name, (model,), namespace))
+
+
+def _discriminated(models: typing.Iterable[type[BaseModel]]):
+    return Annotated[Union[tuple(models)], Field(discriminator="kind")]  # noqa: UP007 - a runtime tuple of classes
+
+
+RCAM_KINDS = tuple(sorted(AIRCRAFT_EVENTS["rcam"]))
+SCENARIO_EVENT_MODELS = {k: _documented(CORE_EVENT_MODELS[k], CORE_EVENT_MODELS[k].__name__) for k in RCAM_KINDS}
+INJECT_AT_S = (float, Field(0.0, ge=0.0, le=0.0, description=INJECT_AT_S_DOC, json_schema_extra={"const": 0}))
+EVENT_MODELS = {k: _documented(CORE_EVENT_MODELS[k], "Inject" + CORE_EVENT_MODELS[k].__name__, at_s=INJECT_AT_S)
+                for k in RCAM_KINDS}
+ScenarioEvent = _discriminated(SCENARIO_EVENT_MODELS.values())
+InjectRequest = _discriminated(EVENT_MODELS.values())
+INJECT_UNION = typing.get_args(InjectRequest)[0]      # the Union inside Annotated[..., discriminator]
+
+ServerInitialState = _documented(InitialState, "InitialState")
+RcamScenario = _documented(
+    Scenario, "RcamScenario",
+    aircraft=(Literal["rcam"], Field("rcam", description="the server flies the RCAM; Citation scenarios "
+                                     "run offline only (sfe simulate, sfe damage)")),
+    initial=(ServerInitialState, Field(default_factory=ServerInitialState,
+                                       description=FIELD_DOCS[("Scenario", "initial")])),
+    events=(list[ScenarioEvent],  # type: ignore[valid-type]
+            Field(default_factory=list, description=FIELD_DOCS[("Scenario", "events")])))
 
 
 class ScenarioRequest(BaseModel):
-    """`{"name": "icing"}` (a file in scenarios/) or `{"scenario": {<inline scenario>}}`."""
-    model_config = ConfigDict(extra="forbid")
-    name: str | None = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
-    scenario: Scenario | None = None
+    """Exactly one of `name` (a file in scenarios/, see GET /api/scenarios) or `scenario` (inline)."""
+    model_config = ConfigDict(
+        extra="forbid", strict=True,
+        json_schema_extra={"oneOf": [{"required": ["name"]}, {"required": ["scenario"]}]})
+    # Absent, never null (JSON Schema: a string / an object), hence no `| None` in the annotations.
+    name: str = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="a scenario in scenarios/ (exactly one of name or scenario)")  # type: ignore[assignment]
+    scenario: RcamScenario = Field(None, description="an inline scenario (exactly one of name or scenario)")  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _exactly_one(self):
@@ -33,14 +110,103 @@ class ScenarioRequest(BaseModel):
         return self
 
 
-InjectRequest = Event
+class ResetRequest(BaseModel):
+    """No parameters: an empty object or no body at all."""
+    model_config = STRICT
+
+
+# ----------------------------------------------------------------------------------------------
+# Response bodies (documentation of what the routes return)
+
+
+class ErrorDetail(BaseModel):
+    field: str = Field(description="dotted path of the offending field, a header name, or '(body)'")
+    message: str = Field(description="what is wrong")
+    allowed: str | None = Field(description="what would be accepted, where it is known")
+
+
+class ErrorBody(BaseModel):
+    """The one error body of every status >= 400."""
+    schema_: Literal["sfe/error/v1"] = Field(alias="schema")
+    error: str = Field(description="the kind of error, one line")
+    detail: list[ErrorDetail] = Field(description="one entry per problem (may be empty)")
+
+
+class Health(BaseModel):
+    """Loop and stream health. More fields may be added (additive, same schema version)."""
+    model_config = ConfigDict(extra="allow")
+    schema_: Literal["sfe/health/v1"] = Field(alias="schema")
+    status: Literal["ok", "degraded"] = Field(description="ok: the latest frame is ok and the loop keeps 20 Hz")
+    version: str
+    limits_status: Literal["ok", "degraded", "failed"] | None = Field(description="status of the latest frame")
+    token_required: bool = Field(description="whether control endpoints need 'Authorization: Bearer <token>'")
+    viewer_url: str | None = Field(description="the 3-D envelope viewer's page, null while it starts or when off")
+    frame_rate_hz: float = Field(description="frames published per second, recent window")
+    clients: int = Field(description="connected WebSocket clients")
+    dropped: int = Field(description="clients dropped for not reading (send or ping timeout)")
+    rejected: int = Field(description="WebSocket handshakes refused (origin, host or connection limits)")
+
+
+class Band(BaseModel):
+    amber: list[list[float]] = Field(description="[lo, hi] ranges to avoid, amber")
+    red: list[list[float]] = Field(description="[lo, hi] ranges to avoid, red")
+
+
+class Limits(BaseModel):
+    """The `limits` object (docs/INTERFACES.md), also each WebSocket frame. Additive fields may appear."""
+    model_config = ConfigDict(extra="allow")
+    schema_: Literal["sfe/limits/v1"] = Field(alias="schema")
+    t_s: float = Field(description="scenario time [s]")
+    status: Literal["ok", "degraded", "failed"]
+    status_reasons: list[str] = Field(description="why the status is not ok (empty when ok)")
+    source: Literal["identified", "oracle", "database"] = Field(description="where the coefficients come from")
+    envelope_source: str | None = Field(description="database or exact: how the shown envelope was computed")
+    envelope_age_s: float | None = Field(description="age of the shown envelope behind the estimate [s]")
+    state: dict[str, float | None] = Field(description="tas_mps, ias_kt, altitude_ft, vs_fpm, gamma_deg, phi_deg, "
+                                           "theta_deg, beta_deg, alpha_deg")
+    speed_tape: Band = Field(description="IAS bands [kt]")
+    vs_tape: Band = Field(description="vertical-speed bands [ft/min]")
+    bank: dict[str, float | None] = Field(description="amber_deg and phi_max_deg (null: no bank limit)")
+    coefficients: dict[str, Any] = Field(description="identified force coefficients and their sigma")
+    scenario: dict[str, Any] = Field(description="name and the events applied so far")
+    seq: int = Field(description="frame sequence number, one sequence across scenario restarts")
+
+
+class ScenarioSummary(BaseModel):
+    name: str
+    description: str
+    aircraft: Literal["rcam", "citation"]
+    duration_s: float
+
+
+class Scenarios(BaseModel):
+    schema_: Literal["sfe/scenarios/v1"] = Field(alias="schema")
+    scenarios: list[ScenarioSummary]
+
+
+class ScenarioStarted(BaseModel):
+    schema_: Literal["sfe/scenario/v1"] = Field(alias="schema")
+    started: str = Field(description="name of the scenario now flying (sim time restarted at 0)")
+    duration_s: float
+
+
+class Injected(BaseModel):
+    schema_: Literal["sfe/inject/v1"] = Field(alias="schema")
+    applied: dict[str, Any] = Field(description="the event as applied, defaults filled in")
+    t_s: float = Field(description="scenario time it was applied at [s]")
+
+
+class ResetDone(BaseModel):
+    schema_: Literal["sfe/reset/v1"] = Field(alias="schema")
+    started: Literal["nominal"]
+
 
 # ----------------------------------------------------------------------------------------------
 # Error bodies
 
 
-EVENT_UNION = typing.get_args(Event)[0]   # the Union inside Annotated[..., discriminator]
-EVENT_MODELS = {typing.get_args(m.model_fields["kind"].annotation)[0]: m for m in typing.get_args(EVENT_UNION)}
+def error_body(errors: list[dict[str, Any]], error: str = "invalid request") -> dict:
+    return {"schema": ERROR_SCHEMA, "error": error, "detail": errors}
 
 
 def _field_path(loc: tuple) -> tuple:
@@ -59,7 +225,7 @@ def _unwrap(tp):
             tp = typing.get_args(tp)[0]
         elif origin in (Union, types.UnionType) and type(None) in typing.get_args(tp):
             args = [a for a in typing.get_args(tp) if a is not type(None)]
-            tp = args[0] if len(args) == 1 else Union[tuple(args)]
+            tp = args[0] if len(args) == 1 else Union[tuple(args)]  # noqa: UP007 - a runtime tuple
         else:
             return tp
 
@@ -70,8 +236,9 @@ def _model_at(root, loc: tuple):
     for part in loc:
         if isinstance(part, int):
             continue
-        if model is EVENT_UNION:          # the part is the event kind that was tried
-            model = EVENT_MODELS.get(part)
+        if typing.get_origin(model) in (Union, types.UnionType):   # the part is the event kind that was tried
+            model = next((m for m in typing.get_args(model)
+                          if typing.get_args(m.model_fields["kind"].annotation) == (part,)), None)
         elif isinstance(model, type) and issubclass(model, BaseModel) and part in model.model_fields:
             model = _unwrap(model.model_fields[part].annotation)
         else:
@@ -87,7 +254,8 @@ def _field_info(root, loc: tuple):
 
 
 def allowed_text(root, loc: tuple, name: str) -> str | None:
-    """'0.3 <= lift <= 1.5', the allowed Literal values, or None where nothing more is known."""
+    """'0.3 <= lift <= 1.5', '0 (or omit at_s)', the allowed Literal values, or None where nothing
+    more is known."""
     info = _field_info(root, loc)
     if info is None:
         return None
@@ -104,16 +272,14 @@ def allowed_text(root, loc: tuple, name: str) -> str | None:
             hi, hi_op = m.lt, "<"
         elif isinstance(m, at.MaxLen):
             return f"at most {m.max_length} characters"
+    if lo is not None and lo == hi:
+        return f"{lo:g}" + ("" if info.is_required() else f" (or omit {name})")
     if lo is not None or hi is not None:
         return (f"{lo:g} {lo_op} " if lo is not None else "") + name + (f" {hi_op} {hi:g}" if hi is not None else "")
     lit = _unwrap(info.annotation)
     if typing.get_origin(lit) is Literal:
         return "one of: " + ", ".join(map(str, typing.get_args(lit)))
     return None
-
-
-def error_body(errors: list[dict[str, Any]], error: str = "invalid request") -> dict:
-    return {"schema": ERROR_SCHEMA, "error": error, "detail": errors}
 
 
 def validation_errors(raw_errors, root) -> list[dict]:
@@ -133,10 +299,10 @@ def validation_errors(raw_errors, root) -> list[dict]:
             name = ".".join(map(str, _field_path(loc)))
             out.append({"field": name, "message": "unknown field", "allowed": "fields: " + ", ".join(fields)})
             continue
-        kinds = "kind: one of " + ", ".join(sorted(EVENT_MODELS))
         if e.get("type") in ("union_tag_invalid", "union_tag_not_found"):
             field_loc = loc + ("kind",)
-            out.append({"field": ".".join(map(str, field_loc)), "message": e["msg"], "allowed": kinds})
+            out.append({"field": ".".join(map(str, field_loc)), "message": e["msg"],
+                        "allowed": "one of: " + ", ".join(RCAM_KINDS)})
             continue
         field_loc = _field_path(loc)
         name = ".".join(map(str, field_loc)) or "(body)"

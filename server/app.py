@@ -2,9 +2,12 @@
 
 `create_app(config)` builds the app; its lifespan starts the runtime loop (server/runtime.py) and
 stops it on shutdown (uvicorn turns SIGINT/SIGTERM into that shutdown). The static PFD from web/
-is served at `/`. Control endpoints need the bearer token when one is configured (server/security.py).
-Request bodies are capped at `max_body_bytes` (413 beyond); invalid bodies get a 422 that names
-each field and its allowed range (server/api_models.py).
+is served at `/`. Every request passes server/security.py's Gate first (Host, then on control
+POSTs Origin, JSON content type and the bearer token); request bodies are capped at
+`max_body_bytes` (413 beyond); invalid bodies get a 422 that names each field and its allowed range
+(server/api_models.py). Every error has the one `sfe/error/v1` body, FastAPI's own 422 and
+HTTPException answers included, and the OpenAPI document (`/openapi.json`, `/docs`) lists every
+status each route can answer with that body. A wrong method on an API path is 405 with `Allow`.
 """
 from __future__ import annotations
 
@@ -12,22 +15,39 @@ import asyncio
 import json
 import logging
 import os
+from collections.abc import Callable
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
-from typing import Callable
 from pathlib import Path
+from typing import Annotated
 
-from fastapi import Depends, FastAPI, Request, WebSocket
+from fastapi import Body, FastAPI, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
+from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from core.scenario import AIRCRAFT_EVENTS, ScenarioError, list_scenarios, load_scenario, scenario_dir
-
-from server.api_models import EVENT_UNION, InjectRequest, ScenarioRequest, error_body, validation_errors
+from core.scenario import ScenarioError, list_scenarios, load_scenario, scenario_dir
+from server.api_models import (
+    INJECT_UNION,
+    Health,
+    Injected,
+    InjectRequest,
+    Limits,
+    ResetDone,
+    ResetRequest,
+    ScenarioRequest,
+    Scenarios,
+    ScenarioStarted,
+    error_body,
+    validation_errors,
+)
 from server.broadcast import Hub
+from server.openapi_docs import INJECT_EXAMPLES, SCENARIO_EXAMPLES, responses
 from server.runtime import Runtime, RuntimeConfig
-from server.security import TokenGuard
+from server.security import Gate, SameOrigin
 
 log = logging.getLogger("sfe.app")
 
@@ -44,10 +64,12 @@ def web_dir() -> Path:
 class ServerConfig:
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
     token: str | None = None                  # None: control endpoints open (loopback only)
-    allowed_origins: tuple[str, ...] = ()
+    bind_host: str = "127.0.0.1"              # --host: a name the Host and Origin headers may carry
+    allowed_origins: tuple[str, ...] = ()     # --allow-origin: extra Origins on the WebSocket
     max_body_bytes: int = 64 * 1024
     send_timeout_s: float = 2.0
     max_clients: int = 256
+    max_clients_per_address: int = 32
     viewer_url: Callable[[], str | None] = lambda: None   # the 3-D viewer's page once it runs (sfe serve)
 
 
@@ -99,14 +121,43 @@ def _unprocessable(field_name: str, message: str, allowed: str | None) -> JSONRe
                                                               "allowed": allowed}]))
 
 
+
+def _api_methods(app: FastAPI, path: str) -> list[str]:
+    """The methods the API routes answer on `path` (empty: no API route has that path)."""
+    return sorted({m for r in app.routes if isinstance(r, APIRoute) and r.include_in_schema
+                   and r.path_regex.match(path) for m in r.methods or ()})
+
+
+def _openapi(app: FastAPI) -> dict:
+    """The generated document with the bearer scheme on the control routes when a token is set."""
+    if app.openapi_schema is None:
+        doc = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+        if app.state.token_required:
+            doc.setdefault("components", {})["securitySchemes"] = {"bearer": {"type": "http", "scheme": "bearer"}}
+            for ops in doc["paths"].values():
+                if "post" in ops:
+                    ops["post"]["security"] = [{"bearer": []}]
+        app.openapi_schema = doc
+    return app.openapi_schema
+
+
+DESCRIPTION = """On-line safe flight envelope estimator: the `limits` stream for the PFD at `/`.
+
+Read-only: `GET /api/health`, `GET /api/limits`, `GET /api/scenarios`, `WS /ws/pfd` (one `limits`
+object per frame, at least 20 per second; read-only, closed with 1008 or 1013 and a reason when
+refused). Control: `POST /api/scenario`, `/api/inject`, `/api/reset`, JSON bodies only
+(`Content-Type: application/json`), same-origin only, and `Authorization: Bearer <token>` when the
+server is reachable from another host. Every error body is `sfe/error/v1`."""
+
+
 def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
-    guard = TokenGuard(config.token)
+    policy = SameOrigin(bind_host=config.bind_host, extra_origins=config.allowed_origins)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         loop = asyncio.get_running_loop()
-        hub = Hub(send_timeout_s=config.send_timeout_s, allowed_origins=config.allowed_origins,
-                  max_clients=config.max_clients)
+        hub = Hub(send_timeout_s=config.send_timeout_s, policy=policy, max_clients=config.max_clients,
+                  max_per_address=config.max_clients_per_address)
 
         def publish(frame: dict, text: str) -> None:
             try:
@@ -125,42 +176,57 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
             await asyncio.to_thread(runtime.stop)
             log.info("runtime stopped")
 
-    app = FastAPI(title="sfe", version=VERSION, lifespan=lifespan)
+    app = FastAPI(title="sfe", version=VERSION, description=DESCRIPTION, lifespan=lifespan)
+    app.state.token_required = config.token is not None
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     app.add_middleware(BodyLimit, limit=config.max_body_bytes)
+    app.add_middleware(Gate, policy=policy, token=config.token)     # outermost: before any body is read
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):
-        root = EVENT_UNION if request.url.path == "/api/inject" else ScenarioRequest
+        root = INJECT_UNION if request.url.path == "/api/inject" else ScenarioRequest
         return JSONResponse(status_code=422, content=error_body(validation_errors(exc.errors(), root)))
 
-    @app.get("/api/health")
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException):
+        return JSONResponse(status_code=exc.status_code, headers=exc.headers,
+                            content=error_body([], error=str(exc.detail)))
+
+    @app.get("/api/health", response_model=None, responses=responses(Health, 400))
     async def health(request: Request):
+        """Loop and stream health: `ok` while the latest frame is ok and frames keep 20 Hz."""
         hub, runtime = request.app.state.hub, request.app.state.runtime
         latest = hub.latest or {}
         loop = runtime.health()
         loop_ok = loop["frame_rate_hz"] >= 20.0 or runtime.frames_published < 10
         status = "ok" if latest.get("status") == "ok" and loop_ok else "degraded"
         return {"schema": "sfe/health/v1", "status": status, "version": VERSION,
-                "limits_status": latest.get("status"), "token_required": guard.required,
+                "limits_status": latest.get("status"), "token_required": config.token is not None,
                 "viewer_url": config.viewer_url(),
                 **loop, **hub.stats()}
 
-    @app.get("/api/limits")
+    @app.get("/api/limits", response_model=None, responses=responses(Limits, 400, 503))
     async def limits(request: Request):
+        """The latest `limits` object (the same as the stream's latest frame); 503 before the first."""
         latest = request.app.state.hub.latest
         if latest is None:
             return JSONResponse(status_code=503, content=error_body([], "no limits computed yet; retry shortly"))
         return latest
 
-    @app.get("/api/scenarios")
+    @app.get("/api/scenarios", response_model=None, responses=responses(Scenarios, 400))
     async def scenarios():
+        """Names and descriptions of the scenario files in scenarios/ (names for POST /api/scenario)."""
         items = await asyncio.to_thread(list_scenarios)
         return {"schema": "sfe/scenarios/v1",
                 "scenarios": [{"name": s.name, "description": s.description, "aircraft": s.aircraft,
                                "duration_s": s.duration_s} for s in items]}
 
-    @app.post("/api/scenario", dependencies=[Depends(guard)])
-    async def start_scenario(body: ScenarioRequest, request: Request):
+    control = (400, 401, 403, 413, 415, 422)
+
+    @app.post("/api/scenario", response_model=None, responses=responses(ScenarioStarted, *control))
+    async def start_scenario(body: Annotated[ScenarioRequest, Body(openapi_examples=SCENARIO_EXAMPLES)],
+                             request: Request):
+        """Starts a scenario by name or inline; sim time restarts at 0, stream connections stay."""
         if body.name is not None:
             try:
                 scenario = load_scenario(body.name) if (scenario_dir() / f"{body.name}.toml").exists() else None
@@ -169,32 +235,27 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
             if scenario is None:
                 names = ", ".join(p.stem for p in sorted(scenario_dir().glob("*.toml")))
                 return _unprocessable("name", f"unknown scenario {body.name!r}", f"one of: {names}")
+            if scenario.aircraft != "rcam":
+                return _unprocessable("name", f"the server flies the RCAM; {scenario.aircraft!r} "
+                                      "scenarios run offline only", "an rcam scenario")
         else:
             scenario = body.scenario
-        if scenario.aircraft != "rcam":
-            return _unprocessable("scenario.aircraft", f"the server flies the RCAM; {scenario.aircraft!r} "
-                                  "scenarios run offline only", "rcam")
         runtime = request.app.state.runtime
         await asyncio.to_thread(runtime.start_scenario, scenario)
         log.info("scenario %s started", scenario.name)
         return {"schema": "sfe/scenario/v1", "started": scenario.name, "duration_s": scenario.duration_s}
 
-    @app.post("/api/inject", dependencies=[Depends(guard)])
-    async def inject(event: InjectRequest, request: Request):
+    @app.post("/api/inject", response_model=None, responses=responses(Injected, *control))
+    async def inject(event: Annotated[InjectRequest, Body(openapi_examples=INJECT_EXAMPLES)], request: Request):
+        """Applies one event to the flying aircraft now (an RCAM event kind; `at_s` must be 0)."""
         runtime = request.app.state.runtime
-        if event.at_s != 0.0:
-            return _unprocessable("at_s", "an injected event applies now; scheduled events belong in a scenario",
-                                  "0 (or omit at_s)")
-        allowed = AIRCRAFT_EVENTS[runtime.scenario.aircraft]
-        if event.kind not in allowed:
-            return _unprocessable("kind", f"{event.kind!r} does not apply to aircraft {runtime.scenario.aircraft!r}",
-                                  "one of: " + ", ".join(sorted(allowed)))
         await asyncio.to_thread(runtime.inject, event)
         log.info("event injected: %s", event.model_dump())
         return {"schema": "sfe/inject/v1", "applied": event.model_dump(), "t_s": round(runtime.sim.t_s, 3)}
 
-    @app.post("/api/reset", dependencies=[Depends(guard)])
-    async def reset(request: Request):
+    @app.post("/api/reset", response_model=None, responses=responses(ResetDone, *control))
+    async def reset(request: Request, body: Annotated[ResetRequest | None, Body()] = None):
+        """Back to the nominal scenario and aircraft (no parameters: no body, or `{}`)."""
         await asyncio.to_thread(request.app.state.runtime.reset)
         log.info("reset to the nominal aircraft")
         return {"schema": "sfe/reset/v1", "started": "nominal"}
@@ -202,6 +263,17 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     @app.websocket("/ws/pfd")
     async def pfd_stream(ws: WebSocket):
         await ws.app.state.hub.serve(ws)
+
+    @app.api_route("/api/{rest:path}", methods=["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"],
+                   include_in_schema=False)
+    async def not_an_api_route(request: Request):
+        """405 with `Allow` for a wrong method on an API path, 404 for a path the API does not have."""
+        allowed = _api_methods(request.app, request.url.path)
+        if allowed:
+            return JSONResponse(status_code=405, headers={"Allow": ", ".join(allowed)},
+                                content=error_body([], f"method {request.method} not allowed on "
+                                                   f"{request.url.path}; allowed: {', '.join(allowed)}"))
+        return JSONResponse(status_code=404, content=error_body([], f"no API path {request.url.path}"))
 
     app.mount("/", StaticFiles(directory=web_dir(), html=True, check_dir=False), name="web")
     return app

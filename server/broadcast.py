@@ -7,24 +7,36 @@ every frame. Frames are serialised once, in the runtime's thread, and the same t
 client; each carries the runtime's sequence number `seq`, so a client sees what it skipped.
 
 The stream is read-only: a client that sends anything is closed with code 1003 and a reason.
-`Origin` is checked before the handshake is accepted (cross-site WebSocket hijacking): allowed are
-requests without an Origin (non-browser clients), same-origin pages (Origin host equals the Host
-header) and the configured `allowed_origins`.
+
+Admission. A refused handshake is accepted and at once closed with a code and a reason the client
+can read (a bare HTTP 403 before the handshake tells a browser nothing):
+* 1008 (policy): a Host that is not one of the server's names, or an Origin that is not the
+  server's own (`http://<bound name>:<port>`) nor one of `--allow-origin` (cross-site WebSocket
+  hijacking; checked against the bound names, never against the request's own Host header);
+  requests without an Origin (non-browser clients) pass (server/security.py).
+* 1013 (try again later): `max_clients` connected, or `max_per_address` from the client's address.
+A client that does not read is dropped: a send that does not complete within `send_timeout_s`
+(2 s), or a keepalive ping unanswered for the `sfe serve` ping interval plus timeout (uvicorn's
+ws_ping_interval / ws_ping_timeout, 5 s + 5 s), whichever comes first.
 """
 from __future__ import annotations
 
 import asyncio
 import logging
+from collections import Counter
 from dataclasses import dataclass, field
-from urllib.parse import urlsplit
 
 from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
+
+from server.security import SameOrigin
 
 log = logging.getLogger("sfe.broadcast")
 
 CLOSE_UNSUPPORTED_DATA = 1003
 CLOSE_POLICY_VIOLATION = 1008
 CLOSE_TRY_AGAIN = 1013
+MAX_REASON_BYTES = 123
+LOOPBACK_ONLY = SameOrigin()      # bound to 127.0.0.1, no extra origins
 
 
 @dataclass(eq=False)
@@ -43,24 +55,16 @@ class Client:
         self.ready.set()
 
 
-def origin_allowed(origin: str | None, host: str | None, allowed_origins: tuple[str, ...]) -> bool:
-    if origin is None:
-        return True
-    if origin in allowed_origins or "*" in allowed_origins:
-        return True
-    parts = urlsplit(origin)
-    return bool(host) and parts.scheme in ("http", "https") and parts.netloc == host
-
-
 class Hub:
     """Holds the latest frame and the connected clients; lives on the event loop."""
 
-    def __init__(self, send_timeout_s: float = 2.0, allowed_origins: tuple[str, ...] = (),
-                 max_clients: int = 256):
+    def __init__(self, send_timeout_s: float = 2.0, policy: SameOrigin = LOOPBACK_ONLY,
+                 max_clients: int = 256, max_per_address: int = 32):
         self.send_timeout_s = send_timeout_s
-        self.allowed_origins = allowed_origins
-        self.max_clients = max_clients
+        self.policy = policy
+        self.max_clients, self.max_per_address = max_clients, max_per_address
         self.clients: set[Client] = set()
+        self.per_address: Counter[str] = Counter()
         self.latest_text: str | None = None
         self.latest: dict | None = None
         self.dropped = 0
@@ -72,22 +76,32 @@ class Hub:
         for client in self.clients:
             client.offer(text)
 
-    async def serve(self, ws: WebSocket) -> None:
-        origin = ws.headers.get("origin")
-        if not origin_allowed(origin, ws.headers.get("host"), self.allowed_origins):
-            self.rejected += 1
-            log.warning("websocket from origin %r rejected", origin)
-            await ws.close(code=CLOSE_POLICY_VIOLATION, reason=f"origin {origin!r} not allowed")
-            return
+    def refusal(self, ws: WebSocket, address: str) -> tuple[int, str] | None:
+        """(close code, reason) for a handshake that is not admitted, or None."""
+        reason = self.policy.refusal(ws.scope, {k.lower(): v for k, v in ws.headers.items()})
+        if reason is not None:
+            return CLOSE_POLICY_VIOLATION, reason
         if len(self.clients) >= self.max_clients:
-            self.rejected += 1
-            await ws.close(code=CLOSE_TRY_AGAIN, reason=f"too many clients (limit {self.max_clients})")
-            return
+            return CLOSE_TRY_AGAIN, f"too many clients (limit {self.max_clients}); retry later"
+        if self.per_address[address] >= self.max_per_address:
+            return CLOSE_TRY_AGAIN, f"too many connections from {address} (limit {self.max_per_address}); retry later"
+        return None
+
+    async def serve(self, ws: WebSocket) -> None:
+        address = ws.client.host if ws.client else "?"
+        refused = self.refusal(ws, address)
         await ws.accept()
-        client = Client(ws=ws, peer=f"{ws.client.host}:{ws.client.port}" if ws.client else "?")
+        if refused is not None:
+            self.rejected += 1
+            log.warning("websocket from %s refused: %s", address, refused[1])
+            client = Client(ws=ws, peer=address)
+            await self._close(client, *refused)
+            return
+        client = Client(ws=ws, peer=f"{address}:{ws.client.port}" if ws.client else "?")
         if self.latest_text is not None:
             client.offer(self.latest_text)          # snapshot on connect
         self.clients.add(client)
+        self.per_address[address] += 1
         log.info("websocket client %s connected (%d clients)", client.peer, len(self.clients))
         sender = asyncio.create_task(self._send_loop(client))
         receiver = asyncio.create_task(self._receive_loop(client))
@@ -95,6 +109,9 @@ class Hub:
             await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
         finally:
             self.clients.discard(client)
+            self.per_address[address] -= 1
+            if self.per_address[address] <= 0:
+                del self.per_address[address]
             for task in (sender, receiver):
                 task.cancel()
             await asyncio.gather(sender, receiver, return_exceptions=True)
@@ -108,7 +125,7 @@ class Hub:
             text, client.slot = client.slot, None
             try:
                 await asyncio.wait_for(client.ws.send_text(text), self.send_timeout_s)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 self.dropped += 1
                 log.warning("websocket client %s stuck for %.1f s: dropped", client.peer, self.send_timeout_s)
                 await self._close(client, CLOSE_POLICY_VIOLATION, "send timeout: client does not read")
@@ -129,9 +146,11 @@ class Hub:
 
     async def _close(self, client: Client, code: int, reason: str) -> None:
         if client.ws.application_state == WebSocketState.CONNECTED:
+            # RFC 6455 5.5: a control frame's payload is at most 125 bytes, 2 of them the code
+            reason = reason.encode()[:MAX_REASON_BYTES].decode(errors="ignore")
             try:
                 await asyncio.wait_for(client.ws.close(code=code, reason=reason), 1.0)
-            except (asyncio.TimeoutError, RuntimeError, OSError):
+            except (TimeoutError, RuntimeError, OSError):
                 pass
 
     def stats(self) -> dict:

@@ -100,11 +100,15 @@ def run(args) -> int:
     config = ServerConfig(runtime=RuntimeConfig(scenario=scenario, mode=args.mode, speed=args.speed,
                                                 exact_solve=not args.no_exact,
                                                 build_database=not args.no_db_build),
-                          token=token, allowed_origins=tuple(args.allow_origin),
+                          token=token, bind_host=args.host, allowed_origins=tuple(args.allow_origin),
                           viewer_url=(lambda: None) if viewer is None else viewer.url)
     try:
+        # Admission (server/broadcast.py): a stream client that leaves a ping unanswered 5 s is
+        # dropped; an idle keep-alive connection closes after 5 s; beyond 1024 open connections
+        # (4x the stream's 256 clients) uvicorn answers 503 instead of queueing.
         uvicorn.run(create_app(config), host=args.host, port=args.port, log_config=None,
-                    log_level=args.log_level, timeout_graceful_shutdown=5)
+                    log_level=args.log_level, timeout_graceful_shutdown=5, timeout_keep_alive=5,
+                    limit_concurrency=1024, ws_ping_interval=5.0, ws_ping_timeout=5.0)
     finally:
         if viewer is not None:
             viewer.stop()

@@ -18,7 +18,8 @@ class MemorySocket:
 
     def __init__(self, stuck: bool = False):
         self.stuck = stuck
-        self.headers: dict[str, str] = {}
+        self.headers: dict[str, str] = {"host": "127.0.0.1:8000"}
+        self.scope = {"server": ("127.0.0.1", 8000)}
         self.client = None
         self.received: list[str] = []
         self.closed_with: tuple[int, str] | None = None

@@ -19,7 +19,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from core.rcam.parameters import load_rcam
@@ -261,7 +261,7 @@ def test_thrust_limit_without_equilibrium_reports_failed_with_no_bands(server):
     ({"kind": "aero_scale", "lift": 5.0}, "lift", "0.3 <= lift <= 1.5"),
     ({"kind": "aero_scale", "lift": 0.8, "colour": "red"}, "colour", "fields: at_s, drag, kind, lift, ramp_s"),
     ({"kind": "pilot", "phi_deg": -90}, "phi_deg", "-67 <= phi_deg <= 67"),
-    ({"kind": "weather"}, "kind", "kind: one of "),
+    ({"kind": "weather"}, "kind", "one of: aero_scale"),
     ({"kind": "tail_loss", "percent": 20}, "kind", "one of: aero_scale"),     # Citation event on the RCAM
     ({"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": 3.0}, "at_s", "0 (or omit at_s)"),
 ])
@@ -311,7 +311,8 @@ def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
         stuck = socket.socket()
         stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
         stuck.connect(("127.0.0.1", server.port))
-        stuck.sendall(b"GET /ws/pfd HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        stuck.sendall(f"GET /ws/pfd HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n".encode()
+                      + b"Upgrade: websocket\r\nConnection: Upgrade\r\n"
                       b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n")
         try:
             while True:                          # drain what queued up while the test was busy above
@@ -338,10 +339,9 @@ def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
 
 
 def test_origin_is_checked_on_the_stream(server):
-    with pytest.raises(InvalidStatus) as rejected:
-        with server.stream(origin="http://evil.example"):
-            pass
-    assert rejected.value.response.status_code == 403
+    with server.stream(origin="http://evil.example") as ws, pytest.raises(ConnectionClosed) as closed:
+        ws.recv(timeout=2.0)
+    assert closed.value.rcvd.code == 1008 and "evil.example" in closed.value.rcvd.reason
     with server.stream(origin=f"http://127.0.0.1:{server.port}") as ws:   # same origin: the PFD page
         assert json.loads(ws.recv(timeout=1.0))["schema"] == "sfe/limits/v1"
 
