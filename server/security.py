@@ -7,9 +7,10 @@
   address a connection arrived on is a bound name too.
 * **Control POSTs** (`/api/scenario`, `/api/inject`, `/api/reset`): an `Origin` header, where
   a browser sends one, must be `http://<bound name>:<port>` (403 otherwise: another site's page);
-  the body's `Content-Type` must be `application/json` (415 otherwise: a cross-site HTML form can
-  only send form and text/plain bodies, and JSON from another origin needs a CORS preflight this
-  server never grants); and the bearer token where one is set (401).
+  the `Content-Type` must be `application/json` (415 otherwise: a cross-site HTML form can only
+  send form and text/plain bodies, and JSON from another origin needs a CORS preflight this server
+  never grants), unless the request has neither a body nor a Content-Type (`curl -X POST
+  .../api/reset`: nothing to interpret); and the bearer token where one is set (401).
 * **Token**: required when the server is bound to anything but loopback, or whenever one is given
   (`--token T` or `$SFE_TOKEN`). Bound off loopback without one, a token is generated and printed
   at start. Loopback is what `ipaddress` calls loopback, the whole 127.0.0.0/8 and ::1, plus the
@@ -119,6 +120,11 @@ def is_json(content_type: str | None) -> bool:
     return msg.get_content_type() == "application/json"
 
 
+def _bodiless(headers: dict[str, str]) -> bool:
+    return ("content-type" not in headers and headers.get("content-length", "0") == "0"
+            and "transfer-encoding" not in headers)
+
+
 def token_ok(authorization: str | None, token: bytes) -> bool:
     scheme, _, given = (authorization or "").partition(" ")
     return scheme.lower() == "bearer" and secrets.compare_digest(given.strip().encode(), token)
@@ -166,7 +172,7 @@ class Gate:
         origin = self.policy.origin_refusal(scope, headers)
         if origin is not None:
             return 403, "Origin", "control endpoint: " + origin, "absent, or this server's own origin", ()
-        if not is_json(headers.get("content-type")):
+        if not is_json(headers.get("content-type")) and not _bodiless(headers):
             return (415, "Content-Type", f"control endpoint: Content-Type {headers.get('content-type')!r}",
                     "application/json", ())
         if self.token is not None and not token_ok(headers.get("authorization"), self.token):

@@ -1,6 +1,9 @@
 // Side panel beside the PFD: scenario list and start (GET/POST /api/scenario[s]), single-event
 // injection (POST /api/inject), reset (POST /api/reset), and a readout of the identified
 // coefficients with their sigma and of the envelope source, status and age from the frames.
+// Where the server needs a control token (/api/health token_required), the panel shows a token
+// field: the token is entered once, kept in sessionStorage (this tab only, gone when it closes)
+// and sent as `Authorization: Bearer`, never in a URL.
 // pfd.js calls loadScenarios() (which also refreshes the 3-D viewer link) on every (re)connection
 // and update(frame) at 5 Hz.
 "use strict";
@@ -19,14 +22,34 @@ const PFDPanel = (() => {
     st.className = ok ? "hint" : "hint status-failed";
   }
 
+  const TOKEN_KEY = "sfe.token";
+
+  function controlHeaders() {
+    const headers = { "Content-Type": "application/json" };
+    const token = sessionStorage.getItem(TOKEN_KEY);
+    if (token) headers.Authorization = `Bearer ${token}`;
+    return headers;
+  }
+
+  function wireToken() {
+    const input = $("token");
+    input.value = sessionStorage.getItem(TOKEN_KEY) || "";
+    input.addEventListener("change", () => {
+      const token = input.value.trim();
+      if (token) sessionStorage.setItem(TOKEN_KEY, token);
+      else sessionStorage.removeItem(TOKEN_KEY);
+    });
+  }
+
   async function post(path, body) {
     try {
       const r = await fetch(path, {
-        method: "POST", headers: { "Content-Type": "application/json" },
+        method: "POST", headers: controlHeaders(),
         body: body === undefined ? undefined : JSON.stringify(body),
       });
       const text = await r.text();
-      report(`${path}: ${r.status} ${r.ok ? "ok" : text}`, r.ok);
+      const hint = r.status === 401 ? " (enter the control token printed by sfe serve)" : "";
+      report(`${path}: ${r.status} ${r.ok ? "ok" : text}${hint}`, r.ok);
       return r.ok;
     } catch (err) {
       report(`${path}: ${err}`, false);
@@ -35,12 +58,15 @@ const PFDPanel = (() => {
   }
 
   // The 3-D viewer's address comes from /api/health: null while it starts (about 2 s after the
-  // server; asked again every 2 s, 15 times at most) and when it is off.
+  // server; asked again every 2 s, 15 times at most) and when it is off. The same answer says
+  // whether the token field is needed.
   async function loadViewerLink(tries = 15) {
     const a = $("viewer-link");
     let url = null;
     try {
-      url = (await (await fetch("/api/health")).json()).viewer_url;
+      const health = await (await fetch("/api/health")).json();
+      url = health.viewer_url;
+      $("token-row").hidden = !health.token_required;
     } catch (err) {
       url = null;
     }
@@ -144,6 +170,7 @@ const PFDPanel = (() => {
     }
   }
 
+  wireToken();
   wireButtons();
   return Object.freeze({ update, loadScenarios });
 })();
