@@ -1,0 +1,87 @@
+"""Issue 17 item 6: the server and its own OpenAPI document agree, under a schema fuzzer.
+
+schemathesis reads `/openapi.json` of a running `sfe serve` (oracle mode, no envelope
+computations: the contract is under test, not the limits) and sends every operation positive data
+(what the schema allows) and negative data (what it forbids). Every answer must be no 5xx, a
+documented status with a documented content type and body, and a 4xx for every request the
+schema forbids; and a rejected request must change nothing.
+
+"Nothing changed" is read from the frames: before each request the server flies a quiet inline
+scenario (no events, a day long), so that a reset, a scenario start or an injection that got
+through would show in `scenario.name` / `scenario.events_applied`.
+"""
+from __future__ import annotations
+
+import time
+
+import httpx
+import pytest
+import schemathesis
+from schemathesis import GenerationMode
+from schemathesis.checks import (
+    content_type_conformance,
+    negative_data_rejection,
+    not_a_server_error,
+    response_headers_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
+from test_server_api import running_server
+
+pytestmark = pytest.mark.slow
+
+EXAMPLES_PER_OPERATION = 10       # per generation mode, beside the schema's examples and its edge cases (coverage)
+QUIET = {"scenario": {"name": "fuzz_quiet", "duration_s": 86400.0}}
+CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance,
+          response_headers_conformance, negative_data_rejection]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    db = tmp_path_factory.mktemp("nodb") / "none.npz"
+    with running_server("--mode", "oracle", "--no-exact", wait_ok=False, env={"SFE_DB": str(db)}) as s:
+        yield s
+
+
+@pytest.fixture(scope="module")
+def api_schema(server):
+    quiet(server.http)
+    schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
+    schema.config.update(base_url=server.url)
+    schema.config.generation.update(modes=[GenerationMode.POSITIVE, GenerationMode.NEGATIVE],
+                                    max_examples=EXAMPLES_PER_OPERATION)
+    return schema
+
+
+def scenario_state(http: httpx.Client) -> tuple[str, list]:
+    """(scenario name, events applied) of a frame built after every request sent so far: a
+    command takes effect before its answer, a frame shows it at most one frame period later."""
+    first = http.get("/api/limits").json()["seq"]
+    deadline = time.monotonic() + 5.0
+    while (frame := http.get("/api/limits").json())["seq"] < first + 2:
+        assert time.monotonic() < deadline, "frames stopped"
+        time.sleep(0.02)
+    return frame["scenario"]["name"], frame["scenario"]["events_applied"]
+
+
+def quiet(http: httpx.Client) -> None:
+    """Fly the quiet scenario (if a request got it off) and check the frames show it."""
+    if scenario_state(http) != ("fuzz_quiet", []):
+        assert http.post("/api/scenario", json=QUIET).status_code == 200
+        assert scenario_state(http) == ("fuzz_quiet", [])
+
+
+schema = schemathesis.pytest.from_fixture("api_schema")
+
+
+@schema.parametrize()
+def test_every_answer_follows_the_contract_and_rejections_change_nothing(case, server):
+    if case.method != "POST":                   # GETs change nothing whatever they answer
+        case.call_and_validate(checks=CHECKS)
+        return
+    response = case.call_and_validate(checks=CHECKS)
+    if response.status_code < 400:
+        quiet(server.http)                       # what it started, undone for the next request
+    else:
+        assert scenario_state(server.http) == ("fuzz_quiet", []), \
+            f"{case.method} {case.path} {case.body!r} -> {response.status_code} changed the state"
