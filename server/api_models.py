@@ -29,6 +29,7 @@ STRICT = ConfigDict(extra="forbid", strict=True)
 
 # Descriptions of the core models' fields that carry none there, for the OpenAPI document.
 FIELD_DOCS: dict[tuple[str, str], str] = {
+    ("*", "kind"): "the event kind: selects the fields that follow",
     ("AlphaMaxEvent", "alpha_max_deg"): "stall angle of attack of the truth [deg]",
     ("AlphaMinEvent", "alpha_min_deg"): "lower angle-of-attack bound of the envelope computations [deg]",
     ("StabilizerEvent", "i_h_deg"): "stabilizer incidence i_h (negative: nose-down misalignment) [deg]",
@@ -59,7 +60,7 @@ def _documented(model: type[BaseModel], name: str, **overrides: tuple[Any, Any])
     namespace: dict[str, Any] = {"model_config": STRICT, "__module__": __name__, "__qualname__": name,
                                  "__doc__": model.__doc__}
     for field_name, info in model.model_fields.items():
-        doc = FIELD_DOCS.get((model.__name__, field_name))
+        doc = FIELD_DOCS.get((model.__name__, field_name)) or FIELD_DOCS.get(("*", field_name))
         if field_name in overrides:
             annotations[field_name], namespace[field_name] = overrides[field_name]
         elif doc is not None and info.description is None:
@@ -119,6 +120,11 @@ class ResetRequest(BaseModel):
 # Response bodies (documentation of what the routes return)
 
 
+def _schema_tag():
+    return Field(alias="schema", description="name and version of this body's schema")
+
+
+
 class ErrorDetail(BaseModel):
     field: str = Field(description="dotted path of the offending field, a header name, or '(body)'")
     message: str = Field(description="what is wrong")
@@ -127,7 +133,7 @@ class ErrorDetail(BaseModel):
 
 class ErrorBody(BaseModel):
     """The one error body of every status >= 400."""
-    schema_: Literal["sfe/error/v1"] = Field(alias="schema")
+    schema_: Literal["sfe/error/v1"] = _schema_tag()
     error: str = Field(description="the kind of error, one line")
     detail: list[ErrorDetail] = Field(description="one entry per problem (may be empty)")
 
@@ -135,9 +141,9 @@ class ErrorBody(BaseModel):
 class Health(BaseModel):
     """Loop and stream health. More fields may be added (additive, same schema version)."""
     model_config = ConfigDict(extra="allow")
-    schema_: Literal["sfe/health/v1"] = Field(alias="schema")
+    schema_: Literal["sfe/health/v1"] = _schema_tag()
     status: Literal["ok", "degraded"] = Field(description="ok: the latest frame is ok and the loop keeps 20 Hz")
-    version: str
+    version: str = Field(description="server version")
     limits_status: Literal["ok", "degraded", "failed"] | None = Field(description="status of the latest frame")
     token_required: bool = Field(description="whether control endpoints need 'Authorization: Bearer <token>'")
     viewer_url: str | None = Field(description="the 3-D envelope viewer's page, null while it starts or when off")
@@ -155,9 +161,10 @@ class Band(BaseModel):
 class Limits(BaseModel):
     """The `limits` object (docs/INTERFACES.md), also each WebSocket frame. Additive fields may appear."""
     model_config = ConfigDict(extra="allow")
-    schema_: Literal["sfe/limits/v1"] = Field(alias="schema")
+    schema_: Literal["sfe/limits/v1"] = _schema_tag()
     t_s: float = Field(description="scenario time [s]")
-    status: Literal["ok", "degraded", "failed"]
+    status: Literal["ok", "degraded", "failed"] = Field(description="failed: no envelope the PFD may show "
+                                                        "(bands empty); degraded: shown with a caution")
     status_reasons: list[str] = Field(description="why the status is not ok (empty when ok)")
     source: Literal["identified", "oracle", "database"] = Field(description="where the coefficients come from")
     envelope_source: str | None = Field(description="database or exact: how the shown envelope was computed")
@@ -173,32 +180,32 @@ class Limits(BaseModel):
 
 
 class ScenarioSummary(BaseModel):
-    name: str
-    description: str
-    aircraft: Literal["rcam", "citation"]
-    duration_s: float
+    name: str = Field(description="the name POST /api/scenario takes")
+    description: str = Field(description="one line on what the scenario flies")
+    aircraft: Literal["rcam", "citation"] = Field(description="the server flies rcam scenarios only")
+    duration_s: float = Field(description="simulated length [s]")
 
 
 class Scenarios(BaseModel):
-    schema_: Literal["sfe/scenarios/v1"] = Field(alias="schema")
-    scenarios: list[ScenarioSummary]
+    schema_: Literal["sfe/scenarios/v1"] = _schema_tag()
+    scenarios: list[ScenarioSummary] = Field(description="the files in scenarios/, by name")
 
 
 class ScenarioStarted(BaseModel):
-    schema_: Literal["sfe/scenario/v1"] = Field(alias="schema")
+    schema_: Literal["sfe/scenario/v1"] = _schema_tag()
     started: str = Field(description="name of the scenario now flying (sim time restarted at 0)")
-    duration_s: float
+    duration_s: float = Field(description="simulated length [s]")
 
 
 class Injected(BaseModel):
-    schema_: Literal["sfe/inject/v1"] = Field(alias="schema")
+    schema_: Literal["sfe/inject/v1"] = _schema_tag()
     applied: dict[str, Any] = Field(description="the event as applied, defaults filled in")
     t_s: float = Field(description="scenario time it was applied at [s]")
 
 
 class ResetDone(BaseModel):
-    schema_: Literal["sfe/reset/v1"] = Field(alias="schema")
-    started: Literal["nominal"]
+    schema_: Literal["sfe/reset/v1"] = _schema_tag()
+    started: Literal["nominal"] = Field(description="the scenario now flying")
 
 
 # ----------------------------------------------------------------------------------------------
