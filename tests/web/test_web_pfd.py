@@ -54,8 +54,8 @@ class SfeServer:
     tests are about the display, so an injected event must reach the envelope within seconds
     instead of waiting for the identification to converge."""
 
-    def __init__(self, port: int):
-        self.port = port
+    def __init__(self, port: int, *extra_args: str):
+        self.port, self.extra_args = port, extra_args
         self.viewer_port = free_port()      # the 3-D viewer started beside it (linked from the panel)
         self.url = f"http://127.0.0.1:{port}"
         self.proc: subprocess.Popen | None = None
@@ -64,7 +64,7 @@ class SfeServer:
     def start(self) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--mode", "oracle", "--no-db-build", "--viewer-port", str(self.viewer_port)],
+             "--mode", "oracle", "--no-db-build", "--viewer-port", str(self.viewer_port), *self.extra_args],
             cwd=REPO, start_new_session=True, stdout=self.log, stderr=subprocess.STDOUT)
         deadline = time.monotonic() + SERVER_START_S
         while time.monotonic() < deadline:

@@ -6,17 +6,9 @@ sent as `Authorization: Bearer`, survives a reload, and never appears in a URL.
 """
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import tempfile
-import time
-
-import httpx
 import pytest
 from playwright.sync_api import sync_playwright
-from test_web_pfd import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, REPO, SERVER_START_S, VIEWPORT, free_port
+from test_web_pfd import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS, VIEWPORT, SfeServer, free_port
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -25,28 +17,11 @@ TOKEN = "pfd-token-test-0123456789abcdef"
 
 @pytest.fixture(scope="module")
 def server_url():
-    port = free_port()
-    log = tempfile.TemporaryFile()
-    env = {**os.environ, "SFE_DB": os.path.join(tempfile.gettempdir(), "sfe-no-db.npz"), "SFE_TOKEN": ""}
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--token", TOKEN,
-                             "--mode", "oracle", "--no-exact", "--no-db-build", "--no-viewer"],
-                            cwd=REPO, env=env, start_new_session=True, stdout=log, stderr=subprocess.STDOUT)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + SERVER_START_S
-        while True:
-            assert proc.poll() is None and time.monotonic() < deadline, "sfe serve did not start"
-            try:
-                if httpx.get(f"{url}/api/limits", timeout=1.0).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.2)
-        yield url
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=15)
-        log.close()
+    srv = SfeServer(free_port(), "--token", TOKEN, "--no-exact")
+    srv.start()
+    yield srv.url
+    srv.kill()
+    srv.log.close()
 
 
 def command_status(pg, prefix: str) -> str:
