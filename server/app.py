@@ -12,7 +12,6 @@ status each route can answer with that body. A wrong method on an API path is 40
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import os
 from collections.abc import Callable
@@ -47,7 +46,7 @@ from server.api_models import (
 from server.broadcast import Hub
 from server.openapi_docs import INJECT_EXAMPLES, SCENARIO_EXAMPLES, responses
 from server.runtime import Runtime, RuntimeConfig
-from server.security import Gate, SameOrigin
+from server.security import Gate, SameOrigin, send_error
 
 log = logging.getLogger("sfe.app")
 
@@ -108,18 +107,13 @@ class BodyLimit:
         return await self.app(scope, replay, send)
 
     async def _reject(self, send):
-        payload = json.dumps(error_body([{"field": "(body)", "message": "request body too large",
-                                          "allowed": f"at most {self.limit} bytes"}])).encode()
-        await send({"type": "http.response.start", "status": 413,
-                    "headers": [(b"content-type", b"application/json"),
-                                (b"content-length", str(len(payload)).encode())]})
-        await send({"type": "http.response.body", "body": payload})
+        await send_error(send, 413, [{"field": "(body)", "message": "request body too large",
+                                      "allowed": f"at most {self.limit} bytes"}], "request body too large")
 
 
 def _unprocessable(field_name: str, message: str, allowed: str | None) -> JSONResponse:
     return JSONResponse(status_code=422, content=error_body([{"field": field_name, "message": message,
                                                               "allowed": allowed}]))
-
 
 
 def _api_methods(app: FastAPI, path: str) -> list[str]:

@@ -130,6 +130,15 @@ def token_ok(authorization: str | None, token: bytes) -> bool:
     return scheme.lower() == "bearer" and secrets.compare_digest(given.strip().encode(), token)
 
 
+async def send_error(send, status: int, detail: list[dict], error: str, headers=()) -> None:
+    """An `sfe/error/v1` answer sent straight from ASGI middleware (before any route runs)."""
+    body = json.dumps(error_body(detail, error=error)).encode()
+    await send({"type": "http.response.start", "status": status,
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                            *headers]})
+    await send({"type": "http.response.body", "body": body})
+
+
 class Gate:
     """ASGI middleware: framing headers on every response, the Host rule on every HTTP request,
     and the Origin, content-type and token rules on control POSTs, in that order (400, 403, 415,
@@ -154,12 +163,7 @@ class Gate:
         if refusal is None:
             return await self.app(scope, receive, framed)
         status, field, message, allowed, extra = refusal
-        body = json.dumps(error_body([{"field": field, "message": message, "allowed": allowed}],
-                                     error=message)).encode()
-        await framed({"type": "http.response.start", "status": status,
-                      "headers": [(b"content-type", b"application/json"),
-                                  (b"content-length", str(len(body)).encode()), *extra]})
-        await framed({"type": "http.response.body", "body": body})
+        await send_error(framed, status, [{"field": field, "message": message, "allowed": allowed}], message, extra)
 
     def refusal(self, scope, headers: dict[str, str]):
         """(status, field, message, allowed, extra headers) of a refused request, or None."""

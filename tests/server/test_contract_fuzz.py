@@ -12,8 +12,6 @@ through would show in `scenario.name` / `scenario.events_applied`.
 """
 from __future__ import annotations
 
-import time
-
 import httpx
 import pytest
 import schemathesis
@@ -26,6 +24,7 @@ from schemathesis.checks import (
     response_schema_conformance,
     status_code_conformance,
 )
+from test_security import scenario_state
 from test_server_api import running_server
 
 pytestmark = pytest.mark.slow
@@ -53,22 +52,14 @@ def api_schema(server):
     return schema
 
 
-def scenario_state(http: httpx.Client) -> tuple[str, list]:
-    """(scenario name, events applied) of a frame built after every request sent so far: a
-    command takes effect before its answer, a frame shows it at most one frame period later."""
-    first = http.get("/api/limits").json()["seq"]
-    deadline = time.monotonic() + 5.0
-    while (frame := http.get("/api/limits").json())["seq"] < first + 2:
-        assert time.monotonic() < deadline, "frames stopped"
-        time.sleep(0.02)
-    return frame["scenario"]["name"], frame["scenario"]["events_applied"]
+QUIET_STATE = {"name": "fuzz_quiet", "events_applied": []}
 
 
 def quiet(http: httpx.Client) -> None:
     """Fly the quiet scenario (if a request got it off) and check the frames show it."""
-    if scenario_state(http) != ("fuzz_quiet", []):
+    if scenario_state(http) != QUIET_STATE:
         assert http.post("/api/scenario", json=QUIET).status_code == 200
-        assert scenario_state(http) == ("fuzz_quiet", [])
+        assert scenario_state(http) == QUIET_STATE
 
 
 schema = schemathesis.pytest.from_fixture("api_schema")
@@ -83,5 +74,5 @@ def test_every_answer_follows_the_contract_and_rejections_change_nothing(case, s
     if response.status_code < 400:
         quiet(server.http)                       # what it started, undone for the next request
     else:
-        assert scenario_state(server.http) == ("fuzz_quiet", []), \
+        assert scenario_state(server.http) == QUIET_STATE, \
             f"{case.method} {case.path} {case.body!r} -> {response.status_code} changed the state"

@@ -23,6 +23,7 @@ FRAMING = {"content-security-policy": "frame-ancestors 'none'", "x-frame-options
 SILENT_CLIENTS = 256
 PER_ADDRESS = 32                 # ServerConfig.max_clients_per_address
 PING_DROP_S = 10.0               # sfe serve: ws_ping_interval 5 s + ws_ping_timeout 5 s
+KEEP_ALIVE_S = 5.0               # sfe serve: timeout_keep_alive
 ICING = {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}
 
 
@@ -33,19 +34,29 @@ def server(tmp_path_factory):
         yield s
 
 
+def scenario_state(http: httpx.Client) -> dict:
+    """`scenario` (name, events applied) of a frame built after every request sent so far: a
+    command takes effect before its answer, a frame being built meanwhile is published one
+    frame period later at most, so the second frame from now shows it."""
+    first = http.get("/api/limits").json()["seq"]
+    deadline = time.monotonic() + 5.0
+    while (frame := http.get("/api/limits").json())["seq"] < first + 2:
+        assert time.monotonic() < deadline, "frames stopped"
+        time.sleep(0.02)
+    return frame["scenario"]
+
+
 def control_state(server) -> dict:
-    return server.limits()["scenario"]
+    return scenario_state(server.http)
 
 
 def iced(server) -> dict:
     """Start from nominal + icing, so that a reset or an injection that got through would show."""
     assert server.post("/api/reset").status_code == 200
     assert server.post("/api/inject", ICING).status_code == 200
-    deadline = time.monotonic() + 5.0
-    while not control_state(server)["events_applied"]:
-        assert time.monotonic() < deadline, "icing never reached a frame"
-        time.sleep(0.05)
-    return control_state(server)
+    state = control_state(server)
+    assert state["name"] == "nominal" and [e["kind"] for e in state["events_applied"]] == ["aero_scale"], state
+    return state
 
 
 def error_of(r: httpx.Response, status: int, field: str) -> dict:
@@ -198,6 +209,20 @@ def test_silent_clients_do_not_lock_out_others_and_refusals_say_why(server):
     finally:
         for s in silent:
             s.close()
+
+
+def test_idle_keep_alive_connections_are_closed(server):
+    """An HTTP/1.1 connection left open after its answer is closed by the server after 5 s
+    (`sfe serve`: uvicorn timeout_keep_alive)."""
+    with socket.create_connection(("127.0.0.1", server.port)) as s:
+        s.sendall(f"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n\r\n".encode())
+        s.settimeout(KEEP_ALIVE_S + 5.0)
+        t0 = time.monotonic()
+        received = b""
+        while chunk := s.recv(65536):
+            received += chunk
+        assert received.startswith(b"HTTP/1.1 200")
+        assert KEEP_ALIVE_S - 1.0 <= time.monotonic() - t0 <= KEEP_ALIVE_S + 3.0
 
 
 # ------------------------------------------------------------------ item 6: strict types, 405
