@@ -266,7 +266,8 @@ def allowed_text(root, loc: tuple, name: str) -> str | None:
     info = _field_info(root, loc)
     if info is None:
         return None
-    lo = hi = None
+    lo: Any = None
+    hi: Any = None
     lo_op = hi_op = "<="
     for m in info.metadata:
         if isinstance(m, at.Ge):
@@ -291,7 +292,7 @@ def allowed_text(root, loc: tuple, name: str) -> str | None:
 
 def validation_errors(raw_errors, root) -> list[dict]:
     """pydantic / FastAPI errors -> [{"field", "message", "allowed"}] ("body" prefix dropped)."""
-    out = []
+    out: list[dict[str, Any]] = []
     for e in raw_errors:
         loc = tuple(e.get("loc", ()))
         if loc and loc[0] == "body":

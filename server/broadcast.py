@@ -123,6 +123,8 @@ class Hub:
             await client.ready.wait()
             client.ready.clear()
             text, client.slot = client.slot, None
+            if text is None:
+                continue
             try:
                 await asyncio.wait_for(client.ws.send_text(text), self.send_timeout_s)
             except TimeoutError:
