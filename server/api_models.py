@@ -142,7 +142,9 @@ class Health(BaseModel):
     """Loop and stream health. More fields may be added (additive, same schema version)."""
     model_config = ConfigDict(extra="allow")
     schema_: Literal["sfe/health/v1"] = _schema_tag()
-    status: Literal["ok", "degraded"] = Field(description="ok: the latest frame is ok and the loop keeps 20 Hz")
+    status: Literal["ok", "degraded", "failed"] = Field(
+        description="ok: the latest frame is ok and the loop keeps 20 Hz; degraded otherwise; failed is "
+                    "reserved for a stopped frame loop (issue 17, supervised runtime)")
     version: str = Field(description="server version")
     limits_status: Literal["ok", "degraded", "failed"] | None = Field(description="status of the latest frame")
     token_required: bool = Field(description="whether control endpoints need 'Authorization: Bearer <token>'")
