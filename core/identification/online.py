@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from core.identification.change import ChangeDetection, ChangePoint, locate_change, split_log_bayes_factors
 from core.identification.posterior import IdentificationPrior, map_estimate
 from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats
 from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
@@ -28,6 +29,8 @@ class IdentificationResult:
     S_a: np.ndarray = field(repr=False)  # accelerometer precision (2x2)
     S_m: float = 0.0
     window_s: float = 0.0    # time span of the data used
+    change_t_s: float | None = None   # the last detected change (the window starts there), None if none
+    adapting: bool = False   # a change was detected and the estimate has not settled yet (OnlineIdentifier)
 
     @property
     def c_sigma(self) -> np.ndarray:
@@ -53,12 +56,23 @@ class IdentificationResult:
         }
 
 
+# the shortest window (and log) whose estimate counts as converged: below it a few blocks carry 5
+# coefficients and two 2x2 noise precisions, the residual scatter is overfitted and the posterior
+# is far too narrow (a 0.4 s log gave CD0 = -242 with a tiny sigma)
+MIN_WINDOW_S = 5.0
+# the server's RuntimeConfig.identification_period_s: how often the estimate (and the change test) runs
+UPDATE_PERIOD_S = 0.5
+
+
 class OnlineIdentifier:
-    """Sliding-window identification of c and m from a stream of sensor samples."""
+    """Sliding-window identification of c and m from a stream of sensor samples; with `detection`
+    (the default, what the server runs) the window restarts after a detected change
+    (core.identification.change) and grows back to window_s while nothing changes."""
 
     def __init__(self, params: RcamParameters, window_s: float = 30.0, block_s: float = 0.05,
-                 prior: IdentificationPrior = IdentificationPrior(), min_window_s: float = 5.0,
-                 c_free=None, rate_hz: float = 100.0, accel_precision: str = "diagonal"):
+                 prior: IdentificationPrior = IdentificationPrior(), min_window_s: float = MIN_WINDOW_S,
+                 c_free=None, rate_hz: float = 100.0, accel_precision: str = "diagonal",
+                 detection: ChangeDetection | None = ChangeDetection()):
         if accel_precision not in ("diagonal", "full"):
             raise ValueError(f"accel_precision = {accel_precision!r} (allowed: 'diagonal', 'full')")
         self.accel_diagonal = accel_precision == "diagonal"
@@ -67,7 +81,7 @@ class OnlineIdentifier:
         if not 0.0 < block_s <= min(window_s, 5.0):
             raise ValueError(f"block_s = {block_s:g} must lie in (0, min(window_s, 5)] s")
         self.params, self.window_s, self.prior = params, window_s, prior
-        self.min_window_s = min_window_s
+        self.min_window_s, self.detection = min_window_s, detection
         self.per_block = max(1, int(round(block_s * rate_hz)))
         self.c_free = None if c_free is None else np.asarray(c_free, bool)
         self._c0, self._Lc = prior.gaussian(params.c)
@@ -128,10 +142,37 @@ class OnlineIdentifier:
     def reset(self) -> None:
         self._pending, self._blocks, self._t_last = [], deque(), -math.inf
         self._sums, self._n, self._pushes = None, 0, 0
+        self.change: ChangePoint | None = None      # the last detected change
+        self._adapting, self._previous = False, None
 
     def update(self) -> IdentificationResult:
-        """MAP, covariance and evidence over the current window."""
+        """MAP, covariance and evidence over the current window. With `detection`, a change found in
+        the window's last seconds drops the blocks before it first (the estimate restarts from the
+        data after the change, with the wider posterior of fewer data)."""
         self._flush()
+        result = self._estimate()
+        change = self._detect(result) if self.detection is not None else None
+        if change is not None:
+            while self._blocks and self._blocks[0][0] <= change.t_s + 1e-9:
+                self._blocks.popleft()
+            self._resum()                       # a few blocks left: re-sum instead of subtracting the rest
+            self.change, self._adapting = change, True
+            result = self._estimate()
+        elif self._adapting and self._settled(result):
+            self._adapting = False
+        self._previous = result
+        return replace(result, change_t_s=None if self.change is None else self.change.t_s,
+                       adapting=self._adapting)
+
+    def _settled(self, result: IdentificationResult) -> bool:
+        """Settled after a change: the window again spans min_window_s and no coefficient moved by
+        more than its 1-sigma since the previous update."""
+        prev = self._previous
+        return (result.window_s >= self.min_window_s
+                and bool(np.all(np.abs(result.c - prev.c) <= result.c_sigma))
+                and bool(np.all(np.abs(result.m - prev.m) <= result.m_sigma)))
+
+    def _estimate(self) -> IdentificationResult:
         if len(self._blocks) < 3:
             raise ValueError(f"too few samples for identification: {len(self._blocks)} blocks of "
                              f"{self.per_block} samples in the window (need at least 3)")
@@ -142,7 +183,7 @@ class OnlineIdentifier:
         force = map_estimate([state, accel], self._c0, self._Lc, free=self.c_free, w0_inv=w0,
                              diagonal=[False, self.accel_diagonal])
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
-        span = blocks[-1][0] - blocks[0][0] + (blocks[1][0] - blocks[0][0])
+        span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         return IdentificationResult(
             c=force.theta, c_cov=force.cov, m=mom.theta, m_cov=mom.cov,
             log_evidence=force.log_evidence, m_log_evidence=mom.log_evidence,
@@ -150,6 +191,37 @@ class OnlineIdentifier:
             converged=force.converged and mom.converged and span >= self.min_window_s,
             S=force.precisions[0], S_a=force.precisions[1], S_m=float(mom.precisions[0][0, 0]),
             window_s=float(span))
+
+    def _block_duration(self) -> float:
+        return self._blocks[1][0] - self._blocks[0][0]
+
+    def _detect(self, result: IdentificationResult) -> ChangePoint | None:
+        """The most likely change in the window's last `search_s` seconds, if its log Bayes factor
+        (core.identification.change) exceeds the threshold, for the force or the moment model."""
+        cfg, blocks = self.detection, self._blocks
+        t = np.array([b[0] for b in blocks])
+        h = self._block_duration()
+        search_s, threshold = ((math.inf, cfg.adapting_log_bf_threshold) if self._adapting
+                               else (cfg.search_s, cfg.log_bf_threshold))
+        # candidate tau = end of block j: min_after_s of data after it, min_before_s before it
+        j = np.flatnonzero((t >= t[-1] - search_s) & (t <= t[-1] - cfg.min_after_s + 1e-9)
+                           & (t - (t[0] - h) >= cfg.min_before_s - 1e-9))
+        if j.size == 0:
+            return None
+        first = int(j[0]) + 1                      # suffix sums over blocks first.. end
+        recent = [blocks[k] for k in range(first, len(blocks))]
+        best = None
+        for model, parts, precisions, mean0, Lambda0, free in (
+                ("force", (2, 3), [result.S, result.S_a], self._c0, self._Lc, self.c_free),
+                ("moment", (4,), [np.array([[result.S_m]])], self._m0, self._Lm, None)):
+            window = [(self._sums[p - 2][0], self._sums[p - 2][1]) for p in parts]
+            after = [tuple(np.cumsum(np.stack([b[p][f] for b in recent])[::-1], axis=0)[::-1][j - j[0]]
+                           for f in (0, 1)) for p in parts]
+            log_b, k = locate_change(split_log_bayes_factors(window, after, precisions, mean0, Lambda0, free),
+                                     cfg.start_quantile)
+            if log_b > threshold and (best is None or log_b > best.log_bayes_factor):
+                best = ChangePoint(t_s=float(t[j[k]]), log_bayes_factor=log_b, model=model)
+        return best
 
 
 def truth_fit(alpha: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
@@ -168,11 +240,67 @@ def identify_samples(params: RcamParameters, samples: np.ndarray, block_s: float
     """Identification over all of `samples` (n, len(SAMPLE_FIELDS)), e.g. a whole sensor log."""
     samples = np.asarray(samples, dtype=float)
     t = samples[:, FIELD_INDEX["t_s"]]
+    dt = _sample_interval(t)
+    ident = OnlineIdentifier(params, window_s=max(1.0, t[-1] - t[0] + 10.0 * dt), block_s=block_s,
+                             prior=prior, min_window_s=0.0, c_free=c_free, rate_hz=1.0 / dt,
+                             accel_precision=accel_precision, detection=None)
+    ident.add_many(samples)
+    return ident.update()
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A stretch of a log between detected changes, identified on its own."""
+    t_start_s: float
+    t_end_s: float
+    result: IdentificationResult
+    transition: bool     # merged from pieces shorter than MIN_WINDOW_S: the aircraft changed throughout
+
+    def as_dict(self) -> dict:
+        out = {"t_start_s": self.t_start_s, "t_end_s": self.t_end_s, "transition": self.transition}
+        out.update({k: v for k, v in self.result.as_dict().items() if k != "schema"})
+        return out
+
+
+def change_times(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
+                 update_period_s: float = UPDATE_PERIOD_S, **identifier) -> list[float]:
+    """The changes the on-line identifier (product defaults, updated every update_period_s as the
+    server does) detects while the log streams past."""
+    t = samples[:, FIELD_INDEX["t_s"]]
+    ident = OnlineIdentifier(params, block_s=block_s, rate_hz=1.0 / _sample_interval(t), **identifier)
+    out: list[float] = []
+    for chunk in np.split(samples, np.searchsorted(t, np.arange(t[0], t[-1], update_period_s)[1:], "right")):
+        ident.add_many(chunk)
+        try:
+            ident.update()
+        except ValueError:              # the first blocks: too few to identify yet
+            continue
+        if ident.change is not None and (not out or ident.change.t_s != out[-1]):
+            out.append(ident.change.t_s)
+    return out
+
+
+def identify_segments(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
+                      prior: IdentificationPrior = IdentificationPrior(),
+                      min_segment_s: float = MIN_WINDOW_S) -> list[Segment]:
+    """Split a log at the detected changes and identify every segment; consecutive pieces shorter
+    than min_segment_s (a ramp gives one detection every second or so) become one transition."""
+    samples = np.asarray(samples, dtype=float)
+    t = samples[:, FIELD_INDEX["t_s"]]
+    bounds = [float(t[0]), *change_times(params, samples, block_s, prior=prior), float(t[-1])]
+    spans: list[tuple[float, float, bool]] = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        short = b - a < min_segment_s
+        if short and spans and spans[-1][2]:
+            spans[-1] = (spans[-1][0], b, True)
+        else:
+            spans.append((a, b, short))
+    return [Segment(a, b, identify_samples(params, samples[(t >= a) & (t <= b)], block_s, prior), short)
+            for a, b, short in spans]
+
+
+def _sample_interval(t: np.ndarray) -> float:
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     if not dt > 0.0:
         raise ValueError("sample times must increase")
-    ident = OnlineIdentifier(params, window_s=max(1.0, t[-1] - t[0] + 10.0 * dt), block_s=block_s,
-                             prior=prior, min_window_s=0.0, c_free=c_free, rate_hz=1.0 / dt,
-                             accel_precision=accel_precision)
-    ident.add_many(samples)
-    return ident.update()
+    return dt

@@ -1,16 +1,15 @@
 """`sfe identify`: Bayesian identification of the force and moment coefficients from a sensor log
-(seed 000 eq. 11-18; columns in README.md, section Sensor logs)."""
+(seed 000 eq. 11-18; columns in README.md, section Sensor logs), split at the changes the on-line
+identifier detects (core.identification.change), one estimate per segment."""
 from __future__ import annotations
 
-from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_rcam
-from core.identification import identify_samples
 from core.sensor_log import MAX_NAN_RUN_S, read_sensor_log
-
 from server.commands.common import bounded, print_json
 
 
 def register(sub) -> None:
-    p = sub.add_parser("identify", help="identify c and m (with uncertainty and evidence) from a sensor log")
+    p = sub.add_parser("identify", help="identify c and m (with uncertainty and evidence) from a sensor log, "
+                                        "per segment between detected changes")
     p.add_argument("log", metavar="LOG.csv", help="sensor log (CSV)")
     p.add_argument("--json", action="store_true", help="print the sfe/identify/v1 JSON object")
     p.add_argument("--block-s", type=bounded(0.005, 5.0, "s"), default=0.05,
@@ -21,16 +20,32 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from core.identification.online import MIN_WINDOW_S, identify_segments
+    from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_rcam
+    from core.sensors import SAMPLE_FIELDS
+
     log = read_sensor_log(args.log, max_nan_run_s=args.max_nan_run_s)
-    result = identify_samples(load_rcam(), log.samples, block_s=args.block_s)
+    t = log.samples[:, SAMPLE_FIELDS.index("t_s")]
+    if t[-1] - t[0] < MIN_WINDOW_S:
+        raise ValueError(f"{args.log} spans {t[-1] - t[0]:.2f} s; identification needs a log of at least "
+                         f"{MIN_WINDOW_S:g} s")
+    segments = identify_segments(load_rcam(), log.samples, block_s=args.block_s)
+    last = segments[-1].result
     if args.json:
-        print_json(result.as_dict())
+        # the top-level fields are the last segment's (the aircraft as it is at the end of the log)
+        print_json({**last.as_dict(), "change_points_s": [s.t_start_s for s in segments[1:]],
+                    "segments": [s.as_dict() for s in segments]})
         return 0
-    print(f"{args.log}: {result.n_samples} samples over {result.window_s:.1f} s, "
-          f"MAP {'converged' if result.converged else 'NOT converged'}")
-    for names, values, sigmas in ((FORCE_COEFFICIENTS, result.c, result.c_sigma),
-                                  (MOMENT_COEFFICIENTS, result.m, result.m_sigma)):
-        for n, v, s in zip(names, values, sigmas):
-            print(f"  {n:6s} = {v: .5f} +- {s:.5f} (1 sigma)")
-    print(f"  log evidence: force model {result.log_evidence:.2f}, moment model {result.m_log_evidence:.2f}")
+    changes = ", ".join(f"{s.t_start_s:.2f}" for s in segments[1:]) or "none"
+    print(f"{args.log}: {log.samples.shape[0]} samples over {t[-1] - t[0]:.1f} s; changes detected at t = "
+          f"{changes} s; {len(segments)} segment{'s' * (len(segments) > 1)}")
+    for seg in segments:
+        r = seg.result
+        kind = f" (transition: changing, or shorter than {MIN_WINDOW_S:g} s)" if seg.transition else ""
+        print(f"segment {seg.t_start_s:.2f} - {seg.t_end_s:.2f} s{kind}: {r.n_samples} samples, "
+              f"MAP {'converged' if r.converged else 'NOT converged'}")
+        for names, values, sigmas in ((FORCE_COEFFICIENTS, r.c, r.c_sigma), (MOMENT_COEFFICIENTS, r.m, r.m_sigma)):
+            for n, v, s in zip(names, values, sigmas):
+                print(f"  {n:6s} = {v: .5f} +- {s:.5f} (1 sigma)")
+        print(f"  log evidence: force model {r.log_evidence:.2f}, moment model {r.m_log_evidence:.2f}")
     return 0

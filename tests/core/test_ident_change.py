@@ -1,0 +1,216 @@
+"""Change detection and adaptive identification (issue 15) on the product configuration: the
+identifier the server builds (RuntimeConfig's window and rate, OnlineIdentifier's defaults),
+updated every identification_period_s, on the product's scenarios, sensors and truth simulator."""
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior, truth_fit
+from core.identification.change import locate_change, split_log_bayes_factors
+from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
+from core.rcam.parameters import load_rcam
+from core.rcam.truth.simulator import Simulator
+from core.scenario import load_scenario
+from core.sensor_log import write_sensor_log
+from core.sensors import SAMPLE_FIELDS
+from server.cli import main
+from server.runtime import RuntimeConfig  # the server's settings (if it moves, follow it here)
+
+COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
+CONFIG = RuntimeConfig()
+
+
+def _identifier(**overrides) -> OnlineIdentifier:
+    """What Runtime._new_simulator builds in identified mode."""
+    return OnlineIdentifier(load_rcam(), window_s=CONFIG.identification_window_s,
+                            rate_hz=CONFIG.sim_rate_hz, **overrides)
+
+
+def _updates(rows: np.ndarray, ident: OnlineIdentifier | None = None) -> list:
+    """(t, result) of the server's periodic update over a recording."""
+    ident = ident or _identifier()
+    per = int(round(CONFIG.identification_period_s * CONFIG.sim_rate_hz))
+    out = []
+    for k in range(0, rows.shape[0], per):
+        ident.add_many(rows[k:k + per])
+        try:
+            out.append((float(rows[min(k + per, rows.shape[0]) - 1, COL["t_s"]]), ident.update()))
+        except ValueError:                  # the first blocks: too few yet
+            pass
+    return out
+
+
+def _record(name: str, seed: int, duration_s: float, step: bool = False):
+    scenario = load_scenario(name)
+    if step:                                # the same event without its ramp
+        scenario = scenario.model_copy(update={"events": [e.model_copy(update={"ramp_s": 0.0})
+                                                          for e in scenario.events]})
+    return scenario, Simulator(scenario, seed=seed, rate_hz=CONFIG.sim_rate_hz).record(duration_s)
+
+
+def _z_to_new_effective(rec, t_u: float, result, t_settled: float) -> np.ndarray:
+    """(estimate - truth_fit) / sigma, the truth's fit over the window's data after t_settled."""
+    t = rec.truth[:, COL["t_s"]]
+    new = (t > max(t_settled, t_u - result.window_s)) & (t <= t_u)
+    c_new = truth_fit(rec.truth[new, COL["alpha_rad"]], rec.CL[new], rec.CD[new])
+    return (result.c - c_new) / result.c_sigma
+
+
+def test_the_product_defaults_are_the_servers():
+    assert CONFIG.identification_period_s == UPDATE_PERIOD_S
+    ident = OnlineIdentifier(load_rcam())
+    assert (ident.window_s, ident.per_block) == (CONFIG.identification_window_s, _identifier().per_block)
+    assert ident.detection is not None
+
+
+def _block(rng, d: int, P: int) -> ProcessStats:
+    """Statistics of one random block (rows H, y, scale s)."""
+    H, y, s = rng.normal(size=(3, d, P)), rng.normal(size=(3, d)), rng.uniform(0.5, 2.0, 3)
+    w = 1 / s
+    return ProcessStats(HtH=np.einsum("b,bip,bjq->ijpq", w, H, H), Hty=np.einsum("b,bip,bj->ijp", w, H, y),
+                        yy=np.einsum("b,bi,bj->ij", w, y, y), n=3, sum_log_s=float(np.log(s).sum()))
+
+
+def _sum(blocks: list[ProcessStats]) -> ProcessStats:
+    return ProcessStats(sum(b.HtH for b in blocks), sum(b.Hty for b in blocks), sum(b.yy for b in blocks),
+                        sum(b.n for b in blocks), sum(b.sum_log_s for b in blocks))
+
+
+def test_split_bayes_factor_is_the_difference_of_closed_form_evidences():
+    """log B(tau) = log p(before) + log p(after) - log p(window), each gaussian_posterior's evidence
+    (literature 1.3) at the same precisions: two processes, a held coefficient, 6 candidates."""
+    rng = np.random.default_rng(1)
+    P, S = 4, [np.array([[2.0, 0.3], [0.3, 0.5]]), np.array([[1.5, 0.0], [0.0, 0.7]])]
+    m0, L0, free = rng.normal(size=P), np.diag([0.5, 2.0, 1.0, 3.0]), np.array([True, True, False, True])
+    blocks = [[_block(rng, 2, P) for _ in range(12)] for _ in S]          # [process][block]
+    cuts = range(3, 9)
+
+    def evidence(part):
+        return gaussian_posterior(part, S, m0, L0, free)[2]
+
+    expected = [evidence([_sum(b[:k]) for b in blocks]) + evidence([_sum(b[k:]) for b in blocks])
+                - evidence([_sum(b) for b in blocks]) for k in cuts]
+    window = [(_sum(b).HtH, _sum(b).Hty) for b in blocks]
+    after = [(np.stack([_sum(b[k:]).HtH for k in cuts]), np.stack([_sum(b[k:]).Hty for k in cuts])) for b in blocks]
+    np.testing.assert_allclose(split_log_bayes_factors(window, after, S, m0, L0, free), expected, rtol=1e-9)
+
+
+def test_marginal_bayes_factor_and_restart_quantile():
+    flat = np.zeros(10)
+    assert locate_change(flat, 0.9) == (pytest.approx(0.0), 8)       # B = 1 everywhere: mean 1, 90 % at the 9th
+    peak = np.full(10, -50.0)
+    peak[3] = 20.0
+    marginal, k = locate_change(peak, 0.9)
+    assert k == 3 and marginal == pytest.approx(20.0 - np.log(10), abs=1e-9)
+
+
+@pytest.fixture(scope="module")
+def icing_step():
+    return _record("icing", 0, 30.0, step=True)
+
+
+@pytest.mark.slow
+def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_within_3_s(icing_step):
+    scenario, rec = icing_step
+    at = scenario.events[0].at_s
+    updates = _updates(rec.sensors)
+    before = next(r for t, r in reversed(updates) if t <= at)
+    detected = next((t, r) for t, r in updates if r.change_t_s is not None)
+    t_det, r_det = detected
+    print(f"icing step at {at:g} s: detected at {t_det:.2f} s (change placed at {r_det.change_t_s:.2f} s), "
+          f"window {before.window_s:.1f} -> {r_det.window_s:.2f} s, CLa sigma {before.c_sigma[4]:.3f} -> "
+          f"{r_det.c_sigma[4]:.3f}")
+    assert 0.0 < t_det - at <= 1.0
+    assert abs(r_det.change_t_s - at) <= 0.1
+    assert r_det.adapting and r_det.window_s < 1.0
+    assert np.all(r_det.c_sigma > 3 * before.c_sigma)              # the widened posterior of fewer data
+    reached = next(t for t, r in updates if t > at and np.all(np.abs(_z_to_new_effective(rec, t, r, at)) < 2.0))
+    r = dict(updates)[reached]
+    print(f"within 2 sigma of the new effective coefficients {reached - at:.1f} s after the step")
+    assert reached - at <= 3.0
+    assert before.c[3] - r.c[3] > 3 * r.c_sigma[3]                  # and it is not the stale estimate
+
+
+def _ramp_reach(name: str, seed: int):
+    scenario, rec = _record(name, seed, 40.0)
+    ev = next(e for e in scenario.events if e.kind == "aero_scale")
+    end = ev.at_s + ev.ramp_s
+    updates = _updates(rec.sensors)
+    first = next(t for t, r in updates if r.change_t_s is not None)
+    reached = next(t for t, r in updates if t >= end and np.all(np.abs(_z_to_new_effective(rec, t, r, end)) < 2.0))
+    print(f"{name} seed {seed}: ramp {ev.at_s:g}-{end:g} s detected at {first:.1f} s, within 2 sigma of the "
+          f"new effective coefficients {reached - end:.1f} s after the ramp ended")
+    return ev.at_s, first, reached - end
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, seed", [("icing", 0), ("icing_stall", 1)])
+def test_after_a_ramp_the_estimate_reaches_the_new_aircraft_within_3_s_of_its_end(name, seed):
+    start, first, after_end = _ramp_reach(name, seed)
+    assert start < first <= start + 2.0
+    assert after_end <= 3.0
+
+
+@pytest.fixture(scope="module")
+def nominal_60s():
+    return _record("nominal", 0, 60.0)[1]
+
+
+@pytest.mark.slow
+def test_steady_state_sigma_within_1_5_of_the_plain_30_s_window(nominal_60s):
+    adaptive = _updates(nominal_60s.sensors)
+    plain = dict(_updates(nominal_60s.sensors, _identifier(detection=None)))
+    ratio = max(np.max(r.c_sigma / plain[t].c_sigma) for t, r in adaptive if t >= CONFIG.identification_window_s)
+    print(f"steady-state force sigma, adaptive / plain 30 s window: at most {ratio:.3f}")
+    assert ratio <= 1.5
+    assert all(r.change_t_s is None and not r.adapting for _, r in adaptive)
+
+
+def _detections(seed: int) -> list[float]:
+    scenario = load_scenario("nominal")
+    rec = Simulator(scenario, seed=seed, rate_hz=CONFIG.sim_rate_hz).record(scenario.duration_s)
+    return sorted({r.change_t_s for _, r in _updates(rec.sensors) if r.change_t_s is not None})
+
+
+@pytest.mark.slow
+def test_no_false_detection_on_nominal_flight():
+    seeds = range(1, 4)                         # 3 x 120 s of nominal flight
+    with ProcessPoolExecutor(max_workers=min(3, os.cpu_count() or 1)) as pool:
+        found = dict(zip(seeds, pool.map(_detections, seeds)))
+    print("detections on nominal flight per seed:", found)
+    assert all(not v for v in found.values())
+
+
+@pytest.mark.slow
+def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(tmp_path, capsys):
+    log = tmp_path / "icing.csv"
+    assert main(["simulate", "--scenario", "icing", "--out", str(log), "--duration-s", "60", "--seed", "0"]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(log), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ev = load_scenario("icing").events[0]
+    changes = out["change_points_s"]
+    print("change points", changes, "segments", [(s["t_start_s"], s["t_end_s"], s["transition"])
+                                                  for s in out["segments"]])
+    assert out["schema"] == "sfe/identify/v1"
+    assert min(abs(c - ev.at_s) for c in changes) <= 1.0
+    assert min(abs(c - (ev.at_s + ev.ramp_s)) for c in changes) <= 1.0
+    assert min(changes) >= ev.at_s - 1.0                           # nothing in the nominal part
+    first, last = out["segments"][0], out["segments"][-1]
+    assert [first["t_start_s"], last["t_end_s"]] == pytest.approx([0.01, 60.0], abs=0.02)
+    assert {k: out[k] for k in ("c", "c_sigma", "m", "converged")} == {k: last[k] for k in ("c", "c_sigma", "m",
+                                                                                              "converged")}
+    # the iced aircraft lifts less: the last segment's CL0 is many sigma below the first one's
+    assert first["c"]["CL0"] - last["c"]["CL0"] > 20 * last["c_sigma"]["CL0"]
+
+
+def test_identify_refuses_a_log_too_short_in_time(tmp_path, capsys):
+    rec = Simulator(load_scenario("nominal"), seed=0).record(0.5)      # 50 rows, 0.49 s
+    path = tmp_path / "short.csv"
+    write_sensor_log(path, rec.sensors, {"scenario": "nominal"})
+    assert main(["identify", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "spans 0.49 s" in err and f"at least {MIN_WINDOW_S:g} s" in err
