@@ -21,8 +21,10 @@ has the marginal Bayes factor mean_tau B(tau) (the multiple-testing penalty log 
 p(tau | change) = B(tau) / sum B. A change is declared when the marginal log B exceeds
 `log_bf_threshold`; B carries its own Occam factor (a second model costs about 1/2 log N per
 well-determined coefficient), so the threshold is on top of it: Jeffreys' "decisive" is
-log B > log 100 = 4.6; the default 10 also absorbs the reduced model's structural residual (the
-tail term, core.identification), which gave at most 5.8 in 20 minutes of nominal flight (6 seeds).
+log B > log 100 = 4.6; the default 15 also absorbs the reduced model's structural residual (the
+tail term, core.identification): on nominal flight the marginal log B reached 9.8 (20 minutes, 6
+noise seeds), where the trajectory holds alpha near its peak for 5 s (t = 40 s) and the short
+"after" set sees the residual of one elevator/pitch-rate state only.
 
 Not every detection is an airframe change: the reduced model's effective coefficients are the
 projection of the truth's tail term (CL_t of the elevator and pitch rate) on [1, alpha], so when
@@ -39,7 +41,7 @@ import numpy as np
 @dataclass(frozen=True)
 class ChangeDetection:
     """Settings of the change test (per process model: force = state + accelerometer, moment)."""
-    log_bf_threshold: float = 10.0   # declare a change when the marginal log B exceeds this
+    log_bf_threshold: float = 15.0   # declare a change when the marginal log B exceeds this
     # while adapting (a change was detected and the estimate has not settled) the candidates span the
     # whole window and the bar is lower: prior odds of e^3 for a further change, since a change that
     # has just been found is often still under way (a ramp: icing builds up over 10 s)

@@ -1,22 +1,22 @@
 """Adaptivity (issue 4): after icing the on-line estimates reach the iced aircraft's effective
 coefficients within 10 s; after a -8 deg stabilizer misalignment the moment estimates move by what
-the stabilizer does to the truth."""
+the stabilizer does to the truth. The identifier is the server's (OnlineIdentifier's defaults: 30 s
+window, change detection)."""
 import numpy as np
 import pytest
 
 from core.rcam.parameters import FORCE_COEFFICIENTS
-from core.identification import OnlineIdentifier, truth_fit
+from core.identification import OnlineIdentifier, identify_samples, truth_fit
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
 from core.rcam.truth.simulator import Simulator
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
-WINDOW_S = 8.0
 
 
-def _updates(rcam, rows, t_from, window_s=WINDOW_S):
+def _updates(rcam, rows, t_from):
     """(t, result) of a 1 Hz on-line update from t_from on."""
-    ident = OnlineIdentifier(rcam, window_s=window_s)
+    ident = OnlineIdentifier(rcam)
     out = []
     for k, row in enumerate(rows):
         ident.add(row)
@@ -38,7 +38,7 @@ def test_icing_estimates_reach_the_new_effective_values_within_10_s(rcam):
     for tu, r in _updates(rcam, rec.sensors, ev.at_s):
         if tu <= ev.at_s + 1e-9:
             before = r
-        new = (t > max(ramp_end, tu - WINDOW_S)) & (t <= tu)        # the iced aircraft in this window
+        new = (t > max(ramp_end, tu - r.window_s)) & (t <= tu)      # the iced aircraft in this window
         if tu < ramp_end + 2.0:
             continue
         c_new = truth_fit(rec.truth[new, COL["alpha_rad"]], rec.CL[new], rec.CD[new])
@@ -48,7 +48,7 @@ def test_icing_estimates_reach_the_new_effective_values_within_10_s(rcam):
     assert reached is not None
     t_reach, r, c_new = reached
     print(f"icing: within 2 sigma of the new effective values {t_reach - ramp_end:.0f} s after the ramp "
-          f"ended ({t_reach - ev.at_s:.0f} s after icing began); window {WINDOW_S:g} s")
+          f"ended ({t_reach - ev.at_s:.0f} s after icing began); window {r.window_s:.1f} s")
     print("new effective", dict(zip(FORCE_COEFFICIENTS, c_new.round(4))),
           "Table 1 iced", dict(zip(FORCE_COEFFICIENTS, (rcam.c * [1.2, 1.2, 1.2, 0.8, 0.8]).round(4))))
     assert t_reach - ramp_end <= 10.0
@@ -70,7 +70,9 @@ def test_stabilizer_misalignment_moves_the_moment_estimates(rcam):
     ramp_end = ev.at_s + ev.ramp_s
     rec = Simulator(scenario, seed=0).record(60.0)
     noisy = _updates(rcam, rec.sensors, ev.at_s)
-    exact = _updates(rcam, rec.truth, ev.at_s)           # noise-free fit: the effective moment model
+    t = rec.truth[:, COL["t_s"]]
+    # the noise-free fit over each update's window: the effective moment model
+    exact = [(tu, identify_samples(rcam, rec.truth[(t > tu - r.window_s - 0.01) & (t <= tu)])) for tu, r in noisy]
     i_h = np.radians(ev.i_h_deg)
     k_before, _ = _constant_moment(noisy[0][1], 0.0)
     reached = None

@@ -177,8 +177,8 @@ def _detections(seed: int) -> list[float]:
 
 @pytest.mark.slow
 def test_no_false_detection_on_nominal_flight():
-    seeds = range(1, 4)                         # 3 x 120 s of nominal flight
-    with ProcessPoolExecutor(max_workers=min(3, os.cpu_count() or 1)) as pool:
+    seeds = range(1, 6)                         # 5 x 120 s: 10 minutes of nominal flight
+    with ProcessPoolExecutor(max_workers=min(5, os.cpu_count() or 1)) as pool:
         found = dict(zip(seeds, pool.map(_detections, seeds)))
     print("detections on nominal flight per seed:", found)
     assert all(not v for v in found.values())
