@@ -22,8 +22,8 @@ p(tau | change) = B(tau) / sum B. A change is declared when the marginal log B e
 `log_bf_threshold`; B carries its own Occam factor (a second model costs about 1/2 log N per
 well-determined coefficient), so the threshold is on top of it: Jeffreys' "decisive" is
 log B > log 100 = 4.6; the default 15 also absorbs the reduced model's structural residual (the
-tail term, core.identification): on nominal flight the marginal log B reached 9.8 (20 minutes, 6
-noise seeds), where the trajectory holds alpha near its peak for 5 s (t = 40 s) and the short
+tail term, core.identification): on nominal flight the marginal log B reached 9.8 at most (10 noise
+seeds of 200 s, 33 minutes), where the trajectory holds alpha near its peak for 5 s (t = 40 s) and the short
 "after" set sees the residual of one elevator/pitch-rate state only.
 
 Not every detection is an airframe change: the reduced model's effective coefficients are the
@@ -110,4 +110,4 @@ def locate_change(log_b: np.ndarray, quantile: float) -> tuple[float, int]:
     w = np.exp(log_b - top)
     marginal = top + float(np.log(w.mean()))
     cdf = np.cumsum(w) / w.sum()
-    return marginal, int(min(np.searchsorted(cdf, quantile), log_b.size - 1))
+    return marginal, min(int(np.searchsorted(cdf, quantile)), log_b.size - 1)

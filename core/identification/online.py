@@ -2,6 +2,7 @@
 truth's effective coefficients (`truth_fit`)."""
 from __future__ import annotations
 
+import itertools
 import math
 from collections import deque
 from dataclasses import dataclass, field, replace
@@ -30,7 +31,10 @@ class IdentificationResult:
     S_m: float = 0.0
     window_s: float = 0.0    # time span of the data used
     change_t_s: float | None = None   # the last detected change (the window starts there), None if none
-    adapting: bool = False   # a change was detected and the estimate has not settled yet (OnlineIdentifier)
+    # a change was detected and the estimate has not settled since (OnlineIdentifier): settled is the
+    # first update at which the window spans min_window_s again and no coefficient of c or m moved by
+    # more than its 1-sigma since the previous update
+    adapting: bool = False
 
     @property
     def c_sigma(self) -> np.ndarray:
@@ -143,7 +147,8 @@ class OnlineIdentifier:
         self._pending, self._blocks, self._t_last = [], deque(), -math.inf
         self._sums, self._n, self._pushes = None, 0, 0
         self.change: ChangePoint | None = None      # the last detected change
-        self._adapting, self._previous = False, None
+        self._adapting = False
+        self._previous: IdentificationResult | None = None
 
     def update(self) -> IdentificationResult:
         """MAP, covariance and evidence over the current window. With `detection`, a change found in
@@ -151,7 +156,7 @@ class OnlineIdentifier:
         data after the change, with the wider posterior of fewer data)."""
         self._flush()
         result = self._estimate()
-        change = self._detect(result) if self.detection is not None else None
+        change = self._detect(self.detection, result) if self.detection is not None else None
         if change is not None:
             while self._blocks and self._blocks[0][0] <= change.t_s + 1e-9:
                 self._blocks.popleft()
@@ -168,7 +173,7 @@ class OnlineIdentifier:
         """Settled after a change: the window again spans min_window_s and no coefficient moved by
         more than its 1-sigma since the previous update."""
         prev = self._previous
-        return (result.window_s >= self.min_window_s
+        return (prev is not None and result.window_s >= self.min_window_s
                 and bool(np.all(np.abs(result.c - prev.c) <= result.c_sigma))
                 and bool(np.all(np.abs(result.m - prev.m) <= result.m_sigma)))
 
@@ -195,33 +200,36 @@ class OnlineIdentifier:
     def _block_duration(self) -> float:
         return self._blocks[1][0] - self._blocks[0][0]
 
-    def _detect(self, result: IdentificationResult) -> ChangePoint | None:
-        """The most likely change in the window's last `search_s` seconds, if its log Bayes factor
-        (core.identification.change) exceeds the threshold, for the force or the moment model."""
-        cfg, blocks = self.detection, self._blocks
+    def _detect(self, cfg: ChangeDetection, result: IdentificationResult) -> ChangePoint | None:
+        """A change in the window's last `search_s` seconds (the whole window while adapting) whose
+        marginal log Bayes factor (core.identification.change) exceeds the threshold, for the force
+        or the moment model; None if there is none."""
+        blocks = self._blocks
         t = np.array([b[0] for b in blocks])
-        h = self._block_duration()
         search_s, threshold = ((math.inf, cfg.adapting_log_bf_threshold) if self._adapting
                                else (cfg.search_s, cfg.log_bf_threshold))
         # candidate tau = end of block j: min_after_s of data after it, min_before_s before it
         j = np.flatnonzero((t >= t[-1] - search_s) & (t <= t[-1] - cfg.min_after_s + 1e-9)
-                           & (t - (t[0] - h) >= cfg.min_before_s - 1e-9))
+                           & (t - (t[0] - self._block_duration()) >= cfg.min_before_s - 1e-9))
         if j.size == 0:
             return None
-        first = int(j[0]) + 1                      # suffix sums over blocks first.. end
-        recent = [blocks[k] for k in range(first, len(blocks))]
+        recent = list(itertools.islice(blocks, int(j[0]) + 1, None))
         best = None
-        for model, parts, precisions, mean0, Lambda0, free in (
+        for model, part, precisions, mean0, Lambda0, free in (
                 ("force", (2, 3), [result.S, result.S_a], self._c0, self._Lc, self.c_free),
                 ("moment", (4,), [np.array([[result.S_m]])], self._m0, self._Lm, None)):
-            window = [(self._sums[p - 2][0], self._sums[p - 2][1]) for p in parts]
-            after = [tuple(np.cumsum(np.stack([b[p][f] for b in recent])[::-1], axis=0)[::-1][j - j[0]]
-                           for f in (0, 1)) for p in parts]
+            window = [tuple(self._sums[p - 2][:2]) for p in part]
+            after = [_suffix_sums(recent, p, j - j[0]) for p in part]
             log_b, k = locate_change(split_log_bayes_factors(window, after, precisions, mean0, Lambda0, free),
                                      cfg.start_quantile)
             if log_b > threshold and (best is None or log_b > best.log_bayes_factor):
                 best = ChangePoint(t_s=float(t[j[k]]), log_bayes_factor=log_b, model=model)
         return best
+
+
+def _suffix_sums(blocks: list, part: int, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(HtH, Hty) of process `part` summed over blocks[s:] for every s in starts."""
+    return tuple(np.cumsum(np.stack([b[part][f] for b in blocks])[::-1], axis=0)[::-1][starts] for f in (0, 1))
 
 
 def truth_fit(alpha: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
