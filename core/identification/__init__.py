@@ -36,9 +36,19 @@ of the statistics over a sliding window of blocks, so an update costs a few bloc
 iterations of 5x5 / 6x6 solves, whatever the window length.
 
 Modules: `processes` (rows of the three processes, block statistics), `posterior` (MAP, covariance,
-evidence), `online` (sliding window, batch identification of a log, the truth's effective fit).
+evidence), `change` (detection of an abrupt change: Bayes factor of "a change at tau" against "one
+model" over the same statistics), `online` (sliding window that restarts after a change, batch
+identification of a log and of its segments between changes, the truth's effective fit).
 """
-from core.identification.online import IdentificationResult, OnlineIdentifier, identify_samples, truth_fit
+from core.identification.change import ChangeDetection, ChangePoint
+from core.identification.online import (
+                                        IdentificationResult,
+                                        OnlineIdentifier,
+                                        Segment,
+                                        identify_samples,
+                                        identify_segments,
+                                        truth_fit,
+)
 from core.identification.posterior import (
                                            IdentificationPrior,
                                            MapSolution,
@@ -56,6 +66,7 @@ from core.identification.processes import (
                                            state_rows,
 )
 
-__all__ = ["BlockStats", "IdentificationPrior", "IdentificationResult", "MapSolution", "OnlineIdentifier",
-           "ProcessStats", "accelerometer_rows", "block_stats", "gaussian_posterior", "identify_samples",
-           "log_posterior", "map_estimate", "moment_rows", "process_stats", "state_rows", "truth_fit"]
+__all__ = ["BlockStats", "ChangeDetection", "ChangePoint", "IdentificationPrior", "IdentificationResult",
+           "MapSolution", "OnlineIdentifier", "ProcessStats", "Segment", "accelerometer_rows", "block_stats",
+           "gaussian_posterior", "identify_samples", "identify_segments", "log_posterior", "map_estimate",
+           "moment_rows", "process_stats", "state_rows", "truth_fit"]

@@ -132,6 +132,12 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     print(f"within 2 sigma of the new effective coefficients {reached - at:.1f} s after the step")
     assert reached - at <= 3.0
     assert before.c[3] - r.c[3] > 3 * r.c_sigma[3]                  # and it is not the stale estimate
+    # adapting until settled: window back to MIN_WINDOW_S and the estimate steady within its sigma
+    settled = next(t for t, r in updates if t > t_det and not r.adapting)
+    print(f"settled {settled - at:.1f} s after the step")
+    assert all(r.adapting for t, r in updates if t_det <= t < settled)
+    assert at + MIN_WINDOW_S <= settled <= at + 2 * MIN_WINDOW_S
+    assert all(not r.adapting and r.change_t_s == r_det.change_t_s for t, r in updates if t >= settled)
 
 
 def _ramp_reach(name: str, seed: int):
@@ -205,6 +211,10 @@ def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(tmp_path, capsys)
                                                                                               "converged")}
     # the iced aircraft lifts less: the last segment's CL0 is many sigma below the first one's
     assert first["c"]["CL0"] - last["c"]["CL0"] > 20 * last["c_sigma"]["CL0"]
+    assert main(["identify", str(log)]) == 0                       # the text report says the same
+    text = capsys.readouterr().out
+    assert f"changes detected at t = {', '.join(f'{c:.2f}' for c in changes)} s" in text
+    assert text.count("segment ") == len(out["segments"]) and "(transition: changing" in text
 
 
 def test_identify_refuses_a_log_too_short_in_time(tmp_path, capsys):
