@@ -43,9 +43,12 @@ class ChangeDetection:
     """Settings of the change test (per process model: force = state + accelerometer, moment)."""
     log_bf_threshold: float = 15.0   # declare a change when the marginal log B exceeds this
     # while adapting (a change was detected and the estimate has not settled) the candidates span the
-    # whole window and the bar is lower: prior odds of e^3 for a further change, since a change that
-    # has just been found is often still under way (a ramp: icing builds up over 10 s)
-    adapting_log_bf_threshold: float = -3.0
+    # whole window and the bar is below zero: a change just found is often still under way (icing
+    # builds up over 10 s), and the losses are lopsided, dropping valid data only widens sigma while
+    # keeping data from before the change biases the estimate (an optimistic envelope). At -3 the
+    # last 0.5 s of a 10 s icing ramp stayed in the window of 1 seed in 8 until 3.5 s after its end;
+    # at -6 every seed was within 2 sigma of the new aircraft 2 s after it
+    adapting_log_bf_threshold: float = -6.0
     start_quantile: float = 0.9      # the window restarts at this quantile of p(tau | change)
     search_s: float = 2.0            # candidate change times lie within the last search_s seconds
     min_after_s: float = 0.25        # at least this much data after a candidate tau

@@ -262,7 +262,7 @@ class Segment:
     t_start_s: float
     t_end_s: float
     result: IdentificationResult
-    transition: bool     # merged from pieces shorter than MIN_WINDOW_S: the aircraft changed throughout
+    transition: bool     # shorter than MIN_WINDOW_S: the aircraft was changing (a ramp gives a run of these)
 
     def as_dict(self) -> dict:
         out = {"t_start_s": self.t_start_s, "t_end_s": self.t_end_s, "transition": self.transition}
@@ -272,8 +272,9 @@ class Segment:
 
 def change_times(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
                  update_period_s: float = UPDATE_PERIOD_S, **identifier) -> list[float]:
-    """The changes the on-line identifier (product defaults, updated every update_period_s as the
-    server does) detects while the log streams past."""
+    """Where the on-line identifier (product defaults, updated every update_period_s as the server
+    does) restarts its window while the log streams past: each detected change, and while adapting
+    each later restart (a ramp's progress and its end)."""
     t = samples[:, FIELD_INDEX["t_s"]]
     ident = OnlineIdentifier(params, block_s=block_s, rate_hz=1.0 / _sample_interval(t), **identifier)
     out: list[float] = []
@@ -289,22 +290,19 @@ def change_times(params: RcamParameters, samples: np.ndarray, block_s: float = 0
 
 
 def identify_segments(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
-                      prior: IdentificationPrior = IdentificationPrior(),
-                      min_segment_s: float = MIN_WINDOW_S) -> list[Segment]:
-    """Split a log at the detected changes and identify every segment; consecutive pieces shorter
-    than min_segment_s (a ramp gives one detection every second or so) become one transition."""
+                      prior: IdentificationPrior = IdentificationPrior()) -> list[Segment]:
+    """Split a log where the on-line identifier restarted its window and identify every segment;
+    a segment shorter than MIN_WINDOW_S is a transition and never counts as converged (see
+    MIN_WINDOW_S)."""
     samples = np.asarray(samples, dtype=float)
     t = samples[:, FIELD_INDEX["t_s"]]
     bounds = [float(t[0]), *change_times(params, samples, block_s, prior=prior), float(t[-1])]
-    spans: list[tuple[float, float, bool]] = []
+    out = []
     for a, b in zip(bounds[:-1], bounds[1:]):
-        short = b - a < min_segment_s
-        if short and spans and spans[-1][2]:
-            spans[-1] = (spans[-1][0], b, True)
-        else:
-            spans.append((a, b, short))
-    return [Segment(a, b, identify_samples(params, samples[(t >= a) & (t <= b)], block_s, prior), short)
-            for a, b, short in spans]
+        result = identify_samples(params, samples[(t >= a) & (t <= b)], block_s, prior)
+        short = b - a < MIN_WINDOW_S
+        out.append(Segment(a, b, replace(result, converged=result.converged and not short), short))
+    return out
 
 
 def _sample_interval(t: np.ndarray) -> float:

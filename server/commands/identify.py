@@ -41,7 +41,7 @@ def run(args) -> int:
           f"{changes} s; {len(segments)} segment{'s' * (len(segments) > 1)}")
     for seg in segments:
         r = seg.result
-        kind = f" (transition: changing, or shorter than {MIN_WINDOW_S:g} s)" if seg.transition else ""
+        kind = f" (transition: under {MIN_WINDOW_S:g} s between two changes)" if seg.transition else ""
         print(f"segment {seg.t_start_s:.2f} - {seg.t_end_s:.2f} s{kind}: {r.n_samples} samples, "
               f"MAP {'converged' if r.converged else 'NOT converged'}")
         for names, values, sigmas in ((FORCE_COEFFICIENTS, r.c, r.c_sigma), (MOMENT_COEFFICIENTS, r.m, r.m_sigma)):

@@ -153,7 +153,7 @@ def _ramp_reach(name: str, seed: int):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, seed", [("icing", 0), ("icing_stall", 1)])
+@pytest.mark.parametrize("name, seed", [("icing", 0), ("icing", 5), ("icing_stall", 1)])
 def test_after_a_ramp_the_estimate_reaches_the_new_aircraft_within_3_s_of_its_end(name, seed):
     start, first, after_end = _ramp_reach(name, seed)
     assert start < first <= start + 2.0
@@ -214,7 +214,11 @@ def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(tmp_path, capsys)
     assert main(["identify", str(log)]) == 0                       # the text report says the same
     text = capsys.readouterr().out
     assert f"changes detected at t = {', '.join(f'{c:.2f}' for c in changes)} s" in text
-    assert text.count("segment ") == len(out["segments"]) and "(transition: changing" in text
+    assert text.count("segment ") == len(out["segments"]) and "(transition: under" in text
+    # the ramp is a run of transitions between the segments of the clean and the iced aircraft
+    kinds = [s["transition"] for s in out["segments"]]
+    assert not kinds[0] and not kinds[-1] and any(kinds)
+    assert all(s["transition"] for s in out["segments"] if ev.at_s < s["t_start_s"] < ev.at_s + ev.ramp_s - 1.0)
 
 
 def test_identify_refuses_a_log_too_short_in_time(tmp_path, capsys):
