@@ -22,9 +22,9 @@ p(tau | change) = B(tau) / sum B. A change is declared when the marginal log B e
 `log_bf_threshold`; B carries its own Occam factor (a second model costs about 1/2 log N per
 well-determined coefficient), so the threshold is on top of it: Jeffreys' "decisive" is
 log B > log 100 = 4.6; the default 15 also absorbs the reduced model's structural residual (the
-tail term, core.identification): on nominal flight the marginal log B reached 9.8 at most (10 noise
-seeds of 200 s, 33 minutes), where the trajectory holds alpha near its peak for 5 s (t = 40 s) and the short
-"after" set sees the residual of one elevator/pitch-rate state only.
+tail term, core.identification): on nominal flight the marginal log B reached 9.8 at most (10
+noise seeds of 200 s, 33 minutes), where the trajectory holds alpha near its peak for 5 s
+(t = 40 s) and the short "after" set sees the residual of one elevator/pitch-rate state only.
 
 Not every detection is an airframe change: the reduced model's effective coefficients are the
 projection of the truth's tail term (CL_t of the elevator and pitch rate) on [1, alpha], so when
@@ -45,9 +45,8 @@ class ChangeDetection:
     # while adapting (a change was detected and the estimate has not settled) the candidates span the
     # whole window and the bar is below zero: a change just found is often still under way (icing
     # builds up over 10 s), and the losses are lopsided, dropping valid data only widens sigma while
-    # keeping data from before the change biases the estimate (an optimistic envelope). At -3 the
-    # last 0.5 s of a 10 s icing ramp stayed in the window of 1 seed in 8 until 3.5 s after its end;
-    # at -6 every seed was within 2 sigma of the new aircraft 2 s after it
+    # keeping data from before the change biases the estimate (an optimistic envelope). A bar this
+    # low drops the last, barely distinguishable 0.5 s of a ramp too (tests/core/test_ident_change.py)
     adapting_log_bf_threshold: float = -6.0
     start_quantile: float = 0.9      # the window restarts at this quantile of p(tau | change)
     search_s: float = 2.0            # candidate change times lie within the last search_s seconds
@@ -66,7 +65,7 @@ class ChangeDetection:
 @dataclass(frozen=True)
 class ChangePoint:
     t_s: float                 # end time of the last block before the change
-    log_bayes_factor: float    # log B(tau) of the model that changed most
+    log_bayes_factor: float    # marginal log B of the change (of the model with the larger one)
     model: str                 # "force" or "moment"
 
 
