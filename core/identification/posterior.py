@@ -70,7 +70,7 @@ def map_estimate(processes: list[ProcessStats], mean0: np.ndarray, Lambda0: np.n
     S = [np.diag(1.0 / np.maximum(np.diag(st.yy) / max(st.n, 1), 1e-300)) for st in processes]
     theta = np.zeros(P)
     converged, it = False, 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
         Lam, eta = L0.copy(), L0 @ m0
         for st, Sk in zip(processes, S):
             a, b = _weighted(st, Sk, free)

@@ -8,7 +8,6 @@ import numpy as np
 
 from core.citation.model import ALTITUDE_RANGE_M, MACH_RANGE, citation_model
 from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope
-
 from server.commands.common import bounded, json_array, print_json
 
 DERIVATIVE_LOSSES_PERCENT = np.linspace(0.0, 100.0, 21)

@@ -5,7 +5,6 @@ import json
 import time
 
 from core.rcam.database import ValueDatabase, default_path
-
 from server.commands import citation_db
 from server.commands.common import bounded, print_json
 

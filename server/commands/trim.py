@@ -4,9 +4,15 @@ from __future__ import annotations
 import numpy as np
 
 from core.rcam.trim import TrimEnvelope, trim_envelope
-
-from server.commands.common import (add_scenario_arguments, bounded, grid, json_array, linspace, print_json,
-                     scenario_model)
+from server.commands.common import (
+    add_scenario_arguments,
+    bounded,
+    grid,
+    json_array,
+    linspace,
+    print_json,
+    scenario_model,
+)
 
 
 def register(sub) -> None:
@@ -37,7 +43,7 @@ def run(args) -> int:
     if args.compare and not args.plot:
         raise ValueError("--compare needs --plot FILE.png")
     if args.plot:
-        from server.plots import plot_trim_envelope, plot_trim_comparison
+        from server.plots import plot_trim_comparison, plot_trim_envelope
         if args.compare:
             other_name, other = envelope_for(args, args.compare)
             plot_trim_comparison(args.plot, {name: env, other_name: other})

@@ -5,11 +5,11 @@ window, change detection)."""
 import numpy as np
 import pytest
 
-from core.rcam.parameters import FORCE_COEFFICIENTS
 from core.identification import OnlineIdentifier, identify_samples, truth_fit
+from core.rcam.parameters import FORCE_COEFFICIENTS
+from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
-from core.rcam.truth.simulator import Simulator
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 

@@ -6,11 +6,11 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from core.rcam.parameters import FORCE_COEFFICIENTS, load_rcam
 from core.identification import identify_samples, truth_fit
+from core.rcam.parameters import FORCE_COEFFICIENTS, load_rcam
+from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
-from core.rcam.truth.simulator import Simulator
 
 ALPHA = SAMPLE_FIELDS.index("alpha_rad")
 
