@@ -8,11 +8,11 @@ validate `POST /api/inject` bodies.
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import replace
 import os
+import tomllib
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
@@ -93,8 +93,7 @@ class TailLossEvent(_Event):
     percent: float = Field(ge=0.0, le=100.0)
 
 
-Event = Annotated[Union[AeroScaleEvent, AlphaMaxEvent, AlphaMinEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
-                        TurbulenceEvent, SensorEvent, TailLossEvent], Field(discriminator="kind")]
+Event = Annotated[AeroScaleEvent | AlphaMaxEvent | AlphaMinEvent | StabilizerEvent | ThrustLimitEvent | PilotEvent | TurbulenceEvent | SensorEvent | TailLossEvent, Field(discriminator="kind")]
 EVENT_ADAPTER = TypeAdapter(Event)
 AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot",
                             "turbulence", "sensor"},
@@ -214,38 +213,81 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return validate_scenario(data, str(path))
 
 
-def _ramp(t: float, ev, before: float, after: float) -> float:
-    if ev.ramp_s <= 0.0 or t >= ev.at_s + ev.ramp_s:
-        return after
-    return before + (after - before) * (t - ev.at_s) / ev.ramp_s
+RECENT_EVENTS = 8   # the newest events a frame lists; older ones are only counted (bounded frames)
+
+
+def _targets(ev) -> dict[str, tuple[float, float]]:
+    """{AircraftCondition field: (value the event sets, ramp_s)} of an airframe event; empty for
+    pilot, turbulence and sensor events, which act on the simulator, not the airframe."""
+    match ev.kind:
+        case "aero_scale":
+            return {"lift_scale": (ev.lift, ev.ramp_s), "drag_scale": (ev.drag, ev.ramp_s)}
+        case "alpha_max":
+            return {"alpha_max_rad": (math.radians(ev.alpha_max_deg), 0.0)}
+        case "alpha_min":
+            return {"alpha_min_rad": (math.radians(ev.alpha_min_deg), 0.0)}
+        case "stabilizer":
+            return {"i_h_rad": (math.radians(ev.i_h_deg), ev.ramp_s)}
+        case "thrust_limit":
+            return {"thrust_max_fraction": (ev.max_fraction, 0.0)}
+        case "tail_loss":
+            return {"tail_loss_percent": (ev.percent, 0.0)}
+    return {}
+
+
+@dataclass(frozen=True)
+class _Ramp:
+    start: float
+    end: float
+    t0_s: float
+    ramp_s: float
+
+    def at(self, t: float) -> float:
+        return self.start + (self.end - self.start) * (t - self.t0_s) / self.ramp_s
+
+
+class ConditionTrack:
+    """The truth's airframe condition as events act on it, at a cost that does not grow with the
+    number of events so far (a replay of every past event at every step would).
+
+    An event sets its fields at once, or, with `ramp_s`, linearly from the value the field has when
+    the event starts to the event's value (seed 000 Sec. 4.1.1's icing ramp). A newer event on a
+    field takes over from wherever an older ramp on it has got to. `at(t)` returns the same object
+    while no ramp runs, so callers can cache what they derive from it."""
+
+    def __init__(self, base: AircraftCondition = AircraftCondition()):
+        self._settled = base                  # every field at its latest event's value
+        self._ramps: dict[str, _Ramp] = {}    # fields still moving towards it
+
+    def apply(self, ev, t0_s: float) -> None:
+        """Event `ev` starting at time t0_s (not before the previous event's start)."""
+        targets = _targets(ev)
+        if not targets:
+            return
+        now = self.at(t0_s)
+        for name, (value, ramp_s) in targets.items():
+            if ramp_s > 0.0:
+                self._ramps[name] = _Ramp(getattr(now, name), value, t0_s, ramp_s)
+            else:
+                self._ramps.pop(name, None)
+        self._settled = replace(self._settled, **{name: value for name, (value, _) in targets.items()})
+
+    def at(self, t: float) -> AircraftCondition:
+        """The condition at time t (not before the last event's start)."""
+        for name in [n for n, r in self._ramps.items() if t >= r.t0_s + r.ramp_s]:
+            del self._ramps[name]
+        if not self._ramps:
+            return self._settled
+        return replace(self._settled, **{name: r.at(t) for name, r in self._ramps.items()})
 
 
 def condition_at(scenario: Scenario, t: float | None = None,
                  base: AircraftCondition = AircraftCondition()) -> AircraftCondition:
     """The truth's aircraft condition at scenario time t (None: after the last event)."""
     t = math.inf if t is None else t
-    cond = base
+    track = ConditionTrack(base)
     for ev in scenario.sorted_events():
         if ev.at_s > t:
             break
-        cond = apply_event(cond, ev, t)
-    return cond
-
-
-def apply_event(cond: AircraftCondition, ev, t: float = math.inf) -> AircraftCondition:
-    """The condition after event `ev`, evaluated at time t (ramps interpolate from `cond`)."""
-    match ev.kind:
-        case "aero_scale":
-            return replace(cond, lift_scale=_ramp(t, ev, cond.lift_scale, ev.lift),
-                           drag_scale=_ramp(t, ev, cond.drag_scale, ev.drag))
-        case "alpha_max":
-            return replace(cond, alpha_max_rad=math.radians(ev.alpha_max_deg))
-        case "alpha_min":
-            return replace(cond, alpha_min_rad=math.radians(ev.alpha_min_deg))
-        case "stabilizer":
-            return replace(cond, i_h_rad=_ramp(t, ev, cond.i_h_rad, math.radians(ev.i_h_deg)))
-        case "thrust_limit":
-            return replace(cond, thrust_max_fraction=ev.max_fraction)
-        case "tail_loss":
-            return replace(cond, tail_loss_percent=ev.percent)
-    return cond  # pilot, turbulence and sensor events act on the simulator, not the airframe
+        track.apply(ev, ev.at_s)
+    return track.at(t)

@@ -13,11 +13,14 @@ import typing
 from typing import Annotated, Any, Literal, Union
 
 import annotated_types as at
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from core.scenario import Event, Scenario
 
 ERROR_SCHEMA = "sfe/error/v1"
+
+
+MAX_SCENARIO_EVENTS = 2000   # per inline scenario: the server's state stays bounded (issue 17)
 
 
 class ScenarioRequest(BaseModel):
@@ -25,6 +28,14 @@ class ScenarioRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
     name: str | None = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
     scenario: Scenario | None = None
+
+    @field_validator("scenario")
+    @classmethod
+    def _events_capped(cls, scenario: Scenario | None) -> Scenario | None:
+        if scenario is not None and len(scenario.events) > MAX_SCENARIO_EVENTS:
+            raise ValueError(f"a scenario has at most {MAX_SCENARIO_EVENTS} events, this one "
+                             f"{len(scenario.events)}")
+        return scenario
 
     @model_validator(mode="after")
     def _exactly_one(self):

@@ -12,10 +12,10 @@ import asyncio
 import json
 import logging
 import os
+from collections.abc import Callable
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 from importlib.metadata import version
-from typing import Callable
 from pathlib import Path
 
 from fastapi import Depends, FastAPI, Request, WebSocket
@@ -24,10 +24,9 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from core.scenario import AIRCRAFT_EVENTS, ScenarioError, list_scenarios, load_scenario, scenario_dir
-
 from server.api_models import EVENT_UNION, InjectRequest, ScenarioRequest, error_body, validation_errors
 from server.broadcast import Hub
-from server.runtime import Runtime, RuntimeConfig
+from server.runtime import InjectionLimit, Runtime, RuntimeConfig
 from server.security import TokenGuard
 
 log = logging.getLogger("sfe.app")
@@ -137,18 +136,13 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     @app.get("/api/health")
     async def health(request: Request):
         hub, runtime = request.app.state.hub, request.app.state.runtime
-        latest = hub.latest or {}
         loop = runtime.health()
-        loop_ok = loop["frame_rate_hz"] >= 20.0 or runtime.frames_published < 10
-        status = "ok" if latest.get("status") == "ok" and loop_ok else "degraded"
-        return {"schema": "sfe/health/v1", "status": status, "version": VERSION,
-                "limits_status": latest.get("status"), "token_required": guard.required,
-                "viewer_url": config.viewer_url(),
-                **loop, **hub.stats()}
+        return {"schema": "sfe/health/v1", "status": loop.pop("status"), "version": VERSION,
+                "token_required": guard.required, "viewer_url": config.viewer_url(), **loop, **hub.stats()}
 
     @app.get("/api/limits")
     async def limits(request: Request):
-        latest = request.app.state.hub.latest
+        latest = request.app.state.runtime.limits_answer()
         if latest is None:
             return JSONResponse(status_code=503, content=error_body([], "no limits computed yet; retry shortly"))
         return latest
@@ -190,7 +184,13 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         if event.kind not in allowed:
             return _unprocessable("kind", f"{event.kind!r} does not apply to aircraft {runtime.scenario.aircraft!r}",
                                   "one of: " + ", ".join(sorted(allowed)))
-        await asyncio.to_thread(runtime.inject, event)
+        try:
+            await asyncio.to_thread(runtime.inject, event)
+        except InjectionLimit as err:
+            return JSONResponse(status_code=409, content=error_body(
+                [{"field": "(body)", "message": str(err),
+                  "allowed": f"at most {runtime.config.max_injections} injections per run of a scenario"}],
+                "injection limit reached"))
         log.info("event injected: %s", event.model_dump())
         return {"schema": "sfe/inject/v1", "applied": event.model_dump(), "t_s": round(runtime.sim.t_s, 3)}
 

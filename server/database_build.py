@@ -32,6 +32,13 @@ class DatabaseBuild:
             return None
         return ValueDatabase.load(self.path)
 
-    def cancel(self) -> None:
+    def cancel(self, timeout_s: float = 2.0) -> None:
+        """End the build and reap it (a terminated child left unwaited stays a zombie; one that
+        ignores SIGTERM is killed)."""
         if self.proc.poll() is None:
             self.proc.terminate()
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()

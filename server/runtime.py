@@ -14,6 +14,14 @@ Three threads and one worker process, so that no heavy numerics ever run on the 
 
 A missing or stale value database is built meanwhile in a low-priority child process
 (server/database_build.py).
+
+Supervision (server/supervision.py): a failure of the worker, the database build, the
+identification, the simulator or the frame computation is caught where it happens and recorded as a
+fault that the next frame shows (`degraded`/`failed` with the reason); what can be restarted is
+restarted after a growing back-off (core.backoff): the worker (by the envelope manager), the build,
+the identifier (with an empty window), a crashed thread. A watchdog thread turns a frame loop that
+has published nothing for `stale_after_s` into `failed` frames of its own, on the stream, in
+`health()` and in `limits_answer()`. `stop` ends every child process (worker, build) within seconds.
 """
 from __future__ import annotations
 
@@ -28,6 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from core.backoff import Backoff
 from core.condition import AircraftCondition
 from core.estimator.envelope_manager import EnvelopeManager, EnvelopeRequest
 from core.estimator.estimate import (
@@ -42,11 +51,18 @@ from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
 from core.rcam.parameters import load_rcam
 from core.scenario import Scenario, load_scenario
 from server.database_build import DatabaseBuild
+from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
 if TYPE_CHECKING:
     from core.identification import IdentificationResult
 
 log = logging.getLogger("sfe.runtime")
+
+RATE_WINDOW_S = 2.0     # health's frame and step rates count the last this many seconds
+
+
+class InjectionLimit(RuntimeError):
+    """More injections in one run of a scenario than `RuntimeConfig.max_injections`."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +79,9 @@ class RuntimeConfig:
     build_database: bool = True          # build a missing or stale database in a background process
     seed: int = 0
     frame: FrameSettings = FrameSettings()   # status age limit and tape scales
+    stale_after_s: float = 1.0           # no frame for this long: the watchdog reports the loop failed
+    max_injections: int = 10_000         # per run of a scenario (until the next start or reset)
+    database_retry_s: float = 30.0       # first retry of a failed database build (doubling, <= 10 min)
 
 
 class Runtime:
@@ -82,9 +101,18 @@ class Runtime:
         self.mode = config.mode
         self.seq = 0
         self.frames_published = 0
-        self._frame_times: deque = deque(maxlen=50)
-        self._step_times: deque = deque(maxlen=50)
+        self.faults = Faults()
+        self._publish_lock = threading.Lock()
+        self._loop_frame: LimitsFrame | None = None     # the frame loop's latest, as published
+        self._published: LimitsFrame | None = None      # the latest published (loop or watchdog)
+        self._loop_published_at: float | None = None
+        self._frame_times: deque = deque(maxlen=int(RATE_WINDOW_S * config.frame_rate_hz * 2))
+        self._step_times: deque = deque(maxlen=int(RATE_WINDOW_S * 100))
+        self._frame_error: str | None = None
         self._db_build: DatabaseBuild | None = None
+        self._db_path: str | None = None
+        self._db_retry_at: float | None = None
+        self._db_backoff = Backoff(initial_s=config.database_retry_s, max_s=600.0)
         self.envelopes = self._envelope_manager()
         self._new_simulator(config.scenario)
 
@@ -109,17 +137,33 @@ class Runtime:
         log.warning("no usable value database at %s (%s): envelopes come from exact solves until one is built",
                     path, problem)
         if self.config.build_database:
+            self._db_path = path
             self._db_build = DatabaseBuild(path)
         return EnvelopeManager(None, DEFAULT_V, DEFAULT_GAMMA, 5.0, self.config.exact_solve, on_solved=self._wake.set)
 
-    def _poll_database_build(self) -> None:
+    def _poll_database_build(self, now: float) -> None:
+        """Pick a finished build up; a failed one is retried after the back-off."""
+        if self._db_build is None and self._db_retry_at is not None and now >= self._db_retry_at:
+            self._db_retry_at = None
+            self.faults.clear("database build")
+            self._db_build = DatabaseBuild(self._db_path)
         build = self._db_build
         if build is None or not build.finished():
             return
         self._db_build = None
-        db = build.result()
+        try:
+            db = build.result()
+        except (OSError, ValueError) as err:
+            db, problem = None, f"its file cannot be read ({err})"
+        else:
+            problem = None if db is not None else f"exit {build.proc.returncode}"
         if db is None:
+            delay = self._db_backoff.failed()
+            self._db_retry_at = now + delay
+            self.faults.set("database build", "degraded", f"value database build failed ({problem}); "
+                            f"envelopes from exact solves only; retrying in {delay:.0f} s")
             return
+        self._db_backoff.succeeded()
         if not (np.array_equal(db.V, self.envelopes.V) and np.array_equal(db.gamma, self.envelopes.gamma)):
             log.warning("background database %s has another (V, gamma) grid than the exact solves; not used",
                         build.path)
@@ -139,26 +183,49 @@ class Runtime:
             self.sim, self.scenario, self.identifier = sim, scenario, identifier
             self._ident_result = None
             self._samples.clear()
+            self._injections = 0
             self._anchor = (time.monotonic(), sim.t_s)
 
     def start(self) -> None:
         self.envelopes.start()
-        targets = [self._sim_loop, self._frame_loop]
+        targets = [self._sim_loop, self._frame_loop, self._watchdog_loop]
         if self.mode == "identified":
             targets.append(self._identification_loop)
         for target in targets:
-            t = threading.Thread(target=target, name=f"sfe-{target.__name__.strip('_')}", daemon=True)
+            name = target.__name__.strip("_").replace("_", " ")
+            t = threading.Thread(target=self._supervised, args=(name, target), name=f"sfe-{name}", daemon=True)
             t.start()
             self._threads.append(t)
 
-    def stop(self) -> None:
+    def _supervised(self, name: str, target: Callable[[], None]) -> None:
+        """Run a thread's loop; restart it after the back-off if it crashes (each loop catches
+        its own computations' failures: this is for what escapes them)."""
+        backoff = Backoff()
+        while not self._stop.is_set():
+            try:
+                target()
+                return
+            except Exception as err:
+                delay = backoff.failed()
+                log.exception("%s crashed; restarting it in %.1f s", name, delay)
+                self.faults.set(name, "failed", f"{name} crashed ({err}); restarting")
+                self._stop.wait(delay)
+                self.faults.clear(name)
+
+    def stop(self, timeout_s: float = 3.0) -> None:
+        """Stop the threads and end the child processes: the frame loop first (it uses the
+        worker), then the worker and the database build, whatever the other threads are doing."""
+        deadline = time.monotonic() + timeout_s
         self._stop.set()
         self._wake.set()
         for t in self._threads:
-            t.join(timeout=5.0)
+            if t.name == "sfe-frame loop":
+                t.join(timeout=min(1.0, timeout_s))
         self.envelopes.stop()
         if self._db_build is not None:
             self._db_build.cancel()
+        for t in self._threads:
+            t.join(timeout=max(0.0, deadline - time.monotonic()))
 
     # -- commands (any thread)
     def start_scenario(self, scenario: Scenario) -> None:
@@ -169,14 +236,20 @@ class Runtime:
         self.start_scenario(load_scenario("nominal"))
 
     def inject(self, event) -> None:
+        """Apply the event now; InjectionLimit beyond `max_injections` in this run of the scenario."""
         with self._lock:
+            if self._injections >= self.config.max_injections:
+                raise InjectionLimit(f"at most {self.config.max_injections} injections per run of a scenario; "
+                                     "reset or start a scenario to inject more")
             self.sim.apply_event(event)
+            self._injections += 1
         self._wake.set()
 
     # -- threads
     def _sim_loop(self) -> None:
         rate, speed = self.config.sim_rate_hz, self.config.speed
         max_steps = max(1, int(rate * speed * 0.25))   # fall behind by at most 0.25 s, then re-anchor
+        backoff = Backoff()
         while not self._stop.is_set():
             t0 = time.perf_counter()
             with self._lock:
@@ -194,19 +267,32 @@ class Runtime:
                             sample = self.sim.sensors()
                             if sample is not None:
                                 self._samples.append(sample)
-                except Exception:
-                    log.exception("simulator step failed; the scenario stays where it is")
-                    self._stop.wait(0.5)
+                except Exception as err:
+                    failure: Exception | None = err
+                else:
+                    failure = None
+            if failure is not None:
+                delay = backoff.failed()
+                log.exception("simulator step failed; the scenario stays where it is, retried in %.1f s", delay,
+                              exc_info=failure)
+                self.faults.set("simulator", "failed", f"simulator step failed ({failure}); retrying")
+                self._stop.wait(delay)
+                continue
+            if backoff.failures:
+                backoff.succeeded()
+                self.faults.clear("simulator")
             if n > 0:
                 self._step_times.append((time.monotonic(), n, time.perf_counter() - t0))
             self._stop.wait(0.01)
 
     def _identification_loop(self) -> None:
+        backoff = Backoff()
         while not self._stop.is_set():
             with self._lock:
                 identifier = self.identifier
                 samples = list(self._samples)
                 self._samples.clear()
+            wait = self.config.identification_period_s
             if identifier is not None:
                 try:
                     for s in samples:
@@ -215,11 +301,26 @@ class Runtime:
                     with self._lock:
                         if self.identifier is identifier:
                             self._ident_result = result
+                    backoff.succeeded()
+                    self.faults.clear("identification")
                 except ValueError as err:       # too few samples in the window yet
                     log.debug("identification: %s", err)
-                except Exception:
-                    log.exception("identification update failed; keeping the previous estimate")
-            self._stop.wait(self.config.identification_period_s)
+                except Exception as err:
+                    wait = backoff.failed()
+                    log.exception("identification update failed; restarting it with an empty window in %.1f s",
+                                  wait)
+                    self.faults.set("identification", "degraded",
+                                    f"identification failed ({err}); restarted, previous estimate kept")
+                    self._restart_identifier(identifier)
+            self._stop.wait(wait)
+
+    def _restart_identifier(self, failed) -> None:
+        from core.identification import OnlineIdentifier
+        fresh = OnlineIdentifier(self.params, window_s=self.config.identification_window_s,
+                                 rate_hz=self.config.sim_rate_hz)
+        with self._lock:
+            if self.identifier is failed:
+                self.identifier = fresh
 
     def _frame_loop(self) -> None:
         period = 1.0 / self.config.frame_rate_hz
@@ -235,17 +336,72 @@ class Runtime:
             # A command's wake-up frame restarts the cadence.
             late = now >= next_t
             next_t = next_t + period if late and next_t + period - now >= 0.5 * period else now + period
-            try:
-                self._poll_database_build()
-                frame = self.compute_frame(now)
-            except Exception:  # never kill the loop; the frame says what happened
-                log.exception("frame computation failed")
-                continue
+            self._poll_database_build(now)
+            frame = self._computed_frame(now)
+            if frame is not None:
+                self._publish(with_faults(frame, self.faults.snapshot().values()), loop=True)
+
+    def _computed_frame(self, now: float) -> LimitsFrame | None:
+        """This tick's frame; where the computation fails, the last one (the `frame` fault makes
+        it failed). A failure is logged with its traceback once, not at every tick."""
+        try:
+            frame = self.compute_frame(now)
+        except Exception as err:
+            if str(err) != self._frame_error:
+                log.exception("frame computation failed (logged again only when the error changes)")
+            self._frame_error = str(err)
+            self.faults.set("frame", "failed", f"frame computation failed ({err})")
+            return self._loop_frame
+        self._frame_error = None
+        self.faults.clear("frame")
+        worker = self.envelopes.worker_fault
+        if worker is None:
+            self.faults.clear("exact-solve worker")
+        else:
+            self.faults.set("exact-solve worker", "degraded", worker)
+        return frame
+
+    def _publish(self, frame: LimitsFrame, loop: bool) -> None:
+        """Number and stamp the frame, hand it to `publish`. loop: from the frame loop (it counts
+        for the rate and the age), else from the watchdog."""
+        with self._publish_lock:
             self.seq += 1
-            wire = frame.model_copy(update={"seq": self.seq, "wall_time_s": round(time.time(), 4)}).to_wire()
-            self.frames_published += 1
-            self._frame_times.append(now)
+            frame = frame.model_copy(update={"seq": self.seq, "wall_time_s": round(time.time(), 4)})
+            self._published = frame
+            if loop:
+                self._loop_frame = frame
+                self._loop_published_at = time.monotonic()
+                self.frames_published += 1
+                self._frame_times.append(self._loop_published_at)
+            wire = frame.to_wire()
             self.publish(wire, json.dumps(wire, allow_nan=False))
+
+    def _watchdog_loop(self) -> None:
+        period = 1.0 / self.config.frame_rate_hz
+        while not self._stop.wait(max(period, 0.1)):
+            age = self.frame_age()
+            if age is not None and age > self.config.stale_after_s:
+                self._publish(self._stale_frame(age), loop=False)
+
+    def frame_age(self, now: float | None = None) -> float | None:
+        """Seconds since the frame loop last published (None before its first frame)."""
+        at = self._loop_published_at
+        return None if at is None else (time.monotonic() if now is None else now) - at
+
+    def _stale_frame(self, age: float) -> LimitsFrame:
+        frame = self._loop_frame
+        return failed_frame(frame, frame.status_reasons + [stale_reason(age, self.config.stale_after_s)])
+
+    def limits_answer(self) -> dict | None:
+        """`GET /api/limits`: the latest frame with its age, failed if the loop is stale; None
+        before the first frame."""
+        with self._publish_lock:
+            frame, age = self._published, self.frame_age()
+        if frame is None or age is None:
+            return None
+        if age > self.config.stale_after_s:
+            frame = self._stale_frame(age).model_copy(update={"seq": frame.seq, "wall_time_s": frame.wall_time_s})
+        return frame.model_copy(update={"frame_age_s": round(age, 3)}).to_wire()
 
     # -- one frame
     def _estimate(self, truth_condition: AircraftCondition) -> Estimate:
@@ -262,11 +418,11 @@ class Runtime:
             truth_cond = self.sim.condition()
             t_s = self.sim.t_s
             scenario = self.scenario
-            events = list(self.sim.events_applied)
-        return self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events)
+            events, count = list(self.sim.events_applied), self.sim.events_count
+        return self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events, count)
 
     def frame_for(self, now: float, state: FlightState, truth_condition: AircraftCondition, t_s: float,
-                  scenario_name: str, events_applied: list) -> LimitsFrame:
+                  scenario_name: str, events_applied: list, events_count: int | None = None) -> LimitsFrame:
         """The frame for one state of the aircraft: the current estimate, the envelope kept current
         for it, and core.estimator.pipeline.limits_frame. Frame thread only (the envelope manager)."""
         est = self._estimate(truth_condition)
@@ -275,20 +431,43 @@ class Runtime:
                                               beta=state.beta_rad, sigma=est.sigma, altitude_m=state.altitude_m), now)
         return limits_frame(t_s=t_s, state=state, estimate=est, model=model, envelope=self.envelopes.view(now),
                             bank_amber_rad=self.params.bank_amber, scenario_name=scenario_name,
-                            events_applied=events_applied, settings=self.config.frame)
+                            events_applied=events_applied, events_count=events_count, settings=self.config.frame)
 
     # -- health
     def health(self) -> dict:
-        frames = list(self._frame_times)
-        steps = list(self._step_times)
-        frame_rate = (len(frames) - 1) / (frames[-1] - frames[0]) if len(frames) > 1 and frames[-1] > frames[0] else 0.0
-        sim_rate = (sum(n for _, n, _ in steps[1:]) / (steps[-1][0] - steps[0][0])
-                    if len(steps) > 1 and steps[-1][0] > steps[0][0] else 0.0)
+        """`GET /api/health`'s loop part. Rates count the last RATE_WINDOW_S only, so that a loop
+        that stops shows a falling rate, not its last one. status: failed while the frame loop is
+        stale, degraded when the last frame is not ok or the loop runs below 20 Hz, else ok."""
+        now = time.monotonic()
+        frames, steps = list(self._frame_times), list(self._step_times)
+        frame_rate = _rate(now, frames, [1] * len(frames))
+        sim_rate = _rate(now, [t for t, _, _ in steps], [n for _, n, _ in steps])
+        age = self.frame_age(now)
+        published = self._published
+        if age is not None and age > self.config.stale_after_s:
+            status = "failed"
+        elif published is not None and published.status == "ok" and (frame_rate >= 20.0 or self.frames_published < 10):
+            status = "ok"
+        else:
+            status = "degraded"
         env = self.envelopes
-        return {"mode": self.mode, "speed": self.config.speed, "sim_t_s": round(self.sim.t_s, 3),
+        return {"status": status, "frame_age_s": rounded(age, 3),
+                "limits_status": None if published is None else published.status,
+                "mode": self.mode, "speed": self.config.speed, "sim_t_s": round(self.sim.t_s, 3),
                 "scenario": self.scenario.name, "frame_rate_hz": round(frame_rate, 2),
                 "sim_rate_hz": round(sim_rate, 1), "frames_published": self.frames_published,
+                "faults": {name: f.reason for name, f in self.faults.snapshot().items()},
                 "envelope_source": None if env.shown is None else env.shown.source,
                 "last_exact_solve_s": rounded(env.last_exact_solve_s), "last_database_s": rounded(env.last_database_s),
-                "exact_solves": env.exact_solves, "exact_solving": env.solving,
+                "exact_solves": env.exact_solves, "exact_solving": env.solving, "worker_pid": env.worker_pid,
+                "worker_restarts": env.worker_restarts,
                 "value_database": env.db is not None, "problems": dict(env.problems)}
+
+
+def _rate(now: float, times: list[float], counts: list[int]) -> float:
+    """Events per second over the last RATE_WINDOW_S (or since the oldest kept time, if later)."""
+    if not times:
+        return 0.0
+    span = min(RATE_WINDOW_S, now - times[0])
+    recent = sum(c for t, c in zip(times, counts, strict=True) if now - t <= RATE_WINDOW_S)
+    return recent / span if span > 0 else 0.0

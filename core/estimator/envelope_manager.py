@@ -8,6 +8,11 @@ the solve ends; an exact envelope for an estimate that has moved on since is sti
 newest there is), aged from its submission. A computation that fails or returns NaN or an empty
 safe set is rejected: the last good envelope stays and `problems` says why.
 
+The worker is supervised: one that dies (killed, out of memory), busy or idle, is noticed at the
+next frame, replaced after a back-off that grows while replacements keep dying (core.backoff), and
+`worker_fault` says so until the replacement has started. `stop` ends the worker process itself
+rather than leaving it to finish a solve on its own.
+
 `EnvelopeView` is what a frame needs to know about the shown envelope (core.estimator.pipeline);
 `envelope_age_s` is the time since the shown envelope last matched the current estimate (0 while it
 does; it grows while a newer condition waits for its envelope).
@@ -17,6 +22,7 @@ from __future__ import annotations
 import logging
 import math
 import multiprocessing
+import os
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -25,6 +31,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from core.backoff import Backoff
 from core.condition import AircraftCondition
 from core.estimator.frame import EnvelopeSource
 from core.rcam.vgamma import VGammaModel
@@ -92,6 +99,30 @@ def _warm_worker():
     warm_up()
 
 
+def pool_broken(pool: ProcessPoolExecutor) -> bool:
+    """Whether a worker of the pool has died. The executor's manager thread watches its workers'
+    sentinels and marks the pool broken at once, idle or not, but says so only to the next submit
+    (`_broken`; there is no public accessor)."""
+    return bool(getattr(pool, "_broken", False))
+
+
+def end_pool(pool: ProcessPoolExecutor, timeout_s: float = 2.0) -> None:
+    """Shut the pool down and end its worker processes now: `shutdown(wait=False)` alone leaves a
+    busy worker running its solve, and alive after the server has exited (it holds the resource
+    tracker's pipe, so that stays too)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())   # pid -> Process, private too
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + timeout_s
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
+
+
 @dataclass
 class Shown:
     envelope: object
@@ -124,17 +155,54 @@ class EnvelopeManager:
         self._future_submitted = 0.0
         self._exact_key_done: tuple | None = None
         self._database_key_tried: tuple | None = None
+        self.worker_fault: str | None = None     # the worker died; cleared once a replacement runs
+        self.worker_pid: int | None = None
+        self.worker_restarts = 0
+        self._backoff = Backoff()
+        self._restart_at: float | None = None
+        self._probe: Future | None = None
 
     # -- worker process
     def start(self) -> None:
+        """Start the worker now (it warms its kernels up, then reports its pid)."""
         if self.exact and self._pool is None:
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_warm_worker)
+            self._probe = self._pool.submit(os.getpid)
 
     def stop(self) -> None:
+        self._restart_at = None
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            end_pool(self._pool)
             self._pool = None
+
+    def _worker_died(self, now: float, err: BaseException | str) -> None:
+        """Give the dead pool up (its futures fail) and schedule a new one after the back-off."""
+        delay = self._backoff.failed()
+        log.error("exact-solve worker died (%s); a new one starts in %.1f s", err, delay)
+        self.worker_fault = f"exact-solve worker died; restarting (attempt {self._backoff.failures})"
+        self.problems["exact"] = f"exact solve failed: worker process died ({err})"
+        if self._pool is not None:
+            end_pool(self._pool)
+        self._pool, self._future, self._probe, self.worker_pid = None, None, None, None
+        self._restart_at = now + delay
+
+    def _supervise_worker(self, now: float) -> None:
+        if self._pool is None:
+            if self._restart_at is not None and now >= self._restart_at:
+                self._restart_at = None
+                self.worker_restarts += 1
+                self.start()
+            return
+        if self._probe is not None and self._probe.done():
+            probe, self._probe = self._probe, None
+            try:
+                self.worker_pid = probe.result()
+                self.worker_fault = None
+            except BrokenProcessPool as err:
+                return self._worker_died(now, err)
+        if pool_broken(self._pool):
+            self._worker_died(now, "process pool broken")
 
     # -- per frame
     def update(self, req: EnvelopeRequest, now: float) -> None:
@@ -178,6 +246,7 @@ class EnvelopeManager:
             self.problems["database"] = problem
 
     def _poll_exact(self, req: EnvelopeRequest, now: float) -> None:
+        self._supervise_worker(now)
         if self._pool is None:
             return
         key = req.key
@@ -189,15 +258,12 @@ class EnvelopeManager:
                 env = fut.result()
                 problem = envelope_problem(env)
             except BrokenProcessPool as err:
-                log.error("exact-solve worker died; starting a new one")
-                problem = f"exact solve failed: worker process died ({err})"
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                self._pool = None
-                self.start()
+                return self._worker_died(now, err)
             except Exception as err:
                 log.exception("exact solve failed")
                 problem = f"exact solve failed: {err}"
             if problem is None:
+                self._backoff.succeeded()
                 self.exact_solves += 1
                 self.last_exact_solve_s = float(getattr(env, "solve_s", math.nan))
                 self.problems.pop("exact", None)
@@ -212,8 +278,11 @@ class EnvelopeManager:
         if self._future is None and not shown_exact and self._exact_key_done != key and self._pool is not None:
             self._future_key = key
             self._future_submitted = now
-            self._future = self._pool.submit(_exact_solve, req.model, self.V, self.gamma, req.phi, req.beta,
-                                             req.sigma, self.horizon_s)
+            try:
+                self._future = self._pool.submit(_exact_solve, req.model, self.V, self.gamma, req.phi, req.beta,
+                                                 req.sigma, self.horizon_s)
+            except (BrokenProcessPool, RuntimeError) as err:   # RuntimeError: shut down after a death
+                return self._worker_died(now, err)
             on_solved = self.on_solved
             if on_solved is not None:
                 self._future.add_done_callback(lambda _: on_solved())

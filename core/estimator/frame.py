@@ -2,7 +2,7 @@
 
 One model describes both consumers: the frames the server publishes (`GET /api/limits`,
 `WS /ws/pfd`) carry `seq` and `wall_time_s` in front; `sfe limits --json` carries
-`envelope_solve_s` at the end instead. `LimitsFrame.to_wire()` is the JSON object, with the absent
+`envelope_solve_s` at the end instead; `GET /api/limits` adds `frame_age_s`. `LimitsFrame.to_wire()` is the JSON object, with the absent
 one of these left out (not written as null). Every field has a description and a unit (`"-"` where
 the field is no quantity); NaN and inf are rejected, non-finite numbers are written as null.
 
@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from core.scenario import Event
+from core.scenario import RECENT_EVENTS, Event
 
 LIMITS_SCHEMA = "sfe/limits/v1"
 
@@ -87,9 +87,13 @@ class Coefficients(CoefficientValues):
 
 
 class ScenarioSummary(_Part):
+    """The events as a bounded summary (their count and the newest few), so that a frame's size does
+    not grow with the number of events."""
     name: str = quantity("scenario name", "-")
-    events_applied: list[Event] = quantity("events applied so far (server) or all the scenario's events "
-                                           "(sfe limits), each as in a scenario file", "-")
+    events_count: int = quantity("number of events applied so far (server) or in the scenario (sfe limits)",
+                                 "-", ge=0)
+    events_applied: list[Event] = quantity(f"the newest of those events, at most {RECENT_EVENTS}, oldest first, "
+                                           "each as in a scenario file", "-", max_length=RECENT_EVENTS)
 
 
 class LimitsFrame(_Part):
@@ -125,11 +129,14 @@ class LimitsFrame(_Part):
     scenario: ScenarioSummary = quantity("the scenario flown (server) or evaluated (sfe limits)", "-")
     envelope_solve_s: float | None = quantity("wall time of the exact forward + backward solve (sfe "
                                               "limits only)", "s", default=None)
+    frame_age_s: float | None = quantity("time since the server's frame loop last published a frame, as of "
+                                         "this answer (GET /api/limits only)", "s", default=None)
 
     def to_wire(self) -> dict:
         """The JSON object: field names as on the wire, the absent server-only or command-only
         fields left out."""
-        absent = {name for name in ("seq", "wall_time_s", "envelope_solve_s") if getattr(self, name) is None}
+        absent = {name for name in ("seq", "wall_time_s", "envelope_solve_s", "frame_age_s")
+                  if getattr(self, name) is None}
         return self.model_dump(by_alias=True, exclude=absent)
 
 

@@ -31,6 +31,7 @@ from core.estimator.frame import (
 from core.estimator.pfd_limits import PfdBands, TapeScales, pfd_bands, trim_exists
 from core.rcam.parameters import FORCE_COEFFICIENTS
 from core.rcam.vgamma import VGammaModel
+from core.scenario import RECENT_EVENTS
 
 
 @dataclass(frozen=True)
@@ -107,8 +108,10 @@ def _tapes(bands: PfdBands, show: bool) -> tuple[Tape, Tape]:
 
 def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: VGammaModel, envelope: EnvelopeView,
                  bank_amber_rad: float, scenario_name: str, events_applied: Sequence,
-                 settings: FrameSettings = FrameSettings()) -> LimitsFrame:
-    """The frame for one state. `model` is the estimate's reduced model at the state's altitude
+                 events_count: int | None = None, settings: FrameSettings = FrameSettings()) -> LimitsFrame:
+    """The frame for one state. `events_applied`: the events so far, or at least the newest
+    RECENT_EVENTS of them with `events_count` the number of all (default: len(events_applied)).
+    `model` is the estimate's reduced model at the state's altitude
     (core.estimator.estimate.estimate_model); `envelope.envelope` must have been computed at the
     state's bank angle. With status `failed` every band list is empty and phi_max is null."""
     status, reasons = frame_status(
@@ -128,4 +131,6 @@ def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: V
         bank=Bank(amber_deg=round(math.degrees(bands.bank_amber_rad), 3),
                   phi_max_deg=rounded(math.degrees(bands.phi_max_rad), 3) if show else None),
         coefficients=coefficients_part(estimate),
-        scenario=ScenarioSummary(name=scenario_name, events_applied=list(events_applied)))
+        scenario=ScenarioSummary(name=scenario_name,
+                                 events_count=len(events_applied) if events_count is None else events_count,
+                                 events_applied=list(events_applied)[-RECENT_EVENTS:]))

@@ -7,7 +7,6 @@ import sys
 import threading
 
 from core.scenario import load_scenario
-
 from server.commands.common import bounded, bounded_int
 
 log = logging.getLogger("sfe.serve")
@@ -46,7 +45,8 @@ class BackgroundViewer:
         return None if self.viewer is None else f"http://127.0.0.1:{self.viewer.port}/"
 
     def stop(self) -> None:
-        self._thread.join(timeout=10)
+        # A viewer still starting is left to its daemon thread: the server's exit must not wait for it.
+        self._thread.join(timeout=1.0)
         if self.viewer is not None:
             self.viewer.server.stop()
 

@@ -1,26 +1,35 @@
 """The truth simulator: 6-DOF RCAM + autopilot + Dryden turbulence + sensors, driven by a scenario.
 
 Scenario events act as their `at_s` passes: airframe events (aero_scale, alpha_max, stabilizer,
-thrust_limit) through core.scenario.apply_event on the truth's AircraftCondition, `pilot` on the
+thrust_limit) through core.scenario.ConditionTrack on the truth's AircraftCondition, `pilot` on the
 autopilot's commands, `turbulence` on the gust filters, `sensor` on the sensor suite.
 Fixed-step RK4 at `rate_hz` (>= 100 Hz); the sensors sample every rate_hz / sensor_rate_hz steps.
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from core.atmosphere import density_fast
-from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
 from core.condition import AircraftCondition
-from core.rcam.truth.rcam6dof import (aero_coefficients, air_data, derivative_h, environment, flight_path_angle,
-                       forces_moments, load_rcam6dof, rk4_step, trim)
-from core.scenario import Scenario, apply_event
+from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
+from core.rcam.truth.rcam6dof import (
+    aero_coefficients,
+    air_data,
+    derivative_h,
+    environment,
+    flight_path_angle,
+    forces_moments,
+    load_rcam6dof,
+    rk4_step,
+    trim,
+)
+from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
 from core.sensors import SensorSample, SensorSuite
 from core.turbulence import DrydenTurbulence
-
 
 
 @dataclass(frozen=True)
@@ -77,8 +86,10 @@ class Simulator:
         self.params = self.data.params
         self.dt = 1.0 / rate_hz
         self.t_s = 0.0
-        self.events_applied: list = []
-        self._settled_condition: tuple[int, AircraftCondition] | None = None
+        # the newest events and how many there were: memory and frames stay bounded however many act
+        self.events_applied: deque = deque(maxlen=RECENT_EVENTS)
+        self.events_count = 0
+        self._track = ConditionTrack()
         self._inputs_of: AircraftCondition | None = None
         self._pending = scenario.sorted_events()
         sensor_rng, gust_rng = np.random.default_rng(seed).spawn(2)
@@ -111,25 +122,17 @@ class Simulator:
                 self.turbulence.set(ev.intensity_mps, ev.scale_length_m)
             case "sensor":
                 self.sensor_suite.apply_event(ev, self.t_s)
+        self._track.apply(ev, ev.at_s)
         self.events_applied.append(ev)
+        self.events_count += 1
 
     def apply_event(self, event) -> None:
         """Apply a validated event now (its at_s is replaced by the current time, so ramps start now)."""
         self._apply(event.model_copy(update={"at_s": self.t_s}))
 
     def condition(self) -> AircraftCondition:
-        """The truth's airframe condition now (oracle mode)."""
-        n = len(self.events_applied)
-        if self._settled_condition is not None and self._settled_condition[0] == n:
-            return self._settled_condition[1]
-        cond = AircraftCondition()
-        for ev in self.events_applied:          # pilot, turbulence, sensor events leave it as it is
-            cond = apply_event(cond, ev, self.t_s)
-        # once every ramp has run out the condition stays as it is until the next event, so it is
-        # kept rather than rebuilt at every step (the rebuild was a tenth of the step's cost)
-        if all(self.t_s >= ev.at_s + getattr(ev, "ramp_s", 0.0) for ev in self.events_applied):
-            self._settled_condition = (n, cond)
-        return cond
+        """The truth's airframe condition now (oracle mode); the same object while no ramp runs."""
+        return self._track.at(self.t_s)
 
     # -- dynamics -----------------------------------------------------------------------------
     def _rho(self, h: float) -> float:
@@ -192,7 +195,7 @@ class Simulator:
         self._truth_row = self._truth_vector(env)
         return self.sensor_suite.measure(self._truth_row)
 
-    def record(self, duration_s: float) -> "Recording":
+    def record(self, duration_s: float) -> Recording:
         """Fly on for duration_s and return every sensor sample with the truth behind it."""
         n = int(round(duration_s / (self.dt * self.steps_per_sample)))
         width = len(self._sample)
