@@ -1,0 +1,158 @@
+"""Supervised runtime (issue 17, item 1): a worker killed while idle, a frame computation that
+fails, a frame loop that stalls, and the back-off between restarts. In-process runtimes with their
+threads, frames collected from `publish`."""
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from core.backoff import Backoff
+from core.scenario import validate_event
+from server.runtime import Runtime, RuntimeConfig
+
+ICE = {"kind": "aero_scale", "lift": 0.9, "drag": 1.1}
+
+
+class Recorder:
+    """publish(): (monotonic time, frame) of every frame."""
+
+    def __init__(self):
+        self.frames: list[tuple[float, dict]] = []
+        self._lock = threading.Lock()
+
+    def __call__(self, frame: dict, text: str) -> None:
+        with self._lock:
+            self.frames.append((time.monotonic(), frame))
+
+    def since(self, t: float) -> list[dict]:
+        with self._lock:
+            return [f for at, f in self.frames if at >= t]
+
+    def wait(self, predicate, timeout_s: float, since: float = 0.0) -> tuple[float, dict]:
+        deadline = time.monotonic() + timeout_s
+        seen = 0
+        while True:
+            with self._lock:
+                new = [(at, f) for at, f in self.frames[seen:] if at >= since]
+                seen = len(self.frames)
+            for at, f in new:
+                if predicate(f):
+                    return at, f
+            assert time.monotonic() < deadline, f"no matching frame within {timeout_s} s; last {self.frames[-1:]}"
+            time.sleep(0.02)
+
+
+@pytest.fixture
+def runtime_of(tmp_path):
+    """runtime_of(**config) -> a started Runtime in oracle mode without a value database."""
+    made = []
+
+    def make(**kw):
+        rec = Recorder()
+        cfg = RuntimeConfig(mode="oracle", build_database=False, value_db_path=str(tmp_path / "none.npz"), **kw)
+        rt = Runtime(cfg, publish=rec)
+        rt.start()
+        made.append(rt)
+        return rt, rec
+
+    yield make
+    for rt in made:
+        rt.stop()
+
+
+def test_backoff_doubles_up_to_its_cap_and_starts_over_after_a_success():
+    b = Backoff(initial_s=0.5, max_s=3.0)
+    assert [b.failed() for _ in range(5)] == [0.5, 1.0, 2.0, 3.0, 3.0]
+    b.succeeded()
+    assert b.failed() == 0.5
+
+
+def test_worker_killed_while_idle_shows_within_1s_and_the_stream_recovers(runtime_of):
+    """The failure of issue 17 item 1: SIGKILL the idle exact-solve worker, then inject. Before the
+    supervision no frame was sent again (the submit raised BrokenProcessPool at every tick)."""
+    rt, rec = runtime_of(exact_solve=True)
+    rec.wait(lambda f: f["status"] == "ok" and f["envelope_source"] == "exact", 240.0)
+    deadline = time.monotonic() + 60.0
+    while rt.envelopes.worker_pid is None or rt.envelopes.solving:
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    old_pid = rt.envelopes.worker_pid
+    killed = time.monotonic()
+    os.kill(old_pid, signal.SIGKILL)
+    at, degraded = rec.wait(lambda f: f["status"] == "degraded", 5.0, since=killed)
+    assert at - killed <= 1.0
+    assert any("exact-solve worker died" in r for r in degraded["status_reasons"])
+    time.sleep(0.3)
+    rt.inject(validate_event(ICE))
+    injected = time.monotonic()
+    time.sleep(1.0)
+    after = rec.since(injected)
+    assert len(after) >= 15                                   # the stream goes on (25 Hz, loaded machine)
+    assert after[-1]["scenario"]["events_count"] == 1
+    assert rt.health()["faults"].get("exact-solve worker", "").startswith("exact-solve worker died")
+
+    # a new worker, then the exact envelope for the iced estimate, and status ok again
+    rec.wait(lambda f: f["status"] == "ok" and f["envelope_source"] == "exact" and f["envelope_age_s"] == 0.0,
+             120.0, since=injected)
+    h = rt.health()
+    assert h["worker_pid"] not in (None, old_pid) and h["worker_restarts"] == 1
+    assert h["status"] == "ok" and h["faults"] == {} and h["frame_rate_hz"] >= 20.0
+    assert rt.limits_answer()["status"] == "ok"
+
+
+def test_a_failing_frame_computation_is_published_as_failed_and_logged_once(runtime_of, caplog):
+    rt, rec = runtime_of(exact_solve=False)
+    rec.wait(lambda f: True, 30.0)
+    real = rt.compute_frame
+
+    def broken(now):
+        raise RuntimeError("boom")
+
+    caplog.set_level(logging.ERROR, logger="sfe.runtime")
+    rt.compute_frame = broken
+    t0 = time.monotonic()
+    at, frame = rec.wait(lambda f: "frame computation failed (boom)" in f["status_reasons"], 5.0, since=t0)
+    assert at - t0 <= 1.0 and frame["status"] == "failed"
+    assert frame["speed_tape"] == frame["vs_tape"] == {"amber": [], "red": []} and frame["bank"]["phi_max_deg"] is None
+    time.sleep(1.0)
+    assert len(rec.since(at)) >= 15                           # still at the frame rate
+    assert sum("frame computation failed" in r.getMessage() for r in caplog.records) == 1
+    rt.compute_frame = real
+    t1 = time.monotonic()
+    rec.wait(lambda f: not any("frame computation" in r for r in f["status_reasons"]), 5.0, since=t1)
+    assert "frame" not in rt.health()["faults"]
+
+
+def test_watchdog_turns_a_stalled_frame_loop_into_failed_everywhere(runtime_of):
+    rt, rec = runtime_of(exact_solve=False)
+    rec.wait(lambda f: True, 30.0)
+    time.sleep(0.5)
+    assert rt.health()["status"] != "failed" and rt.health()["frame_age_s"] < 0.5
+    release = threading.Event()
+    real = rt.compute_frame
+
+    def stuck(now):
+        release.wait(30.0)
+        return real(now)
+
+    rt.compute_frame = stuck
+    t0 = time.monotonic()
+    at, frame = rec.wait(lambda f: any("frame loop stalled" in r for r in f["status_reasons"]), 5.0, since=t0)
+    assert at - t0 <= 1.0 + rt.config.stale_after_s and frame["status"] == "failed"
+    time.sleep(1.0)
+    h = rt.health()
+    assert h["status"] == "failed" and h["frame_age_s"] > 1.5 and h["frame_rate_hz"] < 20.0
+    answer = rt.limits_answer()
+    assert answer["status"] == "failed" and answer["frame_age_s"] > 1.5
+    assert any("frame loop stalled" in r for r in answer["status_reasons"])
+    rt.compute_frame = real
+    release.set()
+    t1 = time.monotonic()
+    rec.wait(lambda f: not any("stalled" in r for r in f["status_reasons"]), 5.0, since=t1)
+    time.sleep(0.3)
+    assert rt.health()["frame_age_s"] < 0.5 and rt.limits_answer()["frame_age_s"] < 0.5
