@@ -145,8 +145,11 @@ class Runtime:
         """Pick a finished build up; a failed one is retried after the back-off."""
         if self._db_build is None and self._db_retry_at is not None and now >= self._db_retry_at:
             self._db_retry_at = None
-            self.faults.clear("database build")
-            self._db_build = DatabaseBuild(self._db_path)
+            try:
+                self._db_build = DatabaseBuild(self._db_path)
+                self.faults.clear("database build")
+            except OSError as err:
+                return self._database_build_failed(now, f"cannot start: {err}")
         build = self._db_build
         if build is None or not build.finished():
             return
@@ -154,15 +157,9 @@ class Runtime:
         try:
             db = build.result()
         except (OSError, ValueError) as err:
-            db, problem = None, f"its file cannot be read ({err})"
-        else:
-            problem = None if db is not None else f"exit {build.proc.returncode}"
+            return self._database_build_failed(now, f"its file cannot be read: {err}")
         if db is None:
-            delay = self._db_backoff.failed()
-            self._db_retry_at = now + delay
-            self.faults.set("database build", "degraded", f"value database build failed ({problem}); "
-                            f"envelopes from exact solves only; retrying in {delay:.0f} s")
-            return
+            return self._database_build_failed(now, f"exit {build.proc.returncode}")
         self._db_backoff.succeeded()
         if not (np.array_equal(db.V, self.envelopes.V) and np.array_equal(db.gamma, self.envelopes.gamma)):
             log.warning("background database %s has another (V, gamma) grid than the exact solves; not used",
@@ -170,6 +167,12 @@ class Runtime:
             return
         self.envelopes.db = db
         log.info("value database built in the background (%s conditions) and in use", db.meta.get("conditions"))
+
+    def _database_build_failed(self, now: float, problem: str) -> None:
+        delay = self._db_backoff.failed()
+        self._db_retry_at = now + delay
+        self.faults.set("database build", "degraded", f"value database build failed ({problem}); "
+                        f"envelopes from exact solves only; retrying in {delay:.0f} s")
 
     def _new_simulator(self, scenario: Scenario) -> None:
         from core.rcam.truth.simulator import Simulator

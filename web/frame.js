@@ -33,7 +33,7 @@
 /**
  * @typedef {object} FrameScenario
  * @property {string} name
- * @property {Array<object>} events_applied  the events applied so far, as the scenario schema writes them
+ * @property {Array<object>} events_applied  the newest events applied (at most 8), as the scenario schema writes them
  */
 
 /**

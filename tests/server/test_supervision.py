@@ -54,7 +54,8 @@ def runtime_of(tmp_path):
 
     def make(**kw):
         rec = Recorder()
-        cfg = RuntimeConfig(mode="oracle", build_database=False, value_db_path=str(tmp_path / "none.npz"), **kw)
+        cfg = RuntimeConfig(**{"mode": "oracle", "build_database": False,
+                               "value_db_path": str(tmp_path / "none.npz"), **kw})
         rt = Runtime(cfg, publish=rec)
         rt.start()
         made.append(rt)
@@ -156,3 +157,54 @@ def test_watchdog_turns_a_stalled_frame_loop_into_failed_everywhere(runtime_of):
     rec.wait(lambda f: not any("stalled" in r for r in f["status_reasons"]), 5.0, since=t1)
     time.sleep(0.3)
     assert rt.health()["frame_age_s"] < 0.5 and rt.limits_answer()["frame_age_s"] < 0.5
+
+
+def test_a_failed_database_build_shows_and_is_retried_after_the_back_off(runtime_of, monkeypatch):
+    import subprocess
+    import sys
+
+    import server.runtime
+    from server.database_build import DatabaseBuild
+
+    starts: list[float] = []
+
+    class FailingBuild(DatabaseBuild):
+        def __init__(self, path):
+            self.path = path
+            self.proc = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])
+            starts.append(time.monotonic())
+
+    monkeypatch.setattr(server.runtime, "DatabaseBuild", FailingBuild)
+    rt, rec = runtime_of(exact_solve=False, build_database=True, database_retry_s=1.0)
+    assert len(starts) == 1
+    rt._db_build.proc.wait()
+    exited = time.monotonic()
+    at, frame = rec.wait(lambda f: any("value database build failed (exit 3)" in r for r in f["status_reasons"]),
+                         5.0, since=starts[0])
+    assert at - exited <= 1.0 and any("retrying in 1 s" in r for r in frame["status_reasons"])
+    rec.wait(lambda f: any("retrying in 2 s" in r for r in f["status_reasons"]), 10.0, since=at)
+    assert len(starts) == 2 and starts[1] - at >= 0.9            # retried after the 1 s back-off, not at once
+
+
+def test_a_failing_identification_shows_and_restarts_with_a_fresh_identifier(runtime_of, monkeypatch):
+    from core.identification import OnlineIdentifier
+
+    created = []
+    real_init = OnlineIdentifier.__init__
+
+    def init(self, *args, **kw):
+        real_init(self, *args, **kw)
+        created.append(self)
+
+    def broken(self):
+        raise RuntimeError("singular")
+
+    monkeypatch.setattr(OnlineIdentifier, "__init__", init)
+    monkeypatch.setattr(OnlineIdentifier, "update", broken)
+    t0 = time.monotonic()
+    rt, rec = runtime_of(exact_solve=False, mode="identified", identification_period_s=0.2)
+    at, frame = rec.wait(lambda f: any("identification failed (singular)" in r for r in f["status_reasons"]),
+                         5.0, since=t0)
+    assert at - t0 <= 1.5                       # start-up included
+    assert len(created) >= 2 and rt.identifier is created[-1]
+    assert rt.health()["faults"]["identification"].startswith("identification failed (singular)")
