@@ -90,6 +90,7 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
     logs = [ClientLog() for _ in range(args.clients)]
     tasks = [asyncio.create_task(client(base.replace("http", "ws") + "/ws/pfd", stop, log)) for log in logs]
     kills: list[float] = []
+    injected: list[float] = []
     t0 = time.monotonic()
     end = t0 + args.minutes * 60.0
     next_inject, next_kill = t0 + args.inject_every_s, t0 + args.kill_every_s
@@ -102,6 +103,7 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
             if rss_warm is None and now - t0 >= args.warmup_s:
                 rss_warm = rss(server)
             if now >= next_inject:
+                injected.append(time.monotonic())
                 r = await http.post("/api/inject", json=INJECTIONS[injections % 2])
                 injections += 1
                 failures += r.status_code != 200
@@ -116,8 +118,22 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
     rss_end = rss(server)
     stop.set()
     await asyncio.gather(*tasks, return_exceptions=True)
-    return {"logs": logs, "kills": kills, "rss_warm": rss_warm, "rss_end": rss_end, "injections": injections,
+    return {"logs": logs, "kills": kills, "injected": injected, "rss_warm": rss_warm, "rss_end": rss_end, "injections": injections,
             "inject_failures": failures, "health": health}
+
+
+def missed(log: ClientLog, injected: list[float], kills: list[float], recovery_s: float) -> tuple[int, int, int]:
+    """(frames missed, of them just after an injection (1 s), in a recovery window after a kill),
+    a missed frame placed at the receive time of the frame after it."""
+    total = after_inject = after_kill = 0
+    for (s0, s1), t in zip(zip(log.seqs, log.seqs[1:], strict=False), log.times[1:], strict=False):
+        n = s1 - s0 - 1
+        if n <= 0:
+            continue
+        total += n
+        after_inject += n * any(i <= t <= i + 1.0 for i in injected)
+        after_kill += n * any(k <= t <= k + recovery_s for k in kills)
+    return total, after_inject, after_kill
 
 
 def gaps(log: ClientLog, kills: list[float], recovery_s: float) -> tuple[float, float]:
@@ -194,6 +210,9 @@ def main() -> int:
           f"({result['inject_failures']} failed), {len(kills)} worker kills (worker restarts {h['worker_restarts']})")
     print(f"frame delivery: min {100 * min(delivered):.3f} %, mean {100 * sum(delivered) / len(delivered):.3f} % "
           f"(goal >= 99.9 %)")
+    miss = [missed(log, result["injected"], kills, args.recovery_s) for log in logs]
+    print(f"frames missed per client: max {max(m[0] for m in miss)}, of them within 1 s after an injection "
+          f"{max(m[1] for m in miss)}, in a recovery window {max(m[2] for m in miss)}")
     print(f"max gap: {1000 * max(gap_out):.0f} ms outside {args.recovery_s:g} s recovery windows after the kills "
           f"(goal <= 200 ms), {1000 * max(gap_all):.0f} ms overall")
     print(f"server rate at the end: {h['frame_rate_hz']} Hz, status {h['status']}")

@@ -1,6 +1,6 @@
 """The display server's loop: fly the simulated aircraft, estimate, and publish PFD limits.
 
-Three threads and one worker process, so that no heavy numerics ever run on the asyncio event loop:
+Four threads and one worker process, so that no heavy numerics ever run on the asyncio event loop:
 
 * simulator thread: steps `core.rcam.truth.simulator.Simulator` at its own rate (100 Hz of simulated time),
   paced to wall time times `speed` (real time by default);
@@ -10,6 +10,7 @@ Three threads and one worker process, so that no heavy numerics ever run on the 
   keeps the manoeuvring envelope current (core.estimator.envelope_manager) and turns both into the
   `limits` frame (core.estimator.pipeline; docs/limits.schema.json), handed to `publish` (the
   WebSocket hub) with the stream's `seq` and `wall_time_s` in front;
+* watchdog thread: `failed` frames while the frame thread publishes none (see Supervision below);
 * worker process (the envelope manager's): the exact reachability re-solve, swapped in when it is ready.
 
 A missing or stale value database is built meanwhile in a low-priority child process
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import threading
 import time
 from collections import deque
@@ -331,7 +333,11 @@ class Runtime:
         while not self._stop.is_set():
             self._wake.wait(max(0.0, next_t - time.monotonic()))
             self._wake.clear()
-            if self._stop.is_set():
+            # A wake-up (a command, a finished solve) right after a frame waits until half a period
+            # has passed since it, as a late frame does below: a frame sooner would overwrite the
+            # previous one in every client's latest-frame slot before it is sent.
+            since = time.monotonic() - (self._loop_published_at or -math.inf)
+            if self._stop.wait(max(0.0, 0.5 * period - since)):
                 break
             now = time.monotonic()
             # Keep the cadence, but a late frame does not pull the next one closer than half a
