@@ -139,7 +139,7 @@ class Runtime:
         log.warning("no usable value database at %s (%s): envelopes come from exact solves until one is built",
                     path, problem)
         if self.config.build_database:
-            self._db_path = path
+            self._db_path = str(path)
             self._db_build = DatabaseBuild(path)
         return EnvelopeManager(None, DEFAULT_V, DEFAULT_GAMMA, 5.0, self.config.exact_solve, on_solved=self._wake.set)
 
@@ -399,6 +399,7 @@ class Runtime:
 
     def _stale_frame(self, age: float) -> LimitsFrame:
         frame = self._loop_frame
+        assert frame is not None, "a frame age implies a first frame"
         return failed_frame(frame, frame.status_reasons + [stale_reason(age, self.config.stale_after_s)])
 
     def limits_answer(self) -> dict | None:
