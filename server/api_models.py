@@ -18,7 +18,7 @@ import typing
 from typing import Annotated, Any, Literal, Union
 
 import annotated_types as at
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
 from core.scenario import AIRCRAFT_EVENTS, InitialState, Scenario
@@ -94,6 +94,9 @@ RcamScenario = _documented(
             Field(default_factory=list, description=FIELD_DOCS[("Scenario", "events")])))
 
 
+MAX_SCENARIO_EVENTS = 2000   # per inline scenario: the server's state stays bounded (issue 17)
+
+
 class ScenarioRequest(BaseModel):
     """Exactly one of `name` (a file in scenarios/, see GET /api/scenarios) or `scenario` (inline)."""
     model_config = ConfigDict(
@@ -103,6 +106,14 @@ class ScenarioRequest(BaseModel):
     name: str = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
                       description="a scenario in scenarios/ (exactly one of name or scenario)")  # type: ignore[assignment]
     scenario: RcamScenario = Field(None, description="an inline scenario (exactly one of name or scenario)")  # type: ignore[valid-type]
+
+    @field_validator("scenario")
+    @classmethod
+    def _events_capped(cls, scenario: Scenario | None) -> Scenario | None:
+        if scenario is not None and len(scenario.events) > MAX_SCENARIO_EVENTS:
+            raise ValueError(f"a scenario has at most {MAX_SCENARIO_EVENTS} events, this one "
+                             f"{len(scenario.events)}")
+        return scenario
 
     @model_validator(mode="after")
     def _exactly_one(self):
@@ -143,13 +154,16 @@ class Health(BaseModel):
     model_config = ConfigDict(extra="allow")
     schema_: Literal["sfe/health/v1"] = _schema_tag()
     status: Literal["ok", "degraded", "failed"] = Field(
-        description="ok: the latest frame is ok and the loop keeps 20 Hz; degraded otherwise; failed is "
-                    "reserved for a stopped frame loop (issue 17, supervised runtime)")
+        description="ok: the latest frame is ok and the loop keeps 20 Hz; degraded otherwise; failed while "
+                    "the frame loop has published nothing for over 1 s (the watchdog)")
     version: str = Field(description="server version")
     limits_status: Literal["ok", "degraded", "failed"] | None = Field(description="status of the latest frame")
     token_required: bool = Field(description="whether control endpoints need 'Authorization: Bearer <token>'")
     viewer_url: str | None = Field(description="the 3-D envelope viewer's page, null while it starts or when off")
-    frame_rate_hz: float = Field(description="frames published per second, recent window")
+    frame_rate_hz: float = Field(description="frames published per second, over the last 2 s")
+    frame_age_s: float | None = Field(description="seconds since the frame loop last published; null before the first frame")
+    faults: dict[str, str] = Field(description="components the supervisor caught failing and has not seen recover, "
+                                               "with the reason (exact-solve worker, database build, identification, ...)")
     clients: int = Field(description="connected WebSocket clients")
     dropped: int = Field(description="clients dropped for not reading (send or ping timeout)")
     rejected: int = Field(description="WebSocket handshakes refused (origin, host or connection limits)")

@@ -46,7 +46,7 @@ from server.api_models import (
 )
 from server.broadcast import Hub
 from server.openapi_docs import INJECT_EXAMPLES, SCENARIO_EXAMPLES, responses
-from server.runtime import Runtime, RuntimeConfig
+from server.runtime import InjectionLimit, Runtime, RuntimeConfig
 from server.security import Gate, SameOrigin, send_error
 
 log = logging.getLogger("sfe.app")
@@ -191,19 +191,15 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     async def health(request: Request):
         """Loop and stream health: `ok` while the latest frame is ok and frames keep 20 Hz."""
         hub, runtime = request.app.state.hub, request.app.state.runtime
-        latest = hub.latest or {}
         loop = runtime.health()
-        loop_ok = loop["frame_rate_hz"] >= 20.0 or runtime.frames_published < 10
-        status = "ok" if latest.get("status") == "ok" and loop_ok else "degraded"
-        return {"schema": "sfe/health/v1", "status": status, "version": VERSION,
-                "limits_status": latest.get("status"), "token_required": config.token is not None,
-                "viewer_url": config.viewer_url(),
+        return {"schema": "sfe/health/v1", "status": loop.pop("status"), "version": VERSION,
+                "token_required": config.token is not None, "viewer_url": config.viewer_url(),
                 **loop, **hub.stats()}
 
     @app.get("/api/limits", response_model=None, responses=responses(Limits, 400, 503))
     async def limits(request: Request):
         """The latest `limits` object (the same as the stream's latest frame); 503 before the first."""
-        latest = request.app.state.hub.latest
+        latest = request.app.state.runtime.limits_answer()
         if latest is None:
             return JSONResponse(status_code=503, content=error_body([], "no limits computed yet; retry shortly"))
         return latest
@@ -240,11 +236,17 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         log.info("scenario %s started", scenario.name)
         return {"schema": "sfe/scenario/v1", "started": scenario.name, "duration_s": scenario.duration_s}
 
-    @app.post("/api/inject", response_model=None, responses=responses(Injected, *control))
+    @app.post("/api/inject", response_model=None, responses=responses(Injected, *control, 409))
     async def inject(event: Annotated[InjectRequest, Body(openapi_examples=INJECT_EXAMPLES)], request: Request):
         """Applies one event to the flying aircraft now (an RCAM event kind; `at_s` must be 0)."""
         runtime = request.app.state.runtime
-        await asyncio.to_thread(runtime.inject, event)
+        try:
+            await asyncio.to_thread(runtime.inject, event)
+        except InjectionLimit as err:
+            return JSONResponse(status_code=409, content=error_body(
+                [{"field": "(body)", "message": str(err),
+                  "allowed": f"at most {runtime.config.max_injections} injections per run of a scenario"}],
+                "injection limit reached"))
         log.info("event injected: %s", event.model_dump())
         return {"schema": "sfe/inject/v1", "applied": event.model_dump(), "t_s": round(runtime.sim.t_s, 3)}
 

@@ -17,6 +17,8 @@ ERROR_CASES: dict[int, tuple[str, str, str, str | None]] = {
     403: ("Origin header of another site (a control request from a page that is not this server's)",
           "Origin", "control endpoint: Origin 'http://evil.example' is not this server's",
           "absent, or this server's own origin"),
+    409: ("the server run's injection limit is reached (counted from the last scenario start or reset)",
+          "(body)", "injection limit reached", "at most 10000 injections per run of a scenario"),
     413: ("request body over the size limit", "(body)", "request body too large", "at most 65536 bytes"),
     415: ("Content-Type is not application/json", "Content-Type", "control endpoint: Content-Type 'text/plain'",
           "application/json"),
