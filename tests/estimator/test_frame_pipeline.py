@@ -119,7 +119,7 @@ def test_every_frame_the_server_publishes_validates(tmp_path_factory):
     config = ServerConfig(runtime=RuntimeConfig(exact_solve=True, build_database=False,
                                                 value_db_path=no_database(tmp_path_factory)))
     texts: list[str] = []
-    with TestClient(create_app(config)) as client, client.websocket_connect("/ws/pfd") as ws:
+    with TestClient(create_app(config), base_url="http://127.0.0.1:8000") as client, client.websocket_connect("ws://127.0.0.1:8000/ws/pfd") as ws:
         def until(predicate, timeout_s: float) -> None:
             deadline = time.monotonic() + timeout_s
             while True:

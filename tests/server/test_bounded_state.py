@@ -57,7 +57,7 @@ def test_simulator_keeps_a_bounded_event_history_and_one_ramp_per_field():
 def client(tmp_path):
     cfg = ServerConfig(runtime=RuntimeConfig(mode="oracle", exact_solve=False, build_database=False,
                                              value_db_path=str(tmp_path / "none.npz"), max_injections=3))
-    with TestClient(create_app(cfg)) as c:
+    with TestClient(create_app(cfg), base_url="http://127.0.0.1:8000") as c:
         yield c
 
 
