@@ -65,8 +65,14 @@ def largest_rectangle(mask: np.ndarray) -> tuple[slice, ...]:
     mask = np.asarray(mask, dtype=bool)
     if mask.ndim != 2 or not mask.any():
         raise ValueError("largest_rectangle: needs a 2-D mask with at least one True cell")
-    r0, r1, c0, c1 = _largest_rectangle(mask)
+    # Small masks (the server's coarse first envelope) in Python: a few ms, where numba's first
+    # compile on a fresh machine takes seconds; the same code either way.
+    find = _largest_rectangle.py_func if mask.size <= PYTHON_RECTANGLE_CELLS else _largest_rectangle
+    r0, r1, c0, c1 = find(mask)
     return slice(r0, r1), slice(c0, c1)
+
+
+PYTHON_RECTANGLE_CELLS = 48 * 48
 
 
 @nb.njit(cache=True)

@@ -52,9 +52,9 @@ import re
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -85,12 +85,15 @@ class Hamiltonian:
         over all u and d.
     fields: (states tuple) -> array (k, *shape) of per-node fields, evaluated once per solve and
         handed to `value` as its k arguments after `params` (module docstring); None when k = 0.
+    array_value: optional, `value` evaluated elementwise on whole arrays (same arguments, arrays
+        of the grid's shape); the numpy backend uses it and then compiles nothing.
     """
     value: Callable
     params: np.ndarray
     dissipation: Callable
     ndim: int = 2
     fields: Callable | None = None
+    array_value: Callable | None = None
 
     def fields_on(self, grid: Grid, dtype) -> np.ndarray:
         """(k, *grid.shape) C-contiguous fields for the kernel; k = 0 without `fields`."""
@@ -242,15 +245,30 @@ def _one_sided(padded: np.ndarray, axis: int, scheme: str, inv_dx: float):
     return derivatives.eno2(*(shifted(o) for o in range(-2, 3)), inv_dx, padded.dtype.type)
 
 
+def _numpy_hamiltonian_field(grid: Grid, hamiltonian: Hamiltonian, dtype, parallel: bool):
+    """(p, time_sign, prm, fields, out) -> None: H at every node, from `array_value` when the
+    Hamiltonian has one (nothing compiled), else the generated kernel's `hamiltonian_field`;
+    `fields` is the (k, *shape) array of `Hamiltonian.fields_on`."""
+    if hamiltonian.array_value is None:
+        kernel = compiled_kernels(hamiltonian.value, grid.ndim, parallel).hamiltonian_field
+        coords = [a.astype(dtype) for a in grid.axes]
+        return lambda p, time_sign, prm, fields, out: kernel(*coords, *p, time_sign, prm,
+                                                              *((fields,) if len(fields) else ()), out)
+    states = [s.astype(dtype) for s in grid.states()]
+
+    def field(p, time_sign, prm, fields, out):
+        out[...] = hamiltonian.array_value(*states, *p, time_sign, prm, *fields)
+    return field
+
+
 def _march_numpy(grid, hamiltonian, target, alphas, interval, time_sign, settings, out) -> int:
-    kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
     sub = max(1, int(np.ceil(interval / time_step(grid, alphas, settings.cfl) - 1e-9)))
     dt = interval / sub
     dtype = target.dtype
     inv_dx = (1.0 / grid.spacing).astype(dtype)
-    coords = [a.astype(dtype) for a in grid.axes]
     prm = np.asarray(hamiltonian.params, dtype=dtype)
     fields = hamiltonian.fields_on(grid, dtype)
+    hamiltonian_field = _numpy_hamiltonian_field(grid, hamiltonian, dtype, settings.parallel)
     h_field = np.empty(grid.shape, dtype=dtype)
 
     def padded_of(values):
@@ -262,8 +280,7 @@ def _march_numpy(grid, hamiltonian, target, alphas, interval, time_sign, setting
     def rate(values):
         p = padded_of(values)
         pairs = [_one_sided(p, axis, settings.scheme, inv_dx[axis]) for axis in range(grid.ndim)]
-        kernels.hamiltonian_field(*coords, *[0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm,
-                                  *((fields,) if len(fields) else ()), h_field)
+        hamiltonian_field([0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm, fields, h_field)
         numerical = h_field + sum(0.5 * alphas[k] * (q - m) for k, (m, q) in enumerate(pairs))
         return np.minimum(numerical, 0.0) if settings.tube else numerical
 

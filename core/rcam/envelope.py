@@ -31,7 +31,7 @@ value functions are frozen (their sign is kept, their magnitude is not).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,6 +45,13 @@ DEFAULT_V = np.linspace(45.0, 150.0, 101)
 DEFAULT_GAMMA = np.linspace(-0.4, 0.4, 101)
 ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float32", band_cells=8)
 TARGETS = ("rectangle", "trim")
+# The server's first envelope on a machine whose kernels are not compiled yet: the same scheme on the
+# plain-numpy backend (core/hj/solver.py, Hamiltonian.array_value: nothing to compile) over a 31 x 31
+# grid of the same extent (3.5 m/s x 1.5 deg cells), full grid (the narrow band is numba's). Labelled
+# "coarse" and replaced by the exact solve once the kernels are ready.
+COARSE_V = np.linspace(45.0, 150.0, 31)
+COARSE_GAMMA = np.linspace(-0.4, 0.4, 31)
+COARSE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=1, dtype="float32", backend="numpy")
 
 
 @dataclass
@@ -60,7 +67,7 @@ class ManeuveringEnvelope:
     backward_value: np.ndarray          # (M, N) float, backward = {backward_value <= 0}
     horizon_s: float
     solve_s: float                      # wall time of the forward + backward solves
-    source: str                         # "exact" | "database"
+    source: str                         # "exact" | "database" | "coarse"
     target_value: np.ndarray | None = field(default=None, repr=False)   # l(x), target = {l <= 0}
     trim_value: np.ndarray | None = field(default=None, repr=False)     # trim margin, trim = {<= 0}
     forward_tube: ReachTube | None = field(default=None, repr=False)    # all snapshots (exact solves)
@@ -168,6 +175,15 @@ def maneuvering_envelope(model: VGammaModel, V=None, gamma=None, phi: float = 0.
         horizon_s=float(horizon_s), solve_s=solve_s, source="exact",
         target_value=l, trim_value=margin,
         forward_tube=forward, backward_tube=backward, target_box=box)
+
+
+def coarse_envelope(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, horizon_s: float = 5.0,
+                    sigma=None) -> ManeuveringEnvelope:
+    """The envelope on the COARSE grid with COARSE_SETTINGS (no compilation), source "coarse",
+    without the tubes' snapshots."""
+    env = maneuvering_envelope(model, COARSE_V, COARSE_GAMMA, phi=phi, beta=beta, horizon_s=horizon_s,
+                               sigma=sigma, settings=COARSE_SETTINGS)
+    return replace(env, source="coarse", forward_tube=None, backward_tube=None)
 
 
 def warm_up() -> None:

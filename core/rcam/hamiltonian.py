@@ -17,6 +17,8 @@ sideslip beta are frozen parameters (Sec. 2.2).
 """
 from __future__ import annotations
 
+import types
+
 import numba as nb
 import numpy as np
 
@@ -87,6 +89,11 @@ def _greater(a, b):
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
+def _select(condition, a, b):
+    return a if condition else b
+
+
+@nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
 def _alpha_part(alpha, kv2, kvc, qg, qV, prm, robust):
     """q . G(alpha) c_hat (+ kappa sqrt(q^T G Sigma G^T q) if robust) at one alpha; kv2 = k V^2,
     kvc = k V cos(phi). Constants are of prm's type, so a float32 solve stays float32."""
@@ -111,7 +118,7 @@ def _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_
     T = prm.dtype.type
     qg = time_sign * p_gamma
     qV = time_sign * p_V
-    acc = prm[_ACC_MIN] if qV > 0 else prm[_ACC_MAX]
+    acc = _select(qV > 0, prm[_ACC_MIN], prm[_ACC_MAX])
     drift = qV * (acc + v_drift) + qg * g_drift
     a_lo = prm[_AMIN]
     a_hi = prm[_AMAX]
@@ -135,6 +142,20 @@ def vgamma_value(gamma, V, p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, 
 def vgamma_value_nominal(gamma, V, p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v):
     """Nominal Hamiltonian (c = c_hat): the same function with the robust term compiled out."""
     return _hamiltonian(p_gamma, p_V, time_sign, prm, g_drift, v_drift, kv2, kvc, lift_v, False)
+
+
+def _on_arrays(jitted, namespace: dict):
+    """The Python source of a jitted scalar function, run on whole numpy arrays: the same code
+    object with the scalar helpers (`_lesser`, `_greater`, `_select`) swapped for their elementwise
+    numpy counterparts. One formula of the Hamiltonian serves both the compiled kernel and the
+    solver's numpy backend, which then needs no compilation (the server's first envelope)."""
+    return types.FunctionType(jitted.py_func.__code__, namespace, jitted.py_func.__name__)
+
+
+_ARRAY_NAMESPACE = {**globals(), "_lesser": np.minimum, "_greater": np.maximum, "_select": np.where}
+for _name in ("_alpha_part", "_hamiltonian"):
+    _ARRAY_NAMESPACE[_name] = _on_arrays(globals()[_name], _ARRAY_NAMESPACE)
+ARRAY_VALUES = {fn: _on_arrays(fn, _ARRAY_NAMESPACE) for fn in (vgamma_value, vgamma_value_nominal)}
 
 
 def dissipation_bounds(prm: np.ndarray, states) -> np.ndarray:
@@ -175,7 +196,7 @@ def vgamma_hamiltonian(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, 
     prm = hamiltonian_params(model, phi, beta, sigma, kappa)
     value = vgamma_value_nominal if sigma is None else vgamma_value
     return Hamiltonian(value, prm, lambda states: dissipation_bounds(prm, states),
-                       fields=lambda states: node_fields(prm, states))
+                       fields=lambda states: node_fields(prm, states), array_value=ARRAY_VALUES[value])
 
 
 # ----------------------------------------------------------------------------- Monte Carlo model
