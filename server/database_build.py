@@ -10,17 +10,30 @@ from pathlib import Path
 log = logging.getLogger("sfe.runtime")
 
 
+def _background_priority() -> None:
+    """In the child before exec: niceness 19 and one core (the last), so that its two solve threads
+    (core.hj.solver.solve_concurrently) share that core and the display keeps the rest. With
+    niceness 10 and both cores the stream fell to 10-19 Hz during the build on a 2-core machine."""
+    os.nice(19)
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) > 1:
+        os.sched_setaffinity(0, {cores[-1]})
+
+
 class DatabaseBuild:
     """`sfe db build --out PATH` in a low-priority child process; its progress goes to the server log.
 
     A separate process (not the exact-solve worker) so that the display keeps its exact re-solves
-    while the database is built; niceness 10 so that the frame loop keeps its cadence."""
+    while the database is built; `_background_priority` so that the frame loop keeps its cadence."""
 
     def __init__(self, path):
         self.path = Path(path)
-        log.info("building the value database at %s in the background (progress below)", self.path)
+        log.info("building the value database at %s in the background at low priority on one core "
+                 "(minutes; progress below)", self.path)
+        env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
         self.proc = subprocess.Popen([sys.executable, "-m", "server.cli", "db", "build", "--out", str(self.path)],
-                                     stdout=subprocess.DEVNULL, stderr=None, preexec_fn=lambda: os.nice(10))
+                                     stdout=subprocess.DEVNULL, stderr=None, env=env,
+                                     preexec_fn=_background_priority)
 
     def finished(self) -> bool:
         return self.proc.poll() is not None

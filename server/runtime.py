@@ -13,7 +13,10 @@ Three threads and one worker process, so that no heavy numerics ever run on the 
 * worker process (the envelope manager's): the exact reachability re-solve, swapped in when it is ready.
 
 A missing or stale value database is built meanwhile in a low-priority child process
-(server/database_build.py).
+(server/database_build.py), started once the kernels are compiled (the first exact envelope, or
+the first envelope without exact solves; at the latest `database_build_delay_s` after the start)
+so that it neither competes with the first envelopes for the cores nor compiles them a second time.
+The shown status is the per-frame status through core.estimator.status.StatusFilter (hysteresis).
 """
 from __future__ import annotations
 
@@ -39,6 +42,7 @@ from core.estimator.estimate import (
 )
 from core.estimator.frame import LimitsFrame, rounded
 from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
+from core.estimator.status import StatusFilter, StatusHold
 from core.rcam.parameters import load_rcam
 from core.scenario import Scenario, load_scenario
 from server.database_build import DatabaseBuild
@@ -63,6 +67,8 @@ class RuntimeConfig:
     build_database: bool = True          # build a missing or stale database in a background process
     seed: int = 0
     frame: FrameSettings = FrameSettings()   # status age limit and tape scales
+    status_hold: StatusHold = StatusHold()   # how long a status condition holds before it is shown
+    database_build_delay_s: float = 120.0    # start the build then at the latest (module docstring)
 
 
 class Runtime:
@@ -85,8 +91,15 @@ class Runtime:
         self._frame_times: deque = deque(maxlen=50)
         self._step_times: deque = deque(maxlen=50)
         self._db_build: DatabaseBuild | None = None
+        self._db_build_pending: str | None = None   # path to build once the first envelope is up
+        self._started = time.monotonic()
+        self.status_filter = StatusFilter(config.status_hold)
         self.envelopes = self._envelope_manager()
+        self.envelopes.start_coarse()   # its worker starts up while the simulator's kernels load or compile
+        log.info("truth simulator: loading its kernels (compiled the first time on a machine)")
+        t0 = time.perf_counter()
         self._new_simulator(config.scenario)
+        log.info("truth simulator ready in %.1f s", time.perf_counter() - t0)
 
     # -- set-up
     def _envelope_manager(self) -> EnvelopeManager:
@@ -109,10 +122,16 @@ class Runtime:
         log.warning("no usable value database at %s (%s): envelopes come from exact solves until one is built",
                     path, problem)
         if self.config.build_database:
-            self._db_build = DatabaseBuild(path)
+            self._db_build_pending = str(path)
         return EnvelopeManager(None, DEFAULT_V, DEFAULT_GAMMA, 5.0, self.config.exact_solve, on_solved=self._wake.set)
 
     def _poll_database_build(self) -> None:
+        env = self.envelopes
+        kernels_ready = env.exact_solves > 0 if env.exact else env.shown is not None
+        if self._db_build_pending is not None and (
+                kernels_ready or time.monotonic() - self._started >= self.config.database_build_delay_s):
+            self._db_build = DatabaseBuild(self._db_build_pending)
+            self._db_build_pending = None
         build = self._db_build
         if build is None or not build.finished():
             return
@@ -140,8 +159,10 @@ class Runtime:
             self._ident_result = None
             self._samples.clear()
             self._anchor = (time.monotonic(), sim.t_s)
+            self.status_filter.reset()
 
     def start(self) -> None:
+        self._started = time.monotonic()
         self.envelopes.start()
         targets = [self._sim_loop, self._frame_loop]
         if self.mode == "identified":
@@ -263,7 +284,9 @@ class Runtime:
             t_s = self.sim.t_s
             scenario = self.scenario
             events = list(self.sim.events_applied)
-        return self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events)
+        frame = self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events)
+        status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
+        return frame.model_copy(update={"status": status, "status_reasons": reasons})
 
     def frame_for(self, now: float, state: FlightState, truth_condition: AircraftCondition, t_s: float,
                   scenario_name: str, events_applied: list) -> LimitsFrame:
@@ -291,4 +314,7 @@ class Runtime:
                 "envelope_source": None if env.shown is None else env.shown.source,
                 "last_exact_solve_s": rounded(env.last_exact_solve_s), "last_database_s": rounded(env.last_database_s),
                 "exact_solves": env.exact_solves, "exact_solving": env.solving,
-                "value_database": env.db is not None, "problems": dict(env.problems)}
+                "value_database": env.db is not None, "problems": dict(env.problems),
+                "status_changes": self.status_filter.changes,
+                "database_build": ("pending" if self._db_build_pending is not None
+                                   else "running" if self._db_build is not None else None)}

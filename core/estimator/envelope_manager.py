@@ -87,6 +87,18 @@ def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
     return replace(env, forward_tube=None, backward_tube=None)
 
 
+def _coarse_solve(model, phi, beta, sigma, horizon_s):
+    """Coarse-worker entry point: core.rcam.envelope.coarse_envelope (plain numpy, nothing compiled)."""
+    from core.rcam.envelope import coarse_envelope
+    return coarse_envelope(model, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
+
+
+def _worker_ready() -> None:
+    """Submitted at start: a pool spawns its process at the first submission, so this starts the
+    worker (its imports, the exact worker's kernel warm-up) while the server builds its simulator."""
+    import core.rcam.envelope  # noqa: F401
+
+
 def _warm_worker():
     from core.rcam.envelope import warm_up
     warm_up()
@@ -124,17 +136,44 @@ class EnvelopeManager:
         self._future_submitted = 0.0
         self._exact_key_done: tuple | None = None
         self._database_key_tried: tuple | None = None
+        self._coarse_pool: ProcessPoolExecutor | None = None
+        self._coarse: tuple[Future, tuple, float] | None = None     # (future, key, submitted)
+        self._coarse_key_done: tuple | None = None
+        self._started = time.monotonic()
 
     # -- worker process
     def start(self) -> None:
+        """The exact-solve worker (it loads or, on a fresh machine, compiles its kernels first:
+        25-50 s), and without a database the coarse worker (`start_coarse`)."""
+        self.start_coarse()
         if self.exact and self._pool is None:
+            log.info("exact-solve worker starting: loading the level-set kernels (compiling them takes "
+                     "25-50 s the first time on a machine)")
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_warm_worker)
+            self._pool.submit(_worker_ready)
+
+    def start_coarse(self) -> None:
+        """Without a database and before the first exact solve: the coarse worker, whose uncompiled
+        solves give the first envelopes (module docstring)."""
+        if not self.exact or self.db is not None or self.exact_solves or self._coarse_pool is not None:
+            return
+        log.info("coarse worker starting: first envelopes from uncompiled 31 x 31 solves until the "
+                 "exact solves are ready")
+        self._started = time.monotonic()
+        self._coarse_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        self._coarse_pool.submit(_worker_ready)
 
     def stop(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
+        self._stop_coarse()
+
+    def _stop_coarse(self) -> None:
+        if self._coarse_pool is not None:
+            self._coarse_pool.shutdown(wait=False, cancel_futures=True)
+            self._coarse_pool, self._coarse = None, None
 
     # -- per frame
     def update(self, req: EnvelopeRequest, now: float) -> None:
@@ -144,6 +183,7 @@ class EnvelopeManager:
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)
         self._poll_exact(req, now)
+        self._poll_coarse(req, now)
 
     def view(self, now: float) -> EnvelopeView:
         """The shown envelope as of `now` (after `update`). The manager's `problems` are not
@@ -198,6 +238,11 @@ class EnvelopeManager:
                 log.exception("exact solve failed")
                 problem = f"exact solve failed: {err}"
             if problem is None:
+                if self.exact_solves == 0:
+                    log.info("first exact envelope %.1f s after the workers started (solve %.2f s)%s",
+                             time.monotonic() - self._started, getattr(env, "solve_s", math.nan),
+                             "; coarse solves stopped" if self._coarse_pool is not None else "")
+                    self._stop_coarse()
                 self.exact_solves += 1
                 self.last_exact_solve_s = float(getattr(env, "solve_s", math.nan))
                 self.problems.pop("exact", None)
@@ -221,3 +266,34 @@ class EnvelopeManager:
     @property
     def solving(self) -> bool:
         return self._future is not None
+
+    def _poll_coarse(self, req: EnvelopeRequest, now: float) -> None:
+        """Until the first exact solve: one coarse solve at a time for the current estimate, shown
+        unless an exact or database envelope is up."""
+        if self._coarse_pool is None:
+            return
+        key = req.key
+        if self._coarse is not None and self._coarse[0].done():
+            fut, fkey, submitted = self._coarse
+            self._coarse, self._coarse_key_done = None, fkey
+            try:
+                env = fut.result()
+                problem = envelope_problem(env)
+            except Exception as err:  # a failing computation never kills the loop
+                log.exception("coarse solve failed")
+                problem = f"coarse solve failed: {err}"
+            if problem is not None:
+                self.problems["coarse"] = problem
+            elif self.shown is None or self.shown.source == "coarse":
+                if self.shown is None:
+                    log.info("first envelope from the coarse solve %.1f s after the workers started (solve %.2f s)",
+                             time.monotonic() - self._started, env.solve_s)
+                self.problems.pop("coarse", None)
+                self._show(env, fkey, "coarse", now if fkey == key else submitted)
+        stale = self.shown is None or (self.shown.source == "coarse" and self.shown.key != key)
+        if self._coarse is None and stale and self._coarse_key_done != key:
+            fut = self._coarse_pool.submit(_coarse_solve, req.model, req.phi, req.beta, req.sigma, self.horizon_s)
+            if self.on_solved is not None:
+                on_solved = self.on_solved
+                fut.add_done_callback(lambda _: on_solved())
+            self._coarse = (fut, key, now)

@@ -23,7 +23,7 @@ LIMITS_SCHEMA = "sfe/limits/v1"
 
 Status = Literal["ok", "degraded", "failed"]
 CoefficientSource = Literal["oracle", "identified"]
-EnvelopeSource = Literal["database", "exact"]
+EnvelopeSource = Literal["database", "exact", "coarse"]
 
 
 def rounded(x: float | None, digits: int = 4) -> float | None:
@@ -108,12 +108,15 @@ class LimitsFrame(_Part):
     status: Status = quantity(
         "failed: no equilibrium at the current bank or no envelope yet (every band list empty, "
         "phi_max_deg null); degraded: envelope older than the limit, identification not converged, "
-        "or the exact solve failed; else ok", "-")
-    status_reasons: list[str] = quantity("why the status is not ok (empty when ok)", "-")
+        "or the exact solve failed; else ok. The server changes it only after a condition has held "
+        "for its hold time (core/estimator/status.py)", "-")
+    status_reasons: list[str] = quantity("why the status is not ok (empty when ok); on the server, the "
+                                         "conditions that held, or how long they have been clear while "
+                                         "a degraded status recovers", "-")
     source: CoefficientSource = quantity("where the coefficients come from", "-")
     envelope_source: EnvelopeSource | None = quantity(
-        "where the shown envelope comes from: the value database (interpolated) or an exact solve; "
-        "null before the first", "-")
+        "where the shown envelope comes from: the value database (interpolated), an exact solve, or "
+        "the coarse uncompiled solve shown while a fresh server compiles its kernels; null before the first", "-")
     envelope_age_s: float | None = quantity("time since the shown envelope last matched the current "
                                             "estimate; null without an envelope", "s")
     horizon_s: float = quantity("reachability horizon of the envelope", "s")

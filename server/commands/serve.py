@@ -1,27 +1,16 @@
 """`sfe serve`: the display server (FastAPI under uvicorn) with the estimator loop and the PFD at `/`."""
 from __future__ import annotations
 
-import json
 import logging
-import sys
+import socket
 import threading
+from pathlib import Path
 
 from core.scenario import load_scenario
-
 from server.commands.common import bounded, bounded_int
+from server.log_setup import configure_logging
 
 log = logging.getLogger("sfe.serve")
-
-
-class JsonLogFormatter(logging.Formatter):
-    """One JSON object per log line (structured logging)."""
-
-    def format(self, record: logging.LogRecord) -> str:
-        entry = {"ts": round(record.created, 3), "level": record.levelname, "logger": record.name,
-                 "msg": record.getMessage()}
-        if record.exc_info:
-            entry["exc"] = self.formatException(record.exc_info)
-        return json.dumps(entry)
 
 
 class BackgroundViewer:
@@ -51,14 +40,6 @@ class BackgroundViewer:
             self.viewer.server.stop()
 
 
-def configure_logging(level: str) -> None:
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(JsonLogFormatter())
-    root = logging.getLogger()
-    root.handlers[:] = [handler]
-    root.setLevel(level.upper())
-
-
 def register(sub) -> None:
     p = sub.add_parser("serve", help="run the display server: estimator loop, REST, WebSocket, PFD at /")
     p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1; anything else needs a token)")
@@ -79,7 +60,34 @@ def register(sub) -> None:
                    help="port of the 3-D envelope viewer started beside the server, linked from the PFD (default 8081)")
     p.add_argument("--no-viewer", action="store_true", help="do not start the 3-D envelope viewer")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
+    p.add_argument("--log-format", default="text", choices=("text", "json"),
+                   help="log lines for people (default) or one JSON object per line")
+    p.add_argument("--access-log", action="store_true", help="log every HTTP request (default off)")
     p.set_defaults(func=run)
+
+
+def free_port(host: str) -> int:
+    """A port the OS reports free on `host` (for --port 0), so the first line can name it."""
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as sock:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]
+
+
+def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
+    """What `sfe serve` prints first: where the PFD is, then what runs where."""
+    from core.rcam import database as value_db
+    db = Path(value_db.default_path())
+    if db.exists():
+        db_state = f"{db}"
+    elif args.no_db_build:
+        db_state = f"none at {db} (not built: --no-db-build)"
+    else:
+        db_state = f"none at {db}: built in the background (minutes)"
+    viewer = "off" if args.no_viewer else f"starting on port {args.viewer_port} (or the next free one)"
+    shown = "localhost" if host in ("127.0.0.1", "::1") else host
+    return [f"sfe serve: PFD at http://{shown}:{port}/",
+            f"  mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
+            f"{'off' if args.no_exact else 'on'}; 3-D viewer {viewer}; value database {db_state}"]
 
 
 def run(args) -> int:
@@ -92,7 +100,9 @@ def run(args) -> int:
     scenario = load_scenario(args.scenario)
     if scenario.aircraft != "rcam":
         raise ValueError(f"--scenario {scenario.name!r} is for aircraft {scenario.aircraft!r}; the server flies 'rcam'")
-    configure_logging(args.log_level)
+    configure_logging(args.log_level, args.log_format)
+    port = args.port or free_port(args.host)
+    print("\n".join(startup_lines(args.host, port, args, scenario.name)), flush=True)
     token, generated = resolve_token(args.host, args.token)
     if generated:
         print(f"sfe serve: control token (send 'Authorization: Bearer <token>'): {token}", flush=True)
@@ -103,8 +113,8 @@ def run(args) -> int:
                           token=token, allowed_origins=tuple(args.allow_origin),
                           viewer_url=(lambda: None) if viewer is None else viewer.url)
     try:
-        uvicorn.run(create_app(config), host=args.host, port=args.port, log_config=None,
-                    log_level=args.log_level, timeout_graceful_shutdown=5)
+        uvicorn.run(create_app(config), host=args.host, port=port, log_config=None,
+                    log_level=args.log_level, access_log=args.access_log, timeout_graceful_shutdown=5)
     finally:
         if viewer is not None:
             viewer.stop()

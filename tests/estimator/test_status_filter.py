@@ -1,0 +1,53 @@
+"""Status hysteresis (core/estimator/status.py): the shown status changes only after its condition
+has held for the stated time; failed passes at once both ways; the reasons say which."""
+from __future__ import annotations
+
+import pytest
+
+from core.estimator.status import StatusFilter, StatusHold
+
+LAG = "envelope lags the estimate by 1.4 s (limit 1 s)"
+
+
+def run(filter_: StatusFilter, timeline, dt=0.04):
+    """Feed (status, reasons, duration_s) spans at 25 Hz; returns [(t, shown, reasons)]."""
+    out, t = [], 0.0
+    for status, reasons, duration in timeline:
+        for _ in range(round(duration / dt)):
+            out.append((t, *filter_(status, reasons, t)))
+            t += dt
+    return out
+
+
+def test_short_lags_do_not_flicker():
+    """Lags of 1.6 s every 3 s (the flicker seen before the filter): ok throughout, no change."""
+    f = StatusFilter()
+    frames = run(f, [("ok", [], 1.4), ("degraded", [LAG], 1.6)] * 20)
+    assert {s for _, s, _ in frames} == {"ok"}
+    assert all(r == [] for _, _, r in frames)
+    assert f.changes == 0
+
+
+def test_degraded_after_the_hold_and_ok_after_recovery():
+    f = StatusFilter(StatusHold(degrade_hold_s=2.0, recover_hold_s=1.0))
+    frames = run(f, [("ok", [], 1.0), ("degraded", [LAG], 3.0), ("ok", [], 2.0)])
+    first_degraded = next(t for t, s, _ in frames if s == "degraded")
+    back_ok = next(t for t, s, _ in frames if t > first_degraded and s == "ok")
+    assert first_degraded == pytest.approx(1.0 + 2.0, abs=0.041)
+    assert back_ok == pytest.approx(4.0 + 1.0, abs=0.041)
+    held = [r for t, s, r in frames if s == "degraded" and t < 4.0]
+    assert held[0] == [f"{LAG} (held 2.0 s)"]
+    recovering = [r for t, s, r in frames if s == "degraded" and t >= 4.0]
+    assert recovering[0] == [f"{LAG} (held 3.0 s)", "clear for 0.0 s; ok after 1 s"]
+    assert recovering[-1] == [f"{LAG} (held 3.0 s)", "clear for 1.0 s; ok after 1 s"]    # 0.96 s
+    assert f.changes == 2
+
+
+def test_failed_at_once_both_ways_and_reset():
+    f = StatusFilter()
+    frames = run(f, [("ok", [], 1.0), ("failed", ["no manoeuvring envelope computed yet"], 0.04),
+                     ("ok", [], 1.0)])
+    assert [s for _, s, _ in frames[24:27]] == ["ok", "failed", "ok"]
+    assert frames[25][2] == ["no manoeuvring envelope computed yet"]
+    f.reset()
+    assert f("degraded", [LAG], 100.0) == ("degraded", [LAG])    # a new scenario: shown as it is
