@@ -8,6 +8,12 @@ the solve ends; an exact envelope for an estimate that has moved on since is sti
 newest there is), aged from its submission. A computation that fails or returns NaN or an empty
 safe set is rejected: the last good envelope stays and `problems` says why.
 
+Without a database, until the first exact solve ends (a fresh machine compiles the exact kernels
+for 25-50 s), a second worker solves coarse envelopes (core.rcam.envelope.coarse_envelope: 31 x 31,
+plain numpy, nothing to compile; `"envelope_source": "coarse"`), one at a time for the current
+estimate at the coarse grid's own resolution (`EnvelopeRequest.coarse_key`); the first exact
+envelope replaces them and stops that worker.
+
 `EnvelopeView` is what a frame needs to know about the shown envelope (core.estimator.pipeline);
 `envelope_age_s` is the time since the shown envelope last matched the current estimate (0 while it
 does; it grows while a newer condition waits for its envelope).
@@ -46,11 +52,21 @@ class EnvelopeRequest:
     @property
     def key(self) -> tuple:
         # Resolution of the envelope's inputs: finer changes reuse the shown envelope.
+        return self._key(1.0)
+
+    @property
+    def coarse_key(self) -> tuple:
+        """The key at the coarse envelope's resolution: its cells (3.5 m/s x 1.5 deg, 3.3x the exact
+        grid's) are wider than what a 4x finer change of the inputs moves, so a coarse envelope
+        applies while the estimate stays within 4 of the exact key's steps."""
+        return self._key(4.0)
+
+    def _key(self, scale: float) -> tuple:
         c = self.condition
-        return (round(c.lift_scale / 0.005), round(c.drag_scale / 0.005),
-                None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / 0.1),
-                round(math.degrees(c.i_h_rad) / 0.1), round(c.thrust_max_fraction / 0.005),
-                round(math.degrees(self.phi) / 2.0), round(self.altitude_m / 100.0))
+        return (round(c.lift_scale / (0.005 * scale)), round(c.drag_scale / (0.005 * scale)),
+                None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
+                round(math.degrees(c.i_h_rad) / (0.1 * scale)), round(c.thrust_max_fraction / (0.005 * scale)),
+                round(math.degrees(self.phi) / (2.0 * scale)), round(self.altitude_m / (100.0 * scale)))
 
 
 @dataclass(frozen=True)
@@ -178,7 +194,8 @@ class EnvelopeManager:
     # -- per frame
     def update(self, req: EnvelopeRequest, now: float) -> None:
         key = req.key
-        if self.shown is not None and self.shown.key == key:
+        shown = self.shown
+        if shown is not None and shown.key == (req.coarse_key if shown.source == "coarse" else key):
             self.shown.matched_wall = now
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)
@@ -272,7 +289,7 @@ class EnvelopeManager:
         unless an exact or database envelope is up."""
         if self._coarse_pool is None:
             return
-        key = req.key
+        key = req.coarse_key
         if self._coarse is not None and self._coarse[0].done():
             fut, fkey, submitted = self._coarse
             self._coarse, self._coarse_key_done = None, fkey
