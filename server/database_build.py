@@ -5,6 +5,7 @@ import logging
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 log = logging.getLogger("sfe.runtime")
@@ -28,6 +29,7 @@ class DatabaseBuild:
 
     def __init__(self, path):
         self.path = Path(path)
+        self.started = time.monotonic()
         log.info("building the value database at %s in the background at low priority on one core "
                  "(minutes; progress below)", self.path)
         env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}

@@ -144,7 +144,8 @@ class Runtime:
                         build.path)
             return
         self.envelopes.db = db
-        log.info("value database built in the background (%s conditions) and in use", db.meta.get("conditions"))
+        log.info("value database built in the background in %.0f s (%s conditions) and in use",
+                 time.monotonic() - build.started, db.meta.get("conditions"))
 
     def _new_simulator(self, scenario: Scenario) -> None:
         from core.rcam.truth.simulator import Simulator
