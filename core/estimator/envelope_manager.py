@@ -196,7 +196,7 @@ class EnvelopeManager:
         key = req.key
         shown = self.shown
         if shown is not None and shown.key == (req.coarse_key if shown.source == "coarse" else key):
-            self.shown.matched_wall = now
+            shown.matched_wall = now
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)
         self._poll_exact(req, now)

@@ -249,7 +249,8 @@ def _numpy_hamiltonian_field(grid: Grid, hamiltonian: Hamiltonian, dtype, parall
     """(p, time_sign, prm, fields, out) -> None: H at every node, from `array_value` when the
     Hamiltonian has one (nothing compiled), else the generated kernel's `hamiltonian_field`;
     `fields` is the (k, *shape) array of `Hamiltonian.fields_on`."""
-    if hamiltonian.array_value is None:
+    array_value = hamiltonian.array_value
+    if array_value is None:
         kernel = compiled_kernels(hamiltonian.value, grid.ndim, parallel).hamiltonian_field
         coords = [a.astype(dtype) for a in grid.axes]
         return lambda p, time_sign, prm, fields, out: kernel(*coords, *p, time_sign, prm,
@@ -257,7 +258,7 @@ def _numpy_hamiltonian_field(grid: Grid, hamiltonian: Hamiltonian, dtype, parall
     states = [s.astype(dtype) for s in grid.states()]
 
     def field(p, time_sign, prm, fields, out):
-        out[...] = hamiltonian.array_value(*states, *p, time_sign, prm, *fields)
+        out[...] = array_value(*states, *p, time_sign, prm, *fields)
     return field
 
 

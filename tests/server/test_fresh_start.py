@@ -6,14 +6,13 @@ output names the PFD first and holds no access lines."""
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
 
 import httpx
 import pytest
-from test_server_api import REPO, free_port
+from test_server_api import REPO, free_port, stop_server
 
 FIRST_OK_S = 10.0
 MIN_RATE_HZ = 20.0
@@ -80,15 +79,7 @@ def test_fresh_machine_first_ok_within_10_s_and_20_hz_during_database_build(tmp_
         building = http.get("/api/health").json()["database_build"]
     finally:
         http.close()
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)          # the database build and workers
-        except ProcessLookupError:
-            pass
+        stop_server(proc)
     stdout, stderr = out.read_text(), err.read_text()
     print(f"first ok frame {first_ok} s after start; stream {rate:.1f} Hz during the build ({building})")
     assert first_ok is not None and first_ok <= FIRST_OK_S, (first_ok, stderr[-3000:])

@@ -64,6 +64,22 @@ class Server:
         return connect(self.ws_url, proxy=None, open_timeout=10, **kw)
 
 
+def stop_server(proc: subprocess.Popen) -> None:
+    """SIGTERM (a graceful stop), SIGKILL after 15 s, then whatever is left of its process group
+    (workers, a database build)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
 @contextmanager
 def running_server(*args: str, host: str = "127.0.0.1", env: dict | None = None, wait_ok: bool = True):
     """`sfe serve` in a subprocess (its own process group, output to files); yields once
@@ -99,17 +115,7 @@ def running_server(*args: str, host: str = "127.0.0.1", env: dict | None = None,
         yield server
     finally:
         server.http.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)      # a worker process left behind, if any
-        except ProcessLookupError:
-            pass
+        stop_server(proc)
         server.exit_code = proc.returncode
         err.seek(0)
         server.stderr = err.read()
