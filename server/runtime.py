@@ -13,8 +13,8 @@ Three threads and one worker process, so that no heavy numerics ever run on the 
 * worker process (the envelope manager's): the exact reachability re-solve, swapped in when it is ready.
 
 A missing or stale value database is built meanwhile in a low-priority child process
-(server/database_build.py), started once the kernels are compiled (the first exact envelope, or
-the first envelope without exact solves; at the latest `database_build_delay_s` after the start)
+(server/database_build.py), started once the exact-solve kernels are compiled (the first exact
+envelope; at once with exact solves off; at the latest `database_build_delay_s` after the start)
 so that it neither competes with the first envelopes for the cores nor compiles them a second time.
 The shown status is the per-frame status through core.estimator.status.StatusFilter (hysteresis).
 """
@@ -127,7 +127,7 @@ class Runtime:
 
     def _poll_database_build(self) -> None:
         env = self.envelopes
-        kernels_ready = env.exact_solves > 0 if env.exact else env.shown is not None
+        kernels_ready = env.exact_solves > 0 or not env.exact   # without exact solves nothing else compiles
         if self._db_build_pending is not None and (
                 kernels_ready or time.monotonic() - self._started >= self.config.database_build_delay_s):
             self._db_build = DatabaseBuild(self._db_build_pending)

@@ -82,7 +82,7 @@ def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     elif args.no_db_build:
         db_state = f"none at {db} (not built: --no-db-build)"
     else:
-        db_state = f"none at {db}: built in the background (minutes)"
+        db_state = f"none at {db}: built in the background once the exact solves run"
     viewer = "off" if args.no_viewer else f"starting on port {args.viewer_port} (or the next free one)"
     shown = "localhost" if host in ("127.0.0.1", "::1") else host
     return [f"sfe serve: PFD at http://{shown}:{port}/",
