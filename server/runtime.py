@@ -23,6 +23,11 @@ restarted after a growing back-off (core.backoff): the worker (by the envelope m
 the identifier (with an empty window), a crashed thread. A watchdog thread turns a frame loop that
 has published nothing for `stale_after_s` into `failed` frames of its own, on the stream, in
 `health()` and in `limits_answer()`. `stop` ends every child process (worker, build) within seconds.
+
+The database build starts once the exact-solve kernels are compiled (the first exact envelope; at
+once with exact solves off; at the latest `database_build_delay_s` after the start) so that it
+neither competes with the first envelopes for the cores nor compiles them a second time. The shown
+status is the per-frame status through core.estimator.status.StatusFilter (hysteresis).
 """
 from __future__ import annotations
 
@@ -50,6 +55,7 @@ from core.estimator.estimate import (
 )
 from core.estimator.frame import LimitsFrame, rounded
 from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
+from core.estimator.status import StatusFilter, StatusHold
 from core.rcam.parameters import load_rcam
 from core.scenario import Scenario, load_scenario
 from server.database_build import DatabaseBuild
@@ -84,6 +90,8 @@ class RuntimeConfig:
     stale_after_s: float = 1.0           # no frame for this long: the watchdog reports the loop failed
     max_injections: int = 10_000         # per run of a scenario (until the next start or reset)
     database_retry_s: float = 30.0       # first retry of a failed database build (doubling, <= 10 min)
+    status_hold: StatusHold = StatusHold()   # how long a status condition holds before it is shown
+    database_build_delay_s: float = 120.0    # start the build then at the latest (module docstring)
 
 
 class Runtime:
@@ -115,8 +123,15 @@ class Runtime:
         self._db_path: str | None = None
         self._db_retry_at: float | None = None
         self._db_backoff = Backoff(initial_s=config.database_retry_s, max_s=600.0)
+        self._db_build_pending: str | None = None   # path to build once the first envelope is up
+        self._started = time.monotonic()
+        self.status_filter = StatusFilter(config.status_hold)
         self.envelopes = self._envelope_manager()
+        self.envelopes.start_coarse()   # its worker starts up while the simulator's kernels load or compile
+        log.info("truth simulator: loading its kernels (compiled the first time on a machine)")
+        t0 = time.perf_counter()
         self._new_simulator(config.scenario)
+        log.info("truth simulator ready in %.1f s", time.perf_counter() - t0)
 
     # -- set-up
     def _envelope_manager(self) -> EnvelopeManager:
@@ -140,18 +155,21 @@ class Runtime:
                     path, problem)
         if self.config.build_database:
             self._db_path = str(path)
-            self._db_build = DatabaseBuild(path)
+            self._db_build_pending = str(path)
         return EnvelopeManager(None, DEFAULT_V, DEFAULT_GAMMA, 5.0, self.config.exact_solve, on_solved=self._wake.set)
 
     def _poll_database_build(self, now: float) -> None:
-        """Pick a finished build up; a failed one is retried after the back-off."""
+        """Start the build once the exact kernels are compiled (module docstring); pick a finished
+        build up; a failed one is retried after the back-off."""
+        env = self.envelopes
+        kernels_ready = env.exact_solves > 0 or not env.exact   # without exact solves nothing else compiles
+        if self._db_build_pending is not None and (
+                kernels_ready or now - self._started >= self.config.database_build_delay_s):
+            self._db_build_pending = None
+            self._start_database_build(now)
         if self._db_build is None and self._db_retry_at is not None and now >= self._db_retry_at:
             self._db_retry_at = None
-            try:
-                self._db_build = DatabaseBuild(self._db_path)
-                self.faults.clear("database build")
-            except OSError as err:
-                return self._database_build_failed(now, f"cannot start: {err}")
+            self._start_database_build(now)
         build = self._db_build
         if build is None or not build.finished():
             return
@@ -168,7 +186,15 @@ class Runtime:
                         build.path)
             return
         self.envelopes.db = db
-        log.info("value database built in the background (%s conditions) and in use", db.meta.get("conditions"))
+        log.info("value database built in the background in %.0f s (%s conditions) and in use",
+                 time.monotonic() - build.started, db.meta.get("conditions"))
+
+    def _start_database_build(self, now: float) -> None:
+        try:
+            self._db_build = DatabaseBuild(self._db_path)
+            self.faults.clear("database build")
+        except OSError as err:
+            self._database_build_failed(now, f"cannot start: {err}")
 
     def _database_build_failed(self, now: float, problem: str) -> None:
         delay = self._db_backoff.failed()
@@ -190,8 +216,10 @@ class Runtime:
             self._samples.clear()
             self._injections = 0
             self._anchor = (time.monotonic(), sim.t_s)
+            self.status_filter.reset()
 
     def start(self) -> None:
+        self._started = time.monotonic()
         self.envelopes.start()
         targets = [self._sim_loop, self._frame_loop, self._watchdog_loop]
         if self.mode == "identified":
@@ -429,7 +457,9 @@ class Runtime:
             t_s = self.sim.t_s
             scenario = self.scenario
             events, count = list(self.sim.events_applied), self.sim.events_count
-        return self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events, count)
+        frame = self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events, count)
+        status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
+        return frame.model_copy(update={"status": status, "status_reasons": reasons})
 
     def frame_for(self, now: float, state: FlightState, truth_condition: AircraftCondition, t_s: float,
                   scenario_name: str, events_applied: list, events_count: int | None = None) -> LimitsFrame:
@@ -471,7 +501,10 @@ class Runtime:
                 "last_exact_solve_s": rounded(env.last_exact_solve_s), "last_database_s": rounded(env.last_database_s),
                 "exact_solves": env.exact_solves, "exact_solving": env.solving, "worker_pid": env.worker_pid,
                 "worker_restarts": env.worker_restarts,
-                "value_database": env.db is not None, "problems": dict(env.problems)}
+                "value_database": env.db is not None, "problems": dict(env.problems),
+                "status_changes": self.status_filter.changes,
+                "database_build": ("pending" if self._db_build_pending is not None
+                                   else "running" if self._db_build is not None else None)}
 
 
 def _rate(now: float, times: list[float], counts: list[int]) -> float:

@@ -13,6 +13,12 @@ next frame, replaced after a back-off that grows while replacements keep dying (
 `worker_fault` says so until the replacement has started. `stop` ends the worker process itself
 rather than leaving it to finish a solve on its own.
 
+Without a database, until the first exact solve ends (a fresh machine compiles the exact kernels
+for 25-50 s), a second worker solves coarse envelopes (core.rcam.envelope.coarse_envelope: 31 x 31,
+plain numpy, nothing to compile; `"envelope_source": "coarse"`), one at a time for the current
+estimate at the coarse grid's own resolution (`EnvelopeRequest.coarse_key`); the first exact
+envelope replaces them and stops that worker.
+
 `EnvelopeView` is what a frame needs to know about the shown envelope (core.estimator.pipeline);
 `envelope_age_s` is the time since the shown envelope last matched the current estimate (0 while it
 does; it grows while a newer condition waits for its envelope).
@@ -53,11 +59,21 @@ class EnvelopeRequest:
     @property
     def key(self) -> tuple:
         # Resolution of the envelope's inputs: finer changes reuse the shown envelope.
+        return self._key(1.0)
+
+    @property
+    def coarse_key(self) -> tuple:
+        """The key at the coarse envelope's resolution: its cells (3.5 m/s x 1.5 deg, 3.3x the exact
+        grid's) are wider than what a 4x finer change of the inputs moves, so a coarse envelope
+        applies while the estimate stays within 4 of the exact key's steps."""
+        return self._key(4.0)
+
+    def _key(self, scale: float) -> tuple:
         c = self.condition
-        return (round(c.lift_scale / 0.005), round(c.drag_scale / 0.005),
-                None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / 0.1),
-                round(math.degrees(c.i_h_rad) / 0.1), round(c.thrust_max_fraction / 0.005),
-                round(math.degrees(self.phi) / 2.0), round(self.altitude_m / 100.0))
+        return (round(c.lift_scale / (0.005 * scale)), round(c.drag_scale / (0.005 * scale)),
+                None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
+                round(math.degrees(c.i_h_rad) / (0.1 * scale)), round(c.thrust_max_fraction / (0.005 * scale)),
+                round(math.degrees(self.phi) / (2.0 * scale)), round(self.altitude_m / (100.0 * scale)))
 
 
 @dataclass(frozen=True)
@@ -92,6 +108,18 @@ def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
     from core.rcam.envelope import maneuvering_envelope
     env = maneuvering_envelope(model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
     return replace(env, forward_tube=None, backward_tube=None)
+
+
+def _coarse_solve(model, phi, beta, sigma, horizon_s):
+    """Coarse-worker entry point: core.rcam.envelope.coarse_envelope (plain numpy, nothing compiled)."""
+    from core.rcam.envelope import coarse_envelope
+    return coarse_envelope(model, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
+
+
+def _worker_ready() -> None:
+    """Submitted at start: a pool spawns its process at the first submission, so this starts the
+    worker (its imports, the exact worker's kernel warm-up) while the server builds its simulator."""
+    import core.rcam.envelope  # noqa: F401
 
 
 def _warm_worker():
@@ -161,20 +189,45 @@ class EnvelopeManager:
         self._backoff = Backoff()
         self._restart_at: float | None = None
         self._probe: Future | None = None
+        self._coarse_pool: ProcessPoolExecutor | None = None
+        self._coarse: tuple[Future, tuple, float] | None = None     # (future, key, submitted)
+        self._coarse_key_done: tuple | None = None
+        self._started = time.monotonic()
 
     # -- worker process
     def start(self) -> None:
-        """Start the worker now (it warms its kernels up, then reports its pid)."""
+        """The exact-solve worker now (it loads or, on a fresh machine, compiles its kernels first:
+        25-50 s, then reports its pid), and without a database the coarse worker (`start_coarse`)."""
+        self.start_coarse()
         if self.exact and self._pool is None:
+            log.info("exact-solve worker starting: loading the level-set kernels (compiling them takes "
+                     "25-50 s the first time on a machine)")
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_warm_worker)
             self._probe = self._pool.submit(os.getpid)
+
+    def start_coarse(self) -> None:
+        """Without a database and before the first exact solve: the coarse worker, whose uncompiled
+        solves give the first envelopes (module docstring)."""
+        if not self.exact or self.db is not None or self.exact_solves or self._coarse_pool is not None:
+            return
+        log.info("coarse worker starting: first envelopes from uncompiled 31 x 31 solves until the "
+                 "exact solves are ready")
+        self._started = time.monotonic()
+        self._coarse_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        self._coarse_pool.submit(_worker_ready)
 
     def stop(self) -> None:
         self._restart_at = None
         if self._pool is not None:
             end_pool(self._pool)
             self._pool = None
+        self._stop_coarse()
+
+    def _stop_coarse(self) -> None:
+        if self._coarse_pool is not None:
+            end_pool(self._coarse_pool)        # its process too: nothing may outlive the server
+            self._coarse_pool, self._coarse = None, None
 
     def _worker_died(self, now: float, err: BaseException | str) -> None:
         """Give the dead pool up (its futures fail) and schedule a new one after the back-off."""
@@ -207,11 +260,13 @@ class EnvelopeManager:
     # -- per frame
     def update(self, req: EnvelopeRequest, now: float) -> None:
         key = req.key
-        if self.shown is not None and self.shown.key == key:
-            self.shown.matched_wall = now
+        shown = self.shown
+        if shown is not None and shown.key == (req.coarse_key if shown.source == "coarse" else key):
+            shown.matched_wall = now
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)
         self._poll_exact(req, now)
+        self._poll_coarse(req, now)
 
     def view(self, now: float) -> EnvelopeView:
         """The shown envelope as of `now` (after `update`). The manager's `problems` are not
@@ -264,6 +319,11 @@ class EnvelopeManager:
                 problem = f"exact solve failed: {err}"
             if problem is None:
                 self._backoff.succeeded()
+                if self.exact_solves == 0:
+                    log.info("first exact envelope %.1f s after the workers started (solve %.2f s)%s",
+                             time.monotonic() - self._started, getattr(env, "solve_s", math.nan),
+                             "; coarse solves stopped" if self._coarse_pool is not None else "")
+                    self._stop_coarse()
                 self.exact_solves += 1
                 self.last_exact_solve_s = float(getattr(env, "solve_s", math.nan))
                 self.problems.pop("exact", None)
@@ -290,3 +350,34 @@ class EnvelopeManager:
     @property
     def solving(self) -> bool:
         return self._future is not None
+
+    def _poll_coarse(self, req: EnvelopeRequest, now: float) -> None:
+        """Until the first exact solve: one coarse solve at a time for the current estimate, shown
+        unless an exact or database envelope is up."""
+        if self._coarse_pool is None:
+            return
+        key = req.coarse_key
+        if self._coarse is not None and self._coarse[0].done():
+            fut, fkey, submitted = self._coarse
+            self._coarse, self._coarse_key_done = None, fkey
+            try:
+                env = fut.result()
+                problem = envelope_problem(env)
+            except Exception as err:  # a failing computation never kills the loop
+                log.exception("coarse solve failed")
+                problem = f"coarse solve failed: {err}"
+            if problem is not None:
+                self.problems["coarse"] = problem
+            elif self.shown is None or self.shown.source == "coarse":
+                if self.shown is None:
+                    log.info("first envelope from the coarse solve %.1f s after the workers started (solve %.2f s)",
+                             time.monotonic() - self._started, env.solve_s)
+                self.problems.pop("coarse", None)
+                self._show(env, fkey, "coarse", now if fkey == key else submitted)
+        stale = self.shown is None or (self.shown.source == "coarse" and self.shown.key != key)
+        if self._coarse is None and stale and self._coarse_key_done != key:
+            fut = self._coarse_pool.submit(_coarse_solve, req.model, req.phi, req.beta, req.sigma, self.horizon_s)
+            if self.on_solved is not None:
+                on_solved = self.on_solved
+                fut.add_done_callback(lambda _: on_solved())
+            self._coarse = (fut, key, now)

@@ -3,8 +3,10 @@
 The same discretisation as the fused kernel (solver.py docstring): ENO2 / WENO5 one-sided
 derivatives, the Lax-Friedrichs numerical Hamiltonian, the tube clamp min(H, 0) and Shu-Osher
 TVD-RK, on whole arrays instead of one loop nest. It is the in-process baseline of bench/reach.py
-and the cross-check of the fused kernel in the tests; only the Hamiltonian itself comes from the
-generated module (`hamiltonian_field`), since the value function is a scalar numba one.
+and the cross-check of the fused kernel in the tests. The Hamiltonian comes from its `array_value`
+when it has one (the value function written for whole arrays: nothing is compiled, which is what
+the server's first coarse envelopes need on a fresh machine), else from the generated module's
+`hamiltonian_field`, since the value function is a scalar numba one.
 """
 from __future__ import annotations
 
@@ -59,18 +61,34 @@ def rk_weights(order: int):
             3: ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))}[order]
 
 
+def hamiltonian_field(grid: Grid, hamiltonian: Hamiltonian, dtype, parallel: bool):
+    """(p, time_sign, prm, fields, out) -> None: H at every node, from `array_value` when the
+    Hamiltonian has one (nothing compiled), else the generated kernel's `hamiltonian_field`;
+    `fields` is the (k, *shape) array of `Hamiltonian.fields_on`."""
+    array_value = hamiltonian.array_value
+    if array_value is None:
+        kernel = compiled_kernels(hamiltonian.value, grid.ndim, parallel).hamiltonian_field
+        coords = [a.astype(dtype) for a in grid.axes]
+        return lambda p, time_sign, prm, fields, out: kernel(*coords, *p, time_sign, prm,
+                                                              *((fields,) if len(fields) else ()), out)
+    states = [s.astype(dtype) for s in grid.states()]
+
+    def field(p, time_sign, prm, fields, out):
+        out[...] = array_value(*states, *p, time_sign, prm, *fields)
+    return field
+
+
 def march(grid: Grid, hamiltonian: Hamiltonian, target: np.ndarray, alphas: np.ndarray, interval: float,
           time_sign: float, settings: SolverSettings, out: np.ndarray, max_dt: float) -> int:
     """Fill out[1..] with the value every `interval` of time-to-go, in equal steps of at most
     `max_dt` (the CFL step, solver.time_step); returns the number of steps."""
-    kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
     sub = max(1, int(np.ceil(interval / max_dt - 1e-9)))
     dt = interval / sub
     dtype = target.dtype
     inv_dx = (1.0 / grid.spacing).astype(dtype)
-    coords = [a.astype(dtype) for a in grid.axes]
     prm = np.asarray(hamiltonian.params, dtype=dtype)
     fields = hamiltonian.fields_on(grid, dtype)
+    h_of = hamiltonian_field(grid, hamiltonian, dtype, settings.parallel)
     h_field = np.empty(grid.shape, dtype=dtype)
 
     def padded_of(values):
@@ -82,8 +100,7 @@ def march(grid: Grid, hamiltonian: Hamiltonian, target: np.ndarray, alphas: np.n
     def rate(values):
         p = padded_of(values)
         pairs = [one_sided(p, axis, settings.scheme, inv_dx[axis]) for axis in range(grid.ndim)]
-        kernels.hamiltonian_field(*coords, *[0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm,
-                                  *((fields,) if len(fields) else ()), h_field)
+        h_of([0.5 * (m + q) for m, q in pairs], dtype.type(time_sign), prm, fields, h_field)
         numerical = h_field + sum(0.5 * alphas[k] * (q - m) for k, (m, q) in enumerate(pairs))
         return np.minimum(numerical, 0.0) if settings.tube else numerical
 

@@ -70,12 +70,15 @@ class Hamiltonian:
         over all u and d.
     fields: (states tuple) -> array (k, *shape) of per-node fields, evaluated once per solve and
         handed to `value` as its k arguments after `params` (module docstring); None when k = 0.
+    array_value: optional, `value` evaluated elementwise on whole arrays (same arguments, arrays
+        of the grid's shape); the numpy backend uses it and then compiles nothing.
     """
     value: Callable
     params: np.ndarray
     dissipation: Callable
     ndim: int = 2
     fields: Callable | None = None
+    array_value: Callable | None = None
 
     def fields_on(self, grid: Grid, dtype) -> np.ndarray:
         """(k, *grid.shape) C-contiguous fields for the kernel; k = 0 without `fields`."""
