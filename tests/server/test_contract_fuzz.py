@@ -52,7 +52,7 @@ def api_schema(server):
     return schema
 
 
-QUIET_STATE = {"name": "fuzz_quiet", "events_applied": []}
+QUIET_STATE = {"name": "fuzz_quiet", "events_applied": [], "events_count": 0}
 
 
 def quiet(http: httpx.Client) -> None:

@@ -12,7 +12,7 @@ ERROR_REF = "#/components/schemas/ErrorBody"
 CONTROL = {"200", "400", "401", "403", "413", "415", "422"}
 EXPECTED_STATUSES = {("/api/health", "get"): {"200", "400"}, ("/api/limits", "get"): {"200", "400", "503"},
                      ("/api/scenarios", "get"): {"200", "400"}, ("/api/scenario", "post"): CONTROL,
-                     ("/api/inject", "post"): CONTROL, ("/api/reset", "post"): CONTROL}
+                     ("/api/inject", "post"): CONTROL | {"409"}, ("/api/reset", "post"): CONTROL}
 
 
 @pytest.fixture(scope="module")

@@ -176,6 +176,9 @@ def test_a_failed_database_build_shows_and_is_retried_after_the_back_off(runtime
 
     monkeypatch.setattr(server.runtime, "DatabaseBuild", FailingBuild)
     rt, rec = runtime_of(exact_solve=False, build_database=True, database_retry_s=1.0)
+    deadline = time.monotonic() + 5.0           # without exact solves the build starts at the first frame
+    while not starts and time.monotonic() < deadline:
+        time.sleep(0.02)
     assert len(starts) == 1
     rt._db_build.proc.wait()
     exited = time.monotonic()
