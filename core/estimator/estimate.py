@@ -29,6 +29,7 @@ class Estimate:
     source: CoefficientSource
     converged: bool
     n_samples: int = 0
+    adapting: bool = False            # a change was detected and the estimate has not settled yet
 
 
 def coefficient_scales(c, c_nominal, alpha_min: float, alpha_max: float) -> tuple[float, float]:
@@ -57,7 +58,7 @@ def identified_estimate(params, truth_condition: AircraftCondition, result) -> E
     cond = replace(truth_condition, lift_scale=lift, drag_scale=drag)
     return Estimate(c=np.asarray(result.c, dtype=float), sigma=np.asarray(result.c_cov, dtype=float),
                     condition=cond, source="identified", converged=bool(result.converged),
-                    n_samples=int(result.n_samples))
+                    n_samples=int(result.n_samples), adapting=bool(result.adapting))
 
 
 def unidentified_estimate(params, truth_condition: AircraftCondition) -> Estimate:

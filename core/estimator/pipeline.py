@@ -79,8 +79,11 @@ def coefficients_part(estimate: Estimate) -> Coefficients:
     return Coefficients(**values(estimate.c), sigma=CoefficientValues(**values(sig)))
 
 
+IDENTIFICATION_ADAPTING = "identification adapting"
+
+
 def frame_status(trim_exists_now: bool, have_envelope: bool, age_s: float, max_age_s: float,
-                 converged: bool, exact_failed: bool) -> tuple[Status, list[str]]:
+                 converged: bool, exact_failed: bool, adapting: bool = False) -> tuple[Status, list[str]]:
     """(status, reasons) of the semantics in the module docstring."""
     failed = []
     if not trim_exists_now:
@@ -92,6 +95,10 @@ def frame_status(trim_exists_now: bool, have_envelope: bool, age_s: float, max_a
     degraded = []
     if age_s > max_age_s:
         degraded.append(f"envelope lags the estimate by {age_s:.1f} s (limit {max_age_s:g} s)")
+    if adapting:
+        # core.identification.change: the aircraft changed; the window restarted at the change and
+        # the posterior is wide (the robust envelope is conservative) until the estimate settles
+        degraded.append(IDENTIFICATION_ADAPTING)
     if not converged:
         degraded.append("identification not converged")
     if exact_failed:
@@ -117,7 +124,7 @@ def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: V
     status, reasons = frame_status(
         trim_exists(model, envelope.V, envelope.gamma, state.phi_rad, state.beta_rad),
         envelope.envelope is not None, envelope.age_s or 0.0, settings.max_envelope_age_s, estimate.converged,
-        envelope.exact_failed)
+        envelope.exact_failed, estimate.adapting)
     if envelope.problem is not None:
         reasons = reasons + [envelope.problem]
     bands = pfd_bands(model, envelope.envelope, state.tas_mps, state.gamma_rad, state.phi_rad, state.beta_rad,

@@ -10,7 +10,10 @@ judgement into the shown status:
   limit, an envelope shown as current may be up to 3 s behind the estimate before ENV DEGRADED;
 * degraded -> ok once the frame has been ok for `recover_hold_s` (1 s);
 * failed at once, and out of failed at once: a failed frame carries no bands (no trim, or no
-  envelope yet), so the status must say so in the same frame, and bands that exist are shown.
+  envelope yet), so the status must say so in the same frame, and bands that exist are shown;
+* degraded at once when a reason is one that no timing glitch produces (`StatusHold.immediate`:
+  the identification adapting to a detected change, or not converged): the envelope may be
+  optimistic from that frame on, and the crew must not see `ok` over it.
 
 While a condition is pending the shown status stays and its reasons are those of the shown status:
 an ok frame has no reasons; a degraded frame that is recovering says so and since when.
@@ -26,6 +29,8 @@ from core.estimator.frame import Status
 class StatusHold:
     degrade_hold_s: float = 2.0     # a degraded condition must hold this long before ok -> degraded
     recover_hold_s: float = 1.0     # ok must hold this long before degraded -> ok
+    # degraded reasons shown at once (prefixes): the estimate itself is in doubt, not its timing
+    immediate: tuple[str, ...] = ("identification adapting", "identification not converged")
 
 
 class StatusFilter:
@@ -49,7 +54,8 @@ class StatusFilter:
         held = now - self._raw_since
         if self.shown is None or status == "failed" or self.shown == "failed":
             new = status
-        elif status == "degraded" and self.shown == "ok" and held >= self.hold.degrade_hold_s:
+        elif status == "degraded" and self.shown == "ok" and (
+                held >= self.hold.degrade_hold_s or any(r.startswith(self.hold.immediate) for r in reasons)):
             new = status
         elif status == "ok" and self.shown == "degraded" and held >= self.hold.recover_hold_s:
             new = status

@@ -9,15 +9,15 @@ import time
 
 import numpy as np
 import pytest
+from test_server_api import low_edge, next_frame, running_server, trim_low_edge_kt
 
-from core.rcam.parameters import load_rcam
 from core.condition import AircraftCondition
-from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
-from core.rcam.vgamma import vgamma_model
 from core.estimator.envelope_manager import EnvelopeManager, EnvelopeRequest, envelope_problem
 from core.estimator.estimate import coefficient_scales
+from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
+from core.rcam.parameters import load_rcam
+from core.rcam.vgamma import vgamma_model
 from server.security import resolve_token
-from test_server_api import low_edge, next_frame, running_server, trim_low_edge_kt
 
 
 def test_token_required_off_loopback_and_graceful_sigterm(tmp_path):
@@ -130,3 +130,30 @@ def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path)
             assert frame["speed_tape"]["red"] and frame["vs_tape"]["amber"]
             print(f"identified: amber low edge {a0:.1f} -> {a1:.1f} kt (ratio {a1 / a0:.3f}, trim envelope "
                   f"predicts {iced_edge / nominal_edge:.3f}), {time.monotonic() - t0:.1f} s wall after the POST")
+
+
+@pytest.mark.slow
+def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
+    """Issue 15 on the product configuration (`sfe serve --mode identified`, real time, the
+    server's own identifier): after a step in lift and drag the stream says `degraded` with the
+    reason `identification adapting` within 1 s of simulated time (detection, core.identification.
+    change), keeps saying it until the estimate settles, and then the identified CL0 has moved by the
+    step (lift 0.8); no `ok` frame comes between the detection and the settled estimate."""
+    with running_server("--mode", "identified", wait_ok=False, env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+        with s.stream() as ws:
+            frame, _ = next_frame(ws, lambda f: f["source"] == "identified" and f["status"] == "ok", 90.0)
+            c0 = frame["coefficients"]["CL0"]
+            r = s.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
+            assert r.status_code == 200
+            t_inject = r.json()["t_s"]
+            flagged, _ = next_frame(ws, lambda f: "identification adapting" in f["status_reasons"], 10.0)
+            assert flagged["status"] == "degraded"
+            assert flagged["t_s"] - t_inject <= 1.0, f"adapting shown {flagged['t_s'] - t_inject:.2f} s after the step"
+            frames = []
+            settled, _ = next_frame(ws, lambda f: frames.append(f) or "identification adapting" not in f["status_reasons"],
+                                    30.0)
+            assert all(f["status"] != "ok" for f in frames[:-1])
+            print(f"adapting from {flagged['t_s'] - t_inject:.2f} s to {settled['t_s'] - t_inject:.2f} s after the step")
+            # the estimate after the change: CL0 scaled by the step (within the tail-term's share)
+            final, _ = next_frame(ws, lambda f: f["t_s"] > settled["t_s"] + 2.0, 10.0)
+            assert final["coefficients"]["CL0"] / c0 == pytest.approx(0.8, abs=0.06)
