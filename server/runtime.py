@@ -13,6 +13,12 @@ Four threads and one worker process, so that no heavy numerics ever run on the a
 * watchdog thread: `failed` frames while the frame thread publishes none (see Supervision below);
 * worker process (the envelope manager's): the exact reachability re-solve, swapped in when it is ready.
 
+One module of about 500 lines on purpose: the threads share the Runtime's state and locks (the
+simulator, the identifier, the published frame), and splitting them across modules would spread one
+locking discipline over several files. What stands alone lives elsewhere: the estimate, envelope
+policy, frame and status in core/estimator, process control in server/database_build.py, the fault
+registry and back-off in server/supervision.py and core/backoff.py.
+
 A missing or stale value database is built meanwhile in a low-priority child process
 (server/database_build.py).
 
