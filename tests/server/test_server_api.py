@@ -22,10 +22,10 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from core.rcam.parameters import load_rcam
 from core.atmosphere import density, tas_to_ias_kt
-from core.rcam.bank import max_bank_angle
 from core.condition import AircraftCondition
+from core.rcam.bank import max_bank_angle
+from core.rcam.parameters import load_rcam
 from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
 
