@@ -149,3 +149,21 @@ def saved_figures(monkeypatch):
         saved.append(SavedFigure(fig, Path(fname), kwargs.get("dpi", fig.dpi)))
     monkeypatch.setattr(Figure, "savefig", record)
     return saved
+
+
+@pytest.fixture
+def identified_log(tmp_path, capsys):
+    """(scenario, duration_s, seed) -> (the `sfe identify --json` object, the log's path) of the log
+    `sfe simulate` writes for it, both through the CLI's own entry point."""
+    import json
+
+    from server.cli import main
+
+    def run(scenario: str, duration_s: float, seed: int) -> tuple[dict, Path]:
+        log = tmp_path / f"{scenario}.csv"
+        assert main(["simulate", "--scenario", scenario, "--out", str(log), "--duration-s", f"{duration_s:g}",
+                     "--seed", str(seed)]) == 0
+        capsys.readouterr()
+        assert main(["identify", str(log), "--json"]) == 0
+        return json.loads(capsys.readouterr().out), log
+    return run

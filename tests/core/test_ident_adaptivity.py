@@ -52,8 +52,13 @@ def test_icing_estimates_reach_the_new_effective_values_within_10_s(rcam):
     print("new effective", dict(zip(FORCE_COEFFICIENTS, c_new.round(4))),
           "Table 1 iced", dict(zip(FORCE_COEFFICIENTS, (rcam.c * [1.2, 1.2, 1.2, 0.8, 0.8]).round(4))))
     assert t_reach - ramp_end <= 10.0
-    # the estimate really moved: lift fell by many sigma, drag rose
-    assert before.c[3] - r.c[3] > 10 * r.c_sigma[3]
+    # the estimate really moved: once the window holds 30 s of the iced aircraft again (the
+    # end of the flight; at t_reach it has just restarted at the change and its sigma is wide), lift
+    # has fallen and drag risen by many sigma
+    last = _updates(rcam, rec.sensors, t[-1] - 1.0)[-1][1]
+    assert last.window_s == pytest.approx(30.0) and not last.adapting      # the full window again
+    assert before.c[3] - last.c[3] > 10 * last.c_sigma[3]
+    assert last.c[0] - before.c[0] > 5 * last.c_sigma[0]         # CD0 x1.2: 0.160 -> 0.200, sigma 0.006
     np.testing.assert_allclose(c_new[:3], 1.2 * rcam.c[:3], rtol=2e-3)    # no tail drag: exactly x1.2
 
 

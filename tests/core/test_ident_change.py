@@ -1,7 +1,6 @@
 """Change detection and adaptive identification (issue 15) on the product configuration: the
 identifier the server builds (RuntimeConfig's window and rate, OnlineIdentifier's defaults),
 updated every identification_period_s, on the product's scenarios, sensors and truth simulator."""
-import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 
@@ -191,12 +190,8 @@ def test_no_false_detection_on_nominal_flight():
 
 
 @pytest.mark.slow
-def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(tmp_path, capsys):
-    log = tmp_path / "icing.csv"
-    assert main(["simulate", "--scenario", "icing", "--out", str(log), "--duration-s", "60", "--seed", "0"]) == 0
-    capsys.readouterr()
-    assert main(["identify", str(log), "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
+def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(identified_log, capsys):
+    out, log = identified_log("icing", 60.0, 0)
     ev = load_scenario("icing").events[0]
     changes = out["change_points_s"]
     print("change points", changes, "segments", [(s["t_start_s"], s["t_end_s"], s["transition"])

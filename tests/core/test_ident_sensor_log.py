@@ -1,5 +1,4 @@
 """Sensor logs: CSV round trip, clear errors for bad logs, and the `sfe simulate` / `sfe identify` CLI."""
-import json
 
 import numpy as np
 import pytest
@@ -82,12 +81,8 @@ def test_non_numeric_field_names_line_and_column(tmp_path, samples):
         read_sensor_log(path)
 
 
-def test_cli_simulate_then_identify(tmp_path, capsys):
-    log = tmp_path / "nominal.csv"
-    assert main(["simulate", "--scenario", "nominal", "--out", str(log), "--duration-s", "30", "--seed", "2"]) == 0
-    capsys.readouterr()
-    assert main(["identify", str(log), "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
+def test_cli_simulate_then_identify(identified_log):
+    out, _ = identified_log("nominal", 30.0, 2)
     assert out["schema"] == "sfe/identify/v1"
     assert set(out["c"]) == {"CD0", "CDa", "CDa2", "CL0", "CLa"} == set(out["c_sigma"])
     assert set(out["m"]) == {"Cm0", "Cma", "Cmq", "Cmde", "Cm_ih", "Cm_T"} == set(out["m_sigma"])

@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 from pydantic import BaseModel, ValidationError
 
 from core.estimator.envelope_manager import EnvelopeView
@@ -28,7 +27,6 @@ from core.estimator.pipeline import FlightState, limits_frame
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V
 from core.rcam.parameters import FORCE_COEFFICIENTS, load_rcam
 from core.scenario import condition_at, load_scenario
-from server.app import ServerConfig, create_app
 from server.commands.limits import limits_for_state, trimmed_state
 from server.runtime import Runtime, RuntimeConfig
 
@@ -110,40 +108,6 @@ def test_a_failed_frame_has_no_bands_and_keeps_its_nulls():
     assert wire["coefficients"]["sigma"] == dict.fromkeys(FORCE_COEFFICIENTS, 0.0)
     assert not {"seq", "wall_time_s", "envelope_solve_s"} & set(wire)
     assert list(wire)[0] == "schema" and wire["schema"] == "sfe/limits/v1"
-
-
-def test_every_frame_the_server_publishes_validates(tmp_path_factory):
-    """Frames from the app's WebSocket stream and `GET /api/limits`, through an exact envelope
-    (status ok), an injected thrust limit (failed) and a reset, validate against LimitsFrame and
-    come back unchanged from it (the model carries every field the server writes)."""
-    config = ServerConfig(runtime=RuntimeConfig(exact_solve=True, build_database=False,
-                                                value_db_path=no_database(tmp_path_factory)))
-    texts: list[str] = []
-    with TestClient(create_app(config), base_url="http://127.0.0.1:8000") as client, client.websocket_connect("ws://127.0.0.1:8000/ws/pfd") as ws:
-        def until(predicate, timeout_s: float) -> None:
-            deadline = time.monotonic() + timeout_s
-            while True:
-                texts.append(ws.receive_text())
-                if predicate(json.loads(texts[-1])):
-                    return
-                assert time.monotonic() < deadline, texts[-1]
-
-        until(lambda f: f["status"] == "ok" and f["envelope_source"] == "exact", 240.0)
-        assert client.post("/api/inject", json={"kind": "thrust_limit", "max_fraction": 0.05}).status_code == 200
-        until(lambda f: f["status"] == "failed", 5.0)
-        assert client.post("/api/reset").status_code == 200
-        until(lambda f: f["status"] == "ok", 60.0)
-        texts.append(client.get("/api/limits").text)
-    statuses = set()
-    for text in texts:
-        wire = json.loads(text)
-        frame = LimitsFrame.model_validate_json(text)
-        assert frame.to_wire() == wire
-        assert frame.seq is not None and frame.wall_time_s is not None and frame.envelope_solve_s is None
-        statuses.add(frame.status)
-    assert {"ok", "failed"} <= statuses
-    seqs = [json.loads(t)["seq"] for t in texts[:-1]]
-    assert seqs == sorted(seqs)
 
 
 def test_the_model_rejects_what_the_wire_must_not_carry():

@@ -28,7 +28,9 @@ def start_server(tmp_path, db_build: bool) -> tuple[subprocess.Popen, str]:
     return proc, f"http://127.0.0.1:{port}"
 
 
-def wait_for_worker(proc: subprocess.Popen, url: str, timeout_s: float = 120.0) -> dict:
+def wait_for_worker(proc: subprocess.Popen, url: str, db_build: bool, timeout_s: float = 120.0) -> dict:
+    """Health once the exact-solve worker runs and, with `db_build`, the database build too (it
+    starts after the first exact envelope, server/runtime.py)."""
     deadline = time.monotonic() + timeout_s
     with httpx.Client(base_url=url, timeout=5.0, trust_env=False) as http:
         while True:
@@ -36,7 +38,7 @@ def wait_for_worker(proc: subprocess.Popen, url: str, timeout_s: float = 120.0) 
             assert time.monotonic() < deadline, "the exact-solve worker did not start"
             try:
                 h = http.get("/api/health").json()
-                if h.get("worker_pid"):
+                if h.get("worker_pid") and (not db_build or h.get("database_build") == "running"):
                     return h
             except (httpx.TransportError, ValueError):
                 pass
@@ -64,7 +66,7 @@ def alive(procs: list[psutil.Process]) -> list[psutil.Process]:
 def test_signal_stops_every_child_within_5s(tmp_path, sig, busy, db_build):
     proc, url = start_server(tmp_path, db_build)
     try:
-        health = wait_for_worker(proc, url)
+        health = wait_for_worker(proc, url, db_build)
         tree = psutil.Process(proc.pid).children(recursive=True)
         pids = {p.pid for p in tree}
         assert health["worker_pid"] in pids
