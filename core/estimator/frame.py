@@ -52,6 +52,25 @@ class State(_Part):
     theta_deg: float | None = quantity("pitch angle", "deg")
     beta_deg: float | None = quantity("sideslip angle", "deg")
     alpha_deg: float | None = quantity("angle of attack", "deg")
+    heading_deg: float | None = quantity("true heading (the yaw angle psi), in [0, 360); null where no heading is "
+                                         "known (sfe limits)", "deg", default=None)
+    mach: float | None = quantity("Mach number: true airspeed over the ISA speed of sound at the altitude", "1",
+                                  default=None)
+    ground_contact: bool = quantity("the flight has ended on the terrain (the simulator stops there: no ground "
+                                    "dynamics are modelled)", "-", default=False)
+
+
+class Modes(_Part):
+    """The autopilot's modes for the flight-mode annunciator (core.rcam.truth.autopilot.AutopilotModes);
+    every field null where no autopilot flies (sfe limits)."""
+    speed: Literal["SPD", "SPD PROT"] | None = quantity(
+        "SPD: thrust holds the selected speed; SPD PROT: the alpha protection raised the speed target", "-",
+        default=None)
+    vertical: Literal["ALT", "FPA"] | None = quantity("ALT: selected altitude held by pitch; FPA: selected "
+                                                      "flight-path angle", "-", default=None)
+    lateral: Literal["ROLL"] | None = quantity("ROLL: the commanded bank angle is held (no heading hold is "
+                                               "modelled)", "-", default=None)
+    selected_altitude_ft: float | None = quantity("selected altitude (ALT); null in FPA", "ft", default=None)
 
 
 Band = Annotated[list[float], Field(min_length=2, max_length=2)]
@@ -125,6 +144,7 @@ class LimitsFrame(_Part):
                                             "estimate; null without an envelope", "s")
     horizon_s: float = quantity("reachability horizon of the envelope", "s")
     state: State = quantity("the aircraft state", "-")
+    modes: Modes = quantity("the autopilot's modes (flight-mode annunciator)", "-", default=Modes())
     speed_tape: Tape = quantity("speed-tape bands", "kt (IAS)")
     vs_tape: Tape = quantity("vertical-speed-tape bands", "ft/min")
     bank: Bank = quantity("bank-scale limits", "deg")

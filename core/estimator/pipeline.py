@@ -11,10 +11,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from core.atmosphere import FPM_PER_MPS, FT_PER_M, tas_to_ias_kt
+from core.atmosphere import FPM_PER_MPS, FT_PER_M, speed_of_sound, tas_to_ias_kt
 from core.estimator.envelope_manager import EnvelopeView
 from core.estimator.estimate import Estimate
 from core.estimator.frame import (
@@ -22,6 +23,7 @@ from core.estimator.frame import (
     Coefficients,
     CoefficientValues,
     LimitsFrame,
+    Modes,
     ScenarioSummary,
     State,
     Status,
@@ -32,6 +34,9 @@ from core.estimator.pfd_limits import PfdBands, TapeScales, pfd_bands, trim_exis
 from core.rcam.parameters import FORCE_COEFFICIENTS
 from core.rcam.vgamma import VGammaModel
 from core.scenario import RECENT_EVENTS
+
+if TYPE_CHECKING:            # the estimator reads the truth's modes, it does not import the simulator
+    from core.rcam.truth.autopilot import AutopilotModes
 
 
 @dataclass(frozen=True)
@@ -51,17 +56,27 @@ class FlightState:
     theta_rad: float | None
     alpha_rad: float | None
     vs_mps: float
+    psi_rad: float | None = None
+    ground_contact: bool = False
+    modes: AutopilotModes | None = None      # None where no autopilot flies (sfe limits)
 
     @classmethod
     def from_truth(cls, truth) -> FlightState:
         """From core.rcam.truth.simulator.TruthState."""
         return cls(tas_mps=truth.tas_mps, altitude_m=truth.altitude_m, gamma_rad=truth.gamma_rad,
                    phi_rad=truth.phi_rad, beta_rad=truth.beta_rad, theta_rad=truth.theta_rad,
-                   alpha_rad=truth.alpha_rad, vs_mps=truth.vs_mps)
+                   alpha_rad=truth.alpha_rad, vs_mps=truth.vs_mps, psi_rad=truth.psi_rad,
+                   ground_contact=truth.ground_contact, modes=truth.modes)
 
 
 def _degrees(x: float | None) -> float | None:
     return None if x is None else math.degrees(x)
+
+
+def heading_deg(psi_rad: float | None) -> float | None:
+    """The yaw angle as a compass heading in [0, 360) to 0.01 deg (psi integrates without wrapping;
+    wrapped again after rounding, so that 359.999 reads 0, not 360)."""
+    return None if psi_rad is None else round(math.degrees(psi_rad) % 360.0, 2) % 360.0
 
 
 def state_part(s: FlightState) -> State:
@@ -69,7 +84,16 @@ def state_part(s: FlightState) -> State:
                  altitude_ft=rounded(s.altitude_m * FT_PER_M, 2), vs_fpm=rounded(s.vs_mps * FPM_PER_MPS, 2),
                  gamma_deg=rounded(math.degrees(s.gamma_rad)), phi_deg=rounded(math.degrees(s.phi_rad)),
                  theta_deg=rounded(_degrees(s.theta_rad)), beta_deg=rounded(math.degrees(s.beta_rad)),
-                 alpha_deg=rounded(_degrees(s.alpha_rad)))
+                 alpha_deg=rounded(_degrees(s.alpha_rad)), heading_deg=heading_deg(s.psi_rad),
+                 mach=rounded(s.tas_mps / float(speed_of_sound(s.altitude_m))), ground_contact=s.ground_contact)
+
+
+def modes_part(m: AutopilotModes | None) -> Modes:
+    if m is None:
+        return Modes()
+    return Modes(speed=m.speed, vertical=m.vertical, lateral=m.lateral,
+                 selected_altitude_ft=None if m.selected_altitude_m is None
+                 else rounded(m.selected_altitude_m * FT_PER_M, 1))
 
 
 def coefficients_part(estimate: Estimate) -> Coefficients:
@@ -134,7 +158,7 @@ def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: V
     return LimitsFrame(
         t_s=rounded(t_s, 3), status=status, status_reasons=reasons, source=estimate.source,
         envelope_source=envelope.source, envelope_age_s=rounded(envelope.age_s, 3), horizon_s=envelope.horizon_s,
-        state=state_part(state), speed_tape=speed, vs_tape=vs,
+        state=state_part(state), modes=modes_part(state.modes), speed_tape=speed, vs_tape=vs,
         bank=Bank(amber_deg=round(math.degrees(bands.bank_amber_rad), 3),
                   phi_max_deg=rounded(math.degrees(bands.phi_max_rad), 3) if show else None),
         coefficients=coefficients_part(estimate),

@@ -12,6 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 from pydantic import BaseModel, ValidationError
 
+from core.atmosphere import FT_PER_M
 from core.estimator.envelope_manager import EnvelopeView
 from core.estimator.estimate import estimate_model, oracle_estimate
 from core.estimator.frame import (
@@ -19,22 +20,24 @@ from core.estimator.frame import (
     Coefficients,
     CoefficientValues,
     LimitsFrame,
+    Modes,
     ScenarioSummary,
     State,
     Tape,
     schema_text,
 )
-from core.estimator.pipeline import FlightState, limits_frame
+from core.estimator.pipeline import FlightState, limits_frame, modes_part, state_part
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V
 from core.rcam.parameters import FORCE_COEFFICIENTS, load_rcam
-from core.scenario import condition_at, load_scenario
+from core.rcam.truth.simulator import Simulator
+from core.scenario import condition_at, load_scenario, validate_scenario
 from server.app import ServerConfig, create_app
 from server.commands.limits import limits_for_state, trimmed_state
 from server.runtime import Runtime, RuntimeConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 FRAME_MODELS: tuple[type[BaseModel], ...] = (LimitsFrame, State, Tape, Bank, CoefficientValues, Coefficients,
-                                             ScenarioSummary)
+                                             ScenarioSummary, Modes)
 
 
 def no_database(tmp_path_factory) -> str:
@@ -146,13 +149,60 @@ def test_every_frame_the_server_publishes_validates(tmp_path_factory):
     assert seqs == sorted(seqs)
 
 
+def isa_speed_of_sound(altitude_m: float) -> float:
+    """ISA troposphere written out (ICAO Doc 7488): T = 288.15 K - 6.5 K/km h, a = sqrt(1.4 R T)."""
+    return math.sqrt(1.4 * 287.05287 * (288.15 - 0.0065 * altitude_m))
+
+
+def test_a_simulated_state_carries_heading_mach_ground_contact_and_modes():
+    """From the truth to the wire: the heading is psi wrapped to [0, 360), Mach is TAS over the ISA
+    speed of sound at the altitude, the modes are the autopilot's (a level start holds its altitude:
+    ALT with it selected; a descending start flies its flight path: FPA, nothing selected) and a
+    descent into the terrain ends with ground_contact true."""
+    sim = Simulator(load_scenario("nominal"), seed=0, excitation=False)
+    truth = sim.truth()
+    flight = FlightState.from_truth(truth)
+    state, modes = state_part(flight), modes_part(flight.modes)
+    assert state.heading_deg == pytest.approx(math.degrees(truth.psi_rad) % 360.0, abs=0.006)
+    assert state.mach == pytest.approx(truth.tas_mps / isa_speed_of_sound(truth.altitude_m), abs=2e-4)
+    assert 0.2 < state.mach < 0.25 and state.ground_contact is False
+    assert modes == Modes(speed="SPD", vertical="ALT", lateral="ROLL",
+                          selected_altitude_ft=round(914.4 * FT_PER_M, 1))
+    assert modes.selected_altitude_ft == pytest.approx(3000.0, abs=0.1)
+
+    cfit = validate_scenario({"name": "cfit", "duration_s": 10.0, "terrain_elevation_m": 300.0,
+                              "initial": {"tas_mps": 75.0, "altitude_m": 303.0, "gamma_deg": -5.0}})
+    sim = Simulator(cfit, seed=0, excitation=False)
+    assert modes_part(FlightState.from_truth(sim.truth()).modes) == Modes(speed="SPD", vertical="FPA",
+                                                                         lateral="ROLL", selected_altitude_ft=None)
+    sim.run_until(3.0)    # 3 m at 75 sin(5 deg) = 6.5 m/s: contact after about 0.5 s
+    assert sim.ground_contact and state_part(FlightState.from_truth(sim.truth())).ground_contact is True
+
+
+def test_the_alpha_protection_shows_as_its_speed_mode():
+    """SPD PROT while the protection's latched speed floor lies above the selected speed."""
+    sim = Simulator(load_scenario("nominal"), seed=0, excitation=False)
+    ap, cmd = sim.autopilot, sim.pilot
+    assert ap.modes(cmd).speed == "SPD"
+    ap.protected_tas = cmd.tas_mps + 3.0
+    assert ap.modes(cmd).speed == "SPD PROT"
+
+
+@pytest.mark.parametrize("psi_rad, heading", [(0.0, 0.0), (-0.1, 354.27), (2.0 * math.pi + 0.1, 5.73),
+                                              (-1e-6, 0.0)])
+def test_heading_wraps_to_a_compass_heading(psi_rad, heading):
+    state = FlightState(tas_mps=75.0, altitude_m=0.0, gamma_rad=0.0, phi_rad=0.0, beta_rad=0.0, theta_rad=0.0,
+                        alpha_rad=0.0, vs_mps=0.0, psi_rad=psi_rad)
+    assert state_part(state).heading_deg == heading
+
+
 def test_the_model_rejects_what_the_wire_must_not_carry():
     good = {f: 1.0 for f in State.model_fields}
     State.model_validate(good)
     with pytest.raises(ValidationError):
         State.model_validate({**good, "tas_mps": float("nan")})       # JSON has no NaN: null instead
     with pytest.raises(ValidationError):
-        State.model_validate({**good, "mach": 0.2})                   # no field outside the contract
+        State.model_validate({**good, "qnh_hpa": 1013.0})             # no field outside the contract
     with pytest.raises(ValidationError):
         Tape.model_validate({"amber": [[1.0, 2.0, 3.0]], "red": []})  # a band is [lo, hi]
     with pytest.raises(ValidationError):

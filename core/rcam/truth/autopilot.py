@@ -101,6 +101,18 @@ class PilotCommands:
 
 
 @dataclass(frozen=True)
+class AutopilotModes:
+    """What the flight-mode annunciator shows of the outer loop: the speed mode (`SPD`: thrust holds
+    the selected speed; `SPD PROT`: the alpha protection has raised the speed target above it), the
+    vertical mode (`ALT`/`FPA`), the lateral mode (`ROLL`: the commanded bank is held; no heading
+    hold is modelled) and the selected altitude (None in FPA)."""
+    speed: str
+    vertical: str
+    lateral: str
+    selected_altitude_m: float | None
+
+
+@dataclass(frozen=True)
 class ControlLimits:
     aileron: tuple[float, float]
     elevator: tuple[float, float]
@@ -179,6 +191,11 @@ class Autopilot:
         if cl <= 0.0:
             return math.inf
         return math.sqrt(2.0 * self.p.weight * math.cos(gamma) / (s.rho * self.p.S * cl * math.cos(phi)))
+
+    def modes(self, cmd: PilotCommands) -> AutopilotModes:
+        speed = "SPD PROT" if self.protected_tas > cmd.tas_mps else "SPD"
+        return AutopilotModes(speed=speed, vertical=cmd.vertical_mode, lateral="ROLL",
+                              selected_altitude_m=cmd.altitude_m)
 
     def initialise(self, s: FlightState, cmd: PilotCommands, controls: np.ndarray) -> None:
         """Set the integrators so that the trimmed state (controls = [aileron, elevator, rudder,

@@ -20,7 +20,7 @@ import numpy as np
 
 from core.atmosphere import density_fast
 from core.condition import AircraftCondition
-from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
+from core.rcam.truth.autopilot import Autopilot, AutopilotModes, ControlLimits, Excitation, FlightState, PilotCommands
 from core.rcam.truth.rcam6dof import (
     aero_coefficients,
     air_data,
@@ -61,6 +61,7 @@ class TruthState:
     CL: float               # truth's aerodynamic coefficients now (oracle)
     CD: float
     ground_contact: bool    # the flight has ended on the terrain (Simulator.ground_contact_t_s)
+    modes: AutopilotModes   # the autopilot's modes and selected altitude (flight-mode annunciator)
 
 
 @dataclass(frozen=True)
@@ -251,7 +252,7 @@ class Simulator:
                           q_radps=x[4], r_radps=x[5], thrust_N=u[3], elevator_rad=u[1], i_h_rad=env[0],
                           vs_mps=derivative_h(x),
                           aileron_rad=u[0], rudder_rad=u[2], rho_kgpm3=env[4], CL=CL, CD=CD,
-                          ground_contact=self.ground_contact)
+                          ground_contact=self.ground_contact, modes=self.autopilot.modes(self.pilot))
 
     def oracle_coefficients(self) -> np.ndarray:
         """Oracle mode: the truth's own polynomial as c = [CD0, CDa, CDa2, CL0, CLa], expanded at the
