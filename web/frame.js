@@ -22,6 +22,18 @@
  * @property {number} vs_fpm
  * @property {number|null} phi_deg
  * @property {number|null} theta_deg
+ * @property {number|null} heading_deg   true heading in [0, 360); null where none is known (sfe limits)
+ * @property {number|null} mach
+ * @property {boolean} ground_contact     the flight has ended on the terrain
+ */
+
+/**
+ * The autopilot's modes (flight-mode annunciator); every field null where no autopilot flies.
+ * @typedef {object} FrameModes
+ * @property {"SPD"|"SPD PROT"|null} speed
+ * @property {"ALT"|"FPA"|null} vertical
+ * @property {"ROLL"|null} lateral
+ * @property {number|null} selected_altitude_ft  null in FPA
  */
 
 /**
@@ -46,6 +58,7 @@
  * @property {string|null} envelope_source
  * @property {number|null} envelope_age_s
  * @property {FrameState} state
+ * @property {FrameModes} modes
  * @property {Tape} speed_tape
  * @property {Tape} vs_tape
  * @property {FrameBank} bank
@@ -68,6 +81,13 @@ export const FRAME_FIELDS = Object.freeze([
   "state.vs_fpm",
   "state.phi_deg",
   "state.theta_deg",
+  "state.heading_deg",
+  "state.mach",
+  "state.ground_contact",
+  "modes.speed",
+  "modes.vertical",
+  "modes.lateral",
+  "modes.selected_altitude_ft",
   "speed_tape.amber",
   "speed_tape.red",
   "vs_tape.amber",

@@ -20,8 +20,9 @@ import { AltitudeTape } from "./instruments/altitude_tape.js";
 import { Attitude } from "./instruments/attitude.js";
 import { BankScale } from "./instruments/bank_scale.js";
 import { Flags } from "./instruments/flags.js";
+import { Fma } from "./instruments/fma.js";
+import { HeadingTape } from "./instruments/heading_tape.js";
 import { SpeedTape } from "./instruments/speed_tape.js";
-import { StatusLine } from "./instruments/status_line.js";
 import { VsTape } from "./instruments/vs_tape.js";
 import { barberPattern, el } from "./svg.js";
 
@@ -41,10 +42,10 @@ const RENDER_SAMPLES = 4096;
 const svg = document.getElementById("pfd");
 const defs = el("defs", {}, svg);
 barberPattern(defs, "barber-red", "#ff2020");
-el("rect", { x: 0, y: 0, width: 760, height: 560, fill: "#000" }, svg);
+el("rect", { x: 0, y: 0, width: 760, height: 532, fill: "#000" }, svg);
 
 const INSTRUMENTS = [new Attitude(), new BankScale(), new AircraftSymbol(), new SpeedTape(), new AltitudeTape(),
-                     new VsTape(), new Flags(), new StatusLine()];
+                     new VsTape(), new HeadingTape(), new Flags(), new Fma()];
 for (const inst of INSTRUMENTS) inst.build(svg, defs);
 
 // ---------------------------------------------------------------- frame bus

@@ -2,7 +2,7 @@
 //
 // Pure functions of their arguments and of the fixed geometry below, so that the browser tests
 // can call them (page.evaluate("PFDScales.vsToY(2000)")) and compare rendered positions with the
-// `limits` frame. All coordinates are SVG user units of the 760 x 560 PFD viewBox.
+// `limits` frame. All coordinates are SVG user units of the 760 x 532 PFD viewBox (the heading tape and the baro setting end at 524).
 //
 // Written as a plain script without import/export, so that it runs both standalone as a classic
 // <script> (the tests load it into an empty page) and as the instruments' side-effect import
@@ -36,6 +36,19 @@ const PFDScales = (() => {
   const BANK = Object.freeze({
     cx: 380, cy: 280, radius: 165, scaleEndDeg: 60, ticksDeg: [10, 20, 30, 45, 60],
   });
+
+  // Heading tape (below the attitude indicator, A32NX layout): 6 px per deg, about +-29 deg visible,
+  // ticks every 5 deg, labels every 10 deg written in tens of degrees (9 = 090).
+  const HDG = Object.freeze({
+    x: 206, width: 348, y: 482, height: 40, xCenter: 380, pxPerDeg: 6, tickDeg: 5, labelDeg: 10,
+  });
+
+  // Screen x of heading h (deg) with the tape centred on heading c, taking the shorter way round
+  // the compass so that 355 sits left of 005.
+  function headingToX(hDeg, centreDeg) {
+    const d = ((hDeg - centreDeg) % 360 + 540) % 360 - 180;
+    return HDG.xCenter + d * HDG.pxPerDeg;
+  }
 
   function speedToY(iasKt, centreIasKt) {
     return SPEED.yCenter - (iasKt - centreIasKt) * SPEED.pxPerKt;
@@ -82,8 +95,8 @@ const PFDScales = (() => {
   }
 
   return Object.freeze({
-    SPEED, ALT, VS, BANK,
-    speedToY, speedWindow, altToY, vsOffsetPx, vsToY, bankToPoint, clampBand,
+    SPEED, ALT, VS, BANK, HDG,
+    speedToY, speedWindow, altToY, vsOffsetPx, vsToY, bankToPoint, headingToX, clampBand,
   });
 })();
 

@@ -391,6 +391,270 @@ def test_web_degraded_status_shows_amber_caution_and_keeps_bands(browser, server
     assert check_frame_rendering(snap) >= 2
 
 
+# ------------------------------------------------------------------ layout, fed frames through render
+# The label rules of web/instruments/tape.js: a tape label is written only where it is whole, i.e.
+# its tick lies at least LABEL_HALF_PX inside the tape's ends and LABEL_HALF_PX beyond the readout
+# box's edge.
+LABEL_HALF_PX, READOUT_HALF_PX = 11, 18
+
+# Renders each frame of a list through window.__pfd.render and measures, in the same task (so no
+# streamed frame comes between), what the layout tests check. Every flag is shown for the
+# measurement (display forced, restored afterwards), so that where a flag would be drawn is measured
+# against the labels drawn with it.
+LAYOUT_JS = """(frames) => {
+  const S = window.PFDScales, svg = document.getElementById('pfd'), m = svg.getScreenCTM();
+  const rendered = (e) => { for (let x = e; x && x !== svg; x = x.parentNode)
+                              if (getComputedStyle(x).display === 'none') return false; return true; };
+  const box = (e) => { const r = e.getBoundingClientRect();
+                       return {left: r.left, right: r.right, top: r.top, bottom: r.bottom}; };
+  const texts = (sel) => Array.from(document.querySelectorAll(sel))
+      .filter((t) => t.textContent !== '' && rendered(t))
+      .map((t) => ({text: t.textContent, box: box(t), tick: (({e, f}) => ({e, f}))(t.parentNode.getScreenCTM()), inFlag: !!t.closest('.flag')}));
+  const flags = Array.from(document.querySelectorAll('.flag'));
+  const out = frames.map((f) => {
+    window.__pfd.render(f);
+    const before = flags.map((g) => g.getAttribute('display'));
+    flags.forEach((g) => g.setAttribute('display', 'inline'));
+    const ptr = document.getElementById('bank-pointer'), tip = ptr.getPointAtLength(0);
+    const pc = ptr.getScreenCTM();
+    const r = {
+      pointer: {x: pc.a * tip.x + pc.c * tip.y + pc.e, y: pc.b * tip.x + pc.d * tip.y + pc.f},
+      flags: flags.map((g) => ({id: g.id, box: box(g.querySelector('rect'))})),
+      alt: texts('#alt-tape .tape-label').map((t) => ({text: t.text, box: t.box, y: t.tick.f})),
+      speed: texts('#speed-tape .tape-label').map((t) => ({text: t.text, box: t.box, y: t.tick.f})),
+      heading: texts('#heading-tape .heading-label').map((t) => ({text: t.text, box: t.box, x: t.tick.e})),
+      ladder: texts('#pitch-ladder text'),
+      labels: texts('#pfd text'),
+      windows: Object.fromEntries(['alt-tape', 'speed-tape', 'heading-tape'].map(
+          (id) => [id, box(document.querySelector('#' + id + ' > rect'))])),
+      ai: (({x, y, width, height}) => ({left: m.a * x.baseVal.value + m.e, right: m.a * (x.baseVal.value + width.baseVal.value) + m.e,
+                                       top: m.d * y.baseVal.value + m.f, bottom: m.d * (y.baseVal.value + height.baseVal.value) + m.f}))(
+          document.querySelector('#ai-clip rect')),
+      readouts: Object.fromEntries(['alt-readout', 'ias-readout'].map(
+          (id) => [id, box(document.getElementById(id).previousSibling)])),
+      text: Object.fromEntries(['fma-speed', 'fma-vertical', 'fma-lateral', 'fma-envelope', 'fma-status',
+          'env-source', 'selected-alt', 'mach-readout', 'vs-readout', 'baro-setting'].map(
+          (id) => [id, document.getElementById(id).textContent])),
+      vsReadout: box(document.getElementById('vs-readout')),
+      vsOutline: box(document.querySelector('#vs-tape > path')),
+    };
+    flags.forEach((g, i) => g.setAttribute('display', before[i]));
+    r.groundShown = rendered(document.getElementById('flag-ground'));
+    return r;
+  });
+  return {ctm: {a: m.a, d: m.d, e: m.e, f: m.f}, alt: S.ALT, hdg: S.HDG, bank: S.BANK, results: out};
+}"""
+
+
+def layout(pg, frames: list[dict]) -> dict:
+    return pg.evaluate(LAYOUT_JS, frames)
+
+
+def with_state(base: dict, **changes) -> dict:
+    """A copy of a frame with state fields (and `modes` via modes=..) replaced."""
+    f = json.loads(json.dumps(base))
+    f["modes"].update(changes.pop("modes", {}))
+    f["state"].update(changes)
+    return f
+
+
+def overlap(a: dict, b: dict) -> bool:
+    return a["left"] < b["right"] and b["left"] < a["right"] and a["top"] < b["bottom"] and b["top"] < a["bottom"]
+
+
+def inside(a: dict, w: dict, tol: float = 0.5) -> bool:
+    return (a["left"] >= w["left"] - tol and a["right"] <= w["right"] + tol and a["top"] >= w["top"] - tol
+            and a["bottom"] <= w["bottom"] + tol)
+
+
+@pytest.fixture
+def frozen_page(browser, server):
+    """The PFD served by the live server, its WebSocket answered by a silent stand-in: no streamed
+    frame overwrites what window.__pfd.render draws (a screenshot shows it), and, with no fresh frame,
+    the page shows its NO DATA flags. Yields (page, a real frame from GET /api/limits)."""
+    server.post("/api/reset")
+    base = wait_limits(server, lambda f: f["status"] != "failed")
+    pg = browser.new_page(viewport=VIEWPORT)
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.route_web_socket("**/ws/pfd", lambda ws: None)
+    pg.goto(server.url + "/")
+    pg.wait_for_function("window.__pfd && window.__pfd.connected")
+    yield pg, base
+    pg.close()
+    assert not errors, f"page errors: {errors}"
+
+
+def wait_limits(server, predicate, timeout_s: float = FIRST_ENVELOPE_S) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        r = httpx.get(f"{server.url}/api/limits", timeout=5.0)
+        if r.status_code == 200 and predicate(f := r.json()):
+            return f
+        assert time.monotonic() < deadline, f"no such frame in {timeout_s} s: {r.text[:300]}"
+        time.sleep(0.1)
+
+
+def test_web_bank_pointer_stays_on_the_bank_scale_whatever_the_pitch(frozen_page):
+    """Wings level over a pitch sweep from -15 to +15 deg: the pointer's tip stays at the top of the
+    bank arc within 2 px (it was drawn in the pitch-shifted horizon: 6 px per deg of pitch); banked,
+    it points at the bank on the arc, again whatever the pitch."""
+    pg, base = frozen_page
+    pitches = [p / 2 for p in range(-30, 31, 3)]
+    frames = [with_state(base, phi_deg=phi, theta_deg=th) for phi in (0.0, 25.0, -40.0) for th in pitches]
+    r = layout(pg, frames)
+    ctm, bank = r["ctm"], r["bank"]
+    for f, res in zip(frames, r["results"], strict=True):
+        a = math.radians(f["state"]["phi_deg"])
+        x = ctm["a"] * (bank["cx"] - (bank["radius"] - 2) * math.sin(a)) + ctm["e"]
+        y = ctm["d"] * (bank["cy"] - (bank["radius"] - 2) * math.cos(a)) + ctm["f"]
+        tip = res["pointer"]
+        assert math.hypot(tip["x"] - x, tip["y"] - y) <= PIXEL_TOL, (f["state"]["phi_deg"], f["state"]["theta_deg"], tip, x, y)
+    level = [res["pointer"]["y"] for f, res in zip(frames, r["results"], strict=True) if f["state"]["phi_deg"] == 0.0]
+    assert max(level) - min(level) <= PIXEL_TOL
+
+
+def expected_alt_labels(alt_ft: float, geo: dict) -> set[str]:
+    """The multiples of 200 ft whose label is whole (tape.js): inside the window, clear of the box."""
+    px_per_ft = geo["halfHeight"] / geo["halfRangeFt"]
+    lo = math.floor((alt_ft - geo["halfRangeFt"]) / geo["labelFt"]) * geo["labelFt"]
+    out = set()
+    for v in range(int(lo), int(alt_ft + geo["halfRangeFt"]) + geo["labelFt"], geo["labelFt"]):
+        d = abs(v - alt_ft) * px_per_ft
+        if READOUT_HALF_PX + LABEL_HALF_PX <= d <= geo["halfHeight"] - LABEL_HALF_PX:
+            out.add(str(v))
+    return out
+
+
+def test_web_altitude_labels_at_every_altitude_the_flight_reaches(frozen_page):
+    """From 1500 ft below the datum (a descent into terrain below sea level, as scenarios allow) to
+    4000 ft, every 23 ft: the tape writes every whole label, negative ones included, each at its
+    value's position (2 px); none is cut by the tape's ends or reaches under the readout box, and at
+    least two are always written."""
+    pg, base = frozen_page
+    altitudes = [-1500.0 + 23.0 * k for k in range(240)]
+    r = layout(pg, [with_state(base, altitude_ft=h) for h in altitudes])
+    geo, ctm = r["alt"], r["ctm"]
+    negatives = 0
+    for h, res in zip(altitudes, r["results"], strict=True):
+        labels = res["alt"]
+        assert {lb["text"] for lb in labels} == expected_alt_labels(h, geo), h
+        assert len(labels) >= 2, h
+        for lb in labels:
+            want = ctm["d"] * (geo["yCenter"] - (int(lb["text"]) - h) * geo["halfHeight"] / geo["halfRangeFt"]) + ctm["f"]
+            assert abs(lb["y"] - want) <= PIXEL_TOL, (h, lb)
+            assert inside(lb["box"], res["windows"]["alt-tape"]), (h, lb)
+            assert not overlap(lb["box"], res["readouts"]["alt-readout"]), (h, lb)
+        negatives += any(lb["text"].startswith("-") for lb in labels)
+    assert negatives > 50
+
+
+def test_web_flags_never_hide_labels_and_nothing_is_clipped(frozen_page):
+    """Every flag (all shown at once) against every text drawn beside it (tape and heading labels,
+    readouts, the mode row, the pitch ladder) over speeds, altitudes, climbs and descents, headings
+    and attitudes: no bounding boxes overlap (a flag's own text aside). Tape and heading labels lie
+    wholly inside their windows, ladder labels inside the attitude display."""
+    pg, base = frozen_page
+    frames = [with_state(base, ias_kt=ias, altitude_ft=alt, vs_fpm=vs, heading_deg=hdg, phi_deg=phi, theta_deg=th)
+              for ias, alt, vs, hdg, phi, th in [
+                  (60.0, -480.0, -6500.0, 0.0, 0.0, 20.0), (143.0, 3000.0, 2500.0, 359.0, 60.0, -20.0),
+                  (251.0, 9990.0, 900.0, 181.5, -45.0, 12.5), (99.0, 20.0, -1200.0, 92.0, 30.0, -7.0),
+                  (180.0, 35000.0, 6000.0, 5.0, -60.0, 21.0), (140.0, -3000.0, -400.0, 270.0, 10.0, -21.0)]]
+    r = layout(pg, frames)
+    flag_ids = {"flag-env", "flag-spd", "flag-vs", "flag-att", "flag-ground", "caution-env"}
+    for f, res in zip(frames, r["results"], strict=True):
+        assert {fl["id"] for fl in res["flags"]} == flag_ids
+        others = [t for t in res["labels"] if not t["inFlag"]]
+        assert len(others) >= 30        # the labels measured: tapes, heading, readouts, mode row, ladder
+        for t in others:
+            for fl in res["flags"]:
+                assert not overlap(t["box"], fl["box"]), (f["state"], fl["id"], t["text"], t["box"])
+        for kind, window in (("alt", "alt-tape"), ("speed", "speed-tape"), ("heading", "heading-tape")):
+            assert res[kind], (kind, f["state"])
+            for lb in res[kind]:
+                assert inside(lb["box"], res["windows"][window]), (kind, lb, f["state"])
+        assert res["ladder"]
+        for lb in res["ladder"]:
+            assert inside(lb["box"], res["ai"]), (lb, f["state"])
+
+
+def test_web_heading_tape_mode_row_and_readouts_follow_the_frame(frozen_page):
+    """The heading labels (tens of degrees) sit at the frame's heading, wrapping through north; the
+    mode row shows the frame's modes, envelope source and status; the selected altitude, Mach and
+    the vertical-speed readout (above the tape climbing, below descending) follow it; GROUND
+    CONTACT shows exactly while the frame says so."""
+    pg, base = frozen_page
+    frames = [with_state(base, heading_deg=358.0, vs_fpm=1500.0, mach=0.2264),
+              with_state(base, heading_deg=93.3, vs_fpm=-2250.0, ground_contact=True,
+                         modes={"speed": "SPD PROT", "vertical": "FPA", "selected_altitude_ft": None}),
+              with_state(base, heading_deg=None, vs_fpm=100.0,
+                         modes={"speed": None, "vertical": None, "lateral": None, "selected_altitude_ft": None})]
+    frames[1]["status"], frames[1]["envelope_source"] = "degraded", "database"
+    r = layout(pg, frames)
+    hdg, ctm = r["hdg"], r["ctm"]
+    for f, res in zip(frames[:2], r["results"][:2], strict=True):
+        h = f["state"]["heading_deg"]
+        labels = res["heading"]
+        assert len(labels) >= 4
+        for lb in labels:
+            value = 10 * int(lb["text"])
+            d = (value - h + 540) % 360 - 180
+            assert abs(lb["x"] - (ctm["a"] * (hdg["xCenter"] + d * hdg["pxPerDeg"]) + ctm["e"])) <= PIXEL_TOL, (h, lb)
+    assert {"35", "0", "1"} <= {lb["text"] for lb in r["results"][0]["heading"]}
+    assert "36" not in {lb["text"] for lb in r["results"][0]["heading"]}
+    assert {"8", "9", "10"} <= {lb["text"] for lb in r["results"][1]["heading"]}
+    assert r["results"][2]["heading"] == []                        # no heading known: no scale
+    t0, t1, t2 = (res["text"] for res in r["results"])
+    m = base["modes"]
+    assert (t0["fma-speed"], t0["fma-vertical"], t0["fma-lateral"]) == (m["speed"], m["vertical"], m["lateral"])
+    assert t0["selected-alt"] == str(round(m["selected_altitude_ft"] / 10) * 10)
+    assert t0["mach-readout"] == ".226" and t0["baro-setting"] == "STD"
+    assert (t1["fma-speed"], t1["fma-vertical"], t1["selected-alt"]) == ("SPD PROT", "FPA", "")
+    assert (t1["fma-envelope"], t1["fma-status"]) == ("ENV DB", "ENV DEGRADED")
+    assert t0["fma-status"] == {"ok": "ENV OK", "degraded": "ENV DEGRADED"}[base["status"]]
+    assert t0["env-source"].startswith(base["source"].upper())
+    assert (t2["fma-speed"], t2["fma-vertical"], t2["fma-lateral"]) == ("", "", "")
+    v0, v1 = r["results"][0], r["results"][1]
+    assert (t0["vs-readout"], t1["vs-readout"], t2["vs-readout"]) == ("1500", "-2250", "")
+    assert v0["vsReadout"]["bottom"] <= v0["vsOutline"]["top"] and v1["vsReadout"]["top"] >= v1["vsOutline"]["bottom"]
+    assert [res["groundShown"] for res in r["results"]] == [False, True, False]
+    ARTIFACTS.mkdir(exist_ok=True)
+    pg.evaluate("(f) => window.__pfd.render(f)", frames[1])
+    pg.screenshot(path=str(ARTIFACTS / "pfd_layout_flags.png"), full_page=True)
+
+
+def test_web_mode_row_and_heading_from_the_live_stream(page, server):
+    """Fed by the server's frames: the mode row shows the autopilot's modes (nominal: SPD, ALT at
+    the selected 3000 ft, ROLL), the heading tape the frame's heading; a descent into the terrain
+    (an inline scenario, 14 m above it) ends with the GROUND CONTACT flag from the simulator."""
+    wait_frame(page, "f.modes.vertical === 'ALT'")
+    live = page.evaluate("""() => ({f: window.__pfd.lastFrame,
+        speed: document.getElementById('fma-speed').textContent,
+        vertical: document.getElementById('fma-vertical').textContent,
+        lateral: document.getElementById('fma-lateral').textContent,
+        selected: document.getElementById('selected-alt').textContent,
+        labels: Array.from(document.querySelectorAll('#heading-tape .heading-label')).filter((t) => t.textContent)
+                  .map((t) => [Number(t.textContent), t.parentNode.getScreenCTM().e]),
+        ctm: document.getElementById('pfd').getScreenCTM().e, hdg: window.PFDScales.HDG})""")
+    f = live["f"]
+    assert (live["speed"], live["vertical"], live["lateral"]) == ("SPD", "ALT", "ROLL")
+    assert live["selected"] == "3000" and f["modes"]["selected_altitude_ft"] == pytest.approx(3000.0, abs=0.1)
+    assert live["labels"]
+    for tens, x in live["labels"]:
+        d = (10 * tens - f["state"]["heading_deg"] + 540) % 360 - 180
+        assert abs(x - (live["ctm"] + live["hdg"]["xCenter"] + d * live["hdg"]["pxPerDeg"])) <= PIXEL_TOL
+    assert not page.evaluate("getComputedStyle(document.getElementById('flag-ground')).display !== 'none'")
+    server.post("/api/scenario", {"scenario": {
+        "name": "cfit", "duration_s": 60.0, "terrain_elevation_m": 900.0,
+        "initial": {"tas_mps": 75.0, "altitude_m": 914.4},
+        "events": [{"at_s": 0.5, "kind": "pilot", "gamma_deg": -5.0}]}})
+    wait_frame(page, "f.scenario.name === 'cfit' && f.state.ground_contact", timeout_s=30.0)
+    page.wait_for_timeout(200)
+    assert page.evaluate("getComputedStyle(document.getElementById('flag-ground')).display !== 'none'")
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "pfd_ground_contact.png"), full_page=True)
+
+
 def test_web_screenshots_nominal_icing_stabilizer(page, server):
     """Screenshots of the nominal, icing (seed 000 Sec. 4.1) and stabilizer-misalignment
     (Sec. 4.2, i_h = -8 deg) states for the closing note, saved in tests/artifacts/."""

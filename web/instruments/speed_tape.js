@@ -1,9 +1,10 @@
 // Speed tape (IAS, left of the attitude indicator) with the frame's speed bands, the speed trend
-// vector and the IAS readout.
+// vector, the IAS readout and the Mach number below the tape (green, written .226 as on Airbus and
+// Boeing PFDs).
 
 import "../scales.js";   // a plain script defining window.PFDScales (see its header)
 import { el, setText, show, textEl } from "../svg.js";
-import { bandPool, buildTape, updateTicks } from "./tape.js";
+import { READOUT_HALF_PX, bandPool, buildTape, updateTicks } from "./tape.js";
 
 const S = window.PFDScales;
 const SP = S.SPEED;
@@ -44,10 +45,13 @@ export class SpeedTape {
     this.trendPath = el("path", { id: "speed-trend", fill: "none", stroke: "#00e000", "stroke-width": 3,
                                   display: "none" }, this.tape.inner);
     const box = el("g", {}, this.tape.g);
-    el("path", { d: `M ${SP.x - 4} ${SP.yCenter - 18} h 70 v 10 l 10 8 l -10 8 v 10 h -70 z`,
+    const h = READOUT_HALF_PX;
+    el("path", { d: `M ${SP.x - 4} ${SP.yCenter - h} h 70 v ${h - 8} l 10 8 l -10 8 v ${h - 8} h -70 z`,
                  fill: "#000", stroke: "#fff", "stroke-width": 2 }, box);
     this.readout = textEl({ id: "ias-readout", x: SP.x + 58, y: SP.yCenter + 8, fill: "#fff",
                             "font-size": 24, "text-anchor": "end" }, box, "---");
+    this.mach = textEl({ id: "mach-readout", x: SP.x + SP.width / 2, y: SP.yCenter + SP.halfHeight + 28,
+                         fill: "#00e000", "font-size": 20, "text-anchor": "middle" }, this.tape.g, "");
     this.trend = new SpeedTrend();
   }
 
@@ -61,6 +65,8 @@ export class SpeedTape {
     const ias = frame.state.ias_kt;
     updateTicks(this.tape, ias, SP.tickKt, SP.labelKt, S.speedToY);
     setText(this.readout, String(Math.round(ias)));
+    const mach = frame.state.mach;
+    setText(this.mach, mach === null ? "" : mach.toFixed(3).replace(/^0/, ""));
     const w = S.speedWindow(ias);
     const toY = (v) => S.speedToY(v, ias);
     this.amber.update(frame.speed_tape.amber, toY, w[0], w[1]);

@@ -6,9 +6,16 @@ import { clipRect, el, setText, show, textEl } from "../svg.js";
 
 const S = window.PFDScales;
 
+// Half the height of a tick label (17 px font, centred on its tick): a label whose tick lies closer
+// than this to the tape's ends would be cut by the clip window, so it is not written at all.
+const LABEL_HALF_PX = 11;
+// Half the height of the readout boxes drawn over the tapes' centres: a label that would reach under
+// the box is not written either, so that no label shows half-covered at a box's edge.
+export const READOUT_HALF_PX = 18;
+
 /**
  * A tape's frame, its clip window (`inner`, which moves under a fixed readout) and nTicks ticks.
- * @returns {{g: SVGGElement, inner: SVGGElement, ticks: Array<{g: SVGGElement, text: SVGTextElement, value: number}>}}
+ * @returns {{g: SVGGElement, inner: SVGGElement, geo: object, ticks: Array<{g: SVGGElement, text: SVGTextElement}>}}
  */
 export function buildTape(svg, defs, id, geo, nTicks, labelRight) {
   const g = el("g", { id }, svg);
@@ -22,25 +29,27 @@ export function buildTape(svg, defs, id, geo, nTicks, labelRight) {
     const x0 = labelRight ? geo.x : geo.x + geo.width;
     const dx = labelRight ? 12 : -12;
     el("line", { x1: x0, y1: 0, x2: x0 + dx, y2: 0, stroke: "#fff", "stroke-width": 2 }, tg);
-    // Labels sit inside the readout box's width so that the box hides the one behind it.
-    const t = textEl({ x: labelRight ? geo.x + 18 : geo.x + geo.width - 24, y: 6, fill: "#fff",
-                       "font-size": 17, "text-anchor": labelRight ? "start" : "end" }, tg, "");
-    ticks.push({ g: tg, text: t, value: NaN });
+    // Labels lie inside the readout box's width, so that the box covers the one behind it whole.
+    const t = textEl({ class: "tape-label", x: labelRight ? geo.x + 18 : geo.x + geo.width - 26, y: 6,
+                       fill: "#fff", "font-size": 17, "text-anchor": labelRight ? "start" : "end" }, tg, "");
+    ticks.push({ g: tg, text: t });
   }
-  return { g, inner, ticks };
+  return { g, inner, geo, ticks };
 }
 
-// Ticks every `step` about `centre`, labelled every `labelStep` (non-negative values only).
+// Ticks every `step` about `centre`, labelled every `labelStep` (negative values too: an altitude
+// below the datum), except where the label would be cut at the tape's ends or by the readout box.
 export function updateTicks(tape, centre, step, labelStep, toY) {
   const first = Math.floor(centre / step) * step - step * Math.floor(tape.ticks.length / 2);
+  const { yCenter, halfHeight } = tape.geo;
   for (let i = 0; i < tape.ticks.length; i++) {
     const tk = tape.ticks[i];
     const v = first + i * step;
-    tk.g.setAttribute("transform", `translate(0 ${toY(v, centre).toFixed(2)})`);
-    if (tk.value !== v) {
-      tk.value = v;
-      setText(tk.text, v % labelStep === 0 && v >= 0 ? String(v) : "");
-    }
+    const y = toY(v, centre);
+    tk.g.setAttribute("transform", `translate(0 ${y.toFixed(2)})`);
+    const d = Math.abs(y - yCenter);
+    const whole = d <= halfHeight - LABEL_HALF_PX && d >= READOUT_HALF_PX + LABEL_HALF_PX;
+    setText(tk.text, whole && v % labelStep === 0 ? String(v) : "");
   }
 }
 

@@ -1,5 +1,7 @@
 // Vertical-speed tape, nonlinear with breaks at 1000 and 2000 fpm (scales.js), with the frame's
-// vertical-speed bands, the needle and the readout (shown from 400 fpm, rounded to 50 fpm).
+// vertical-speed bands, the needle and the readout (shown from 400 fpm, rounded to 50 fpm, above the
+// tape for climbs and below it for descents: the Boeing convention, the number sits where the
+// needle points).
 
 import "../scales.js";   // a plain script defining window.PFDScales (see its header)
 import { clipRect, el, setText, show, textEl } from "../svg.js";
@@ -10,6 +12,8 @@ const V = S.VS;
 export const VS_MAX_FPM = V.breaksFpm[V.breaksFpm.length - 1];
 export const VS_TOP_Y = S.vsToY(VS_MAX_FPM);
 const VS_BOTTOM_Y = S.vsToY(-VS_MAX_FPM);
+// Readout baselines just outside the tape's outline, which runs 10 px beyond the scale ends.
+const READOUT_CLIMB_Y = VS_TOP_Y - 16, READOUT_DESCENT_Y = VS_BOTTOM_Y + 28;
 
 export class VsTape {
   build(svg, defs) {
@@ -32,7 +36,7 @@ export class VsTape {
     this.needle = el("line", { id: "vs-needle", x1: V.x + V.width + 30, y1: V.yCenter, x2: V.x + 12,
                                y2: V.yCenter, stroke: "#00e000", "stroke-width": 3,
                                "clip-path": clipRect(defs, "vs-clip", V.x, top - 10, V.width, bot - top + 20) }, g);
-    this.readout = textEl({ id: "vs-readout", x: V.x + V.width / 2, y: top - 16, fill: "#00e000",
+    this.readout = textEl({ id: "vs-readout", x: V.x + V.width / 2, y: READOUT_CLIMB_Y, fill: "#00e000",
                             "font-size": 16, "text-anchor": "middle" }, g, "");
   }
 
@@ -41,6 +45,8 @@ export class VsTape {
     const vs = frame.state.vs_fpm;
     this.needle.setAttribute("y2", S.vsToY(vs).toFixed(2));
     setText(this.readout, Math.abs(vs) >= 400 ? String(Math.round(vs / 50) * 50) : "");
+    const y = String(vs < 0 ? READOUT_DESCENT_Y : READOUT_CLIMB_Y);
+    if (this.readout.getAttribute("y") !== y) this.readout.setAttribute("y", y);
     this.red.update(frame.vs_tape.red, S.vsToY, -VS_MAX_FPM, VS_MAX_FPM);
     this.amber.update(frame.vs_tape.amber, S.vsToY, -VS_MAX_FPM, VS_MAX_FPM);
   }
