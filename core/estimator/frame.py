@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from core.rcam.truth.autopilot import LateralMode, SpeedMode, VerticalMode
 from core.scenario import RECENT_EVENTS, Event
 
 LIMITS_SCHEMA = "sfe/limits/v1"
@@ -63,12 +64,12 @@ class State(_Part):
 class Modes(_Part):
     """The autopilot's modes for the flight-mode annunciator (core.rcam.truth.autopilot.AutopilotModes);
     every field null where no autopilot flies (sfe limits)."""
-    speed: Literal["SPD", "SPD PROT"] | None = quantity(
+    speed: SpeedMode | None = quantity(
         "SPD: thrust holds the selected speed; SPD PROT: the alpha protection raised the speed target", "-",
         default=None)
-    vertical: Literal["ALT", "FPA"] | None = quantity("ALT: selected altitude held by pitch; FPA: selected "
+    vertical: VerticalMode | None = quantity("ALT: selected altitude held by pitch; FPA: selected "
                                                       "flight-path angle", "-", default=None)
-    lateral: Literal["ROLL"] | None = quantity("ROLL: the commanded bank angle is held (no heading hold is "
+    lateral: LateralMode | None = quantity("ROLL: the commanded bank angle is held (no heading hold is "
                                                "modelled)", "-", default=None)
     selected_altitude_ft: float | None = quantity("selected altitude (ALT); null in FPA", "ft", default=None)
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -74,6 +75,12 @@ class Excitation:
                    thrust=Multisine(cfg["thrust_amplitude_N"], tuple(cfg["thrust_frequencies_hz"])))
 
 
+# The flight-mode annunciator's vocabulary (AutopilotModes; the `modes` of the limits frame).
+SpeedMode = Literal["SPD", "SPD PROT"]
+VerticalMode = Literal["ALT", "FPA"]
+LateralMode = Literal["ROLL"]
+
+
 @dataclass
 class PilotCommands:
     tas_mps: float
@@ -84,7 +91,7 @@ class PilotCommands:
     altitude_m: float | None = None     # selected altitude, held while set (ALT); None: fly gamma_rad (FPA)
 
     @property
-    def vertical_mode(self) -> str:
+    def vertical_mode(self) -> VerticalMode:
         return "FPA" if self.altitude_m is None else "ALT"
 
     def apply_event(self, ev) -> None:
@@ -106,9 +113,9 @@ class AutopilotModes:
     the selected speed; `SPD PROT`: the alpha protection has raised the speed target above it), the
     vertical mode (`ALT`/`FPA`), the lateral mode (`ROLL`: the commanded bank is held; no heading
     hold is modelled) and the selected altitude (None in FPA)."""
-    speed: str
-    vertical: str
-    lateral: str
+    speed: SpeedMode
+    vertical: VerticalMode
+    lateral: LateralMode
     selected_altitude_m: float | None
 
 
@@ -193,7 +200,7 @@ class Autopilot:
         return math.sqrt(2.0 * self.p.weight * math.cos(gamma) / (s.rho * self.p.S * cl * math.cos(phi)))
 
     def modes(self, cmd: PilotCommands) -> AutopilotModes:
-        speed = "SPD PROT" if self.protected_tas > cmd.tas_mps else "SPD"
+        speed: SpeedMode = "SPD PROT" if self.protected_tas > cmd.tas_mps else "SPD"
         return AutopilotModes(speed=speed, vertical=cmd.vertical_mode, lateral="ROLL",
                               selected_altitude_m=cmd.altitude_m)
 
