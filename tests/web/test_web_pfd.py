@@ -553,7 +553,8 @@ def test_web_flags_never_hide_labels_and_nothing_is_clipped(frozen_page):
     """Every flag (all shown at once) against every text drawn beside it (tape and heading labels,
     readouts, the mode row, the pitch ladder) over speeds, altitudes, climbs and descents, headings
     and attitudes: no bounding boxes overlap (a flag's own text aside). Tape and heading labels lie
-    wholly inside their windows, ladder labels inside the attitude display."""
+    wholly inside their windows and clear of the readout boxes, ladder labels inside the attitude
+    display."""
     pg, base = frozen_page
     frames = [with_state(base, ias_kt=ias, altitude_ft=alt, vs_fpm=vs, heading_deg=hdg, phi_deg=phi, theta_deg=th)
               for ias, alt, vs, hdg, phi, th in [
@@ -573,6 +574,8 @@ def test_web_flags_never_hide_labels_and_nothing_is_clipped(frozen_page):
             assert res[kind], (kind, f["state"])
             for lb in res[kind]:
                 assert inside(lb["box"], res["windows"][window]), (kind, lb, f["state"])
+        for kind, readout in (("alt", "alt-readout"), ("speed", "ias-readout")):
+            assert not any(overlap(lb["box"], res["readouts"][readout]) for lb in res[kind]), (kind, f["state"])
         assert res["ladder"]
         for lb in res["ladder"]:
             assert inside(lb["box"], res["ai"]), (lb, f["state"])
