@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -74,6 +75,12 @@ class Excitation:
                    thrust=Multisine(cfg["thrust_amplitude_N"], tuple(cfg["thrust_frequencies_hz"])))
 
 
+# The flight-mode annunciator's vocabulary (AutopilotModes; the `modes` of the limits frame).
+SpeedMode = Literal["SPD", "SPD PROT"]
+VerticalMode = Literal["ALT", "FPA"]
+LateralMode = Literal["ROLL"]
+
+
 @dataclass
 class PilotCommands:
     tas_mps: float
@@ -84,7 +91,7 @@ class PilotCommands:
     altitude_m: float | None = None     # selected altitude, held while set (ALT); None: fly gamma_rad (FPA)
 
     @property
-    def vertical_mode(self) -> str:
+    def vertical_mode(self) -> VerticalMode:
         return "FPA" if self.altitude_m is None else "ALT"
 
     def apply_event(self, ev) -> None:
@@ -98,6 +105,18 @@ class PilotCommands:
             self.phi_rad = math.radians(ev.phi_deg)
         if ev.excitation is not None:
             self.excitation = ev.excitation
+
+
+@dataclass(frozen=True)
+class AutopilotModes:
+    """What the flight-mode annunciator shows of the outer loop: the speed mode (`SPD`: thrust holds
+    the selected speed; `SPD PROT`: the alpha protection has raised the speed target above it), the
+    vertical mode (`ALT`/`FPA`), the lateral mode (`ROLL`: the commanded bank is held; no heading
+    hold is modelled) and the selected altitude (None in FPA)."""
+    speed: SpeedMode
+    vertical: VerticalMode
+    lateral: LateralMode
+    selected_altitude_m: float | None
 
 
 @dataclass(frozen=True)
@@ -179,6 +198,11 @@ class Autopilot:
         if cl <= 0.0:
             return math.inf
         return math.sqrt(2.0 * self.p.weight * math.cos(gamma) / (s.rho * self.p.S * cl * math.cos(phi)))
+
+    def modes(self, cmd: PilotCommands) -> AutopilotModes:
+        speed: SpeedMode = "SPD PROT" if self.protected_tas > cmd.tas_mps else "SPD"
+        return AutopilotModes(speed=speed, vertical=cmd.vertical_mode, lateral="ROLL",
+                              selected_altitude_m=cmd.altitude_m)
 
     def initialise(self, s: FlightState, cmd: PilotCommands, controls: np.ndarray) -> None:
         """Set the integrators so that the trimmed state (controls = [aileron, elevator, rudder,
