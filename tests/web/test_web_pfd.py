@@ -6,6 +6,9 @@ mappings in `window.PFDScales`. The mappings are first checked against the tape 
 (+-40 kt speed window, VSI +-6000 fpm with breaks at 1000 and 2000 fpm, bank arc), then the
 rendered band rectangles and bank arcs are compared, in screen pixels, with the same mapping
 applied in Python to the frame's own numbers.
+
+One module on purpose: every check shares one `sfe serve` and one chromium (module-scoped
+fixtures); a module per instrument would start each of them once per module.
 """
 from __future__ import annotations
 
