@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from core.identification.change import ChangeDetection, ChangePoint, locate_change, split_log_bayes_factors
-from core.identification.posterior import IdentificationPrior, map_estimate
+from core.identification.posterior import IdentificationPrior, map_estimate, structure_error_covariance
 from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats
 from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
 from core.sensors import SAMPLE_FIELDS, SensorSample
@@ -68,6 +68,12 @@ MIN_WINDOW_S = 5.0
 UPDATE_PERIOD_S = 0.5
 
 
+def _is_diagonal(name: str, kind: str) -> bool:
+    if kind not in ("diagonal", "full"):
+        raise ValueError(f"{name} = {kind!r} (allowed: 'diagonal', 'full')")
+    return kind == "diagonal"
+
+
 class OnlineIdentifier:
     """Sliding-window identification of c and m from a stream of sensor samples; with `detection`
     (the default, what the server runs) the window restarts after a detected change
@@ -76,16 +82,17 @@ class OnlineIdentifier:
     def __init__(self, params: RcamParameters, window_s: float = 30.0, block_s: float = 0.05,
                  prior: IdentificationPrior = IdentificationPrior(), min_window_s: float = MIN_WINDOW_S,
                  c_free=None, rate_hz: float = 100.0, accel_precision: str = "diagonal",
-                 detection: ChangeDetection | None = ChangeDetection()):
-        if accel_precision not in ("diagonal", "full"):
-            raise ValueError(f"accel_precision = {accel_precision!r} (allowed: 'diagonal', 'full')")
-        self.accel_diagonal = accel_precision == "diagonal"
+                 detection: ChangeDetection | None = ChangeDetection(), state_precision: str = "diagonal",
+                 structure_error: bool = True):
+        self.state_diagonal = _is_diagonal("state_precision", state_precision)
+        self.accel_diagonal = _is_diagonal("accel_precision", accel_precision)
         if not 1.0 <= window_s <= 86400.0:
             raise ValueError(f"window_s = {window_s:g} is outside the allowed range [1, 86400] s")
         if not 0.0 < block_s <= min(window_s, 5.0):
             raise ValueError(f"block_s = {block_s:g} must lie in (0, min(window_s, 5)] s")
         self.params, self.window_s, self.prior = params, window_s, prior
         self.min_window_s, self.detection = min_window_s, detection
+        self.structure_error = structure_error
         self.per_block = max(1, int(round(block_s * rate_hz)))
         self.c_free = None if c_free is None else np.asarray(c_free, bool)
         self._c0, self._Lc = prior.gaussian(params.c)
@@ -186,11 +193,13 @@ class OnlineIdentifier:
                                 for a in self._sums)
         w0 = self.prior.w0_inv
         force = map_estimate([state, accel], self._c0, self._Lc, free=self.c_free, w0_inv=w0,
-                             diagonal=[False, self.accel_diagonal])
+                             diagonal=[self.state_diagonal, self.accel_diagonal])
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
+        c_cov = (structure_error_covariance([state, accel], force.precisions, force.theta, force.cov, self._c0,
+                                            self._Lc, self.c_free) if self.structure_error else force.cov)
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         return IdentificationResult(
-            c=force.theta, c_cov=force.cov, m=mom.theta, m_cov=mom.cov,
+            c=force.theta, c_cov=c_cov, m=mom.theta, m_cov=mom.cov,
             log_evidence=force.log_evidence, m_log_evidence=mom.log_evidence,
             n_samples=int(sum(b[1] for b in blocks)),
             converged=force.converged and mom.converged and span >= self.min_window_s,
@@ -244,14 +253,16 @@ def truth_fit(alpha: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
 
 def identify_samples(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
                      prior: IdentificationPrior = IdentificationPrior(), c_free=None,
-                     accel_precision: str = "diagonal") -> IdentificationResult:
+                     accel_precision: str = "diagonal", state_precision: str = "diagonal",
+                     structure_error: bool = True) -> IdentificationResult:
     """Identification over all of `samples` (n, len(SAMPLE_FIELDS)), e.g. a whole sensor log."""
     samples = np.asarray(samples, dtype=float)
     t = samples[:, FIELD_INDEX["t_s"]]
     dt = _sample_interval(t)
     ident = OnlineIdentifier(params, window_s=max(1.0, t[-1] - t[0] + 10.0 * dt), block_s=block_s,
                              prior=prior, min_window_s=0.0, c_free=c_free, rate_hz=1.0 / dt,
-                             accel_precision=accel_precision, detection=None)
+                             accel_precision=accel_precision, detection=None, state_precision=state_precision,
+                             structure_error=structure_error)
     ident.add_many(samples)
     return ident.update()
 

@@ -128,3 +128,32 @@ def log_posterior(processes: list[ProcessStats], theta: np.ndarray, S: list[np.n
         out += (-0.5 * np.einsum("ij,ij->", Sk, R) + 0.5 * st.n * np.linalg.slogdet(Sk)[1]
                 - 0.5 * w0_inv * np.trace(Sk))
     return float(out)
+
+
+
+def structure_error_covariance(processes: list[ProcessStats], S: list[np.ndarray], theta: np.ndarray,
+                               cov: np.ndarray, mean0: np.ndarray, Lambda0: np.ndarray,
+                               free: np.ndarray | None = None) -> np.ndarray:
+    """The posterior covariance widened by the processes' disagreement (model-structure error).
+
+    The processes see the same coefficients through different physics (eq. 11-13 the forces
+    directly, eq. 15 through the V-gamma dynamics). If the reduced model were the truth, the
+    estimate theta_k from process k alone would differ from the joint theta only by noise,
+    d_k = theta - theta_k ~ N(0, C_k - C) (C_k its covariance, C the joint one: the joint estimate is
+    the efficient one); an unmodelled term (the RCAM's tail and pitch-rate lift, another aircraft's
+    non-polynomial polar or elevator lift) makes them converge to different coefficients, and
+    Lambda^-1 alone then shrinks around a point none of them supports. Returned:
+    C + sum_k [d_k d_k^T - (C_k - C)]_+ (positive eigen-part): unchanged while the processes agree
+    within their noise, and otherwise wide enough to hold each single-process estimate."""
+    P = theta.size
+    free = np.ones(P, bool) if free is None else np.asarray(free, bool)
+    C = cov[np.ix_(free, free)]
+    widened = C.copy()
+    for st, Sk in zip(processes, S):
+        theta_k, cov_k, _ = gaussian_posterior([st], [Sk], mean0, Lambda0, free)
+        d = (theta - theta_k)[free]
+        w, V = np.linalg.eigh(np.outer(d, d) - (cov_k[np.ix_(free, free)] - C))
+        widened += (V * np.maximum(w, 0.0)) @ V.T
+    out = cov.copy()
+    out[np.ix_(free, free)] = widened
+    return out

@@ -1,14 +1,16 @@
-"""RCAM parameters as data: `core/data/rcam.toml` (each value with its source) -> dataclasses."""
+"""Reduced-model parameters as data: an aircraft file (core.aircraft; the RCAM's is `core/data/rcam.toml`,
+each value with its source) -> dataclasses."""
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
-DATA_DIR = Path(__file__).resolve().parents[1] / "data"
+from core.aircraft import DATA_DIR, RCAM_FILE, Aircraft, aircraft_path, load_aircraft_file
+
+__all__ = ["DATA_DIR", "FORCE_COEFFICIENTS", "MOMENT_COEFFICIENTS", "RcamParameters", "load_aircraft", "load_rcam",
+           "parameters_of"]
 
 # Order of the force-coefficient vector c of seed 000 Sec. 2.1.2.
 FORCE_COEFFICIENTS = ("CD0", "CDa", "CDa2", "CL0", "CLa")
@@ -38,6 +40,7 @@ class RcamParameters:
     elevator_max: float
     bank_amber: float
     inertia: np.ndarray = field(repr=False)    # 3x3 body-axis tensor
+    name: str = "rcam"                         # the aircraft file's name
 
     @property
     def weight(self) -> float:
@@ -47,21 +50,32 @@ class RcamParameters:
         return dict(zip(FORCE_COEFFICIENTS, map(float, self.c)))
 
 
+def parameters_of(aircraft: Aircraft) -> RcamParameters:
+    """The reduced model's parameters of a validated aircraft file (core.aircraft)."""
+    a, e, lim, env = aircraft.airframe, aircraft.engines, aircraft.limits, aircraft.environment
+    Ixz = -a.Ixz_kgm2
+    Ixx = a.Iyy_kgm2 if a.Ixx_kgm2 is None else a.Ixx_kgm2   # not given: the coupling term drops out
+    Izz = Ixx if a.Izz_kgm2 is None else a.Izz_kgm2
+    inertia = np.array([[Ixx, 0.0, Ixz], [0.0, a.Iyy_kgm2, 0.0], [Ixz, 0.0, Izz]])
+    force, moment = aircraft.force_priors(), aircraft.moment_priors()
+    return RcamParameters(
+        S=a.wing_area_m2, mass=a.mass_kg, g=env.g_mps2, rho0=env.rho_kgpm3, chord=a.mean_chord_m, span=a.span_m,
+        c=np.array([force[n] for n in FORCE_COEFFICIENTS]), CYb=aircraft.force.CYb,
+        m=np.array([moment[n] for n in MOMENT_COEFFICIENTS]), d_eng=aircraft.d_eng_m,
+        T_min=e.thrust_min_N, T_max=aircraft.thrust_max_N,
+        alpha_min=np.radians(lim.alpha_min_deg), alpha_max=np.radians(lim.alpha_max_deg),
+        elevator_min=np.radians(lim.elevator_min_deg), elevator_max=np.radians(lim.elevator_max_deg),
+        bank_amber=np.radians(lim.bank_amber_deg), inertia=inertia, name=aircraft.name,
+    )
+
+
 @lru_cache(maxsize=4)
 def load_rcam(path: str | None = None) -> RcamParameters:
     """Read the RCAM parameter file (default: the shipped `core/data/rcam.toml`)."""
-    raw = tomllib.loads(Path(path or DATA_DIR / "rcam.toml").read_text())
-    k, f, mo, b, j = raw["constants"], raw["force"], raw["moment"], raw["bounds"], raw["inertia"]
-    inertia = np.array([[j["Ixx"], 0.0, j["Ixz_tensor"]],
-                        [0.0, j["Iyy"], 0.0],
-                        [j["Ixz_tensor"], 0.0, j["Izz"]]])
-    return RcamParameters(
-        S=k["S_m2"], mass=k["mass_kg"], g=k["g_mps2"], rho0=k["rho_kgpm3"],
-        chord=k["chord_m"], span=k["span_m"],
-        c=np.array([f[n] for n in FORCE_COEFFICIENTS]), CYb=f["CYb"],
-        m=np.array([mo[n] for n in MOMENT_COEFFICIENTS]), d_eng=mo["d_eng_m"],
-        T_min=b["T_min_N"], T_max=b["T_max_N"],
-        alpha_min=np.radians(b["alpha_min_deg"]), alpha_max=np.radians(b["alpha_max_deg"]),
-        elevator_min=np.radians(b["elevator_min_deg"]), elevator_max=np.radians(b["elevator_max_deg"]),
-        bank_amber=np.radians(b["bank_amber_deg"]), inertia=inertia,
-    )
+    return parameters_of(load_aircraft_file(path or RCAM_FILE))
+
+
+@lru_cache(maxsize=8)
+def load_aircraft(spec: str = "rcam") -> RcamParameters:
+    """A shipped aircraft by name or an aircraft file by path (core.aircraft.aircraft_path)."""
+    return load_rcam() if spec == "rcam" else parameters_of(load_aircraft_file(aircraft_path(spec)))

@@ -58,7 +58,14 @@ def linspace(spec: tuple[float, float, int]) -> np.ndarray:
     return np.linspace(*spec)
 
 
+def add_aircraft_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--aircraft", default="rcam", metavar="NAME|FILE",
+                   help="aircraft file: a shipped name (rcam, 737) or a path to a TOML file "
+                        "(README: How to add an aircraft; default: rcam)")
+
+
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    add_aircraft_argument(p)
     p.add_argument("--scenario", default="nominal", metavar="NAME|FILE",
                    help="scenario name from scenarios/ or a path to a scenario file (default: nominal)")
     p.add_argument("--at-s", type=bounded(0.0, 86400.0, "s"), default=None, metavar="T",
@@ -68,20 +75,29 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def scenario_model(args, scenario: str | None = None) -> tuple[Scenario, VGammaModel]:
-    """The reduced model of the scenario's aircraft condition (oracle coefficients), at the parameter
-    file's sea-level density unless --altitude-m is given: the scenario's own altitude is where the
-    simulator flies it, not where the offline commands evaluate (the papers' numbers are sea level)."""
-    from core.rcam.parameters import load_rcam
+    """The reduced model of the scenario's aircraft condition (oracle coefficients) applied to the
+    --aircraft's parameters, at the parameter file's sea-level density unless --altitude-m is given:
+    the scenario's own altitude is where the simulator flies it, not where the offline commands
+    evaluate (the papers' numbers are sea level)."""
+    from core.rcam.parameters import load_aircraft
     from core.rcam.vgamma import vgamma_model
     from core.scenario import condition_at, load_scenario
     sc = load_scenario(scenario or args.scenario)
-    if sc.aircraft != "rcam":
-        raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}; this command needs 'rcam'")
+    params = load_aircraft(args.aircraft)
+    check_scenario_aircraft(sc, params.name)
     rho = None
     if getattr(args, "altitude_m", None) is not None:
         from core.atmosphere import density  # ambiance imports scipy.optimize: only when asked
         rho = density(args.altitude_m)
-    return sc, vgamma_model(load_rcam(), condition_at(sc, args.at_s), rho=rho)
+    return sc, vgamma_model(params, condition_at(sc, args.at_s), rho=rho)
+
+
+def check_scenario_aircraft(sc: Scenario, aircraft: str) -> None:
+    """A scenario's condition (lift/drag scales, thrust fraction, alpha and stabilizer changes) is
+    relative to the nominal aircraft, so an RCAM scenario applies to any aircraft file; a scenario
+    written for one other aircraft applies only to it."""
+    if sc.aircraft not in ("rcam", aircraft):
+        raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}, not {aircraft!r}")
 
 
 def json_array(a: np.ndarray, digits: int = 6):

@@ -1,16 +1,18 @@
 """`sfe identify`: Bayesian identification of the force and moment coefficients from a sensor log
-(seed 000 eq. 11-18; columns in README.md, section Sensor logs), split at the changes the on-line
+(seed 000 eq. 11-18; columns in README.md, section Sensor logs) with the mass, geometry, inertia and
+priors of --aircraft (core.aircraft), split at the changes the on-line
 identifier detects (core.identification.change), one estimate per segment."""
 from __future__ import annotations
 
 from core.sensor_log import MAX_NAN_RUN_S, read_sensor_log
-from server.commands.common import bounded, print_json
+from server.commands.common import add_aircraft_argument, bounded, print_json
 
 
 def register(sub) -> None:
     p = sub.add_parser("identify", help="identify c and m (with uncertainty and evidence) from a sensor log, "
                                         "per segment between detected changes")
     p.add_argument("log", metavar="LOG.csv", help="sensor log (CSV)")
+    add_aircraft_argument(p)
     p.add_argument("--json", action="store_true", help="print the sfe/identify/v1 JSON object")
     p.add_argument("--block-s", type=bounded(0.005, 5.0, "s"), default=0.05,
                    help="rows are summed over blocks of this length (default 0.05)")
@@ -21,7 +23,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from core.identification.online import MIN_WINDOW_S, identify_segments
-    from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_rcam
+    from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_aircraft
     from core.sensors import SAMPLE_FIELDS
 
     log = read_sensor_log(args.log, max_nan_run_s=args.max_nan_run_s)
@@ -29,7 +31,8 @@ def run(args) -> int:
     if t[-1] - t[0] < MIN_WINDOW_S:
         raise ValueError(f"{args.log} spans {t[-1] - t[0]:.2f} s; identification needs a log of at least "
                          f"{MIN_WINDOW_S:g} s")
-    segments = identify_segments(load_rcam(), log.samples, block_s=args.block_s)
+    params = load_aircraft(args.aircraft)
+    segments = identify_segments(params, log.samples, block_s=args.block_s)
     last = segments[-1].result
     if args.json:
         # the top-level fields are the last segment's (the aircraft as it is at the end of the log)
@@ -37,7 +40,7 @@ def run(args) -> int:
                     "segments": [s.as_dict() for s in segments]})
         return 0
     changes = ", ".join(f"{s.t_start_s:.2f}" for s in segments[1:]) or "none"
-    print(f"{args.log}: {log.samples.shape[0]} samples over {t[-1] - t[0]:.1f} s; changes detected at t = "
+    print(f"{args.log} (aircraft {params.name}): {log.samples.shape[0]} samples over {t[-1] - t[0]:.1f} s; changes detected at t = "
           f"{changes} s; {len(segments)} segment{'s' * (len(segments) > 1)}")
     for seg in segments:
         r = seg.result

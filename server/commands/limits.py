@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from server.commands.common import bounded, print_json
+from server.commands.common import add_aircraft_argument, bounded, check_scenario_aircraft, print_json
 
 if TYPE_CHECKING:            # the estimator and the solver load in run(): `sfe limits --help` stays instant
     from core.estimator.frame import LimitsFrame
@@ -29,6 +29,7 @@ def register(sub) -> None:
                    help="aircraft condition at the end of this scenario's events (default nominal)")
     p.add_argument("--at-s", type=bounded(0.0, 86400.0, "s"), default=None, metavar="T",
                    help="evaluate the scenario's condition at time T instead")
+    add_aircraft_argument(p)
     p.add_argument("--json", action="store_true", help="print the sfe/limits/v1 object")
     p.set_defaults(func=run)
 
@@ -45,18 +46,17 @@ def trimmed_state(model: VGammaModel, V: float, gamma: float, phi: float, altitu
 
 
 def limits_for_state(scenario_name: str, V: float, gamma: float, phi: float, altitude_m: float,
-                     at_s: float | None = None) -> LimitsFrame:
+                     at_s: float | None = None, aircraft: str = "rcam") -> LimitsFrame:
     """The frame of `sfe limits` (module docstring), with the exact solve's wall time."""
     from core.estimator.envelope_manager import EnvelopeView, envelope_problem
     from core.estimator.estimate import estimate_model, oracle_estimate
     from core.estimator.pipeline import limits_frame
     from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
-    from core.rcam.parameters import load_rcam
+    from core.rcam.parameters import load_aircraft
     from core.scenario import condition_at, load_scenario
-    params = load_rcam()
+    params = load_aircraft(aircraft)
     sc = load_scenario(scenario_name)
-    if sc.aircraft != "rcam":
-        raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}; this command needs 'rcam'")
+    check_scenario_aircraft(sc, params.name)
     est = oracle_estimate(params, condition_at(sc, at_s))
     model = estimate_model(params, est, altitude_m)
     env = maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, phi=phi)
@@ -75,7 +75,7 @@ def _bands_text(bands) -> str:
 
 def run(args) -> int:
     out = limits_for_state(args.scenario, args.V_mps, math.radians(args.gamma_deg), math.radians(args.phi_deg),
-                           args.altitude_m, args.at_s).to_wire()
+                           args.altitude_m, args.at_s, args.aircraft).to_wire()
     if args.json:
         print_json(out)
         return 0

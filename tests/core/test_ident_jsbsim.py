@@ -1,0 +1,156 @@
+"""A foreign aircraft (issue 18): JSBSim's Boeing 737 flies a manoeuvre in the test, its output is
+converted to the documented sensor-log CSV (README "Sensor logs") and `sfe identify --aircraft 737`
+must reproduce a least-squares fit of JSBSim's own aerodynamic force coefficients over the flown
+alpha range (the reduced model's effective coefficients, core.identification.truth_fit)."""
+import csv
+import json
+import subprocess
+import tomllib
+
+import numpy as np
+import pytest
+
+from core.identification import identify_samples, truth_fit
+from core.rcam.parameters import DATA_DIR, FORCE_COEFFICIENTS, load_aircraft
+from core.sensors import SAMPLE_FIELDS, SensorSuite
+
+jsbsim = pytest.importorskip("jsbsim")
+
+FT, LBF, SLUG = 0.3048, 4.4482216152605, 14.593902937
+RATE_HZ = 100.0
+
+
+def _manoeuvre(t: float, rng_phase: np.ndarray) -> tuple[float, float]:
+    """Elevator (normalised) and throttle offsets: 3-2-1-1 elevator sequences and throttle steps,
+    placed by the seed, exciting alpha over about 2-6 deg and the airspeed over +-15 m/s."""
+    elevator = 0.0
+    for start, sign in zip(rng_phase[:3], (1.0, -1.0, 1.0)):
+        for a, b, s in ((0, 3, 1), (3, 5, -1), (5, 6, 1), (6, 7, -1)):
+            if start + a <= t < start + b:
+                elevator = 0.12 * sign * s
+    throttle = (0.3 if rng_phase[3] <= t < rng_phase[3] + 20 else 0.0) - (0.3 if rng_phase[4] <= t < rng_phase[4] + 15 else 0.0)
+    return elevator, throttle
+
+
+def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
+    """JSBSim 737 trimmed at 140 m/s, 3000 m, clean, fuel frozen (the aircraft file's mass), then
+    the seed's manoeuvre; every step's sensor values (SI) and JSBSim's own aerodynamic forces."""
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.load_model("737")
+    fdm.set_dt(1.0 / RATE_HZ)
+    for key, value in (("ic/h-sl-ft", 3000.0 / FT), ("ic/vt-fps", 140.0 / FT), ("ic/gamma-deg", 0.0),
+                       ("propulsion/set-running", -1), ("gear/gear-cmd-norm", 0.0), ("fcs/flap-cmd-norm", 0.0)):
+        fdm[key] = value
+    fdm.run_ic()
+    fdm["propulsion/fuel_freeze"] = 1
+    fdm["simulation/do_simple_trim"] = 1
+    de0, th0 = fdm["fcs/elevator-cmd-norm"], fdm["fcs/throttle-cmd-norm[0]"]
+    rng = np.random.default_rng(seed)
+    phase = np.concatenate([np.sort(rng.uniform(2.0, 50.0, 3)) + [0.0, 1.0, 2.0], rng.uniform(5.0, 20.0, 1),
+                            rng.uniform(30.0, 42.0, 1)])
+    out: dict[str, list] = {k: [] for k in ("t_s", "tas_mps", "alpha_rad", "beta_rad", "ax_mps2", "ay_mps2",
+                                            "az_mps2", "p_radps", "q_radps", "r_radps", "phi_rad", "theta_rad",
+                                            "psi_rad", "gamma_rad", "altitude_m", "thrust_N", "elevator_rad",
+                                            "i_h_rad", "CL", "CD")}
+    for k in range(int(duration_s * RATE_HZ) + 1):
+        elevator, throttle = _manoeuvre(k / RATE_HZ, phase)
+        fdm["fcs/elevator-cmd-norm"] = de0 + elevator
+        for e in (0, 1):
+            fdm[f"fcs/throttle-cmd-norm[{e}]"] = float(np.clip(th0 + throttle, 0.0, 1.0))
+        fdm.run()
+        mass = fdm["inertia/mass-slugs"]
+        alpha, beta = fdm["aero/alpha-rad"], fdm["aero/beta-rad"]
+        X, Y, Z = (fdm[f"forces/fb{a}-aero-lbs"] for a in "xyz")
+        qS = fdm["aero/qbar-psf"] * fdm["metrics/Sw-sqft"]
+        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+        row = {"t_s": fdm["simulation/sim-time-sec"], "tas_mps": fdm["velocities/vt-fps"] * FT,
+               "alpha_rad": alpha, "beta_rad": beta,
+               # specific force: every force but gravity (aerodynamic + thrust) over the mass
+               **{f"a{a}_mps2": fdm[f"forces/fb{a}-total-lbs"] / mass * FT for a in "xyz"},
+               **{f"{a}_radps": fdm[f"velocities/{a}-rad_sec"] for a in "pqr"},
+               **{f"{a}_rad": fdm[f"attitude/{a}-rad"] for a in ("phi", "theta", "psi")},
+               "gamma_rad": fdm["flight-path/gamma-rad"], "altitude_m": fdm["position/h-sl-meters"],
+               "thrust_N": sum(fdm[f"propulsion/engine[{e}]/thrust-lbs"] for e in (0, 1)) * LBF,
+               "elevator_rad": fdm["fcs/elevator-pos-rad"], "i_h_rad": 0.0,
+               "CL": (sa * X - ca * Z) / qS, "CD": -(ca * cb * X + sb * Y + sa * cb * Z) / qS}
+        for key, value in row.items():
+            out[key].append(value)
+    assert mass * SLUG == pytest.approx(load_aircraft("737").mass, rel=1e-4)   # the file's mass is the flown one
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def measured(flight: dict[str, np.ndarray], seed: int) -> np.ndarray:
+    """The project's sensor model (white noise of rcam_6dof.toml [sensors]) on JSBSim's values:
+    samples (n, len(SAMPLE_FIELDS))."""
+    config = tomllib.loads((DATA_DIR / "rcam_6dof.toml").read_text())["sensors"]
+    suite = SensorSuite(config, np.random.default_rng(1000 + seed))
+    return np.array([suite.measure(row) for row in np.stack([flight[f] for f in SAMPLE_FIELDS], 1)])
+
+
+def write_csv(path, samples: np.ndarray) -> None:
+    """The documented sensor-log format: a header naming the columns, one row per sample."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(SAMPLE_FIELDS)
+        w.writerows(samples.tolist())
+
+
+def _curves(c: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return c[3] + c[4] * alpha, c[0] + c[1] * alpha + c[2] * alpha**2
+
+
+def test_sfe_identify_737_matches_jsbsim_forces(tmp_path):
+    flight = fly_737(seed=0)
+    log = tmp_path / "737.csv"
+    write_csv(log, measured(flight, seed=0))
+    r = subprocess.run(["sfe", "identify", str(log), "--aircraft", "737", "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["change_points_s"] == []              # one manoeuvre, one aircraft: no change
+    c = np.array([out["c"][n] for n in FORCE_COEFFICIENTS])
+    sigma = np.array([out["c_sigma"][n] for n in FORCE_COEFFICIENTS])
+    fit = truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])
+    alpha = np.linspace(flight["alpha_rad"].min(), flight["alpha_rad"].max(), 50)
+    (CL, CD), (CL_fit, CD_fit) = _curves(c, alpha), _curves(fit, alpha)
+    print("flown alpha", np.degrees(alpha[[0, -1]]).round(2), "deg; identified", c.round(4), "+-", sigma.round(4),
+          "fit", fit.round(4), "; curve errors CL", np.abs(CL / CL_fit - 1).max().round(4),
+          "CD", np.abs(CD / CD_fit - 1).max().round(4))
+    assert np.degrees(alpha[-1] - alpha[0]) > 3.0                  # the manoeuvre spans the polar
+    assert np.abs(CL / CL_fit - 1).max() < 0.02
+    assert np.abs(CD / CD_fit - 1).max() < 0.02
+    assert np.all(np.abs(c - fit) < 2.0 * sigma), (c - fit) / sigma
+
+
+@pytest.mark.parametrize("noise", [False, True], ids=["exact", "sensor-noise"])
+def test_737_coverage_over_seeded_manoeuvres(noise):
+    """Each coefficient's 2-sigma interval covers JSBSim's own fit in >= 90 % of 20 seeded logs. The
+    737's polar is not the reduced model's (piecewise-linear CD0 table, elevator lift): with exact
+    sensors that model-structure error is all the residual holds, and the posterior must account for
+    it (core.identification.posterior.structure_error_covariance)."""
+    params = load_aircraft("737")
+    z = []
+    for seed in range(20):
+        flight = fly_737(seed)
+        samples = measured(flight, seed) if noise else np.stack([flight[f] for f in SAMPLE_FIELDS], 1)
+        res = identify_samples(params, samples)
+        z.append((res.c - truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])) / res.c_sigma)
+    z = np.array(z)
+    coverage = (np.abs(z) < 2.0).mean(axis=0)
+    print("737 2-sigma coverage", dict(zip(FORCE_COEFFICIENTS, coverage)), "|z| max", np.abs(z).max(0).round(2))
+    assert np.all(coverage >= 0.9), coverage
+
+
+def test_737_full_state_precision_leaks_lift_misfit_into_drag():
+    """Why the state process's precision is diagonal: a full 2x2 precision couples the V and gamma
+    rows, and the lift misfit of the gamma row moves the drag coefficients several sigma away from
+    JSBSim's fit (exact sensors, uncorrected posterior); the diagonal one keeps them within 2 sigma."""
+    params = load_aircraft("737")
+    flight = fly_737(seed=1)
+    samples = np.stack([flight[f] for f in SAMPLE_FIELDS], 1)
+    fit = truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])
+    z = {kind: (r.c - fit) / r.c_sigma for kind in ("full", "diagonal")
+         for r in [identify_samples(params, samples, state_precision=kind, structure_error=False)]}
+    assert np.abs(z["full"][:3]).min() > 5.0, z
+    assert np.abs(z["diagonal"][:3]).max() < 2.0, z
