@@ -13,6 +13,9 @@ def register(sub) -> None:
                                         "per segment between detected changes")
     p.add_argument("log", metavar="LOG.csv", help="sensor log (CSV)")
     add_aircraft_argument(p)
+    p.add_argument("--one-segment", action="store_true",
+                   help="identify the whole log as one aircraft, without change detection (a foreign aircraft's "
+                        "unmodelled terms, e.g. elevator lift, can look like changes to the detector)")
     p.add_argument("--json", action="store_true", help="print the sfe/identify/v1 JSON object")
     p.add_argument("--block-s", type=bounded(0.005, 5.0, "s"), default=0.05,
                    help="rows are summed over blocks of this length (default 0.05)")
@@ -22,7 +25,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from core.identification.online import MIN_WINDOW_S, identify_segments
+    from core.identification.online import MIN_WINDOW_S, Segment, identify_samples, identify_segments
     from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_aircraft
     from core.sensors import SAMPLE_FIELDS
 
@@ -32,7 +35,8 @@ def run(args) -> int:
         raise ValueError(f"{args.log} spans {t[-1] - t[0]:.2f} s; identification needs a log of at least "
                          f"{MIN_WINDOW_S:g} s")
     params = load_aircraft(args.aircraft)
-    segments = identify_segments(params, log.samples, block_s=args.block_s)
+    segments = ([Segment(float(t[0]), float(t[-1]), identify_samples(params, log.samples, block_s=args.block_s), False)]
+                if args.one_segment else identify_segments(params, log.samples, block_s=args.block_s))
     last = segments[-1].result
     if args.json:
         # the top-level fields are the last segment's (the aircraft as it is at the end of the log)
