@@ -25,11 +25,19 @@ The accelerometer precision S_a is diagonal by default (`accel_precision="full"`
 full matrix): the lift row's residual holds the tail/pitch-rate term the reduced model lacks, which
 is deterministic, not noise; through the CD-CL noise correlation (common airspeed and alpha noise) a
 full S_a lets it leak into the drag estimates (measured on 50 seeds: 2-sigma coverage of the drag
-coefficients 86 % full, 93 % on 600 noise draws diagonal).
+coefficients 86 % full, 93 % on 600 noise draws diagonal). The state precision S is diagonal by
+default for the same reason (`state_precision="full"` gives eq. 16's 2x2 matrix): the gamma row
+carries the lift misfit of an aircraft whose polar is not eq. 6-7 (JSBSim's 737: elevator lift,
+tabulated CD0), and a full S moves the drag coefficients by it.
+
+Model-structure error: the force posterior is widened by the disagreement between the joint
+estimate and each process's own (posterior.structure_error_covariance), beyond what their noise
+explains; while the reduced model fits (the RCAM) it is unchanged.
 
 Each block contributes sufficient statistics (sums of H^T H, H^T y, y y^T per output pair); the
 MAP (eq. 18) is found by block-coordinate ascent over the coefficients and the noise precisions
-with conjugate priors (Gaussian on c and m, Wishart on S and S_a, Gamma = 1-D Wishart on S_m),
+with conjugate priors (Gaussian on c and m, Gamma on the diagonal S and S_a or Wishart on full ones,
+Gamma = 1-D Wishart on S_m),
 every step an exact maximiser; the posterior covariance is Lambda^-1 and the log model evidence
 the closed form of literature 1.3 at the estimated precisions. OnlineIdentifier keeps running sums
 of the statistics over a sliding window of blocks, so an update costs a few block-coordinate
@@ -55,6 +63,7 @@ from core.identification.posterior import (
                                            gaussian_posterior,
                                            log_posterior,
                                            map_estimate,
+                                           structure_error_covariance,
 )
 from core.identification.processes import (
                                            BlockStats,
@@ -69,4 +78,4 @@ from core.identification.processes import (
 __all__ = ["BlockStats", "ChangeDetection", "ChangePoint", "IdentificationPrior", "IdentificationResult",
            "MapSolution", "OnlineIdentifier", "ProcessStats", "Segment", "accelerometer_rows", "block_stats",
            "gaussian_posterior", "identify_samples", "identify_segments", "log_posterior", "map_estimate",
-           "moment_rows", "process_stats", "state_rows", "truth_fit"]
+           "moment_rows", "process_stats", "state_rows", "structure_error_covariance", "truth_fit"]

@@ -19,14 +19,14 @@ from core.sensors import SAMPLE_FIELDS, SensorSample
 @dataclass(frozen=True)
 class IdentificationResult:
     c: np.ndarray            # (5,) [CD0, CDa, CDa2, CL0, CLa]
-    c_cov: np.ndarray        # (5, 5) posterior covariance
+    c_cov: np.ndarray        # (5, 5) posterior covariance, widened for model-structure error
     m: np.ndarray            # (6,) [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
     m_cov: np.ndarray        # (6, 6)
     log_evidence: float      # force model (state + accelerometer processes)
     m_log_evidence: float    # moment model
     n_samples: int           # sensor samples in the window
     converged: bool          # both MAP iterations converged and the window holds enough data
-    S: np.ndarray = field(repr=False)    # state-process precision (2x2)
+    S: np.ndarray = field(repr=False)    # state-process precision (2x2, diagonal by default)
     S_a: np.ndarray = field(repr=False)  # accelerometer precision (2x2)
     S_m: float = 0.0
     window_s: float = 0.0    # time span of the data used
