@@ -1,5 +1,7 @@
 """Aircraft files (core.aircraft): the documented minimum identifies a log, errors name the field,
 the RCAM's parameters come from core/data/rcam.toml through the same model."""
+import json
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,15 @@ def test_invalid_files_name_the_field(tmp_path, capsys, text, message):
 def test_unknown_name_lists_the_shipped_aircraft(capsys):
     assert main(["trim", "--aircraft", "a380"]) == 2
     assert "unknown aircraft 'a380': shipped are 737, rcam" in capsys.readouterr().err
+
+
+def test_trim_flies_the_named_aircraft(capsys):
+    """`sfe trim --aircraft 737`: the slowest level trim is the 737's speed at alpha_max,
+    sqrt(2 m g / (rho S CL(alpha_max))) (eq. 9 takes the thrust along the path), to the 0.1 m/s grid;
+    the RCAM's is 53.3 m/s (tests/rcam/test_cli_trim_bank.py)."""
+    assert main(["trim", "--aircraft", "737", "--json", "--V-mps", "60:120:601", "--gamma-deg", "-1:1:3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    level = np.array(out["V_mps"])[np.array(out["trimmable"])[1]]
+    p = load_aircraft("737")
+    stall = np.sqrt(2 * p.weight / (p.rho0 * p.S * (p.c[3] + p.c[4] * p.alpha_max)))
+    assert stall <= level.min() < stall + 0.1
