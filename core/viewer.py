@@ -93,6 +93,7 @@ class EnvelopeViewer:
         self.db = database
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.meshes: dict[str, int] = {}        # scene name -> face count of what is shown
+        self.offsets: dict[str, tuple] = {}     # scene name -> where its [-1, 1]^3 box is centred
         self.status = None
         gui = self.server.gui
         if database is not None:
@@ -149,8 +150,10 @@ class EnvelopeViewer:
     # -- RCAM
     def _draw_rcam(self) -> None:
         vol = self.rcam_volume
+        # beside the Citation box when both are shown, at the scene's centre (where the camera looks) alone
+        offset = (3.0, 0.0, 0.0) if self.db is not None else (0.0, 0.0, 0.0)
         self._show_mesh("/rcam/trim", mask_isosurface(vol.mask, vol.grid), vol.grid, RCAM_DISPLAY, COLORS["rcam"],
-                        self.rcam_show.value, 0.8, offset=(3.0, 0.0, 0.0))
+                        self.rcam_show.value, 0.8, offset=offset)
 
     def _show_mesh(self, name, mesh: Mesh, grid, axes_display, color, visible, opacity,
                    offset=(0.0, 0.0, 0.0)) -> None:
@@ -164,6 +167,7 @@ class EnvelopeViewer:
         self.server.scene.add_mesh_simple(name, (verts + np.asarray(offset)).astype(np.float32), mesh.faces,
                                           color=color, opacity=opacity, side="double")
         self.meshes[name] = int(len(mesh.faces))
+        self.offsets[name] = tuple(offset)
         root = name.rsplit("/", 1)[0]
         for k, (axis, unit, _) in enumerate(axes_display):
             end = np.zeros(3)

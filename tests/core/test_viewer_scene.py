@@ -128,3 +128,14 @@ def test_sfe_view_runs_and_rejects_a_bad_port(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "server.cli", "view", "--port", "80"], capture_output=True, text=True,
                          timeout=60)
     assert bad.returncode == 2 and "--port" in bad.stderr
+
+
+def test_viewer_centres_the_trim_volume_when_it_is_alone():
+    """Without a Citation database the RCAM volume is the scene: centred where the camera looks,
+    not left 3 units to the side where the Citation box would be (and the panel says what is missing)."""
+    v = EnvelopeViewer(None, vgamma_model(load_rcam()), port=free_port(), rcam_V=np.linspace(45, 130, 35),
+                       rcam_gamma_deg=np.linspace(-10, 10, 21), rcam_phi_deg=np.linspace(-60, 60, 25))
+    try:
+        assert set(v.meshes) == {"/rcam/trim"} and v.offsets["/rcam/trim"] == (0.0, 0.0, 0.0)
+    finally:
+        v.stop()
