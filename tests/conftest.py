@@ -60,38 +60,6 @@ def iced_stall(rcam):
     return vgamma_model(rcam, AircraftCondition(lift_scale=0.8, drag_scale=1.2, alpha_max_rad=np.radians(8.0)))
 
 
-STOLEN_WINDOW = 0.10      # a timed window in which the VM lost more of its CPU than this is timed again
-WINDOW_TRIES = 3
-
-
-def cpu_jiffies() -> tuple[int, int]:
-    """(steal, total) CPU time of this machine so far, from /proc/stat's first line; steal is the
-    time the hypervisor gave to other guests (0 where the kernel does not report it)."""
-    fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
-
-
-@pytest.fixture
-def unstolen():
-    """measure(fn) -> (fn(), quiet, steal fraction of the window). Wall-time checks on this shared
-    VM fail for reasons outside the code when the hypervisor takes the CPU (28 % steal doubled the
-    PFD's per-frame p95, stop 11; clean-clone runs of the suite saw 35-45 % steal): a window with
-    more than 10 % steal is run again, up to 3 windows. `quiet` says whether the last one was under
-    10 %: callers assert their wall-time bars where it is, and otherwise warn that the wall time
-    could not be judged; their CPU-time bars (which pre-emption and steal do not inflate) hold always."""
-    def measure(fn):
-        for attempt in range(1, WINDOW_TRIES + 1):
-            steal0, total0 = cpu_jiffies()
-            result = fn()
-            steal1, total1 = cpu_jiffies()
-            stolen = (steal1 - steal0) / max(total1 - total0, 1)
-            if stolen <= STOLEN_WINDOW:
-                return result, True, stolen
-            print(f"timed window {attempt}: {100 * stolen:.0f} % steal time, timed again")
-        return result, False, stolen
-    return measure
-
-
 class SavedFigure(NamedTuple):
     """A figure a command saved, with its file: a plot test checks the artists (data coordinates)
     and the picture (the PNG's pixels inside an axes' box)."""

@@ -21,7 +21,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import httpx
@@ -680,17 +679,14 @@ def test_web_screenshots_nominal_icing_stabilizer(page, server):
         assert path.stat().st_size > 10_000
 
 
-def test_web_render_time_per_frame_under_4ms(page, unstolen):
-    """Two measures of what one frame costs the page, both < 4 ms:
-    * the page's own performance.now() around each streamed frame's handling (JSON parse + DOM
-      update), 95th percentile over a 5 s window: this is wall time, and on the shared 2-core
-      machine (load 6-7 while the team's tests run) single frames are pre-empted by other
-      processes, so p99 and the maximum are printed, not asserted. A window in which the VM lost
-      more than 10 % of its CPU time to the hypervisor is measured again (`unstolen`, conftest):
-      with 28 % steal the p95 was 7.8 ms against 1.1 ms on a quiet VM (stop 11). If all three
-      windows are stolen, this bar is not judged (a warning says so);
-    * main-thread CPU time (CDP Performance metrics in thread ticks, so pre-emption does not
-      count) of script + style recalculation + layout, averaged over the same window's frames."""
+def test_web_render_time_per_frame_under_4ms(page, browser):
+    """What one streamed frame costs the page's main thread, judged on CPU time (thread time,
+    which pre-emption and host steal do not inflate), over a 5 s window:
+    * per frame: the thread time of each `onmessage` call (JSON parse + DOM update) from a Chromium
+      trace, 95th percentile < 4 ms;
+    * on average: script + style recalculation + layout per frame (CDP Performance metrics in
+      thread ticks) < 4 ms, so the rendering work the browser does after the handler counts too.
+    The page's own performance.now() around the same handler is wall time and is printed only."""
     cdp = page.context.new_cdp_session(page)
     cdp.send("Performance.enable", {"timeDomain": "threadTicks"})
 
@@ -698,13 +694,17 @@ def test_web_render_time_per_frame_under_4ms(page, unstolen):
         m = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
         return m, page.evaluate("window.__pfd.frames")
 
-    def window():
-        start = metrics()
-        page.wait_for_timeout(5000)
-        return start, metrics()
-
-    page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the first window
-    ((m0, f0), (m1, f1)), quiet, stolen = unstolen(window)
+    page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the window
+    browser.start_tracing(page=page, categories=["devtools.timeline"])
+    m0, f0 = metrics()
+    page.wait_for_timeout(5000)
+    m1, f1 = metrics()
+    trace = json.loads(browser.stop_tracing())
+    handler_cpu_ms = sorted(e["tdur"] / 1e3 for e in trace["traceEvents"] if e.get("name") == "FunctionCall"
+                            and e["args"]["data"].get("functionName") == "ws.onmessage"
+                            and e["args"]["data"].get("url", "").endswith("/pfd.js"))
+    assert len(handler_cpu_ms) >= 0.9 * (f1 - f0), f"{len(handler_cpu_ms)} traced handler calls, {f1 - f0} frames"
+    cpu_p50, cpu_p95 = (handler_cpu_ms[int(q * (len(handler_cpu_ms) - 1))] for q in (0.5, 0.95))
     ring = page.evaluate("window.__pfd.renderTimesMs()")     # frame k's time at k % its length
     streamed = sorted(ring[k % len(ring)] for k in range(f0, f1))
     p50, p95, p99 = (streamed[int(q * (len(streamed) - 1))] for q in (0.5, 0.95, 0.99))
@@ -712,13 +712,11 @@ def test_web_render_time_per_frame_under_4ms(page, unstolen):
                  for k in ("ScriptDuration", "RecalcStyleDuration", "LayoutDuration", "TaskDuration")}
     render_cpu = per_frame["ScriptDuration"] + per_frame["RecalcStyleDuration"] + per_frame["LayoutDuration"]
     print(f"streamed handling: n={len(streamed)} median {p50:.2f} ms, p95 {p95:.2f} ms, p99 {p99:.2f} ms, "
-          f"max {streamed[-1]:.2f} ms, steal {100 * stolen:.1f} %; "
-          f"CPU per frame over {f1 - f0} frames: " + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items()))
+          f"max {streamed[-1]:.2f} ms wall; handler thread time median {cpu_p50:.2f} ms, p95 {cpu_p95:.2f} ms, "
+          f"max {handler_cpu_ms[-1]:.2f} ms; CPU per frame over {f1 - f0} frames: "
+          + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items()))
     assert len(streamed) > 50, f"only {len(streamed)} frames handled in 5 s"
-    if quiet:
-        assert p95 < 4.0, f"per-frame handling p95 {p95:.2f} ms (steal time {100 * stolen:.0f} %)"
-    else:
-        warnings.warn(f"per-frame wall-time p95 {p95:.2f} ms not judged: {100 * stolen:.0f} % steal time", stacklevel=2)
+    assert cpu_p95 < 4.0, f"per-frame handler thread time p95 {cpu_p95:.2f} ms"
     assert render_cpu < 4.0, f"script + style + layout {render_cpu:.2f} ms per frame"
 
 
