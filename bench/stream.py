@@ -1,6 +1,6 @@
 """Benchmark of the display server (issue 5): WebSocket fan-out and injection-to-display latency.
 
-    python bench/stream.py [--clients 50] [--duration-s 30] [--injections 15] [--db PATH]
+    python bench/stream.py [--clients 32] [--duration-s 30] [--injections 15] [--db PATH]
 
 Starts `sfe serve --mode oracle` on a free loopback port, then
 
@@ -10,11 +10,13 @@ Starts `sfe serve --mode oracle` on a free loopback port, then
    psutil (server process and its worker). Prints absolute numbers and the ratio fan-out / baseline.
 2. injection-to-display latency: on the iced aircraft (lift x0.8, drag x1.2), POST /api/inject
    alternating alpha_max 8 and 14.5 deg (one event, about 19 kt of low-speed limit each way);
-   the time from sending the POST to the first frame
-   whose red low-speed limit has moved at least half way, (a) from the value database, (b) from the
-   exact re-solve (first frame with envelope_source "exact" for the new condition). p50 / p99.
+   the time from sending the POST to the first frame whose red low-speed limit has moved at least
+   half way (past the midpoint of the two conditions' settled exact edges, learnt by one untimed
+   round trip), (a) from the value database, (b) from the exact re-solve (first frame with
+   envelope_source "exact" for the new condition). p50 / p99.
 
-Without --db a 16-condition database spanning both conditions is built first (tests' lattice).
+Without --db the product's value database is built first (`DEFAULT_LATTICE`, 672 conditions, as
+`sfe serve` builds it): icing's drag 1.2 lies between its nodes, so the database frames are blends.
 Goals (issue 5): delivered >= 99 %, p99 <= 50 ms; database p99 <= 100 ms, exact p99 <= 250 ms.
 """
 from __future__ import annotations
@@ -44,6 +46,8 @@ from core.runtime_env import configure_process  # noqa: E402
 
 configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
 
+from server.app import ServerConfig  # noqa: E402
+
 ICE = {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}
 TOGGLE = ({"kind": "alpha_max", "alpha_max_deg": 8.0}, {"kind": "alpha_max", "alpha_max_deg": 14.5})
 
@@ -54,11 +58,9 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def small_database(path: Path) -> Path:
+def product_database(path: Path) -> Path:
     from core.rcam.database import ValueDatabase
-    lattice = {"lift_scale": (0.8, 1.0), "drag_scale": (1.0, 1.2),
-               "alpha_max_rad": tuple(np.radians((8.0, 14.5))), "bank_rad": (0.0, math.radians(10.0))}
-    return ValueDatabase.build(lattice=lattice, progress=True).save(path)
+    return ValueDatabase.build(progress=True).save(path)
 
 
 def cpu_s(proc: psutil.Process) -> float:
@@ -122,11 +124,9 @@ async def injection_latency(base: str, url: str, n: int) -> dict:
                 if f["envelope_source"] == "exact" and f["status"] == "ok" and f["envelope_age_s"] == 0.0:
                     return f
 
-        await http.post("/api/inject", json=ICE)
-        current = await settle()
-        for i in range(n):
-            event = TOGGLE[i % 2]
-            red0 = low_edge(current["speed_tape"]["red"])
+        async def inject(event, moved) -> tuple[float, float, dict]:
+            """POST `event`; seconds to the first database frame and to the first exact frame whose red
+            low-speed limit satisfies `moved`, and the settled frame after it."""
             # drain queued frames so that every frame below is newer than the POST
             try:
                 while True:
@@ -136,31 +136,48 @@ async def injection_latency(base: str, url: str, n: int) -> dict:
             t_post = time.perf_counter()
             r = await http.post("/api/inject", json=event)
             assert r.status_code == 200, r.text
-            moved_db = None
+            moved_db = math.nan
             while True:
                 f = await frame()
                 red = low_edge(f["speed_tape"]["red"])
-                moved = red is not None and abs(red - red0) > 5.0      # the icing shift is ~ 20 kt
                 now = time.perf_counter() - t_post
-                if moved and moved_db is None and f["envelope_source"] == "database":
-                    moved_db = now
-                if moved and f["envelope_source"] == "exact":
-                    break
-            out["database"].append(moved_db if moved_db is not None else math.nan)
-            out["exact"].append(now)
-            current = await settle()
+                if red is not None and moved(red):
+                    if math.isnan(moved_db) and f["envelope_source"] == "database":
+                        moved_db = now
+                    if f["envelope_source"] == "exact":
+                        return moved_db, now, await settle()
+
+        await http.post("/api/inject", json=ICE)
+        current = await settle()
+        # an untimed round trip (the iced aircraft starts at alpha_max 14.5 deg, TOGGLE[1]) learns each
+        # condition's settled red edge (any clear move, > 5 kt, marks the new envelope), so that the
+        # timed injections can wait for the midpoint between the two
+        edges = {TOGGLE[1]["alpha_max_deg"]: low_edge(current["speed_tape"]["red"])}
+        for event in TOGGLE:
+            red0 = low_edge(current["speed_tape"]["red"])
+            _, _, current = await inject(event, lambda red, red0=red0: abs(red - red0) > 5.0)
+            edges[event["alpha_max_deg"]] = low_edge(current["speed_tape"]["red"])
+        mid = sum(edges.values()) / len(edges)
+        print(f"red low-speed limit, iced: {edges} kt by alpha_max; 'moved' = past {mid:.1f} kt")
+        for i in range(n):
+            event = TOGGLE[i % 2]
+            side = math.copysign(1.0, edges[event["alpha_max_deg"]] - mid)
+            db_s, exact_s, current = await inject(event, lambda red, side=side: (red - mid) * side > 0)
+            out["database"].append(db_s)
+            out["exact"].append(exact_s)
     return {k: np.array(v) * 1e3 for k, v in out.items()}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--clients", type=int, default=50)
+    # all clients come from 127.0.0.1: more than the server admits per address are closed with 1013
+    ap.add_argument("--clients", type=int, default=ServerConfig.max_clients_per_address)
     ap.add_argument("--duration-s", type=float, default=30.0)
     ap.add_argument("--injections", type=int, default=15)
-    ap.add_argument("--db", type=Path, default=None, help="value database (default: build a small one)")
+    ap.add_argument("--db", type=Path, default=None, help="value database (default: build the product's)")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="sfe-bench-"))
-    db = args.db or small_database(tmp / "vgamma_db.npz")
+    db = args.db or product_database(tmp / "vgamma_db.npz")
     port = free_port()
     log = open(tmp / "server.log", "w")
     proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle",
