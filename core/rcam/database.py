@@ -30,7 +30,7 @@ import itertools
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +39,7 @@ from core.condition import AircraftCondition
 from core.hj import SolverSettings
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, ENVELOPE_SETTINGS, ManeuveringEnvelope, maneuvering_envelope
 from core.rcam.parameters import load_rcam
-from core.rcam.vgamma import vgamma_model
+from core.rcam.vgamma import VGammaModel, vgamma_model
 
 FORMAT = "sfe/vgamma-db/v1"
 AXES = ("lift_scale", "drag_scale", "alpha_max_rad", "bank_rad")
@@ -96,6 +96,26 @@ def numerics_fingerprint() -> str:
         digest.update(name.encode())
         digest.update((CORE / name).read_bytes())
     return digest.hexdigest()[:16]
+
+
+def robust_scale_margins(model: VGammaModel, sigma, kappa: float = 2.0) -> tuple[float, float]:
+    """(eps_L, eps_D): relative lift and drag scale changes that cover the coefficient ellipsoid.
+
+    The robust term of eq. 25, kappa sqrt(w^T Sigma w) with w = G^T q, is at most (triangle
+    inequality, splitting w into its drag and lift parts) kappa (|q_V| k V^2 sigma_CD(alpha) +
+    |q_gamma| k V cos(phi) sigma_CL(alpha)): an adversary that moves CD and CL each by kappa times
+    its own standard deviation at the flown alpha. Relative to the polars that is a lift scale
+    change of at most eps_L = max_alpha kappa sigma_CL / |CL| and a drag scale change of eps_D =
+    max_alpha kappa sigma_CD / CD over [alpha_min, alpha_max].
+    """
+    sig = np.asarray(sigma, dtype=float)
+    alpha = np.linspace(model.alpha_min, model.alpha_max, 33)
+    drag_rows = np.stack([np.ones_like(alpha), alpha, alpha**2], axis=1)
+    lift_rows = np.stack([np.ones_like(alpha), alpha], axis=1)
+    sd_drag = np.sqrt(np.einsum("ai,ij,aj->a", drag_rows, sig[:3, :3], drag_rows).clip(0.0))
+    sd_lift = np.sqrt(np.einsum("ai,ij,aj->a", lift_rows, sig[3:, 3:], lift_rows).clip(0.0))
+    cd, cl = drag_rows @ model.c[:3], lift_rows @ model.c[3:]
+    return (float(np.max(kappa * sd_lift / np.abs(cl))), float(np.max(kappa * sd_drag / np.abs(cd))))
 
 
 @dataclass
@@ -196,22 +216,61 @@ class ValueDatabase:
             out.append((i, float(np.clip((s - s0) / (s1 - s0), 0.0, 1.0))))
         return out
 
-    def interpolate_values(self, condition: AircraftCondition, phi: float = 0.0) -> dict:
-        """Multilinear blend of every stored value field at a condition."""
+    def interpolate_values(self, condition: AircraftCondition, phi: float = 0.0, fields=FIELDS) -> dict:
+        """Multilinear blend of the stored value `fields` at a condition."""
         weights = self._weights(self.coordinates(condition, phi))
-        out = {f: np.zeros(self.values[f].shape[-2:], dtype=np.float32) for f in FIELDS}
+        out = {f: np.zeros(self.values[f].shape[-2:], dtype=np.float32) for f in fields}
         for corner in itertools.product((0, 1), repeat=len(AXES)):
             w = np.prod([wk if c else 1.0 - wk for (_, wk), c in zip(weights, corner)])
             if w == 0.0:
                 continue
             index = tuple(i + c for (i, _), c in zip(weights, corner))
-            for f in FIELDS:
+            for f in fields:
                 out[f] += np.float32(w) * self.values[f][index]
         return out
 
-    def interpolate(self, condition: AircraftCondition, phi: float = 0.0) -> ManeuveringEnvelope:
-        t0 = time.perf_counter()
+    def clamped(self, condition: AircraftCondition) -> AircraftCondition:
+        """A robust corner's lift and drag scales moved onto the lattice's edge if they lie within one
+        edge cell beyond it (a nominal aircraft's lift box reaches past 1.0); ValueError further out:
+        a posterior that wide is not covered, the caller solves exactly."""
+        moved = {}
+        for name in ("lift_scale", "drag_scale"):
+            nodes, x = self.lattice[name], getattr(condition, name)
+            if not 2 * nodes[0] - nodes[1] <= x <= 2 * nodes[-1] - nodes[-2]:
+                raise ValueError(f"{name}: the robust box of sigma reaches {x:g}, beyond one cell outside the "
+                                 f"database range [{nodes[0]:g}, {nodes[-1]:g}]")
+            moved[name] = float(np.clip(x, nodes[0], nodes[-1]))
+        return replace(condition, **moved)
+
+    def robust_values(self, condition: AircraftCondition, phi: float = 0.0, margins=(0.0, 0.0)) -> dict:
+        """Blended values at the condition, its tubes intersected over the scale box of `margins`.
+
+        Each tube's value is the largest over the condition and the four corners (lift_scale (1 +/-
+        eps_L), drag_scale (1 +/- eps_D)): a state is inside only if it is inside for every corner.
+        Corners beyond the lattice: see `clamped`. Target and trim are the condition's own.
+        """
         v = self.interpolate_values(condition, phi)
+        eps_lift, eps_drag = margins
+        if eps_lift == 0.0 and eps_drag == 0.0:
+            return v
+        for sl, sd in itertools.product((-1.0, 1.0), repeat=2):
+            corner = self.clamped(replace(condition, lift_scale=condition.lift_scale * (1.0 + sl * eps_lift),
+                                          drag_scale=condition.drag_scale * (1.0 + sd * eps_drag)))
+            w = self.interpolate_values(corner, phi, fields=("forward", "backward"))
+            for f in ("forward", "backward"):
+                np.maximum(v[f], w[f], out=v[f])
+        return v
+
+    def interpolate(self, condition: AircraftCondition, phi: float = 0.0, sigma=None,
+                    kappa: float = 2.0) -> ManeuveringEnvelope:
+        """The envelope at a condition; with the posterior covariance `sigma` of the identified
+        coefficients (core/rcam/hamiltonian.py, eq. 25) the same kind of envelope as the exact robust
+        solve: the tubes intersected over the lift/drag scale box that `robust_scale_margins` draws
+        around the condition."""
+        t0 = time.perf_counter()
+        margins = (0.0, 0.0) if sigma is None else robust_scale_margins(
+            vgamma_model(load_rcam(), condition), sigma, kappa)
+        v = self.robust_values(condition, phi, margins)
         forward, backward = v["forward"] <= 0, v["backward"] <= 0
         return ManeuveringEnvelope(
             V=self.V, gamma=self.gamma, target=v["target"] <= 0, trim=v["trim"] <= 0,
