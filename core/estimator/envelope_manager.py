@@ -1,7 +1,9 @@
 """The envelope shown on the PFD and its cache policy: database at once, exact re-solve in the background.
 
 When the estimate moves to a new condition the envelope is interpolated from the precomputed value
-database at once (`"envelope_source": "database"`); an exact solve for the estimate follows in a
+database at once (`"envelope_source": "database"`), robust to the estimate's posterior like the exact
+solve (core.rcam.database, `robust_scale_margins`; a posterior the lattice does not cover is left to
+the exact solve); an exact solve for the estimate follows in a
 worker process (`concurrent.futures.ProcessPoolExecutor`, spawn) and replaces it
 (`"envelope_source": "exact"`) unless the database already shows the estimate that is current when
 the solve ends; an exact envelope for an estimate that has moved on since is still shown (it is the
@@ -285,7 +287,8 @@ class EnvelopeManager:
         self._database_key_tried = req.key
         t0 = time.perf_counter()
         try:
-            env = self.db.interpolate(req.condition, phi=req.phi)
+            # robust to the estimate's posterior, as the exact solve is (issue 15)
+            env = self.db.interpolate(req.condition, phi=req.phi, sigma=req.sigma)
             problem = envelope_problem(env)
         except ValueError as err:     # a condition the lattice does not span: the exact solve covers it
             log.info("database does not cover the condition (%s); waiting for the exact solve", err)

@@ -22,6 +22,16 @@ On-disk format (`.npz`, numpy's zip of arrays; `format` = "sfe/vgamma-db/v1"):
 Bank enters the V-gamma dynamics only through cos(phi) (and beta sin(phi), beta = 0 here), so the
 lattice holds |phi|. Conditions the lattice does not span (stabilizer incidence, thrust limit,
 sideslip) raise ValueError naming the field: the caller then solves exactly.
+
+With the identification's posterior covariance sigma (`interpolate(..., sigma=...)`) the database
+answers the exact solve's question, the envelope robust to the coefficient ellipsoid (eq. 25): the
+robust term is bounded by independent CL and CD changes of kappa standard deviations, i.e. a box of
+lift and drag scales (`robust_scale_margins`), and each tube is intersected over the box's corners
+and the condition. The stored values need no sigma axis (format unchanged); the query blends five
+conditions instead of one. Measured on the product grid with the product identifier's sigma
+(tests/rcam/test_value_db_robust.py): no database state lies more than one cell outside the exact
+robust sets, and the database keeps 88-96 % of their area (conservative: the box applies the
+widest alpha's relative sigma at every state).
 """
 from __future__ import annotations
 

@@ -45,7 +45,7 @@ def test_lattice_node_reproduces_the_exact_solve(small_db):
     assert np.array_equal(env.safe, exact.safe)
 
 
-def test_interpolation_takes_under_5_ms_on_the_product_grid():
+def test_interpolation_takes_under_5_ms_on_the_product_grid_with_and_without_sigma():
     shape = tuple(len(v) for v in DEFAULT_LATTICE.values()) + (101, 101)
     rng = np.random.default_rng(0)
     db = ValueDatabase(lattice=DEFAULT_LATTICE, V=np.linspace(45, 150, 101), gamma=np.linspace(-0.4, 0.4, 101),
@@ -53,6 +53,10 @@ def test_interpolation_takes_under_5_ms_on_the_product_grid():
                                for f in ("forward", "backward", "target", "trim")})
     cond = AircraftCondition(lift_scale=0.83, drag_scale=1.1, alpha_max_rad=np.radians(11.0))
     best = min(_timed(db.interpolate, cond, 0.2) for _ in range(20))
+    assert best < 5e-3
+    # robust to a posterior (the condition and four scale corners): the display's query
+    sigma = np.diag([0.006, 0.08, 0.25, 0.003, 0.02]) ** 2    # an iced aircraft's 30 s window
+    best = min(_timed(db.interpolate, cond, 0.2, sigma) for _ in range(20))
     assert best < 5e-3
 
 
