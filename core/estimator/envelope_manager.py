@@ -287,8 +287,8 @@ class EnvelopeManager:
         self._database_key_tried = req.key
         t0 = time.perf_counter()
         try:
-            # robust to the estimate's posterior, as the exact solve is (issue 15)
-            env = self.db.interpolate(req.condition, phi=req.phi, sigma=req.sigma)
+            # robust to the estimate's posterior and at the model's density, as the exact solve is
+            env = self.db.interpolate(req.condition, phi=req.phi, sigma=req.sigma, rho=req.model.rho)
             problem = envelope_problem(env)
         except ValueError as err:     # a condition the lattice does not span: the exact solve covers it
             log.info("database does not cover the condition (%s); waiting for the exact solve", err)

@@ -21,7 +21,8 @@ On-disk format (`.npz`, numpy's zip of arrays; `format` = "sfe/vgamma-db/v1"):
 
 Bank enters the V-gamma dynamics only through cos(phi) (and beta sin(phi), beta = 0 here), so the
 lattice holds |phi|. Conditions the lattice does not span (stabilizer incidence, thrust limit,
-sideslip) raise ValueError naming the field: the caller then solves exactly.
+sideslip) raise ValueError naming the field: the caller then solves exactly. The lattice is built at
+the parameter file's density; another density is the same lattice with both scales times rho / rho0.
 
 With the identification's posterior covariance sigma (`interpolate(..., sigma=...)`) the database
 answers the exact solve's question, the envelope robust to the coefficient ellipsoid (eq. 25): the
@@ -30,7 +31,7 @@ lift and drag scales (`robust_scale_margins`), and each tube is intersected over
 and the condition. The stored values need no sigma axis (format unchanged); the query blends five
 conditions instead of one. Measured on the product grid with the product identifier's sigma
 (tests/rcam/test_value_db_robust.py): no database state lies more than one cell outside the exact
-robust sets, and the database keeps 88-96 % of their area (conservative: the box applies the
+robust sets, and the database keeps 80-96 % of their area (conservative: the box applies the
 widest alpha's relative sigma at every state).
 """
 from __future__ import annotations
@@ -55,14 +56,16 @@ FORMAT = "sfe/vgamma-db/v1"
 AXES = ("lift_scale", "drag_scale", "alpha_max_rad", "bank_rad")
 FIELDS = ("forward", "backward", "target", "trim")
 
-# Default lattice: 7 x 4 x 4 x 6 = 672 conditions spanning the paper's cases (nominal, icing
-# lift 0.8 / drag 1.2, alpha_max 8 deg) and banks up to 50 deg; drag from 0.9 because identified
-# drag scatters around 1 on a nominal aircraft. Lift and bank move the envelope
-# most and get the finer spacing; drag moves it little (tests/rcam/test_value_db.py checks held-out
-# conditions against exact solves).
+# Default lattice: 9 x 5 x 4 x 6 = 1080 conditions spanning the paper's cases (nominal, icing
+# lift 0.8 / drag 1.2, alpha_max 8 deg) and banks up to 50 deg, at the parameter file's density.
+# Altitude enters as both scales times rho / rho0 (`ValueDatabase.interpolate`): 0.915 at the
+# scenarios' 3000 ft, so the lift axis reaches 0.6 (iced at 3000 ft: 0.73; at 8000 ft: 0.63) and
+# drag 0.8 (a nominal aircraft's identified drag scatters around 1, at 3000 ft around 0.92).
+# Lift and bank move the envelope most and get the finer spacing; drag moves it little
+# (tests/rcam/test_value_db.py checks held-out conditions against exact solves).
 DEFAULT_LATTICE = {
-    "lift_scale": (0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0),
-    "drag_scale": (0.9, 1.0, 1.15, 1.3),
+    "lift_scale": (0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0),
+    "drag_scale": (0.8, 0.9, 1.0, 1.15, 1.3),
     "alpha_max_rad": tuple(np.radians((8.0, 10.25, 12.5, 14.5))),
     "bank_rad": tuple(np.radians((0.0, 10.0, 20.0, 30.0, 40.0, 50.0))),
 }
@@ -272,12 +275,20 @@ class ValueDatabase:
         return v
 
     def interpolate(self, condition: AircraftCondition, phi: float = 0.0, sigma=None,
-                    kappa: float = 2.0) -> ManeuveringEnvelope:
-        """The envelope at a condition; with the posterior covariance `sigma` of the identified
-        coefficients (core/rcam/hamiltonian.py, eq. 25) the same kind of envelope as the exact robust
-        solve: the tubes intersected over the lift/drag scale box that `robust_scale_margins` draws
-        around the condition."""
+                    kappa: float = 2.0, rho: float | None = None) -> ManeuveringEnvelope:
+        """The envelope at a condition and air density `rho` (None: the parameter file's, which the
+        lattice is built at); with the posterior covariance `sigma` of the identified coefficients
+        (core/rcam/hamiltonian.py, eq. 25) the same kind of envelope as the exact robust solve: the
+        tubes intersected over the lift/drag scale box that `robust_scale_margins` draws around the
+        condition.
+
+        Density enters the reduced model (eq. 9) only through k = rho S / (2 m), which multiplies CL
+        and CD alike, so flying at rho is flying at the lattice's density with both scales times
+        rho / rho0 (the masks agree cell for cell, tests/rcam/test_value_db_robust.py)."""
         t0 = time.perf_counter()
+        if rho is not None:
+            r = rho / load_rcam().rho0
+            condition = replace(condition, lift_scale=condition.lift_scale * r, drag_scale=condition.drag_scale * r)
         margins = (0.0, 0.0) if sigma is None else robust_scale_margins(
             vgamma_model(load_rcam(), condition), sigma, kappa)
         v = self.robust_values(condition, phi, margins)

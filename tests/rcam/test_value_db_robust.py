@@ -1,10 +1,13 @@
 """One question, two sources (issue 15): the value database's envelope for an identified estimate is
 robust to the same posterior as the exact solve (core/rcam/database.py, `robust_scale_margins`), on
 the product grid, solver settings and lattice spacing, with sigma from the product identifier."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.ndimage import binary_dilation
 
+from core.atmosphere import density
 from core.condition import AircraftCondition
 from core.estimator.estimate import identified_estimate
 from core.identification import OnlineIdentifier
@@ -14,9 +17,11 @@ from core.rcam.parameters import load_rcam
 from core.rcam.truth.simulator import Simulator
 from core.rcam.vgamma import vgamma_model
 from core.scenario import load_scenario
+from core.sensors import SAMPLE_FIELDS
 from server.runtime import RuntimeConfig  # the server's settings (if it moves, follow it here)
 
 CONFIG = RuntimeConfig()
+COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 SETS = ("forward", "backward", "safe")
 
 
@@ -27,7 +32,8 @@ def _estimate(scenario: str, duration_s: float, condition: AircraftCondition, st
     sc = load_scenario(scenario)
     if step:
         sc = sc.model_copy(update={"events": [e.model_copy(update={"ramp_s": 0.0}) for e in sc.events]})
-    rows = Simulator(sc, seed=1, rate_hz=CONFIG.sim_rate_hz).record(duration_s).sensors
+    rec = Simulator(sc, seed=1, rate_hz=CONFIG.sim_rate_hz).record(duration_s)
+    rows = rec.sensors
     ident = OnlineIdentifier(load_rcam(), window_s=CONFIG.identification_window_s, rate_hz=CONFIG.sim_rate_hz)
     per = int(round(CONFIG.identification_period_s * CONFIG.sim_rate_hz))
     for k in range(0, rows.shape[0], per):
@@ -36,13 +42,14 @@ def _estimate(scenario: str, duration_s: float, condition: AircraftCondition, st
             result = ident.update()
         except ValueError:                  # the first blocks: too few samples yet
             pass
-    return identified_estimate(load_rcam(), condition, result)
+    return identified_estimate(load_rcam(), condition, result), float(rec.truth[-1, COL["altitude_m"]])
 
 
-def _spanning(condition: AircraftCondition, phi: float, margins) -> dict:
-    """The default lattice's nodes that bracket the condition and all its robust corners."""
-    point = {"lift_scale": np.multiply(condition.lift_scale, (1 - margins[0], 1 + margins[0])),
-             "drag_scale": np.multiply(condition.drag_scale, (1 - margins[1], 1 + margins[1])),
+def _spanning(condition: AircraftCondition, phi: float, margins, rho: float) -> dict:
+    """The default lattice's nodes that bracket the condition and all its robust corners at density rho."""
+    r = rho / load_rcam().rho0
+    point = {"lift_scale": np.multiply(r * condition.lift_scale, (1 - margins[0], 1 + margins[0])),
+             "drag_scale": np.multiply(r * condition.drag_scale, (1 - margins[1], 1 + margins[1])),
              "alpha_max_rad": (load_rcam().alpha_max,) * 2, "bank_rad": (phi, phi)}
     lattice = {}
     for name, nodes in DEFAULT_LATTICE.items():
@@ -52,6 +59,21 @@ def _spanning(condition: AircraftCondition, phi: float, margins) -> dict:
         j = int(np.clip(np.searchsorted(nodes, hi, side="left"), i + 1, nodes.size - 1))
         lattice[name] = tuple(nodes[i:j + 1])
     return lattice
+
+
+def test_density_is_both_scales_times_the_density_ratio():
+    """The database is built at rho0; the server flies at altitude (3000 ft here): k = rho S / 2m
+    multiplies CL and CD alike in eq. 9, so the envelopes agree cell for cell."""
+    params, rho = load_rcam(), density(914.4)
+    cond, r = AircraftCondition(lift_scale=0.8, drag_scale=1.2), rho / load_rcam().rho0
+    at_altitude = maneuvering_envelope(vgamma_model(params, cond, rho=rho), phi=0.3)
+    scaled = maneuvering_envelope(vgamma_model(params, replace(cond, lift_scale=0.8 * r, drag_scale=1.2 * r)),
+                                  phi=0.3)
+    sea_level = maneuvering_envelope(vgamma_model(params, cond), phi=0.3)
+    for k in ("trim", "target", *SETS):
+        assert np.array_equal(getattr(at_altitude, k), getattr(scaled, k)), k
+    # and the density matters: sea level differs by far more than a cell along the edges (~640 cells)
+    assert (at_altitude.safe ^ sea_level.safe).sum() > 300
 
 
 CASES = [  # (scenario, seconds flown, bank, the sigma-free database escapes the exact robust sets)
@@ -65,13 +87,16 @@ CASES = [  # (scenario, seconds flown, bank, the sigma-free database escapes the
 @pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}_{c[1]:.0f}s" for c in CASES])
 def test_database_envelope_is_inside_the_exact_robust_one(case):
     scenario, duration_s, phi, plain_escapes = case
-    est = _estimate(scenario, duration_s, AircraftCondition(), step=False)
+    est, altitude_m = _estimate(scenario, duration_s, AircraftCondition(), step=False)
+    rho = density(altitude_m)
     margins = robust_scale_margins(vgamma_model(load_rcam(), est.condition), est.sigma)
     assert margins[0] > 0.0 and margins[1] > 0.0
-    db = ValueDatabase.build(_spanning(est.condition, phi, margins), progress=False)
-    robust = db.interpolate(est.condition, phi=phi, sigma=est.sigma)
-    plain = db.interpolate(est.condition, phi=phi)
-    exact = maneuvering_envelope(vgamma_model(load_rcam(), est.condition, c=est.c), phi=phi, sigma=est.sigma)
+    db = ValueDatabase.build(_spanning(est.condition, phi, margins, rho), progress=False)
+    robust = db.interpolate(est.condition, phi=phi, sigma=est.sigma, rho=rho)
+    plain = db.interpolate(est.condition, phi=phi, rho=rho)
+    # what the server's exact worker solves (core.estimator.estimate.estimate_model)
+    exact = maneuvering_envelope(vgamma_model(load_rcam(), est.condition, rho=rho, c=est.c), phi=phi,
+                                 sigma=est.sigma)
     one_cell = np.ones((3, 3), dtype=bool)
     beyond = {k: int((getattr(robust, k) & ~binary_dilation(getattr(exact, k), one_cell)).sum()) for k in SETS}
     beyond_plain = {k: int((getattr(plain, k) & ~binary_dilation(getattr(exact, k), one_cell)).sum())
@@ -82,18 +107,18 @@ def test_database_envelope_is_inside_the_exact_robust_one(case):
     assert beyond == {k: 0 for k in SETS}
     if plain_escapes:    # without sigma the database answers a different question
         assert sum(beyond_plain.values()) > 0, beyond_plain
-    # conservative, not empty: measured 88-96 % of the exact robust sets' area, the loss growing
+    # conservative, not empty: measured 80-96 % of the exact robust sets' area, the loss growing
     # with the drag margin (the box applies the widest alpha's sigma_CD / CD at every state)
     for k in SETS:
-        assert getattr(robust, k).sum() >= 0.85 * getattr(exact, k).sum(), k
+        assert getattr(robust, k).sum() >= 0.75 * getattr(exact, k).sum(), k
 
 
 @pytest.mark.slow
 def test_a_posterior_wider_than_the_lattice_is_left_to_the_exact_solve():
     """2 s after an icing step the window holds little data: the drag box (eps_D ~ 1.8) leaves the
     lattice, so the database refuses (the envelope manager then waits for the exact solve)."""
-    est = _estimate("icing", 22.0, AircraftCondition(), step=True)
-    db = ValueDatabase.build(_spanning(est.condition, 0.0, (0.0, 0.0)), progress=False)
+    est, _ = _estimate("icing", 22.0, AircraftCondition(), step=True)
+    db = ValueDatabase.build(_spanning(est.condition, 0.0, (0.0, 0.0), load_rcam().rho0), progress=False)
     db.interpolate(est.condition)                   # the estimate itself is covered...
     with pytest.raises(ValueError, match="drag_scale: the robust box of sigma"):
         db.interpolate(est.condition, sigma=est.sigma)    # ...its posterior is not
