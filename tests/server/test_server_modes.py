@@ -72,7 +72,7 @@ def test_failing_computations_never_replace_a_good_envelope():
         def __init__(self):
             self.answer = good
 
-        def interpolate(self, condition, phi=0.0):
+        def interpolate(self, condition, phi=0.0, sigma=None, rho=None):
             if isinstance(self.answer, Exception):
                 raise self.answer
             return self.answer
