@@ -215,7 +215,8 @@ class ValueDatabase:
                  "bank_rad": abs(phi)}
         for name, x in point.items():
             lo, hi = self.lattice[name][0], self.lattice[name][-1]
-            if not lo - 1e-9 <= x <= hi + 1e-9:
+            # 1e-6: at sea level ISA's density and the parameter file's differ in the 8th digit
+            if not lo - 1e-6 <= x <= hi + 1e-6:
                 raise ValueError(f"{name}: {x:g} outside the database range [{lo:g}, {hi:g}]")
         return point
 

@@ -4,6 +4,7 @@ import time
 import numpy as np
 import pytest
 
+from core.atmosphere import density
 from core.condition import AircraftCondition
 from core.rcam.database import DEFAULT_LATTICE, FORMAT, ValueDatabase
 from core.rcam.envelope import maneuvering_envelope
@@ -65,6 +66,15 @@ def _timed(f, *args):
     t = time.thread_time()
     f(*args)
     return time.thread_time() - t
+
+
+def test_sea_level_density_is_the_lattice_itself(small_db):
+    """ISA's sea-level density (1 + 1.5e-8 of the parameter file's) keeps an edge node inside."""
+    db, _ = small_db
+    cond = AircraftCondition(lift_scale=1.0, drag_scale=1.0)
+    at_rho0 = db.interpolate(cond)
+    np.testing.assert_allclose(db.interpolate(cond, rho=density(0.0)).backward_value, at_rho0.backward_value,
+                               atol=1e-5)
 
 
 def test_outside_the_lattice_names_the_field(small_db):
