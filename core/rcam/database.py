@@ -31,7 +31,7 @@ lift and drag scales (`robust_scale_margins`), and each tube is intersected over
 and the condition. The stored values need no sigma axis (format unchanged); the query blends five
 conditions instead of one. Measured on the product grid with the product identifier's sigma
 (tests/rcam/test_value_db_robust.py): no database state lies more than one cell outside the exact
-robust sets, and the database keeps 80-96 % of their area (conservative: the box applies the
+robust sets, and the database keeps 82-96 % of their area (conservative: the box applies the
 widest alpha's relative sigma at every state).
 """
 from __future__ import annotations
@@ -287,11 +287,12 @@ class ValueDatabase:
         and CD alike, so flying at rho is flying at the lattice's density with both scales times
         rho / rho0 (the masks agree cell for cell, tests/rcam/test_value_db_robust.py)."""
         t0 = time.perf_counter()
+        # relative to the identified polars, before the density scaling (sigma is of those)
+        margins = (0.0, 0.0) if sigma is None else robust_scale_margins(
+            vgamma_model(load_rcam(), condition), sigma, kappa)
         if rho is not None:
             r = rho / load_rcam().rho0
             condition = replace(condition, lift_scale=condition.lift_scale * r, drag_scale=condition.drag_scale * r)
-        margins = (0.0, 0.0) if sigma is None else robust_scale_margins(
-            vgamma_model(load_rcam(), condition), sigma, kappa)
         v = self.robust_values(condition, phi, margins)
         forward, backward = v["forward"] <= 0, v["backward"] <= 0
         return ManeuveringEnvelope(

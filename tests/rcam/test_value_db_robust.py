@@ -76,19 +76,21 @@ def test_density_is_both_scales_times_the_density_ratio():
     assert (at_altitude.safe ^ sea_level.safe).sum() > 300
 
 
-CASES = [  # (scenario, seconds flown, bank, the sigma-free database escapes the exact robust sets)
-    ("nominal", 40.0, np.radians(15.0), False),     # settled, banks between lattice nodes
-    ("icing", 60.0, np.radians(25.0), False),       # settled on the iced aircraft (ramp ends at 30 s)
-    ("icing", 50.0, np.radians(35.0), True),        # 20 s after the ramp: a wider posterior
+CASES = [  # (scenario, seconds flown, bank, the sigma-free database escapes the exact robust sets,
+    #         envelope altitude: None = the flown 3000 ft; sea level puts the nominal lift box past 1.0)
+    ("nominal", 40.0, np.radians(15.0), False, None),     # settled, banks between lattice nodes
+    ("nominal", 40.0, np.radians(45.0), False, 0.0),
+    ("icing", 60.0, np.radians(25.0), False, None),       # settled on the iced aircraft (ramp ends at 30 s)
+    ("icing", 50.0, np.radians(35.0), True, None),        # 20 s after the ramp: a wider posterior
 ]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}_{c[1]:.0f}s" for c in CASES])
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}_{c[1]:.0f}s{'_sea_level' if c[4] == 0.0 else ''}" for c in CASES])
 def test_database_envelope_is_inside_the_exact_robust_one(case):
-    scenario, duration_s, phi, plain_escapes = case
-    est, altitude_m = _estimate(scenario, duration_s, AircraftCondition(), step=False)
-    rho = density(altitude_m)
+    scenario, duration_s, phi, plain_escapes, altitude_m = case
+    est, flown_m = _estimate(scenario, duration_s, AircraftCondition(), step=False)
+    rho = density(flown_m if altitude_m is None else altitude_m)
     margins = robust_scale_margins(vgamma_model(load_rcam(), est.condition), est.sigma)
     assert margins[0] > 0.0 and margins[1] > 0.0
     db = ValueDatabase.build(_spanning(est.condition, phi, margins, rho), progress=False)
@@ -107,7 +109,7 @@ def test_database_envelope_is_inside_the_exact_robust_one(case):
     assert beyond == {k: 0 for k in SETS}
     if plain_escapes:    # without sigma the database answers a different question
         assert sum(beyond_plain.values()) > 0, beyond_plain
-    # conservative, not empty: measured 80-96 % of the exact robust sets' area, the loss growing
+    # conservative, not empty: measured 82-96 % of the exact robust sets' area, the loss growing
     # with the drag margin (the box applies the widest alpha's sigma_CD / CD at every state)
     for k in SETS:
         assert getattr(robust, k).sum() >= 0.75 * getattr(exact, k).sum(), k
