@@ -4,6 +4,7 @@ import time
 import numpy as np
 import pytest
 
+from core.atmosphere import density
 from core.condition import AircraftCondition
 from core.rcam.database import DEFAULT_LATTICE, FORMAT, ValueDatabase
 from core.rcam.envelope import maneuvering_envelope
@@ -45,7 +46,7 @@ def test_lattice_node_reproduces_the_exact_solve(small_db):
     assert np.array_equal(env.safe, exact.safe)
 
 
-def test_interpolation_takes_under_5_ms_on_the_product_grid():
+def test_interpolation_takes_under_5_ms_on_the_product_grid_with_and_without_sigma():
     shape = tuple(len(v) for v in DEFAULT_LATTICE.values()) + (101, 101)
     rng = np.random.default_rng(0)
     db = ValueDatabase(lattice=DEFAULT_LATTICE, V=np.linspace(45, 150, 101), gamma=np.linspace(-0.4, 0.4, 101),
@@ -54,6 +55,10 @@ def test_interpolation_takes_under_5_ms_on_the_product_grid():
     cond = AircraftCondition(lift_scale=0.83, drag_scale=1.1, alpha_max_rad=np.radians(11.0))
     best = min(_timed(db.interpolate, cond, 0.2) for _ in range(20))
     assert best < 5e-3
+    # robust to a posterior (the condition and four scale corners): the display's query
+    sigma = np.diag([0.006, 0.08, 0.25, 0.003, 0.02]) ** 2    # an iced aircraft's 30 s window
+    best = min(_timed(db.interpolate, cond, 0.2, sigma) for _ in range(20))
+    assert best < 5e-3
 
 
 def _timed(f, *args):
@@ -61,6 +66,15 @@ def _timed(f, *args):
     t = time.thread_time()
     f(*args)
     return time.thread_time() - t
+
+
+def test_sea_level_density_is_the_lattice_itself(small_db):
+    """ISA's sea-level density (1 + 1.5e-8 of the parameter file's) keeps an edge node inside."""
+    db, _ = small_db
+    cond = AircraftCondition(lift_scale=1.0, drag_scale=1.0)
+    at_rho0 = db.interpolate(cond)
+    np.testing.assert_allclose(db.interpolate(cond, rho=density(0.0)).backward_value, at_rho0.backward_value,
+                               atol=1e-5)
 
 
 def test_outside_the_lattice_names_the_field(small_db):
