@@ -95,6 +95,7 @@ def run(args) -> int:
     import uvicorn
 
     from server.app import ServerConfig, create_app
+    from server.http_timeouts import HeadTimeoutProtocol
     from server.runtime import RuntimeConfig
     from server.security import resolve_token
 
@@ -115,9 +116,10 @@ def run(args) -> int:
                           viewer_url=(lambda: None) if viewer is None else viewer.url)
     try:
         # Admission (server/broadcast.py): a stream client that leaves a ping unanswered 5 s is
-        # dropped; an idle keep-alive connection closes after 5 s; beyond 1024 open connections
-        # (4x the stream's 256 clients) uvicorn answers 503 instead of queueing.
-        uvicorn.run(create_app(config), host=args.host, port=port, log_config=None,
+        # dropped; an idle keep-alive connection closes after 5 s, one that has not completed its
+        # request head after 5 s (server/http_timeouts.py); beyond 1024 open connections (4x the
+        # stream's 256 clients) uvicorn answers 503 instead of queueing.
+        uvicorn.run(create_app(config), host=args.host, port=port, http=HeadTimeoutProtocol, log_config=None,
                     log_level=args.log_level, access_log=args.access_log, timeout_graceful_shutdown=5, timeout_keep_alive=5,
                     limit_concurrency=1024, ws_ping_interval=5.0, ws_ping_timeout=5.0)
     finally:

@@ -7,7 +7,9 @@ page and plain clients still get through, and that a refused request changed not
 """
 from __future__ import annotations
 
+import selectors
 import socket
+import statistics
 import time
 
 import httpx
@@ -16,6 +18,7 @@ from test_server_api import running_server
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from server.http_timeouts import HEAD_TIMEOUT_S
 from server.security import SameOrigin
 
 FRAMING = {"content-security-policy": "frame-ancestors 'none'", "x-frame-options": "DENY",
@@ -24,6 +27,8 @@ SILENT_CLIENTS = 256
 PER_ADDRESS = 32                 # ServerConfig.max_clients_per_address
 PING_DROP_S = 10.0               # sfe serve: ws_ping_interval 5 s + ws_ping_timeout 5 s
 KEEP_ALIVE_S = 5.0               # sfe serve: timeout_keep_alive
+SILENT_TCP, PARTIAL_TCP = 300, 100
+HEALTH_MEDIAN_S = 0.050          # loopback answer while the connections wait
 ICING = {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}
 
 
@@ -223,6 +228,63 @@ def test_idle_keep_alive_connections_are_closed(server):
             received += chunk
         assert received.startswith(b"HTTP/1.1 200")
         assert KEEP_ALIVE_S - 1.0 <= time.monotonic() - t0 <= KEEP_ALIVE_S + 3.0
+
+
+def open_idle_connections(port: int) -> dict[socket.socket, float]:
+    """SILENT_TCP connections that send nothing, then PARTIAL_TCP that send a request head without
+    its closing blank line; each with the time it opened."""
+    opened = {}
+    for k in range(SILENT_TCP + PARTIAL_TCP):
+        s = socket.create_connection(("127.0.0.1", port))
+        if k >= SILENT_TCP:
+            s.sendall(f"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n".encode())
+        opened[s] = time.monotonic()
+    return opened
+
+
+def test_connections_without_a_complete_request_head_are_closed(server):
+    """Silent and partial-header (slowloris: one more header line every second) connections are
+    closed HEAD_TIMEOUT_S after they opened (`sfe serve`: server/http_timeouts.py; uvicorn's
+    keep-alive timeout only starts after a response), without an answer; /api/health, on a
+    kept-alive connection of its own, keeps answering meanwhile."""
+    opened = open_idle_connections(server.port)
+    partial = list(opened)[SILENT_TCP:]
+    sel = selectors.DefaultSelector()
+    for s in opened:
+        sel.register(s, selectors.EVENT_READ)
+    closed_after: dict[socket.socket, float] = {}
+    latencies = []
+    next_trickle = time.monotonic() + 1.0
+    deadline = max(opened.values()) + HEAD_TIMEOUT_S + 3.0
+    try:
+        while len(closed_after) < len(opened) and time.monotonic() < deadline:
+            t0 = time.monotonic()
+            assert server.http.get("/api/health").status_code == 200
+            latencies.append(time.monotonic() - t0)
+            for key, _ in sel.select(timeout=0.02):
+                s = key.fileobj
+                try:
+                    data = s.recv(4096)
+                except ConnectionResetError:
+                    data = b""
+                assert data == b"", data
+                closed_after[s] = time.monotonic() - opened[s]
+                sel.unregister(s)
+            if time.monotonic() >= next_trickle:
+                next_trickle += 1.0
+                for s in partial:
+                    if s not in closed_after:
+                        try:
+                            s.sendall(b"X-Slow: 1\r\n")
+                        except OSError:
+                            pass
+    finally:
+        for s in opened:
+            s.close()
+    assert len(closed_after) == len(opened), f"{len(opened) - len(closed_after)} connections still open"
+    assert HEAD_TIMEOUT_S - 0.2 <= min(closed_after.values())
+    assert max(closed_after.values()) <= HEAD_TIMEOUT_S + 1.0
+    assert statistics.median(latencies) < HEALTH_MEDIAN_S, sorted(latencies)[-5:]
 
 
 # ------------------------------------------------------------------ item 6: strict types, 405
