@@ -51,6 +51,7 @@ def free_port() -> int:
 class ClientLog:
     seqs: list[int] = field(default_factory=list)
     times: list[float] = field(default_factory=list)   # monotonic receive times
+    published: list[float] = field(default_factory=list)   # the frames' wall_time_s (server clock)
 
 
 def rss(proc: psutil.Process) -> tuple[int, int]:
@@ -82,7 +83,9 @@ async def client(url: str, stop: asyncio.Event, log: ClientLog) -> None:
             except TimeoutError:
                 continue
             log.times.append(time.monotonic())
-            log.seqs.append(json.loads(text)["seq"])
+            frame = json.loads(text)
+            log.seqs.append(frame["seq"])
+            log.published.append(frame["wall_time_s"])
 
 
 async def drive(args, base: str, server: psutil.Process) -> dict:
@@ -118,7 +121,7 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
     rss_end = rss(server)
     stop.set()
     await asyncio.gather(*tasks, return_exceptions=True)
-    return {"logs": logs, "kills": kills, "injected": injected, "rss_warm": rss_warm, "rss_end": rss_end, "injections": injections,
+    return {"t0": t0, "logs": logs, "kills": kills, "injected": injected, "rss_warm": rss_warm, "rss_end": rss_end, "injections": injections,
             "inject_failures": failures, "health": health}
 
 
@@ -136,13 +139,23 @@ def missed(log: ClientLog, injected: list[float], kills: list[float], recovery_s
     return total, after_inject, after_kill
 
 
-def gaps(log: ClientLog, kills: list[float], recovery_s: float) -> tuple[float, float]:
-    """(max gap outside the recovery windows, max gap overall), seconds."""
-    inside = outside = 0.0
-    for a, b in zip(log.times, log.times[1:], strict=False):
-        gap = b - a
+@dataclass(frozen=True, order=True)
+class Gap:
+    received_s: float = 0.0       # between two frames' arrivals at a client
+    published_s: float = 0.0      # between the same two frames' publication by the server
+    at_s: float = 0.0             # arrival of the later one, since the soak began
+
+
+def gaps(log: ClientLog, kills: list[float], recovery_s: float, t0: float) -> tuple[Gap, Gap]:
+    """(largest gap outside the recovery windows, largest overall). A gap the server's publication
+    times share was the frame loop's; one they do not was delivery's (event loop, sockets, this
+    client process)."""
+    inside = outside = Gap()
+    for k in range(1, len(log.times)):
+        a, b = log.times[k - 1], log.times[k]
+        gap = Gap(b - a, log.published[k] - log.published[k - 1], b - t0)
         inside = max(inside, gap)
-        if not any(k <= b and a <= k + recovery_s for k in kills):
+        if not any(t <= b and a <= t + recovery_s for t in kills):
             outside = max(outside, gap)
     return outside, inside
 
@@ -202,7 +215,8 @@ def main() -> int:
         orphans = stop_server(proc)
     logs, kills = result["logs"], result["kills"]
     delivered = [len(set(log.seqs)) / (max(log.seqs) - min(log.seqs) + 1) for log in logs if log.seqs]
-    gap_out, gap_all = zip(*(gaps(log, kills, args.recovery_s) for log in logs), strict=True)
+    gap_out, gap_all = (max(g) for g in zip(*(gaps(log, kills, args.recovery_s, result["t0"]) for log in logs),
+                                            strict=True))
     h = result["health"]
     mb = 2.0 ** 20
     (warm, warm_children), (end, end_children) = result["rss_warm"] or (float("nan"),) * 2, result["rss_end"]
@@ -213,8 +227,10 @@ def main() -> int:
     miss = [missed(log, result["injected"], kills, args.recovery_s) for log in logs]
     print(f"frames missed per client: max {max(m[0] for m in miss)}, of them within 1 s after an injection "
           f"{max(m[1] for m in miss)}, in a recovery window {max(m[2] for m in miss)}")
-    print(f"max gap: {1000 * max(gap_out):.0f} ms outside {args.recovery_s:g} s recovery windows after the kills "
-          f"(goal <= 200 ms), {1000 * max(gap_all):.0f} ms overall")
+    print(f"frames the hub skipped (a client's queue full, oldest dropped): {h['skipped']} over all clients")
+    print(f"max gap: {1000 * gap_out.received_s:.0f} ms outside {args.recovery_s:g} s recovery windows after the "
+          f"kills (goal <= 200 ms; at {gap_out.at_s:.0f} s, the two frames published "
+          f"{1000 * gap_out.published_s:.0f} ms apart), {1000 * gap_all.received_s:.0f} ms overall")
     print(f"server rate at the end: {h['frame_rate_hz']} Hz, status {h['status']}")
     print(f"RSS of the server process: {warm / mb:.1f} MB after the {args.warmup_s:g} s warm-up, {end / mb:.1f} MB "
           f"at the end: growth {(end - warm) / mb:+.1f} MB (goal <= 10 MB); children {warm_children / mb:.1f} -> "

@@ -167,6 +167,9 @@ class Health(BaseModel):
     clients: int = Field(description="connected WebSocket clients")
     dropped: int = Field(description="clients dropped for not reading (send or ping timeout)")
     rejected: int = Field(description="WebSocket handshakes refused (origin, host or connection limits)")
+    skipped: int = Field(description="frames not sent to a client because its queue of unsent frames was full "
+                                     "(the oldest is dropped), summed over clients; a client that reads slower than "
+                                     "the frame rate skips frames")
 
 
 class Band(BaseModel):

@@ -1,10 +1,15 @@
 """WebSocket fan-out of the `limits` frames (`WS /ws/pfd`).
 
-One slow or dead client never delays the others: each client has a latest-frame slot (a newer
-frame overwrites one not yet sent) and its own sender task; a send that does not complete within
-`send_timeout_s` drops that client. A new client gets the latest frame at once (snapshot), then
-every frame. Frames are serialised once, in the runtime's thread, and the same text goes to every
-client; each carries the runtime's sequence number `seq`, so a client sees what it skipped.
+One slow or dead client never delays the others: each client has a queue of the newest
+`queue_frames` frames not yet sent (a full queue drops its oldest) and its own sender task; a send
+that does not complete within `send_timeout_s` drops that client. The queue is a few frames deep,
+not one, because publishes arrive through `loop.call_soon_threadsafe` from the runtime's frame
+thread: when the event loop is starved (the GIL held by the simulator, estimator and identifier
+threads on a busy machine) two or more publishes run back to back before any sender task does, and
+a one-frame slot would lose all but the last of them for every client alike. A new client gets
+the latest frame at once (snapshot), then every frame. Frames are serialised once, in the
+runtime's thread, and the same text goes to every client; each carries the runtime's sequence
+number `seq`, so a client sees what it skipped.
 
 The stream is read-only: a client that sends anything is closed with code 1003 and a reason.
 
@@ -23,7 +28,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 
 from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
@@ -37,30 +42,41 @@ CLOSE_POLICY_VIOLATION = 1008
 CLOSE_TRY_AGAIN = 1013
 MAX_REASON_BYTES = 123
 LOOPBACK_ONLY = SameOrigin()      # bound to 127.0.0.1, no extra origins
+# A stalled loop's back-to-back publishes up to 4 deep reach every client; a client that reads
+# slower than the frame rate is at most 4 frames (160 ms at 25 Hz) behind before it skips. The
+# queues hold references to the one serialised text per frame, so their memory is that of 4 frames.
+QUEUE_FRAMES = 4
 
 
 @dataclass(eq=False)
 class Client:
     ws: WebSocket
     peer: str
-    slot: str | None = None
+    queue_frames: int = QUEUE_FRAMES
+    queue: deque[str] = field(init=False)
     ready: asyncio.Event = field(default_factory=asyncio.Event)
     sent: int = 0
-    overwritten: int = 0
+    skipped: int = 0
 
-    def offer(self, text: str) -> None:
-        if self.slot is not None:
-            self.overwritten += 1
-        self.slot = text
+    def __post_init__(self) -> None:
+        self.queue = deque(maxlen=self.queue_frames)
+
+    def offer(self, text: str) -> bool:
+        """Queue a frame; True when that pushed out the oldest one, not yet sent."""
+        full = len(self.queue) == self.queue_frames
+        self.skipped += full
+        self.queue.append(text)
         self.ready.set()
+        return full
 
 
 class Hub:
     """Holds the latest frame and the connected clients; lives on the event loop."""
 
     def __init__(self, send_timeout_s: float = 2.0, policy: SameOrigin = LOOPBACK_ONLY,
-                 max_clients: int = 256, max_per_address: int = 32):
+                 max_clients: int = 256, max_per_address: int = 32, queue_frames: int = QUEUE_FRAMES):
         self.send_timeout_s = send_timeout_s
+        self.queue_frames = queue_frames
         self.policy = policy
         self.max_clients, self.max_per_address = max_clients, max_per_address
         self.clients: set[Client] = set()
@@ -69,12 +85,12 @@ class Hub:
         self.latest: dict | None = None
         self.dropped = 0
         self.rejected = 0
+        self.skipped = 0
 
     def publish(self, frame: dict, text: str) -> None:
         """Called on the event loop (the runtime uses loop.call_soon_threadsafe)."""
         self.latest, self.latest_text = frame, text
-        for client in self.clients:
-            client.offer(text)
+        self.skipped += sum(client.offer(text) for client in self.clients)
 
     def refusal(self, ws: WebSocket, address: str) -> tuple[int, str] | None:
         """(close code, reason) for a handshake that is not admitted, or None."""
@@ -97,7 +113,7 @@ class Hub:
             client = Client(ws=ws, peer=address)
             await self._close(client, *refused)
             return
-        client = Client(ws=ws, peer=f"{address}:{ws.client.port}" if ws.client else "?")
+        client = Client(ws=ws, peer=f"{address}:{ws.client.port}" if ws.client else "?", queue_frames=self.queue_frames)
         if self.latest_text is not None:
             client.offer(self.latest_text)          # snapshot on connect
         self.clients.add(client)
@@ -115,26 +131,30 @@ class Hub:
             for task in (sender, receiver):
                 task.cancel()
             await asyncio.gather(sender, receiver, return_exceptions=True)
-            log.info("websocket client %s gone after %d frames (%d clients)", client.peer, client.sent,
-                     len(self.clients))
+            log.info("websocket client %s gone after %d frames, %d skipped (%d clients)", client.peer, client.sent,
+                     client.skipped, len(self.clients))
 
     async def _send_loop(self, client: Client) -> None:
         while True:
             await client.ready.wait()
             client.ready.clear()
-            text, client.slot = client.slot, None
-            if text is None:
-                continue
-            try:
-                await asyncio.wait_for(client.ws.send_text(text), self.send_timeout_s)
-            except TimeoutError:
-                self.dropped += 1
-                log.warning("websocket client %s stuck for %.1f s: dropped", client.peer, self.send_timeout_s)
-                await self._close(client, CLOSE_POLICY_VIOLATION, "send timeout: client does not read")
-                return
-            except (WebSocketDisconnect, RuntimeError, OSError):
-                return
-            client.sent += 1
+            while client.queue:
+                if not await self._send(client, client.queue.popleft()):
+                    return
+
+    async def _send(self, client: Client, text: str) -> bool:
+        """Send one frame; False when the client is gone or was dropped for not reading."""
+        try:
+            await asyncio.wait_for(client.ws.send_text(text), self.send_timeout_s)
+        except TimeoutError:
+            self.dropped += 1
+            log.warning("websocket client %s stuck for %.1f s: dropped", client.peer, self.send_timeout_s)
+            await self._close(client, CLOSE_POLICY_VIOLATION, "send timeout: client does not read")
+            return False
+        except (WebSocketDisconnect, RuntimeError, OSError):
+            return False
+        client.sent += 1
+        return True
 
     async def _receive_loop(self, client: Client) -> None:
         while True:
@@ -156,4 +176,5 @@ class Hub:
                 pass
 
     def stats(self) -> dict:
-        return {"clients": len(self.clients), "dropped": self.dropped, "rejected": self.rejected}
+        return {"clients": len(self.clients), "dropped": self.dropped, "rejected": self.rejected,
+                "skipped": self.skipped}

@@ -368,14 +368,14 @@ class Runtime:
             self._wake.wait(max(0.0, next_t - time.monotonic()))
             self._wake.clear()
             # A wake-up (a command, a finished solve) right after a frame waits until half a period
-            # has passed since it, as a late frame does below: a frame sooner would overwrite the
-            # previous one in every client's latest-frame slot before it is sent.
+            # has passed since it, as a late frame does below: frames sooner would come in bursts
+            # that fill the clients' short frame queues (server/broadcast.py) before they are sent.
             since = time.monotonic() - (self._loop_published_at or -math.inf)
             if self._stop.wait(max(0.0, 0.5 * period - since)):
                 break
             now = time.monotonic()
             # Keep the cadence, but a late frame does not pull the next one closer than half a
-            # period: a burst would overwrite the clients' latest-frame slots before they are sent.
+            # period: a burst would fill the clients' frame queues before they are sent.
             # A command's wake-up frame restarts the cadence.
             late = now >= next_t
             next_t = next_t + period if late and next_t + period - now >= 0.5 * period else now + period

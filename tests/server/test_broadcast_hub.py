@@ -1,4 +1,5 @@
-"""The WebSocket fan-out's slow-client rules (issue 5), on the Hub itself with in-memory sockets.
+"""The WebSocket fan-out's slow-client rules and frame queues (issue 17 item 5 and the soak's
+delivery goal), on the Hub itself with in-memory sockets.
 
 The end-to-end test in test_server_api.py shows a never-reading TCP client does not disturb the
 others, but the kernel's socket buffers absorb its frames for minutes, so it cannot show the drop
@@ -10,14 +11,14 @@ import asyncio
 
 from starlette.websockets import WebSocketState
 
-from server.broadcast import CLOSE_POLICY_VIOLATION, Hub
+from server.broadcast import CLOSE_POLICY_VIOLATION, QUEUE_FRAMES, Hub
 
 
 class MemorySocket:
     """The part of starlette's WebSocket the Hub uses. `stuck`: send_text never returns."""
 
-    def __init__(self, stuck: bool = False):
-        self.stuck = stuck
+    def __init__(self, stuck: bool = False, send_s: float = 0.0):
+        self.stuck, self.send_s = stuck, send_s
         self.headers: dict[str, str] = {"host": "127.0.0.1:8000"}
         self.scope = {"server": ("127.0.0.1", 8000)}
         self.client = None
@@ -32,6 +33,8 @@ class MemorySocket:
     async def send_text(self, text: str):
         if self.stuck:
             await asyncio.Event().wait()
+        if self.send_s:
+            await asyncio.sleep(self.send_s)
         self.received.append(text)
 
     async def receive(self):
@@ -71,4 +74,57 @@ def test_stuck_client_is_dropped_after_the_send_timeout_and_the_other_gets_every
     assert "does not read" in stuck.closed_with[1]
     assert stuck.received == []
     assert good.received == [f'{{"seq": {k}}}' for k in range(40)]
-    assert hub.stats() == {"clients": 0, "dropped": 1, "rejected": 0}
+    stats = hub.stats()
+    assert stats.pop("skipped") > 0        # the stuck client's full queue, until it was dropped
+    assert stats == {"clients": 0, "dropped": 1, "rejected": 0}
+
+
+def frame(seq: int) -> str:
+    return f'{{"seq": {seq}}}'
+
+
+async def _publish_in_bursts(hub: Hub, ws: MemorySocket, bursts: int, burst: int, pause_s: float) -> tuple[int, int]:
+    """`bursts` x `burst` frames, each burst published back to back without yielding to the event
+    loop, as the runtime's call_soon_threadsafe publishes run when the loop was starved; the
+    client is hung up once it has caught up. Returns (frames published, the deepest client queue
+    seen after a publish)."""
+    session = asyncio.create_task(hub.serve(ws))
+    await asyncio.sleep(0)
+    seq = deepest = 0
+    for _ in range(bursts):
+        for _ in range(burst):
+            hub.publish({"seq": seq}, frame(seq))
+            seq += 1
+            deepest = max([deepest, *(len(c.queue) for c in hub.clients)])
+        await asyncio.sleep(pause_s)
+    await asyncio.sleep(0.2)
+    ws.hang_up()
+    await asyncio.wait_for(session, 2.0)
+    return seq, deepest
+
+
+def test_back_to_back_publishes_reach_every_client():
+    """Two publishes that run before the client's sender does: a one-frame slot (queue_frames=1,
+    the stream before this queue) loses the first of each pair (the soak's 99.754 % delivery, the
+    same frames missing at every client); the hub's queue delivers them all."""
+    slot = MemorySocket()
+    asyncio.run(_publish_in_bursts(Hub(queue_frames=1), slot, bursts=50, burst=2, pause_s=0.005))
+    assert slot.received == [frame(k) for k in range(1, 100, 2)]
+
+    hub, ws = Hub(), MemorySocket()
+    published, _ = asyncio.run(_publish_in_bursts(hub, ws, bursts=50, burst=QUEUE_FRAMES, pause_s=0.005))
+    assert ws.received == [frame(k) for k in range(published)]
+    assert hub.skipped == 0
+
+
+def test_a_slow_reader_gets_the_newest_frames_and_its_queue_stays_bounded():
+    """A client whose sends take 30 ms while frames come every 5 ms: not dropped (each send
+    completes within the send timeout), it skips the oldest frames of its full queue, receives
+    frames in order, ends with the newest, and every frame is either sent or counted skipped."""
+    hub, ws = Hub(), MemorySocket(send_s=0.03)
+    published, deepest = asyncio.run(_publish_in_bursts(hub, ws, bursts=100, burst=1, pause_s=0.005))
+    seqs = [int(text.split()[1].rstrip("}")) for text in ws.received]
+    assert seqs == sorted(set(seqs)) and seqs[-1] == published - 1
+    assert deepest == QUEUE_FRAMES
+    assert 0 < hub.skipped == published - len(seqs)
+    assert hub.dropped == 0
