@@ -9,8 +9,11 @@ every `--inject-every-s` (alternating icing on and off) and SIGKILLs the exact-s
 `--kill-every-s`. At the end it stops the server with SIGTERM and prints:
 
 * frame delivery: frames each client received / frames published while it was connected (by `seq`);
+* frames the hub skipped (a client's frame queue full; /api/health `skipped`);
 * max gap between two frames at a client, outside the recovery windows (`--recovery-s` after each
-  worker kill) and over all;
+  worker kill), over all, and outside the recovery windows after the warm-up (start-up is not
+  steady state); each with when it happened and how far apart the server published those two
+  frames (close to the gap: the frame loop was late; much less: delivery was);
 * RSS growth of the server process from the end of the warm-up to the end (its children's RSS
   is printed too; the worker is replaced at every kill, so its RSS starts over);
 * orphans: processes of the server's tree still alive 5 s after the SIGTERM.
@@ -146,18 +149,20 @@ class Gap:
     at_s: float = 0.0             # arrival of the later one, since the soak began
 
 
-def gaps(log: ClientLog, kills: list[float], recovery_s: float, t0: float) -> tuple[Gap, Gap]:
-    """(largest gap outside the recovery windows, largest overall). A gap the server's publication
-    times share was the frame loop's; one they do not was delivery's (event loop, sockets, this
-    client process)."""
-    inside = outside = Gap()
+def gaps(log: ClientLog, kills: list[float], recovery_s: float, t0: float, warmup_s: float) -> tuple[Gap, Gap, Gap]:
+    """(largest gap outside the recovery windows after the warm-up, outside them, overall). A gap
+    the server's publication times share was the frame loop's; one they do not was delivery's
+    (event loop, sockets, this client process)."""
+    inside = outside = warm = Gap()
     for k in range(1, len(log.times)):
         a, b = log.times[k - 1], log.times[k]
         gap = Gap(b - a, log.published[k] - log.published[k - 1], b - t0)
         inside = max(inside, gap)
         if not any(t <= b and a <= t + recovery_s for t in kills):
             outside = max(outside, gap)
-    return outside, inside
+            if a - t0 >= warmup_s:
+                warm = max(warm, gap)
+    return warm, outside, inside
 
 
 def stop_server(proc: subprocess.Popen, timeout_s: float = 5.0) -> list[str]:
@@ -215,8 +220,8 @@ def main() -> int:
         orphans = stop_server(proc)
     logs, kills = result["logs"], result["kills"]
     delivered = [len(set(log.seqs)) / (max(log.seqs) - min(log.seqs) + 1) for log in logs if log.seqs]
-    gap_out, gap_all = (max(g) for g in zip(*(gaps(log, kills, args.recovery_s, result["t0"]) for log in logs),
-                                            strict=True))
+    gap_warm, gap_out, gap_all = (max(g) for g in zip(*(gaps(log, kills, args.recovery_s, result["t0"], args.warmup_s)
+                                                        for log in logs), strict=True))
     h = result["health"]
     mb = 2.0 ** 20
     (warm, warm_children), (end, end_children) = result["rss_warm"] or (float("nan"),) * 2, result["rss_end"]
@@ -230,7 +235,9 @@ def main() -> int:
     print(f"frames the hub skipped (a client's queue full, oldest dropped): {h['skipped']} over all clients")
     print(f"max gap: {1000 * gap_out.received_s:.0f} ms outside {args.recovery_s:g} s recovery windows after the "
           f"kills (goal <= 200 ms; at {gap_out.at_s:.0f} s, the two frames published "
-          f"{1000 * gap_out.published_s:.0f} ms apart), {1000 * gap_all.received_s:.0f} ms overall")
+          f"{1000 * gap_out.published_s:.0f} ms apart), {1000 * gap_all.received_s:.0f} ms overall; after the "
+          f"{args.warmup_s:g} s warm-up, outside the recovery windows: {1000 * gap_warm.received_s:.0f} ms "
+          f"(at {gap_warm.at_s:.0f} s, published {1000 * gap_warm.published_s:.0f} ms apart)")
     print(f"server rate at the end: {h['frame_rate_hz']} Hz, status {h['status']}")
     print(f"RSS of the server process: {warm / mb:.1f} MB after the {args.warmup_s:g} s warm-up, {end / mb:.1f} MB "
           f"at the end: growth {(end - warm) / mb:+.1f} MB (goal <= 10 MB); children {warm_children / mb:.1f} -> "
