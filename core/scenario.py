@@ -29,7 +29,7 @@ class _Event(_Strict):
 
 class AeroScaleEvent(_Event):
     """Icing-like change of the truth's lift and drag (seed 000 Sec. 4.1.1)."""
-    kind: Literal["aero_scale"]
+    kind: Literal["aero_scale"] = Field(description="icing and other lift/drag changes (seed 000 Sec. 4.1)")
     lift: float = Field(1.0, ge=0.3, le=1.5, description="factor on all lift coefficients")
     drag: float = Field(1.0, ge=0.5, le=3.0, description="factor on all drag coefficients")
     ramp_s: float = Field(0.0, ge=0.0, le=600.0, description="linear ramp from the previous factors [s]")
@@ -37,36 +37,36 @@ class AeroScaleEvent(_Event):
 
 class AlphaMaxEvent(_Event):
     """Stall angle of attack of the truth (Sec. 4.1.1: 14.5 -> 8 deg with ice)."""
-    kind: Literal["alpha_max"]
-    alpha_max_deg: float = Field(ge=2.0, le=20.0)
+    kind: Literal["alpha_max"] = Field(description="stall angle of attack (seed 000 Sec. 4.1.2)")
+    alpha_max_deg: float = Field(ge=2.0, le=20.0, description="stall angle of attack [deg]")
 
 
 class AlphaMinEvent(_Event):
     """Lower angle-of-attack bound of the envelope computations. Table 1 has 0 deg, which ends level
     flight at 83 m/s; the paper's stabilizer study (Sec. 4.2, 135 m/s level maximum, L14) needs about
     -6.2 deg. A configuration limit, not physics: the truth simulator flies through it."""
-    kind: Literal["alpha_min"]
-    alpha_min_deg: float = Field(ge=-10.0, le=5.0)
+    kind: Literal["alpha_min"] = Field(description="lower angle-of-attack bound of the envelope (seed 000 Sec. 4.2)")
+    alpha_min_deg: float = Field(ge=-10.0, le=5.0, description="lower angle-of-attack bound [deg]")
 
 
 class StabilizerEvent(_Event):
     """Stabilizer incidence i_h (Sec. 4.2; -6 / -8 deg: nose-down misalignment)."""
-    kind: Literal["stabilizer"]
-    i_h_deg: float = Field(ge=-15.0, le=15.0)
-    ramp_s: float = Field(0.0, ge=0.0, le=600.0)
+    kind: Literal["stabilizer"] = Field(description="stabilizer incidence, e.g. a trim misalignment (seed 000 Sec. 4.2)")
+    i_h_deg: float = Field(ge=-15.0, le=15.0, description="stabilizer incidence [deg], negative nose down")
+    ramp_s: float = Field(0.0, ge=0.0, le=600.0, description="linear ramp from the previous incidence [s]")
 
 
 class ThrustLimitEvent(_Event):
-    kind: Literal["thrust_limit"]
+    kind: Literal["thrust_limit"] = Field(description="available thrust (engine failure or limit)")
     max_fraction: float = Field(gt=0.0, le=1.0, description="available fraction of T_max")
 
 
 class PilotEvent(_Event):
     """Commands for the simulator's outer loop; omitted fields keep their previous value."""
-    kind: Literal["pilot"]
-    tas_mps: float | None = Field(None, ge=40.0, le=200.0)
-    gamma_deg: float | None = Field(None, ge=-15.0, le=15.0)
-    phi_deg: float | None = Field(None, ge=-67.0, le=67.0)
+    kind: Literal["pilot"] = Field(description="a new pilot/autopilot command")
+    tas_mps: float | None = Field(None, ge=40.0, le=200.0, description="selected true airspeed [m/s]")
+    gamma_deg: float | None = Field(None, ge=-15.0, le=15.0, description="selected flight-path angle [deg] (FPA)")
+    phi_deg: float | None = Field(None, ge=-67.0, le=67.0, description="selected bank angle [deg]")
     altitude_m: float | None = Field(None, ge=0.0, le=12000.0,
                                      description="selected altitude: capture and hold it (ALT)")
     excitation: bool | None = Field(None, description="identification excitation on/off")
@@ -79,7 +79,7 @@ class PilotEvent(_Event):
 
 
 class TurbulenceEvent(_Event):
-    kind: Literal["turbulence"]
+    kind: Literal["turbulence"] = Field(description="Dryden turbulence")
     intensity_mps: float = Field(ge=0.0, le=10.0, description="rms gust velocity (0 = calm)")
     scale_length_m: float = Field(533.0, ge=10.0, le=2000.0, description="Dryden scale length")
 
@@ -88,8 +88,8 @@ SENSOR_CHANNELS = ("airspeed", "alpha", "beta", "accel", "gyro", "attitude", "gp
 
 
 class SensorEvent(_Event):
-    kind: Literal["sensor"]
-    channel: Literal[*SENSOR_CHANNELS]
+    kind: Literal["sensor"] = Field(description="a sensor fault: noise, bias or dropout on one channel")
+    channel: Literal[*SENSOR_CHANNELS] = Field(description="the sensor channel the fault acts on")
     noise_scale: float | None = Field(None, ge=0.0, le=100.0, description="factor on the default noise")
     bias: float | None = Field(None, ge=-100.0, le=100.0, description="additive bias in the channel's SI unit")
     dropout_s: float | None = Field(None, ge=0.0, le=600.0, description="no samples for this long")
@@ -97,8 +97,8 @@ class SensorEvent(_Event):
 
 class TailLossEvent(_Event):
     """Citation II vertical-tail tip loss (seed 001)."""
-    kind: Literal["tail_loss"]
-    percent: float = Field(ge=0.0, le=100.0)
+    kind: Literal["tail_loss"] = Field(description="vertical-tail tip loss of the Citation II (seed 001)")
+    percent: float = Field(ge=0.0, le=100.0, description="vertical-tail tip loss [% of the fin span]")
 
 
 Event = Annotated[AeroScaleEvent | AlphaMaxEvent | AlphaMinEvent | StabilizerEvent | ThrustLimitEvent | PilotEvent | TurbulenceEvent | SensorEvent | TailLossEvent, Field(discriminator="kind")]

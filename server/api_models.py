@@ -172,32 +172,6 @@ class Health(BaseModel):
                                      "the frame rate skips frames")
 
 
-class Band(BaseModel):
-    amber: list[list[float]] = Field(description="[lo, hi] ranges to avoid, amber")
-    red: list[list[float]] = Field(description="[lo, hi] ranges to avoid, red")
-
-
-class Limits(BaseModel):
-    """The `limits` object (docs/INTERFACES.md), also each WebSocket frame. Additive fields may appear."""
-    model_config = ConfigDict(extra="allow")
-    schema_: Literal["sfe/limits/v1"] = _schema_tag()
-    t_s: float = Field(description="scenario time [s]")
-    status: Literal["ok", "degraded", "failed"] = Field(description="failed: no envelope the PFD may show "
-                                                        "(bands empty); degraded: shown with a caution")
-    status_reasons: list[str] = Field(description="why the status is not ok (empty when ok)")
-    source: Literal["identified", "oracle", "database"] = Field(description="where the coefficients come from")
-    envelope_source: str | None = Field(description="database or exact: how the shown envelope was computed")
-    envelope_age_s: float | None = Field(description="age of the shown envelope behind the estimate [s]")
-    state: dict[str, float | None] = Field(description="tas_mps, ias_kt, altitude_ft, vs_fpm, gamma_deg, phi_deg, "
-                                           "theta_deg, beta_deg, alpha_deg")
-    speed_tape: Band = Field(description="IAS bands [kt]")
-    vs_tape: Band = Field(description="vertical-speed bands [ft/min]")
-    bank: dict[str, float | None] = Field(description="amber_deg and phi_max_deg (null: no bank limit)")
-    coefficients: dict[str, Any] = Field(description="identified force coefficients and their sigma")
-    scenario: dict[str, Any] = Field(description="name and the events applied so far")
-    seq: int = Field(description="frame sequence number, one sequence across scenario restarts")
-
-
 class ScenarioSummary(BaseModel):
     name: str = Field(description="the name POST /api/scenario takes")
     description: str = Field(description="one line on what the scenario flies")

@@ -29,13 +29,13 @@ from fastapi.routing import APIRoute
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from core.estimator.frame import LimitsFrame
 from core.scenario import ScenarioError, list_scenarios, load_scenario, scenario_dir
 from server.api_models import (
     INJECT_UNION,
     Health,
     Injected,
     InjectRequest,
-    Limits,
     ResetDone,
     ResetRequest,
     ScenarioRequest,
@@ -196,7 +196,7 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
                 "token_required": config.token is not None, "viewer_url": config.viewer_url(),
                 **loop, **hub.stats()}
 
-    @app.get("/api/limits", response_model=None, responses=responses(Limits, 400, 503))
+    @app.get("/api/limits", response_model=None, responses=responses(LimitsFrame, 400, 503))
     async def limits(request: Request):
         """The latest `limits` object (the same as the stream's latest frame); 503 before the first."""
         latest = request.app.state.runtime.limits_answer()
