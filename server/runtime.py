@@ -51,6 +51,7 @@ import numpy as np
 
 from core.backoff import Backoff
 from core.condition import AircraftCondition
+from core.estimator.air_data import AirData
 from core.estimator.envelope_manager import EnvelopeManager, EnvelopeRequest
 from core.estimator.estimate import (
     Estimate,
@@ -211,13 +212,14 @@ class Runtime:
     def _new_simulator(self, scenario: Scenario) -> None:
         from core.rcam.truth.simulator import Simulator
         sim = Simulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz)
-        identifier = None
+        identifier, air_data = None, None
         if self.config.mode == "identified":
             from core.identification import OnlineIdentifier
             identifier = OnlineIdentifier(self.params, window_s=self.config.identification_window_s,
                                           rate_hz=self.config.sim_rate_hz)
+            air_data = AirData()
         with self._lock:
-            self.sim, self.scenario, self.identifier = sim, scenario, identifier
+            self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
             self._ident_result = None
             self._samples.clear()
             self._injections = 0
@@ -306,6 +308,8 @@ class Runtime:
                             sample = self.sim.sensors()
                             if sample is not None:
                                 self._samples.append(sample)
+                        if self.air_data is not None:   # dropped-out channels included (NaN: held)
+                            self.air_data.update(self.sim.sensor_row())
                 except Exception as err:
                     failure: Exception | None = err
                 else:
@@ -463,12 +467,17 @@ class Runtime:
             t_s = self.sim.t_s
             scenario = self.scenario
             events, count = list(self.sim.events_applied), self.sim.events_count
-        frame = self.frame_for(now, FlightState.from_truth(truth), truth_cond, t_s, scenario.name, events, count)
+            # identified mode: the bands go against the sensed state, the truth rides along for evaluation
+            sensed = self.air_data.state(truth) if self.air_data is not None and self.air_data.ready else None
+        true_state = FlightState.from_truth(truth)
+        frame = self.frame_for(now, sensed or true_state, truth_cond, t_s, scenario.name, events, count,
+                               truth_state=None if sensed is None else true_state)
         status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
         return frame.model_copy(update={"status": status, "status_reasons": reasons})
 
     def frame_for(self, now: float, state: FlightState, truth_condition: AircraftCondition, t_s: float,
-                  scenario_name: str, events_applied: list, events_count: int | None = None) -> LimitsFrame:
+                  scenario_name: str, events_applied: list, events_count: int | None = None,
+                  truth_state: FlightState | None = None) -> LimitsFrame:
         """The frame for one state of the aircraft: the current estimate, the envelope kept current
         for it, and core.estimator.pipeline.limits_frame. Frame thread only (the envelope manager)."""
         est = self._estimate(truth_condition)
@@ -477,7 +486,8 @@ class Runtime:
                                               beta=state.beta_rad, sigma=est.sigma, altitude_m=state.altitude_m), now)
         return limits_frame(t_s=t_s, state=state, estimate=est, model=model, envelope=self.envelopes.view(now),
                             bank_amber_rad=self.params.bank_amber, scenario_name=scenario_name,
-                            events_applied=events_applied, events_count=events_count, settings=self.config.frame)
+                            events_applied=events_applied, events_count=events_count, settings=self.config.frame,
+                            truth_state=truth_state)
 
     # -- health
     def health(self) -> dict:

@@ -59,6 +59,9 @@ class State(_Part):
                                   default=None)
     ground_contact: bool = quantity("the flight has ended on the terrain (the simulator stops there: no ground "
                                     "dynamics are modelled)", "-", default=False)
+    sensors_held: list[str] = quantity("sensor channels in a dropout: their values are the last ones sensed "
+                                       "(core/estimator/air_data.py); always empty for the truth", "-",
+                                       default=[])
 
 
 class Modes(_Part):
@@ -144,7 +147,12 @@ class LimitsFrame(_Part):
     envelope_age_s: float | None = quantity("time since the shown envelope last matched the current "
                                             "estimate; null without an envelope", "s")
     horizon_s: float = quantity("reachability horizon of the envelope", "s")
-    state: State = quantity("the aircraft state", "-")
+    state: State = quantity("the aircraft state the bands are placed against: in identified mode as sensed "
+                            "(the sensors' samples, with their faults, low-pass filtered as by an air-data "
+                            "computer, core/estimator/air_data.py), in oracle mode the simulator's truth", "-")
+    truth_state: State | None = quantity("the simulator's true state, for evaluation, where `state` is the "
+                                         "sensed one (identified mode on the server); null otherwise. The "
+                                         "PFD does not show it", "-", default=None)
     modes: Modes = quantity("the autopilot's modes (flight-mode annunciator)", "-", default=Modes())
     speed_tape: Tape = quantity("speed-tape bands", "kt (IAS)")
     vs_tape: Tape = quantity("vertical-speed-tape bands", "ft/min")

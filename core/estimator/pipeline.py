@@ -59,6 +59,7 @@ class FlightState:
     psi_rad: float | None = None
     ground_contact: bool = False
     modes: AutopilotModes | None = None      # None where no autopilot flies (sfe limits)
+    held: tuple[str, ...] = ()               # sensor channels holding their last value (air_data.py)
 
     @classmethod
     def from_truth(cls, truth) -> FlightState:
@@ -85,7 +86,8 @@ def state_part(s: FlightState) -> State:
                  gamma_deg=rounded(math.degrees(s.gamma_rad)), phi_deg=rounded(math.degrees(s.phi_rad)),
                  theta_deg=rounded(_degrees(s.theta_rad)), beta_deg=rounded(math.degrees(s.beta_rad)),
                  alpha_deg=rounded(_degrees(s.alpha_rad)), heading_deg=heading_deg(s.psi_rad),
-                 mach=rounded(s.tas_mps / float(speed_of_sound(s.altitude_m))), ground_contact=s.ground_contact)
+                 mach=rounded(s.tas_mps / float(speed_of_sound(s.altitude_m))), ground_contact=s.ground_contact,
+                 sensors_held=list(s.held))
 
 
 def modes_part(m: AutopilotModes | None) -> Modes:
@@ -139,12 +141,15 @@ def _tapes(bands: PfdBands, show: bool) -> tuple[Tape, Tape]:
 
 def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: VGammaModel, envelope: EnvelopeView,
                  bank_amber_rad: float, scenario_name: str, events_applied: Sequence,
-                 events_count: int | None = None, settings: FrameSettings = FrameSettings()) -> LimitsFrame:
+                 events_count: int | None = None, settings: FrameSettings = FrameSettings(),
+                 truth_state: FlightState | None = None) -> LimitsFrame:
     """The frame for one state. `events_applied`: the events so far, or at least the newest
     RECENT_EVENTS of them with `events_count` the number of all (default: len(events_applied)).
     `model` is the estimate's reduced model at the state's altitude
     (core.estimator.estimate.estimate_model); `envelope.envelope` must have been computed at the
-    state's bank angle. With status `failed` every band list is empty and phi_max is null."""
+    state's bank angle. With status `failed` every band list is empty and phi_max is null.
+    `truth_state`: the simulator's truth where `state` is the sensed one (identified mode), for
+    evaluation only."""
     status, reasons = frame_status(
         trim_exists(model, envelope.V, envelope.gamma, state.phi_rad, state.beta_rad),
         envelope.envelope is not None, envelope.age_s or 0.0, settings.max_envelope_age_s, estimate.converged,
@@ -158,7 +163,8 @@ def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: V
     return LimitsFrame(
         t_s=rounded(t_s, 3), status=status, status_reasons=reasons, source=estimate.source,
         envelope_source=envelope.source, envelope_age_s=rounded(envelope.age_s, 3), horizon_s=envelope.horizon_s,
-        state=state_part(state), modes=modes_part(state.modes), speed_tape=speed, vs_tape=vs,
+        state=state_part(state), truth_state=None if truth_state is None else state_part(truth_state),
+        modes=modes_part(state.modes), speed_tape=speed, vs_tape=vs,
         bank=Bank(amber_deg=round(math.degrees(bands.bank_amber_rad), 3),
                   phi_max_deg=rounded(math.degrees(bands.phi_max_rad), 3) if show else None),
         coefficients=coefficients_part(estimate),

@@ -161,7 +161,7 @@ def test_heading_wraps_to_a_compass_heading(psi_rad, heading):
 
 
 def test_the_model_rejects_what_the_wire_must_not_carry():
-    good = {f: 1.0 for f in State.model_fields}
+    good = {f: 1.0 for f in State.model_fields if f != "sensors_held"}    # the one list field
     State.model_validate(good)
     with pytest.raises(ValidationError):
         State.model_validate({**good, "tas_mps": float("nan")})       # JSON has no NaN: null instead

@@ -1,0 +1,75 @@
+"""The sensed state: what an air-data / attitude computer shows from the sensor samples.
+
+In `identified` mode the frame's `state` is this, not the simulator's truth (issue 15, "Sensed state
+on the PFD"), so that a sensor fault (core.sensors: bias, noise, dropout) reaches the tapes and the
+bands are placed against the sensed V, gamma and phi, as in a cockpit.
+
+Each channel is a first-order low-pass x <- x + dt / (tau + dt) (z - x) with the time constant
+below: long enough to cut the white noise of core/data/rcam_6dof.toml [sensors] by a factor
+sqrt(dt / (2 tau)) (100 Hz: 0.5 m/s airspeed noise -> 0.08 m/s at tau = 0.2 s), short enough to
+follow a manoeuvre (lag tau). Through a dropout (NaN samples) a channel holds its last value and is
+reported in `held`. Vertical speed is V sin(gamma) of the filtered airspeed and GPS flight path.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.estimator.pipeline import FlightState
+from core.sensors import CHANNEL_FIELDS, SAMPLE_FIELDS
+
+_INDEX = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
+
+
+@dataclass(frozen=True)
+class AirDataSettings:
+    """Low-pass time constants per sensor channel, s."""
+    tau_s: dict[str, float] = field(default_factory=lambda: {
+        "airspeed": 0.2, "alpha": 0.1, "beta": 0.1, "attitude": 0.05, "gps": 0.2, "baro": 0.5})
+
+
+class AirData:
+    """Filtered sensor values; `update` once per sample, `state` for the frame."""
+
+    def __init__(self, settings: AirDataSettings = AirDataSettings()):
+        self.settings = settings
+        self._cols = {ch: np.array([_INDEX[f] for f in CHANNEL_FIELDS[ch]]) for ch in settings.tau_s}
+        self._x = np.full(len(SAMPLE_FIELDS), np.nan)
+        self._t_s: float | None = None
+        self.held: tuple[str, ...] = ()
+
+    def update(self, sample: np.ndarray) -> None:
+        """One sensor sample (SAMPLE_FIELDS order, NaN where a channel is dropped out)."""
+        t = float(sample[0])
+        dt = 0.0 if self._t_s is None else max(t - self._t_s, 0.0)
+        self._t_s = t
+        held = []
+        for ch, cols in self._cols.items():
+            z = sample[cols]
+            if np.isnan(z).any():
+                held.append(ch)         # hold the last value through the dropout
+                continue
+            x = self._x[cols]
+            gain = dt / (self.settings.tau_s[ch] + dt)
+            self._x[cols] = np.where(np.isnan(x), z, x + gain * (z - x))
+        self.held = tuple(held)
+
+    @property
+    def ready(self) -> bool:
+        """Every channel the state needs has had a sample."""
+        return not any(np.isnan(self._x[cols]).any() for cols in self._cols.values())
+
+    def value(self, name: str) -> float:
+        return float(self._x[_INDEX[name]])
+
+    def state(self, truth) -> FlightState:
+        """The sensed state; the autopilot's modes and the ground contact come from `truth`
+        (core.rcam.truth.simulator.TruthState): they are no sensor's."""
+        v, gamma = self.value("tas_mps"), self.value("gamma_rad")
+        return FlightState(tas_mps=v, altitude_m=self.value("altitude_m"), gamma_rad=gamma,
+                           phi_rad=self.value("phi_rad"), beta_rad=self.value("beta_rad"),
+                           theta_rad=self.value("theta_rad"), alpha_rad=self.value("alpha_rad"),
+                           vs_mps=v * math.sin(gamma), psi_rad=self.value("psi_rad"),
+                           ground_contact=truth.ground_contact, modes=truth.modes, held=self.held)

@@ -1,0 +1,76 @@
+"""The sensed state (core/estimator/air_data.py): noise filtered, a bias passed through, a dropout held."""
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from core.estimator.air_data import AirData
+from core.sensors import SAMPLE_FIELDS
+
+RATE_HZ = 100.0
+TRUTH = {"tas_mps": 75.0, "alpha_rad": 0.05, "beta_rad": 0.0, "phi_rad": 0.1, "theta_rad": 0.05,
+         "psi_rad": 1.0, "gamma_rad": 0.02, "altitude_m": 914.4}
+NOISE = {"tas_mps": 0.5, "alpha_rad": math.radians(0.03), "phi_rad": math.radians(0.05),
+         "gamma_rad": math.radians(0.1), "altitude_m": 1.0}
+T_FLIGHT = SimpleNamespace(ground_contact=False, modes=None)
+
+
+def samples(n: int, rng, bias_tas: float = 0.0, dropout: slice | None = None) -> np.ndarray:
+    rows = np.zeros((n, len(SAMPLE_FIELDS)))
+    rows[:, 0] = np.arange(n) / RATE_HZ
+    for name, value in TRUTH.items():
+        i = SAMPLE_FIELDS.index(name)
+        rows[:, i] = value + NOISE.get(name, 0.0) * rng.standard_normal(n)
+    rows[:, SAMPLE_FIELDS.index("tas_mps")] += bias_tas
+    if dropout is not None:
+        rows[dropout, SAMPLE_FIELDS.index("tas_mps")] = np.nan
+    return rows
+
+
+def sensed_series(rows: np.ndarray) -> tuple[AirData, list]:
+    air = AirData()
+    out = []
+    for row in rows:
+        air.update(row)
+        out.append(air.state(T_FLIGHT))
+    return air, out
+
+
+def test_noise_is_filtered_to_the_low_pass_factor():
+    _, states = sensed_series(samples(3000, np.random.default_rng(1)))
+    v = np.array([s.tas_mps for s in states[500:]])
+    # first-order low-pass, tau = 0.2 s at 100 Hz: sigma * sqrt(dt / (2 tau + dt)) = 0.5 * 0.156
+    assert abs(v.mean() - 75.0) < 0.02
+    assert 0.06 < v.std() < 0.10
+    assert abs(np.mean([s.vs_mps for s in states[500:]]) - 75.0 * math.sin(0.02)) < 0.01
+
+
+def test_bias_reaches_the_sensed_state():
+    _, states = sensed_series(samples(1000, np.random.default_rng(2), bias_tas=5.0))
+    assert abs(np.mean([s.tas_mps for s in states[500:]]) - 80.0) < 0.03
+    assert abs(states[-1].phi_rad - 0.1) < math.radians(0.05)
+
+
+def test_dropout_holds_the_last_value_and_is_flagged():
+    rows = samples(1000, np.random.default_rng(3), dropout=slice(600, 800))
+    air = AirData()
+    for row in rows[:600]:
+        air.update(row)
+    before = air.state(T_FLIGHT).tas_mps
+    for row in rows[600:700]:
+        air.update(row)
+    held = air.state(T_FLIGHT)
+    assert held.tas_mps == before and held.held == ("airspeed",)
+    for row in rows[700:]:
+        air.update(row)
+    assert air.held == () and air.state(T_FLIGHT).tas_mps != before
+
+
+def test_not_ready_before_every_channel_has_a_sample():
+    air = AirData()
+    assert not air.ready
+    rows = samples(2, np.random.default_rng(4), dropout=slice(0, 2))
+    air.update(rows[0])
+    assert not air.ready
+    air.update(samples(1, np.random.default_rng(5))[0])
+    assert air.ready
