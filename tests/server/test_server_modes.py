@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from test_server_api import low_edge, next_frame, running_server, trim_low_edge_kt
 
+from core.atmosphere import tas_to_ias_kt
 from core.condition import AircraftCondition
 from core.estimator.envelope_manager import EnvelopeManager, EnvelopeRequest, envelope_problem
 from core.estimator.estimate import coefficient_scales
@@ -157,3 +158,36 @@ def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
             # the estimate after the change: CL0 scaled by the step (within the tail-term's share)
             final, _ = next_frame(ws, lambda f: f["t_s"] > settled["t_s"] + 2.0, 10.0)
             assert final["coefficients"]["CL0"] / c0 == pytest.approx(0.8, abs=0.06)
+
+
+def sensed_minus_truth_kt(frame: dict, bias_mps: float) -> tuple[float, float]:
+    """(shown IAS - true IAS, what a TAS bias of bias_mps makes of it at the frame's state)."""
+    s, t = frame["state"], frame["truth_state"]
+    alt_m = s["altitude_ft"] * 0.3048
+    expected = float(tas_to_ias_kt(t["tas_mps"] + bias_mps, alt_m) - tas_to_ias_kt(t["tas_mps"], alt_m))
+    return s["ias_kt"] - t["ias_kt"], expected
+
+
+def test_identified_mode_shows_the_sensed_state_with_the_airspeed_bias(tmp_path):
+    """Issue 15, sensed state: `sfe serve --mode identified --scenario airspeed_bias` (airspeed reads
+    5 m/s high from t = 20 s). Before the fault the sensed state (`state`) is the truth
+    (`truth_state`) to within the filtered sensor noise; 1 s after it (5 time constants of the
+    airspeed filter) the shown IAS is the truth's plus the bias. In oracle mode `state` is the truth and
+    `truth_state` null."""
+    with running_server("--mode", "identified", "--scenario", "airspeed_bias", "--speed", "4", wait_ok=False,
+                        env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+        with s.stream() as ws:
+            before, _ = next_frame(ws, lambda f: f["truth_state"] is not None and 15.0 < f["t_s"] < 19.5, 60.0)
+            after, _ = next_frame(ws, lambda f: f["t_s"] > 21.0, 60.0)
+    diff0, _ = sensed_minus_truth_kt(before, 0.0)
+    diff1, expected = sensed_minus_truth_kt(after, 5.0)
+    print(f"IAS sensed - truth: {diff0:+.2f} kt before the bias, {diff1:+.2f} kt after (expected {expected:.2f})")
+    assert abs(diff0) < 0.5
+    assert expected > 9.0 and diff1 == pytest.approx(expected, abs=0.5)
+    assert after["state"]["altitude_ft"] == pytest.approx(after["truth_state"]["altitude_ft"], abs=5.0)
+    assert after["state"]["sensors_held"] == []
+    with running_server("--mode", "oracle", "--scenario", "airspeed_bias", "--speed", "4", "--no-exact",
+                        wait_ok=False, env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+        with s.stream() as ws:
+            oracle, _ = next_frame(ws, lambda f: f["t_s"] > 21.0, 60.0)
+    assert oracle["truth_state"] is None and oracle["source"] == "oracle"

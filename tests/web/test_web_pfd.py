@@ -394,6 +394,46 @@ def test_web_degraded_status_shows_amber_caution_and_keeps_bands(browser, server
     assert check_frame_rendering(snap) >= 2
 
 
+def test_web_ias_readout_shows_the_sensed_biased_airspeed(browser):
+    """Issue 15, sensed state: an identified-mode server flying `airspeed_bias` (airspeed reads
+    5 m/s high from t = 20 s). The IAS readout is the sensed speed, about 9 kt above the truth.
+    The page keeps only the fields it reads (web/frame.js), so the stream is relayed through
+    Playwright's WebSocket route and the truth read from the relayed frame of the same `t_s`. Its
+    own server, since the module's flies oracle mode."""
+    srv = SfeServer(free_port(), "--mode", "identified", "--scenario", "airspeed_bias", "--speed", "4",
+                    "--no-viewer")
+    srv.start()
+    relayed: dict[float, dict] = {}
+
+    def relay(ws):
+        upstream = ws.connect_to_server()
+
+        def record(message):
+            frame = json.loads(message)
+            relayed[frame["t_s"]] = frame
+            ws.send(message)
+        upstream.on_message(record)
+
+    try:
+        pg = browser.new_page(viewport=VIEWPORT)
+        errors: list[str] = []
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.route_web_socket("**/ws/pfd", relay)
+        pg.goto(srv.url + "/")
+        wait_frame(pg, "f.t_s > 21.5", timeout_s=FIRST_ENVELOPE_S)
+        snap = snapshot(pg)
+        pg.close()
+    finally:
+        srv.kill()
+        srv.log.close()
+    assert not errors, f"page errors: {errors}"
+    frame = relayed[snap["frame"]["t_s"]]
+    state, truth = frame["state"], frame["truth_state"]
+    assert int(snap["ias"]) == math.floor(state["ias_kt"] + 0.5)      # the sensed IAS is shown
+    assert state["ias_kt"] - truth["ias_kt"] == pytest.approx(9.3, abs=0.6)
+    assert int(snap["ias"]) != math.floor(truth["ias_kt"] + 0.5)
+
+
 # ------------------------------------------------------------------ layout, fed frames through render
 # The label rules of web/instruments/tape.js: a tape label is written only where it is whole, i.e.
 # its tick lies at least LABEL_HALF_PX inside the tape's ends and LABEL_HALF_PX beyond the readout
