@@ -12,6 +12,8 @@ in simulated seconds after the event (`t_event`; a ramp ends at `t_end`):
 * degraded: the first identified frame with status `degraded`;
 * 3 kt: from when on the identified low- and high-speed red limits stay within 3 kt of the
   reference (the first frame after which no frame leaves it);
+* in 3 kt: the share of identified frames from t_end + 3 s on within those 3 kt (where '3 kt' finds
+  no such time: how close it came);
 * ok: the first `ok` frame after the degraded one;
 * optimistic: seconds of identified `ok` frames whose envelope allows a speed more than 5 kt beyond
   the reference's (low-speed red limit below it, or high-speed red limit above it);
@@ -198,6 +200,7 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
     dt = float(np.median(np.diff(ident.t)))
     return {"detect": first(ident.t, ident.adapting, t_event) - t_event, "degraded": t_degraded - t_event,
             "within_3kt": settled - t_event, "within_after_end": settled - t_end,
+            "within_share": float(within[ident.t >= t_end + 3.0].mean()),
             "ok": first(ident.t, ok, t_degraded) - t_event if math.isfinite(t_degraded) else math.nan,
             "optimistic_s": float(optimistic.sum()) * dt,
             "oracle_degraded": o_t_degraded - t_event,
@@ -210,12 +213,12 @@ def cell(x: float) -> str:
 
 
 def table(rows: dict[str, dict]) -> str:
-    head = (f"{'case':<15}{'detect':>8}{'degraded':>10}{'3 kt':>7}{'(-end)':>8}{'ok':>7}{'optim':>7}"
+    head = (f"{'case':<15}{'detect':>8}{'degraded':>10}{'3 kt':>7}{'(-end)':>8}{'in 3kt':>8}{'ok':>7}{'optim':>7}"
             f"{'or.deg':>8}{'or.ok':>7}   offset lo/hi pre -> post (kt)")
     lines = [head, "-" * len(head)]
     for name, m in rows.items():
         lines.append(f"{name:<15}{cell(m['detect']):>8}{cell(m['degraded']):>10}{cell(m['within_3kt']):>7}"
-                     f"{cell(m['within_after_end']):>8}{cell(m['ok']):>7}{cell(m['optimistic_s']):>7}"
+                     f"{cell(m['within_after_end']):>8}{m['within_share']:>8.0%}{cell(m['ok']):>7}{cell(m['optimistic_s']):>7}"
                      f"{cell(m['oracle_degraded']):>8}{cell(m['oracle_ok']):>7}   "
                      f"{m['offset_pre_kt'][0]:+.1f}/{m['offset_pre_kt'][1]:+.1f} -> "
                      f"{m['offset_post_kt'][0]:+.1f}/{m['offset_post_kt'][1]:+.1f}")
