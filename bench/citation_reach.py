@@ -25,6 +25,7 @@ medians of LATERAL_REPEATS; longitudinal: one run each); the product's factor is
 --quick: 31^3 / 61^2, for a smoke run. The reference options score the masks against the grid
 refined K times (grid convergence; cached in ~/.cache/sfe after the first, long, solve).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from core.runtime_env import configure_process  # noqa: E402
 
-configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+configure_process()  # numba / OpenMP settings before numba is imported (core/runtime_env.py)
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
@@ -62,9 +63,10 @@ def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1, hor
         t0 = time.perf_counter()
         if settings.backend == "numpy" or not side_by_side:
             tubes = {d: solve(system.grid, ham, target.values, horizon_s, d, settings) for d in ("forward", "backward")}
-        else:      # the product path (core.citation.reach.envelopes): both directions side by side
-            pair = solve_concurrently([(system.grid, ham, target.values, horizon_s, d) for d in ("forward", "backward")],
-                                      settings)
+        else:  # the product path (core.citation.reach.envelopes): both directions side by side
+            pair = solve_concurrently(
+                [(system.grid, ham, target.values, horizon_s, d) for d in ("forward", "backward")], settings
+            )
             tubes = dict(zip(("forward", "backward"), pair, strict=True))
         walls.append(time.perf_counter() - t0)
     wall = float(np.median(walls))
@@ -79,8 +81,10 @@ KERNEL_HORIZON_S = 0.1
 
 def report(label, wall, updates, goal=None):
     goal_txt = "" if goal is None else f"  (goal <= {goal:g} s: {'met' if wall <= goal else 'NOT met'})"
-    print(f"{label:52s} {wall:8.3f} s  {updates / wall / 1e6:8.1f} M cell-updates/s  "
-          f"{1e9 * wall / updates:6.2f} ns/cell-stage{goal_txt}")
+    print(
+        f"{label:52s} {wall:8.3f} s  {updates / wall / 1e6:8.1f} M cell-updates/s  "
+        f"{1e9 * wall / updates:6.2f} ns/cell-stage{goal_txt}"
+    )
     return 1e9 * wall / updates
 
 
@@ -91,13 +95,16 @@ def speed_up_factors(model, motion, shape, every, every_wall, product_wall, repe
     kernel = {}
     for label, s in (("numpy", dataclasses.replace(one_thread, backend="numpy")), ("compiled", one_thread)):
         *_, wall, u = solve_pair(model, motion, shape, s, False, repeats, KERNEL_HORIZON_S)
-        kernel[label] = report(f"  {label}, every cell, 1 thread, one direction after the other, "
-                               f"{KERNEL_HORIZON_S:g} s", wall, u)
+        kernel[label] = report(
+            f"  {label}, every cell, 1 thread, one direction after the other, {KERNEL_HORIZON_S:g} s", wall, u
+        )
     *_, serial_wall, u = solve_pair(model, motion, shape, one_thread, False, repeats)
     report("  compiled, every cell, 1 thread, one direction after the other", serial_wall, u)
-    factors = {"compiled kernel alone (per cell-stage)": kernel["numpy"] / kernel["compiled"],
-               f"second core alone ({numba.get_num_threads()} threads)": serial_wall / every_wall,
-               "band alone": every_wall / product_wall}
+    factors = {
+        "compiled kernel alone (per cell-stage)": kernel["numpy"] / kernel["compiled"],
+        f"second core alone ({numba.get_num_threads()} threads)": serial_wall / every_wall,
+        "band alone": every_wall / product_wall,
+    }
     factors["product (all three)"] = float(np.prod(list(factors.values())))
     for label, factor in factors.items():
         print(f"  factor {label:40s} {factor:7.1f}x")
@@ -110,9 +117,10 @@ def masks_of(tubes) -> dict:
 
 def agreement(tubes, masks) -> str:
     """IoU of the tubes' masks against `masks` (as `masks_of` gives) at each output time after 0."""
-    return "   ".join(f"{d} " + " ".join(f"{iou(tubes[d].values[j] <= 0, masks[d][j]):.4f}"
-                                       for j in range(1, len(tubes[d].times)))
-                       for d in ("forward", "backward"))
+    return "   ".join(
+        f"{d} " + " ".join(f"{iou(tubes[d].values[j] <= 0, masks[d][j]):.4f}" for j in range(1, len(tubes[d].times)))
+        for d in ("forward", "backward")
+    )
 
 
 def variant_row(model, motion, shape, settings, label, every_masks, goal, repeats=1):
@@ -120,8 +128,10 @@ def variant_row(model, motion, shape, settings, label, every_masks, goal, repeat
     (`every_masks`: masks_of that pair)."""
     _, _, tubes, wall, updates = solve_pair(model, motion, shape, settings, repeats=repeats)
     report(f"{motion} {shape} {label} pair", wall, updates, goal)
-    print(f"  IoU vs every-cell solve at t = 0.25 .. 1 s: {agreement(tubes, every_masks)} "
-          f"(steps {tubes['forward'].steps}/{tubes['backward'].steps})")
+    print(
+        f"  IoU vs every-cell solve at t = 0.25 .. 1 s: {agreement(tubes, every_masks)} "
+        f"(steps {tubes['forward'].steps}/{tubes['backward'].steps})"
+    )
     return tubes
 
 
@@ -147,8 +157,10 @@ def score_against_reference(model, motion, shape, refine, settings, rows, note):
     ref, ref_s = reference(model, motion, shape, refine, settings, path)
     times = next(iter(rows.values()))["forward"].times[1:]
     fine = "x".join(str((k - 1) * refine + 1) for k in shape)
-    print(f"  IoU against the {fine} reference ({note}; solve {ref_s:.0f} s) at t = "
-          f"{', '.join(f'{t:g}' for t in times)} s:")
+    print(
+        f"  IoU against the {fine} reference ({note}; solve {ref_s:.0f} s) at t = "
+        f"{', '.join(f'{t:g}' for t in times)} s:"
+    )
     for label, row in rows.items():
         print(f"    {label:22s} {agreement(row, ref)}")
 
@@ -158,12 +170,25 @@ def query_bench(system, target, tubes):
     query cost does not depend on what the arrays hold), then timed queries."""
     with tempfile.TemporaryDirectory() as tmp:
         store = EnvelopeStore(Path(tmp) / "bench.zarr")
-        result = CaseResult(coords={}, grid=system.grid, axes=reach.LONGITUDINAL_AXES, units=reach.LONGITUDINAL_UNITS,
-                            horizons_s=tubes["forward"].times, target=target.values,
-                            forward=tubes["forward"].values, backward=tubes["backward"].values)
+        result = CaseResult(
+            coords={},
+            grid=system.grid,
+            axes=reach.LONGITUDINAL_AXES,
+            units=reach.LONGITUDINAL_UNITS,
+            horizons_s=tubes["forward"].times,
+            target=target.values,
+            forward=tubes["forward"].values,
+            backward=tubes["backward"].values,
+        )
         result.with_distances()
-        for (m, h, d) in ((0.3, 0.0, 0.0), (0.4, 0.0, 0.0), (0.4, 5000.0, 0.0), (0.4, 0.0, 25.0), (0.4, 0.0, 50.0),
-                          (0.4, 0.0, 75.0)):
+        for m, h, d in (
+            (0.3, 0.0, 0.0),
+            (0.4, 0.0, 0.0),
+            (0.4, 5000.0, 0.0),
+            (0.4, 0.0, 25.0),
+            (0.4, 0.0, 50.0),
+            (0.4, 0.0, 75.0),
+        ):
             result.coords = {"motion": "longitudinal", "mach": m, "altitude_m": h, "tail_loss_percent": d}
             store.write(result)
         db = open_database("longitudinal", store)
@@ -185,26 +210,40 @@ def query_bench(system, target, tubes):
         for _ in range(20):
             db.percent_inside("backward", **q)
         metric = (time.perf_counter() - t0) / 20
-        print(f"query, 100^3 field, 3 cases (quadratic in loss): first (reads Zarr) {1e3 * cold:7.2f} ms, "
-              f"cached {1e3 * warm:6.2f} ms (goal <= 10 ms: {'met' if warm <= 0.010 else 'NOT met'}), "
-              f"{100 * np.count_nonzero(v <= 0) / v.size:.1f} % inside")
-        print(f"query, value at one state (40 % loss: 3 cases): {1e3 * point:.3f} ms; "
-              f"size metric only: {1e3 * metric:.3f} ms")
+        print(
+            f"query, 100^3 field, 3 cases (quadratic in loss): first (reads Zarr) {1e3 * cold:7.2f} ms, "
+            f"cached {1e3 * warm:6.2f} ms (goal <= 10 ms: {'met' if warm <= 0.010 else 'NOT met'}), "
+            f"{100 * np.count_nonzero(v <= 0) / v.size:.1f} % inside"
+        )
+        print(
+            f"query, value at one state (40 % loss: 3 cases): {1e3 * point:.3f} ms; "
+            f"size metric only: {1e3 * metric:.3f} ms"
+        )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="31^3 / 61^2 instead of 100^3 / 200^2")
-    parser.add_argument("--longitudinal-reference", type=int, default=0, metavar="K",
-                        help="also score the longitudinal masks against the grid refined K times (K = 2: "
-                             "199^3 with the product's kernel every cell, about 15 min on 2 cores, cached); 0: skip")
-    parser.add_argument("--lateral-reference", type=int, default=0, metavar="K",
-                        help="also score the lateral masks against the grid refined K times (K = 3: "
-                             "598^2, about 7 min on 2 cores, cached in ~/.cache/sfe); 0: skip")
+    parser.add_argument(
+        "--longitudinal-reference",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also score the longitudinal masks against the grid refined K times (K = 2: "
+        "199^3 with the product's kernel every cell, about 15 min on 2 cores, cached); 0: skip",
+    )
+    parser.add_argument(
+        "--lateral-reference",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also score the lateral masks against the grid refined K times (K = 3: "
+        "598^2, about 7 min on 2 cores, cached in ~/.cache/sfe); 0: skip",
+    )
     args = parser.parse_args()
     lon_shape = (31,) * 3 if args.quick else reach.LONGITUDINAL_SHAPE
     lat_shape = (61,) * 2 if args.quick else reach.LATERAL_SHAPE
-    lon_goal, lat_goal = (None, None) if args.quick else (15.0, 0.5)   # the goals are for the full sizes
+    lon_goal, lat_goal = (None, None) if args.quick else (15.0, 0.5)  # the goals are for the full sizes
     model = citation_model(0.0, 0.4, 0.0)
     print(f"numba threads: {numba.get_num_threads()}; Mach 0.4 sea level, nominal Citation II, T = 1 s")
     # the product's settings (core.citation.cases.CitationCase: WENO5 + RK3, CFL 1.2, 16-cell band)
@@ -212,16 +251,18 @@ def main() -> None:
     every = dataclasses.replace(weno, band_cells=0)
     eno = dataclasses.replace(every, scheme="eno2", order=2)
     print(f"product settings: {weno.scheme} RK{weno.order} CFL {weno.cfl:g}, {weno.band_cells}-cell band, {weno.dtype}")
-    for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):   # compile / load kernels
+    for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):  # compile / load kernels
         for s in (weno, eno, dataclasses.replace(every, parallel=False), dataclasses.replace(every, backend="numpy")):
             solve_pair(model, motion, small, s, side_by_side=False)
             solve_pair(model, motion, small, s)
 
     system, target, tubes, wall, updates = solve_pair(model, "longitudinal", lon_shape, weno)
     report(f"longitudinal {lon_shape} WENO5 + RK3 pair, {weno.band_cells}-cell band", wall, updates, lon_goal)
-    print(f"  steps per direction {tubes['forward'].steps}/{tubes['backward'].steps}, forward "
-          f"{reach.percent_inside(tubes['forward'].final):.1f} %, backward {reach.percent_inside(tubes['backward'].final):.1f} % "
-          f"of the grid")
+    print(
+        f"  steps per direction {tubes['forward'].steps}/{tubes['backward'].steps}, forward "
+        f"{reach.percent_inside(tubes['forward'].final):.1f} %, backward {reach.percent_inside(tubes['backward'].final):.1f} % "
+        f"of the grid"
+    )
     _, _, every_lon, w, u = solve_pair(model, "longitudinal", lon_shape, every)
     report("  every cell (no band)", w, u, lon_goal)
     every_lon_masks = masks_of(every_lon)
@@ -230,9 +271,15 @@ def main() -> None:
     eno_lon = variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon_masks, lon_goal)
     if args.longitudinal_reference:
         # float32 at CFL 1.2 (the product's kernel, every cell): float64 at CFL 0.75 would take ~45 min
-        score_against_reference(model, "longitudinal", lon_shape, args.longitudinal_reference, every,
-                                {f"WENO5, {weno.band_cells}-cell band": tubes, "WENO5, every cell": every_lon,
-                                 "ENO2, every cell": eno_lon}, "WENO5 + RK3, CFL 1.2, float32, every cell")
+        score_against_reference(
+            model,
+            "longitudinal",
+            lon_shape,
+            args.longitudinal_reference,
+            every,
+            {f"WENO5, {weno.band_cells}-cell band": tubes, "WENO5, every cell": every_lon, "ENO2, every cell": eno_lon},
+            "WENO5 + RK3, CFL 1.2, float32, every cell",
+        )
 
     # the lateral pairs take a second or less: medians of LATERAL_REPEATS against the VM's noise
     _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno, repeats=LATERAL_REPEATS)
@@ -243,14 +290,33 @@ def main() -> None:
     every_lat_masks = masks_of(every_lat)
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(lat_tubes, every_lat_masks)}")
     speed_up_factors(model, "lateral", lat_shape, every, w, lat_wall, LATERAL_REPEATS)
-    rows = {f"WENO5, {weno.band_cells}-cell band": lat_tubes, "WENO5, every cell": every_lat,
-            "WENO5, 8-cell band": variant_row(model, "lateral", lat_shape, dataclasses.replace(weno, band_cells=8),
-                                              "WENO5 + RK3, 8-cell band", every_lat_masks, lat_goal, LATERAL_REPEATS),
-            "ENO2, every cell": variant_row(model, "lateral", lat_shape, eno, "ENO2 + RK2, every cell", every_lat_masks, lat_goal,
-                                            LATERAL_REPEATS)}
+    rows = {
+        f"WENO5, {weno.band_cells}-cell band": lat_tubes,
+        "WENO5, every cell": every_lat,
+        "WENO5, 8-cell band": variant_row(
+            model,
+            "lateral",
+            lat_shape,
+            dataclasses.replace(weno, band_cells=8),
+            "WENO5 + RK3, 8-cell band",
+            every_lat_masks,
+            lat_goal,
+            LATERAL_REPEATS,
+        ),
+        "ENO2, every cell": variant_row(
+            model, "lateral", lat_shape, eno, "ENO2 + RK2, every cell", every_lat_masks, lat_goal, LATERAL_REPEATS
+        ),
+    }
     if args.lateral_reference:
-        score_against_reference(model, "lateral", lat_shape, args.lateral_reference,
-                                SolverSettings(cfl=0.75, dtype="float64"), rows, "CFL 0.75, float64, every cell")
+        score_against_reference(
+            model,
+            "lateral",
+            lat_shape,
+            args.lateral_reference,
+            SolverSettings(cfl=0.75, dtype="float64"),
+            rows,
+            "CFL 0.75, float64, every cell",
+        )
 
     query_bench(system, target, tubes)
 

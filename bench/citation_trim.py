@@ -7,6 +7,7 @@ same eq. 20 tolerances. Prints both times, the ratio, and how often each one's c
 
     python bench/citation_trim.py [--mach 0.4] [--altitude-m 0] [--tail-loss 0]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -14,7 +15,7 @@ import time
 
 from core.runtime_env import configure_process
 
-configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+configure_process()  # numba / OpenMP settings before numba is imported (core/runtime_env.py)
 
 import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
@@ -35,14 +36,16 @@ def per_point_trim(model, env):
             T = clipped_thrust(model, thrust_for_constant_speed(model, al, th))
 
             def rates(u, al=al, th=th, T=T):
-                flap, elev = np.clip(u, lo, hi)    # fminsearch has no bounds: clip, as users do
+                flap, elev = np.clip(u, lo, hi)  # fminsearch has no bounds: clip, as users do
                 return np.array(longitudinal_rates(model, al, th, 0.0, T, flap, elev), dtype=float)
 
             def eq19(u):
                 r = rates(u)
                 return s.W_alpha * r[1] ** 2 + s.W_q * r[2] ** 2
-            res = minimize(eq19, x0=0.5 * (lo + hi), method="Nelder-Mead",
-                           options={"xatol": 1e-8, "fatol": 1e-14, "maxiter": 2000})
+
+            res = minimize(
+                eq19, x0=0.5 * (lo + hi), method="Nelder-Mead", options={"xatol": 1e-8, "fatol": 1e-14, "maxiter": 2000}
+            )
             cost[i, j] = res.fun
             trimmed[i, j] = bool(np.all(np.abs(rates(res.x)) <= tol))
     return trimmed, cost
@@ -69,9 +72,11 @@ def main() -> None:
     print(f"grid: {env.theta.size} theta x {env.alpha.size} alpha = {env.trimmed.size} points")
     print(f"batched bounded least squares: {t_batch * 1e3:.2f} ms, {env.count} trimmed")
     print(f"per-point Nelder-Mead baseline: {t_point * 1e3:.0f} ms, {int(trimmed.sum())} trimmed")
-    print(f"ratio baseline / batched: {t_point / t_batch:.0f}x; batched cost lower or equal at "
-          f"{np.mean(batch_cost <= cost + 1e-15) * 100:.1f} % of points; trimmed only by the batch: "
-          f"{int((env.trimmed & ~trimmed).sum())}, only by Nelder-Mead: {int((trimmed & ~env.trimmed).sum())}")
+    print(
+        f"ratio baseline / batched: {t_point / t_batch:.0f}x; batched cost lower or equal at "
+        f"{np.mean(batch_cost <= cost + 1e-15) * 100:.1f} % of points; trimmed only by the batch: "
+        f"{int((env.trimmed & ~trimmed).sum())}, only by Nelder-Mead: {int((trimmed & ~env.trimmed).sum())}"
+    )
 
 
 if __name__ == "__main__":

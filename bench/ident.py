@@ -11,6 +11,7 @@ objective call): the ratio's share that is the gradient's.
 
 Run: python bench/ident.py [--repeat 3] [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,7 +37,7 @@ from core.rcam.truth.simulator import Simulator
 from core.runtime_env import configure_process
 from core.scenario import load_scenario
 
-REPEAT = 3      # set by --repeat / --quick in main()
+REPEAT = 3  # set by --repeat / --quick in main()
 
 
 def best_of(fn):
@@ -73,23 +74,32 @@ def bench_identification() -> None:
         return -log_posterior(procs, c, S, c0, L0)
 
     L = np.linalg.cholesky(np.diag(procs[0].n / np.diag(procs[0].yy)))
-    z0 = np.concatenate([rcam.c / sigma, [math.log(L[0, 0]), 0.0, math.log(L[1, 1])],
-                         np.log(procs[1].n / np.diag(procs[1].yy))])
+    z0 = np.concatenate(
+        [rcam.c / sigma, [math.log(L[0, 0]), 0.0, math.log(L[1, 1])], np.log(procs[1].n / np.diag(procs[1].yy))]
+    )
     t_opt, res = best_of(lambda: minimize(objective, z0, method="BFGS", options={"gtol": 1e-8, "maxiter": 20000}))
     t_eval, _ = best_of(lambda: objective(res.x))
-    t_free_gradient = t_opt - (res.nfev - res.nit - 1) * t_eval      # without the finite-difference calls
+    t_free_gradient = t_opt - (res.nfev - res.nit - 1) * t_eval  # without the finite-difference calls
     c_opt, _ = unpack(res.x)
     gap = np.max(np.abs(c_opt - sol.theta) / sigma)
     lp_ours, lp_opt = log_posterior(procs, sol.theta, sol.precisions, c0, L0), -res.fun
     print(f"identification, 30 s window at 100 Hz ({result.n_samples} samples, {b.t_end.size} blocks)")
     print(f"  OnlineIdentifier.update (force + moment MAP, covariance, evidence): {t_update * 1e3:8.2f} ms")
-    print(f"  block-coordinate MAP of c, S, S_a (closed-form steps, {sol.iterations} iterations): {t_map * 1e3:8.2f} ms")
-    print(f"  scipy.optimize BFGS, finite-difference gradient ({res.nit} iterations, {res.nfev} objective calls): "
-          f"{t_opt * 1e3:8.2f} ms, of which objective calls {res.nfev * t_eval * 1e3:.2f} ms")
-    print(f"  BFGS estimate with a free gradient (less {res.nfev - res.nit - 1} finite-difference calls):       "
-          f"{t_free_gradient * 1e3:8.2f} ms")
-    print(f"  ratio BFGS / block-coordinate: {t_opt / t_map:.0f}x as run, {t_free_gradient / t_map:.0f}x with a free "
-          f"gradient; max |c_BFGS - c_MAP| = {gap:.3f} sigma; log posterior MAP {lp_ours:.4f} vs BFGS {lp_opt:.4f}")
+    print(
+        f"  block-coordinate MAP of c, S, S_a (closed-form steps, {sol.iterations} iterations): {t_map * 1e3:8.2f} ms"
+    )
+    print(
+        f"  scipy.optimize BFGS, finite-difference gradient ({res.nit} iterations, {res.nfev} objective calls): "
+        f"{t_opt * 1e3:8.2f} ms, of which objective calls {res.nfev * t_eval * 1e3:.2f} ms"
+    )
+    print(
+        f"  BFGS estimate with a free gradient (less {res.nfev - res.nit - 1} finite-difference calls):       "
+        f"{t_free_gradient * 1e3:8.2f} ms"
+    )
+    print(
+        f"  ratio BFGS / block-coordinate: {t_opt / t_map:.0f}x as run, {t_free_gradient / t_map:.0f}x with a free "
+        f"gradient; max |c_BFGS - c_MAP| = {gap:.3f} sigma; log posterior MAP {lp_ours:.4f} vs BFGS {lp_opt:.4f}"
+    )
 
 
 def bench_simulator() -> None:
@@ -97,15 +107,15 @@ def bench_simulator() -> None:
     cond = AircraftCondition()
     tp = trim(data, 75.0, 0.0, 0.0, 1.225, cond)
     x0 = tp.state.copy()
-    x0[2] += 2.0                                     # off trim: a short-period and phugoid transient
+    x0[2] += 2.0  # off trim: a short-period and phugoid transient
     u = tp.controls.copy()
     env = environment(data, cond, 1.225)
     args = (data.packed, data.inertia_inv, data.inertia)
     T, dt = 60.0, 0.01
-    rk4_integrate(x0, u, env, *args, dt, 10)          # compile outside the timing
+    rk4_integrate(x0, u, env, *args, dt, 10)  # compile outside the timing
     t_rk4, x_rk4 = best_of(lambda: rk4_integrate(x0, u, env, *args, dt, int(T / dt)))
 
-    def f(t, x):                                      # the same compiled model, Python-called
+    def f(t, x):  # the same compiled model, Python-called
         return derivative(x, u, env, *args)
 
     t_ivp, sol = best_of(lambda: solve_ivp(f, (0.0, T), x0, method="RK45", rtol=1e-8, atol=1e-10))
@@ -113,7 +123,8 @@ def bench_simulator() -> None:
     err = np.max(np.abs(x_rk4[:9] - sol.y[:9, -1]))
 
     # as a simulator steps: controls held per 10 ms sample, one integrator call per sample
-    n_held = 1000                                     # 10 s of flight, scaled to T below
+    n_held = 1000  # 10 s of flight, scaled to T below
+
     def held_rk4():
         x = x0
         for _ in range(n_held):
@@ -125,6 +136,7 @@ def bench_simulator() -> None:
         for k in range(n_held):
             x = solve_ivp(f, (k * dt, (k + 1) * dt), x, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]
         return x
+
     t_held_rk4, xh = best_of(held_rk4)
     t_held_ivp, xi = best_of(held_ivp)
     held_s = n_held * dt
@@ -135,15 +147,23 @@ def bench_simulator() -> None:
     print(f"simulator, {T:g} s of flight")
     print(f"  fixed-step RK4 at 100 Hz (numba):                    {t_rk4 * 1e3:8.2f} ms  -> {T / t_rk4:10.0f} sim-s/s")
     print(f"  full Simulator.step (RK4 + autopilot + sensors):     {t_sim * 1e3:8.2f} ms  -> {T / t_sim:10.0f} sim-s/s")
-    print(f"  solve_ivp RK45 rtol 1e-8 ({sol.nfev} evaluations):      {t_ivp * 1e3:8.2f} ms  -> {T / t_ivp:10.0f} sim-s/s")
-    print(f"  solve_ivp RK45 rtol 1e-4 ({sol_loose.nfev} evaluations):       {t_ivp_loose * 1e3:8.2f} ms  -> {T / t_ivp_loose:10.0f} sim-s/s")
-    print(f"  ratio solve_ivp(1e-8) / RK4: {t_ivp / t_rk4:.2f}x; solve_ivp(1e-4) / RK4: {t_ivp_loose / t_rk4:.2f}x "
-          f"(one smooth open-loop arc: the adaptive steps get long); max state difference RK4 vs "
-          f"solve_ivp(1e-8) after {T:g} s: {err:.2e}")
+    print(
+        f"  solve_ivp RK45 rtol 1e-8 ({sol.nfev} evaluations):      {t_ivp * 1e3:8.2f} ms  -> {T / t_ivp:10.0f} sim-s/s"
+    )
+    print(
+        f"  solve_ivp RK45 rtol 1e-4 ({sol_loose.nfev} evaluations):       {t_ivp_loose * 1e3:8.2f} ms  -> {T / t_ivp_loose:10.0f} sim-s/s"
+    )
+    print(
+        f"  ratio solve_ivp(1e-8) / RK4: {t_ivp / t_rk4:.2f}x; solve_ivp(1e-4) / RK4: {t_ivp_loose / t_rk4:.2f}x "
+        f"(one smooth open-loop arc: the adaptive steps get long); max state difference RK4 vs "
+        f"solve_ivp(1e-8) after {T:g} s: {err:.2e}"
+    )
     print("  sample-and-hold at 100 Hz (one call per 10 ms sample, as the closed loop needs):")
     print(f"    RK4 step per sample:       {held_s / t_held_rk4:10.0f} sim-s/s")
-    print(f"    solve_ivp per sample:      {held_s / t_held_ivp:10.0f} sim-s/s; ratio {t_held_ivp / t_held_rk4:.0f}x; "
-          f"difference after {held_s:g} s: {np.max(np.abs(xh[:9] - xi[:9])):.2e}")
+    print(
+        f"    solve_ivp per sample:      {held_s / t_held_ivp:10.0f} sim-s/s; ratio {t_held_ivp / t_held_rk4:.0f}x; "
+        f"difference after {held_s:g} s: {np.max(np.abs(xh[:9] - xi[:9])):.2e}"
+    )
 
 
 def main() -> None:
@@ -159,5 +179,5 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    configure_process()      # numba / OpenMP settings before the first kernel (core/runtime_env.py)
+    configure_process()  # numba / OpenMP settings before the first kernel (core/runtime_env.py)
     main()

@@ -28,6 +28,7 @@ Goals: detect <= 1 s, 3 kt <= 3 s after t_end, optimistic 0 s.
 Times are in simulated seconds; frames arrive every `speed / frame_rate_hz` simulated seconds
 (0.1 s at 2x), and an exact re-solve's wall time counts `speed` times over in simulated time.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -48,13 +49,13 @@ import numpy as np
 from websockets.sync.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))    # this checkout's core, as the server subprocess (cwd REPO) uses
+sys.path.insert(0, str(REPO))  # this checkout's core, as the server subprocess (cwd REPO) uses
 
 from core.scenario import load_scenario  # noqa: E402
 
-START_S = 180.0                  # server start-up, first envelope included (cold caches on a shared machine)
-PRE_WINDOW_S = (10.0, 1.0)       # pre-event offset over [t_event - 10, t_event - 1] s
-POST_WINDOW_S = 10.0             # settled offset over the run's last 10 s
+START_S = 180.0  # server start-up, first envelope included (cold caches on a shared machine)
+PRE_WINDOW_S = (10.0, 1.0)  # pre-event offset over [t_event - 10, t_event - 1] s
+POST_WINDOW_S = 10.0  # settled offset over the run's last 10 s
 WITHIN_KT = 3.0
 OPTIMISTIC_KT = 5.0
 
@@ -62,14 +63,19 @@ OPTIMISTIC_KT = 5.0
 @dataclass(frozen=True)
 class Case:
     name: str
-    base: str                    # the shipped scenario it is built from
-    event_index: int             # which of its events the times count from
+    base: str  # the shipped scenario it is built from
+    event_index: int  # which of its events the times count from
     ramp_s: float | None = None  # overrides the event's ramp (0: a step)
 
 
-CASES = (Case("icing_step", "icing", 0, ramp_s=0.0), Case("icing_ramp", "icing", 0),
-         Case("icing_stall", "icing_stall", 1), Case("stabilizer_-8", "stab_misalignment_8", 1),
-         Case("thrust_50", "thrust_limit_50", 0), Case("airspeed_bias", "airspeed_bias", 0))
+CASES = (
+    Case("icing_step", "icing", 0, ramp_s=0.0),
+    Case("icing_ramp", "icing", 0),
+    Case("icing_stall", "icing_stall", 1),
+    Case("stabilizer_-8", "stab_misalignment_8", 1),
+    Case("thrust_50", "thrust_limit_50", 0),
+    Case("airspeed_bias", "airspeed_bias", 0),
+)
 QUICK = ("icing_step", "airspeed_bias")
 
 
@@ -96,9 +102,27 @@ class Server:
         self.port = free_port()
         self.log = tempfile.TemporaryFile()
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve", "--port", str(self.port), "--mode", mode,
-             "--speed", str(speed), "--no-db-build", "--no-viewer", "--log-level", "warning"],
-            cwd=REPO, start_new_session=True, stdout=self.log, stderr=subprocess.STDOUT)
+            [
+                sys.executable,
+                "-m",
+                "server.cli",
+                "serve",
+                "--port",
+                str(self.port),
+                "--mode",
+                mode,
+                "--speed",
+                str(speed),
+                "--no-db-build",
+                "--no-viewer",
+                "--log-level",
+                "warning",
+            ],
+            cwd=REPO,
+            start_new_session=True,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+        )
         self.http = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", timeout=30.0, trust_env=False)
         deadline = time.monotonic() + START_S
         while True:
@@ -161,10 +185,13 @@ class Series:
     @classmethod
     def of(cls, frames: list[dict]) -> Series:
         lim = np.array([red_limits(f) for f in frames])
-        return cls(t=np.array([f["t_s"] for f in frames]), lo=lim[:, 0], hi=lim[:, 1],
-                   status=[f["status"] for f in frames],
-                   adapting=np.array([any("identification adapting" in r for r in f["status_reasons"])
-                                      for f in frames]))
+        return cls(
+            t=np.array([f["t_s"] for f in frames]),
+            lo=lim[:, 0],
+            hi=lim[:, 1],
+            status=[f["status"] for f in frames],
+            adapting=np.array([any("identification adapting" in r for r in f["status_reasons"]) for f in frames]),
+        )
 
 
 def steady_offset(ident: Series, oracle_lo: np.ndarray, oracle_hi: np.ndarray, window: tuple[float, float]):
@@ -181,15 +208,21 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
     olo, ohi = (np.interp(ident.t, oracle.t, x) for x in (oracle.lo, oracle.hi))
     pre = steady_offset(ident, olo, ohi, (t_event - PRE_WINDOW_S[0], t_event - PRE_WINDOW_S[1]))
     post = steady_offset(ident, olo, ohi, (ident.t[-1] - POST_WINDOW_S, ident.t[-1]))
-    share = np.clip((ident.t - t_event) / (t_end - t_event), 0.0, 1.0) if t_end > t_event \
+    share = (
+        np.clip((ident.t - t_event) / (t_end - t_event), 0.0, 1.0)
+        if t_end > t_event
         else (ident.t >= t_event).astype(float)
+    )
     ref_lo = olo + pre[0] + share * (post[0] - pre[0])
     ref_hi = ohi + pre[1] + share * (post[1] - pre[1])
     within = (np.abs(ident.lo - ref_lo) <= WITHIN_KT) & (np.abs(ident.hi - ref_hi) <= WITHIN_KT)
     after = ident.t >= t_event
     outside = np.flatnonzero(after & ~within)
-    settled = ident.t[outside[-1] + 1] if outside.size and outside[-1] + 1 < ident.t.size else \
-        (t_event if not outside.size else math.nan)
+    settled = (
+        ident.t[outside[-1] + 1]
+        if outside.size and outside[-1] + 1 < ident.t.size
+        else (t_event if not outside.size else math.nan)
+    )
     ok = np.array([s == "ok" for s in ident.status])
     degraded = np.array([s == "degraded" for s in ident.status])
     optimistic = ok & after & ((ident.lo < ref_lo - OPTIMISTIC_KT) | (ident.hi > ref_hi + OPTIMISTIC_KT))
@@ -198,14 +231,20 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
     o_degraded = np.array([s == "degraded" for s in oracle.status])
     o_t_degraded = first(oracle.t, o_degraded, t_event)
     dt = float(np.median(np.diff(ident.t)))
-    return {"detect": first(ident.t, ident.adapting, t_event) - t_event, "degraded": t_degraded - t_event,
-            "within_3kt": settled - t_event, "within_after_end": settled - t_end,
-            "within_share": float(within[ident.t >= t_end + 3.0].mean()),
-            "ok": first(ident.t, ok, t_degraded) - t_event if math.isfinite(t_degraded) else math.nan,
-            "optimistic_s": float(optimistic.sum()) * dt,
-            "oracle_degraded": o_t_degraded - t_event,
-            "oracle_ok": first(oracle.t, o_ok, o_t_degraded) - t_event if math.isfinite(o_t_degraded) else math.nan,
-            "offset_pre_kt": pre, "offset_post_kt": post, "frame_dt_s": dt}
+    return {
+        "detect": first(ident.t, ident.adapting, t_event) - t_event,
+        "degraded": t_degraded - t_event,
+        "within_3kt": settled - t_event,
+        "within_after_end": settled - t_end,
+        "within_share": float(within[ident.t >= t_end + 3.0].mean()),
+        "ok": first(ident.t, ok, t_degraded) - t_event if math.isfinite(t_degraded) else math.nan,
+        "optimistic_s": float(optimistic.sum()) * dt,
+        "oracle_degraded": o_t_degraded - t_event,
+        "oracle_ok": first(oracle.t, o_ok, o_t_degraded) - t_event if math.isfinite(o_t_degraded) else math.nan,
+        "offset_pre_kt": pre,
+        "offset_post_kt": post,
+        "frame_dt_s": dt,
+    }
 
 
 def cell(x: float) -> str:
@@ -213,15 +252,19 @@ def cell(x: float) -> str:
 
 
 def table(rows: dict[str, dict]) -> str:
-    head = (f"{'case':<15}{'detect':>8}{'degraded':>10}{'3 kt':>7}{'(-end)':>8}{'in 3kt':>8}{'ok':>7}{'optim':>7}"
-            f"{'or.deg':>8}{'or.ok':>7}   offset lo/hi pre -> post (kt)")
+    head = (
+        f"{'case':<15}{'detect':>8}{'degraded':>10}{'3 kt':>7}{'(-end)':>8}{'in 3kt':>8}{'ok':>7}{'optim':>7}"
+        f"{'or.deg':>8}{'or.ok':>7}   offset lo/hi pre -> post (kt)"
+    )
     lines = [head, "-" * len(head)]
     for name, m in rows.items():
-        lines.append(f"{name:<15}{cell(m['detect']):>8}{cell(m['degraded']):>10}{cell(m['within_3kt']):>7}"
-                     f"{cell(m['within_after_end']):>8}{m['within_share']:>8.0%}{cell(m['ok']):>7}{cell(m['optimistic_s']):>7}"
-                     f"{cell(m['oracle_degraded']):>8}{cell(m['oracle_ok']):>7}   "
-                     f"{m['offset_pre_kt'][0]:+.1f}/{m['offset_pre_kt'][1]:+.1f} -> "
-                     f"{m['offset_post_kt'][0]:+.1f}/{m['offset_post_kt'][1]:+.1f}")
+        lines.append(
+            f"{name:<15}{cell(m['detect']):>8}{cell(m['degraded']):>10}{cell(m['within_3kt']):>7}"
+            f"{cell(m['within_after_end']):>8}{m['within_share']:>8.0%}{cell(m['ok']):>7}{cell(m['optimistic_s']):>7}"
+            f"{cell(m['oracle_degraded']):>8}{cell(m['oracle_ok']):>7}   "
+            f"{m['offset_pre_kt'][0]:+.1f}/{m['offset_pre_kt'][1]:+.1f} -> "
+            f"{m['offset_post_kt'][0]:+.1f}/{m['offset_post_kt'][1]:+.1f}"
+        )
     return "\n".join(lines)
 
 
@@ -248,8 +291,10 @@ def main(argv: list[str] | None = None) -> None:
     for case in cases:
         _, t_event, t_end = inline_scenario(case, args.settle_s)
         rows[case.name] = measure(flown[case.name]["identified"], flown[case.name]["oracle"], t_event, t_end)
-    print(f"seconds after the event (simulated; speed {args.speed:g}x, frame every "
-          f"{next(iter(rows.values()))['frame_dt_s']:.2f} s); 3 kt (-end): after the ramp's end")
+    print(
+        f"seconds after the event (simulated; speed {args.speed:g}x, frame every "
+        f"{next(iter(rows.values()))['frame_dt_s']:.2f} s); 3 kt (-end): after the ramp's end"
+    )
     print(table(rows))
     print("goals: detect <= 1 s, 3 kt (-end) <= 3 s, optim 0 s")
     if args.json:

@@ -19,6 +19,7 @@ cores; it is cached in --reference-file and reused when its settings match.
 
     python bench/reach.py [--grids 101 201] [--reference 801] [--repeat 7] [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -62,8 +63,12 @@ MODES = {
     "concurrent": ({}, True),
     "parallel": ({"parallel": True}, False),
 }
-FACTORS = (("kernel alone", "numpy", "serial"), ("second core alone", "serial", "full"),
-           ("band alone", "full", "concurrent"), ("product (all three)", "numpy", "concurrent"))
+FACTORS = (
+    ("kernel alone", "numpy", "serial"),
+    ("second core alone", "serial", "full"),
+    ("band alone", "full", "concurrent"),
+    ("product (all three)", "numpy", "concurrent"),
+)
 
 
 def pair(grid, hamiltonian, target, settings, mode):
@@ -75,7 +80,7 @@ def pair(grid, hamiltonian, target, settings, mode):
 
 
 def timed(repeat, f):
-    f()                                   # first call: kernels loaded from numba's cache
+    f()  # first call: kernels loaded from numba's cache
     walls, out = [], None
     for _ in range(repeat):
         t = time.perf_counter()
@@ -95,8 +100,14 @@ def reference(n_ref, model, hamiltonian, path: Path):
     tubes = pair(grid, hamiltonian, target, settings, "parallel")
     solve_s = time.perf_counter() - t
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, n=n_ref, settings=repr(settings), backward=tubes[0].final <= 0,
-                        forward=tubes[1].final <= 0, solve_s=solve_s)
+    np.savez_compressed(
+        path,
+        n=n_ref,
+        settings=repr(settings),
+        backward=tubes[0].final <= 0,
+        forward=tubes[1].final <= 0,
+        solve_s=solve_s,
+    )
     return tubes[0].final <= 0, tubes[1].final <= 0, solve_s
 
 
@@ -104,8 +115,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--grids", type=int, nargs="+", default=[101, 201])
     ap.add_argument("--reference", type=int, default=801, help="fine reference grid (0: skip accuracy)")
-    ap.add_argument("--reference-file", type=Path,
-                    default=Path(os.environ.get("SFE_BENCH_REF", Path.home() / ".cache" / "sfe" / "reach_reference.npz")))
+    ap.add_argument(
+        "--reference-file",
+        type=Path,
+        default=Path(os.environ.get("SFE_BENCH_REF", Path.home() / ".cache" / "sfe" / "reach_reference.npz")),
+    )
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--numpy-all", action="store_true", help="run the numpy baseline on every grid")
     ap.add_argument("--quick", action="store_true", help="smoke run: 101 x 101 only, 1 timed call, no reference")
@@ -115,31 +129,41 @@ def main(argv=None) -> int:
 
     model = vgamma_model(load_rcam())
     hamiltonian = vgamma_hamiltonian(model)
-    print(f"V-gamma RCAM nominal, V {V_RANGE} m/s x gamma {GAMMA_RANGE} rad, horizon {HORIZON} s, "
-          f"WENO5 + TVD-RK3, CFL {ENVELOPE_SETTINGS.cfl}, {ENVELOPE_SETTINGS.dtype}, band {ENVELOPE_SETTINGS.band_cells} cells; "
-          f"{os.cpu_count()} cores")
+    print(
+        f"V-gamma RCAM nominal, V {V_RANGE} m/s x gamma {GAMMA_RANGE} rad, horizon {HORIZON} s, "
+        f"WENO5 + TVD-RK3, CFL {ENVELOPE_SETTINGS.cfl}, {ENVELOPE_SETTINGS.dtype}, band {ENVELOPE_SETTINGS.band_cells} cells; "
+        f"{os.cpu_count()} cores"
+    )
     ref = None
     if args.reference:
         t = time.perf_counter()
         ref = reference(args.reference, model, hamiltonian, args.reference_file)
-        print(f"reference {args.reference}x{args.reference} (CFL 0.75, float64): solve {ref[2]:.1f} s "
-              f"(obtained in {time.perf_counter() - t:.1f} s here)")
-    print(f"{'grid':>5} {'mode':>11} {'pair median':>12} {'pair min':>9} {'steps':>6} {'Mcell-upd/s':>12} "
-          f"{'ns/c-stage':>10} {'IoU bwd':>8} {'IoU fwd':>8}")
+        print(
+            f"reference {args.reference}x{args.reference} (CFL 0.75, float64): solve {ref[2]:.1f} s "
+            f"(obtained in {time.perf_counter() - t:.1f} s here)"
+        )
+    print(
+        f"{'grid':>5} {'mode':>11} {'pair median':>12} {'pair min':>9} {'steps':>6} {'Mcell-upd/s':>12} "
+        f"{'ns/c-stage':>10} {'IoU bwd':>8} {'IoU fwd':>8}"
+    )
     for n in args.grids:
         grid, target, _ = problem(n, model)
         modes = [m for m in MODES if m != "numpy" or n == args.grids[0] or args.numpy_all]
-        runs = {mode: timed(args.repeat, partial(pair, grid, hamiltonian, target, ENVELOPE_SETTINGS, mode))
-                for mode in modes}
+        runs = {
+            mode: timed(args.repeat, partial(pair, grid, hamiltonian, target, ENVELOPE_SETTINGS, mode))
+            for mode in modes
+        }
         for mode, (median, best, tubes) in runs.items():
             steps = tubes[0].steps
             rate = 2 * n * n * steps / median / 1e6
-            stage_ns = median / (2 * n * n * steps * ENVELOPE_SETTINGS.order) * 1e9   # wall, per cell-stage
+            stage_ns = median / (2 * n * n * steps * ENVELOPE_SETTINGS.order) * 1e9  # wall, per cell-stage
             acc = ""
             if ref is not None and (args.reference - 1) % (n - 1) == 0:
                 k = (args.reference - 1) // (n - 1)
                 acc = f"{iou(tubes[0].final <= 0, ref[0][::k, ::k]):8.4f} {iou(tubes[1].final <= 0, ref[1][::k, ::k]):8.4f}"
-            print(f"{n:>5} {mode:>11} {median * 1e3:10.1f}ms {best * 1e3:7.1f}ms {steps:>6} {rate:12.1f} {stage_ns:10.2f} {acc}")
+            print(
+                f"{n:>5} {mode:>11} {median * 1e3:10.1f}ms {best * 1e3:7.1f}ms {steps:>6} {rate:12.1f} {stage_ns:10.2f} {acc}"
+            )
         for label, slow, fast in FACTORS:
             if slow in runs:
                 print(f"{n:>5} factor {label:>20}: {slow} / {fast} = {runs[slow][0] / runs[fast][0]:6.1f}x")
@@ -148,5 +172,5 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    configure_process()      # numba / OpenMP settings before the first kernel (core/runtime_env.py)
+    configure_process()  # numba / OpenMP settings before the first kernel (core/runtime_env.py)
     sys.exit(main())

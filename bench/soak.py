@@ -21,6 +21,7 @@ every `--inject-every-s` (alternating icing on and off) and SIGKILLs the exact-s
 Goals (issue 17): delivery >= 99.9 %, max gap <= 200 ms outside the recovery windows, RSS growth
 <= 10 MB after warm-up, 0 orphans.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,8 +54,8 @@ def free_port() -> int:
 @dataclass
 class ClientLog:
     seqs: list[int] = field(default_factory=list)
-    times: list[float] = field(default_factory=list)   # monotonic receive times
-    published: list[float] = field(default_factory=list)   # the frames' wall_time_s (server clock)
+    times: list[float] = field(default_factory=list)  # monotonic receive times
+    published: list[float] = field(default_factory=list)  # the frames' wall_time_s (server clock)
 
 
 def rss(proc: psutil.Process) -> tuple[int, int]:
@@ -124,8 +125,17 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
     rss_end = rss(server)
     stop.set()
     await asyncio.gather(*tasks, return_exceptions=True)
-    return {"t0": t0, "logs": logs, "kills": kills, "injected": injected, "rss_warm": rss_warm, "rss_end": rss_end, "injections": injections,
-            "inject_failures": failures, "health": health}
+    return {
+        "t0": t0,
+        "logs": logs,
+        "kills": kills,
+        "injected": injected,
+        "rss_warm": rss_warm,
+        "rss_end": rss_end,
+        "injections": injections,
+        "inject_failures": failures,
+        "health": health,
+    }
 
 
 def missed(log: ClientLog, injected: list[float], kills: list[float], recovery_s: float) -> tuple[int, int, int]:
@@ -144,9 +154,9 @@ def missed(log: ClientLog, injected: list[float], kills: list[float], recovery_s
 
 @dataclass(frozen=True, order=True)
 class Gap:
-    received_s: float = 0.0       # between two frames' arrivals at a client
-    published_s: float = 0.0      # between the same two frames' publication by the server
-    at_s: float = 0.0             # arrival of the later one, since the soak began
+    received_s: float = 0.0  # between two frames' arrivals at a client
+    published_s: float = 0.0  # between the same two frames' publication by the server
+    at_s: float = 0.0  # arrival of the later one, since the soak began
 
 
 def gaps(log: ClientLog, kills: list[float], recovery_s: float, t0: float, warmup_s: float) -> tuple[Gap, Gap, Gap]:
@@ -199,9 +209,26 @@ def main() -> int:
 
     port = free_port()
     err = tempfile.NamedTemporaryFile("w+", prefix="soak-", suffix=".log", delete=False)
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle",
-                             "--no-viewer", "--no-db-build", "--log-level", "warning"], cwd=REPO,
-                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=err)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "serve",
+            "--port",
+            str(port),
+            "--mode",
+            "oracle",
+            "--no-viewer",
+            "--no-db-build",
+            "--log-level",
+            "warning",
+        ],
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=err,
+    )
     base = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 120.0
     while True:
@@ -220,28 +247,40 @@ def main() -> int:
         orphans = stop_server(proc)
     logs, kills = result["logs"], result["kills"]
     delivered = [len(set(log.seqs)) / (max(log.seqs) - min(log.seqs) + 1) for log in logs if log.seqs]
-    gap_warm, gap_out, gap_all = (max(g) for g in zip(*(gaps(log, kills, args.recovery_s, result["t0"], args.warmup_s)
-                                                        for log in logs), strict=True))
+    gap_warm, gap_out, gap_all = (
+        max(g)
+        for g in zip(*(gaps(log, kills, args.recovery_s, result["t0"], args.warmup_s) for log in logs), strict=True)
+    )
     h = result["health"]
-    mb = 2.0 ** 20
+    mb = 2.0**20
     (warm, warm_children), (end, end_children) = result["rss_warm"] or (float("nan"),) * 2, result["rss_end"]
-    print(f"soak: {args.minutes:g} min, {args.clients} clients, {result['injections']} injections "
-          f"({result['inject_failures']} failed), {len(kills)} worker kills (worker restarts {h['worker_restarts']})")
-    print(f"frame delivery: min {100 * min(delivered):.3f} %, mean {100 * sum(delivered) / len(delivered):.3f} % "
-          f"(goal >= 99.9 %)")
+    print(
+        f"soak: {args.minutes:g} min, {args.clients} clients, {result['injections']} injections "
+        f"({result['inject_failures']} failed), {len(kills)} worker kills (worker restarts {h['worker_restarts']})"
+    )
+    print(
+        f"frame delivery: min {100 * min(delivered):.3f} %, mean {100 * sum(delivered) / len(delivered):.3f} % "
+        f"(goal >= 99.9 %)"
+    )
     miss = [missed(log, result["injected"], kills, args.recovery_s) for log in logs]
-    print(f"frames missed per client: max {max(m[0] for m in miss)}, of them within 1 s after an injection "
-          f"{max(m[1] for m in miss)}, in a recovery window {max(m[2] for m in miss)}")
+    print(
+        f"frames missed per client: max {max(m[0] for m in miss)}, of them within 1 s after an injection "
+        f"{max(m[1] for m in miss)}, in a recovery window {max(m[2] for m in miss)}"
+    )
     print(f"frames the hub skipped (a client's queue full, oldest dropped): {h['skipped']} over all clients")
-    print(f"max gap: {1000 * gap_out.received_s:.0f} ms outside {args.recovery_s:g} s recovery windows after the "
-          f"kills (goal <= 200 ms; at {gap_out.at_s:.0f} s, the two frames published "
-          f"{1000 * gap_out.published_s:.0f} ms apart), {1000 * gap_all.received_s:.0f} ms overall; after the "
-          f"{args.warmup_s:g} s warm-up, outside the recovery windows: {1000 * gap_warm.received_s:.0f} ms "
-          f"(at {gap_warm.at_s:.0f} s, published {1000 * gap_warm.published_s:.0f} ms apart)")
+    print(
+        f"max gap: {1000 * gap_out.received_s:.0f} ms outside {args.recovery_s:g} s recovery windows after the "
+        f"kills (goal <= 200 ms; at {gap_out.at_s:.0f} s, the two frames published "
+        f"{1000 * gap_out.published_s:.0f} ms apart), {1000 * gap_all.received_s:.0f} ms overall; after the "
+        f"{args.warmup_s:g} s warm-up, outside the recovery windows: {1000 * gap_warm.received_s:.0f} ms "
+        f"(at {gap_warm.at_s:.0f} s, published {1000 * gap_warm.published_s:.0f} ms apart)"
+    )
     print(f"server rate at the end: {h['frame_rate_hz']} Hz, status {h['status']}")
-    print(f"RSS of the server process: {warm / mb:.1f} MB after the {args.warmup_s:g} s warm-up, {end / mb:.1f} MB "
-          f"at the end: growth {(end - warm) / mb:+.1f} MB (goal <= 10 MB); children {warm_children / mb:.1f} -> "
-          f"{end_children / mb:.1f} MB")
+    print(
+        f"RSS of the server process: {warm / mb:.1f} MB after the {args.warmup_s:g} s warm-up, {end / mb:.1f} MB "
+        f"at the end: growth {(end - warm) / mb:+.1f} MB (goal <= 10 MB); children {warm_children / mb:.1f} -> "
+        f"{end_children / mb:.1f} MB"
+    )
     print(f"orphans 5 s after SIGTERM: {len(orphans)} {orphans or ''}")
     print(f"server log: {err.name}")
     return 0

@@ -19,6 +19,7 @@ Without --db the product's value database is built first (`DEFAULT_LATTICE`, 672
 `sfe serve` builds it): icing's drag 1.2 lies between its nodes, so the database frames are blends.
 Goals (issue 5): delivered >= 99 %, p99 <= 50 ms; database p99 <= 100 ms, exact p99 <= 250 ms.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,11 +41,11 @@ import psutil
 from websockets.asyncio.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))    # this checkout's core, as the server subprocess (cwd REPO) uses
+sys.path.insert(0, str(REPO))  # this checkout's core, as the server subprocess (cwd REPO) uses
 
 from core.runtime_env import configure_process  # noqa: E402
 
-configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+configure_process()  # numba / OpenMP settings before numba is imported (core/runtime_env.py)
 
 from server.app import ServerConfig  # noqa: E402
 
@@ -60,6 +61,7 @@ def free_port() -> int:
 
 def product_database(path: Path) -> Path:
     from core.rcam.database import ValueDatabase
+
     return ValueDatabase.build(progress=True).save(path)
 
 
@@ -87,7 +89,7 @@ async def client(url: str, duration_s: float, out: dict) -> None:
             frame = json.loads(text)
             seqs.append(frame["seq"])
             lat.append(now - frame["wall_time_s"])
-    out["seqs"], out["lat"] = seqs[1:], lat[1:]          # the snapshot is not a delivery
+    out["seqs"], out["lat"] = seqs[1:], lat[1:]  # the snapshot is not a delivery
 
 
 async def fan_out(url: str, n: int, duration_s: float, server: psutil.Process) -> dict:
@@ -101,9 +103,15 @@ async def fan_out(url: str, n: int, duration_s: float, server: psutil.Process) -
         delivered.append(len(set(r["seqs"])) / span)
     lat = np.concatenate([r["lat"] for r in results]) * 1e3
     rate = np.mean([len(r["seqs"]) / duration_s for r in results])
-    return {"clients": n, "delivered_min": min(delivered), "delivered_mean": float(np.mean(delivered)),
-            "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "rate_hz": float(rate), "server_cpu": cpu}
+    return {
+        "clients": n,
+        "delivered_min": min(delivered),
+        "delivered_mean": float(np.mean(delivered)),
+        "p50_ms": float(np.percentile(lat, 50)),
+        "p99_ms": float(np.percentile(lat, 99)),
+        "rate_hz": float(rate),
+        "server_cpu": cpu,
+    }
 
 
 def low_edge(bands):
@@ -112,8 +120,11 @@ def low_edge(bands):
 
 async def injection_latency(base: str, url: str, n: int) -> dict:
     out = {"database": [], "exact": []}
-    async with httpx.AsyncClient(base_url=base, trust_env=False, timeout=10) as http, \
-            connect(url, proxy=None, compression=None, max_queue=None) as ws:
+    async with (
+        httpx.AsyncClient(base_url=base, trust_env=False, timeout=10) as http,
+        connect(url, proxy=None, compression=None, max_queue=None) as ws,
+    ):
+
         async def frame():
             return json.loads(await ws.recv())
 
@@ -180,10 +191,14 @@ def main() -> int:
     db = args.db or product_database(tmp / "vgamma_db.npz")
     port = free_port()
     log = open(tmp / "server.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle",
-                             "--no-viewer"],
-                            cwd=REPO, env={**os.environ, "SFE_DB": str(db)}, stdout=log, stderr=log,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle", "--no-viewer"],
+        cwd=REPO,
+        env={**os.environ, "SFE_DB": str(db)},
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+    )
     base, url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws/pfd"
     try:
         deadline = time.monotonic() + 90
@@ -197,24 +212,34 @@ def main() -> int:
                 raise SystemExit(f"server did not start; log in {tmp / 'server.log'}")
             time.sleep(0.3)
         while httpx.get(base + "/api/health", trust_env=False).json()["exact_solving"]:
-            time.sleep(0.2)                      # start-up solves finished: CPU is the stream's
+            time.sleep(0.2)  # start-up solves finished: CPU is the stream's
         server = psutil.Process(proc.pid)
         print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
         baseline = asyncio.run(fan_out(url, 1, args.duration_s / 3, server))
         fan = asyncio.run(fan_out(url, args.clients, args.duration_s, server))
         for r in (baseline, fan):
-            print(f"{r['clients']:3d} clients: {r['rate_hz']:.1f} frames/s each, delivered min {100 * r['delivered_min']:.2f} % "
-                  f"(mean {100 * r['delivered_mean']:.2f} %), latency p50 {r['p50_ms']:.1f} ms p99 {r['p99_ms']:.1f} ms, "
-                  f"server CPU {100 * r['server_cpu']:.0f} % of one core")
-        print(f"ratio {args.clients} / 1 clients: p99 latency x{fan['p99_ms'] / baseline['p99_ms']:.2f}, "
-              f"server CPU x{fan['server_cpu'] / baseline['server_cpu']:.2f}")
-        print("goals: delivered >= 99 %: " + ("met" if fan["delivered_min"] >= 0.99 else "NOT met")
-              + "; p99 <= 50 ms: " + ("met" if fan["p99_ms"] <= 50 else "NOT met"))
+            print(
+                f"{r['clients']:3d} clients: {r['rate_hz']:.1f} frames/s each, delivered min {100 * r['delivered_min']:.2f} % "
+                f"(mean {100 * r['delivered_mean']:.2f} %), latency p50 {r['p50_ms']:.1f} ms p99 {r['p99_ms']:.1f} ms, "
+                f"server CPU {100 * r['server_cpu']:.0f} % of one core"
+            )
+        print(
+            f"ratio {args.clients} / 1 clients: p99 latency x{fan['p99_ms'] / baseline['p99_ms']:.2f}, "
+            f"server CPU x{fan['server_cpu'] / baseline['server_cpu']:.2f}"
+        )
+        print(
+            "goals: delivered >= 99 %: "
+            + ("met" if fan["delivered_min"] >= 0.99 else "NOT met")
+            + "; p99 <= 50 ms: "
+            + ("met" if fan["p99_ms"] <= 50 else "NOT met")
+        )
         lat = asyncio.run(injection_latency(base, url, args.injections))
         for name, goal in (("database", 100.0), ("exact", 250.0)):
             v = lat[name][np.isfinite(lat[name])]
-            print(f"injection -> display, {name:8s}: n {v.size}, p50 {np.percentile(v, 50):.0f} ms, "
-                  f"p99 {np.percentile(v, 99):.0f} ms (goal p99 <= {goal:.0f} ms: {'met' if np.percentile(v, 99) <= goal else 'NOT met'})")
+            print(
+                f"injection -> display, {name:8s}: n {v.size}, p50 {np.percentile(v, 50):.0f} ms, "
+                f"p99 {np.percentile(v, 99):.0f} ms (goal p99 <= {goal:.0f} ms: {'met' if np.percentile(v, 99) <= goal else 'NOT met'})"
+            )
         ratio = np.percentile(lat["exact"], 50) / np.percentile(lat["database"][np.isfinite(lat["database"])], 50)
         print(f"ratio exact / database p50: x{ratio:.1f}")
         health = httpx.get(base + "/api/health", trust_env=False).json()

@@ -10,6 +10,7 @@ identical. The paper: 5029 points in 21 ms on a 2.6 GHz laptop.
 
     python bench/trim.py [--repeat 5] [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,7 +18,7 @@ import time
 
 from core.runtime_env import configure_process
 
-configure_process()      # numba / OpenMP settings before numba is imported (core/runtime_env.py)
+configure_process()  # numba / OpenMP settings before numba is imported (core/runtime_env.py)
 
 import numpy as np  # noqa: E402
 from scipy.optimize import root  # noqa: E402
@@ -27,15 +28,22 @@ from core.rcam.trim import elevator_trim, trim_envelope, trim_stable  # noqa: E4
 from core.rcam.vgamma import dynamics, vgamma_model  # noqa: E402
 
 V_GRID = np.linspace(40.0, 160.0, 107)
-GAMMA_GRID = np.radians(np.linspace(-15.0, 15.0, 47))      # 107 x 47 = 5029 points
-THRUST_SCALE = 1e5                                          # N: T / 1e5 and alpha [rad] are both O(1)
+GAMMA_GRID = np.radians(np.linspace(-15.0, 15.0, 47))  # 107 x 47 = 5029 points
+THRUST_SCALE = 1e5  # N: T / 1e5 and alpha [rad] are both O(1)
 
 
 def checked_sets(model, V, gamma, T, alpha, solved):
     """Trimmable and stable masks from solved (T, alpha): the sweep's bounds, eq. 32 and stability."""
     de = elevator_trim(model, V, alpha, T)
-    ok = (solved & (model.T_min <= T) & (T <= model.T_max) & (model.alpha_min <= alpha) & (alpha <= model.alpha_max)
-          & (model.elevator_min <= de) & (de <= model.elevator_max))
+    ok = (
+        solved
+        & (model.T_min <= T)
+        & (T <= model.T_max)
+        & (model.alpha_min <= alpha)
+        & (alpha <= model.alpha_max)
+        & (model.elevator_min <= de)
+        & (de <= model.elevator_max)
+    )
     return ok, ok & trim_stable(model, V, gamma, alpha)
 
 
@@ -63,7 +71,7 @@ def vectorised_newton_trim(model, V, gamma, iterations=20, tol=1e-10):
     h = 1e-7
     for _ in range(iterations):
         r = f(u)
-        J = np.stack([(f(u + h * e[:, None, None]) - r) / h for e in np.eye(2)], axis=1)   # J[i, k] = dr_i/du_k
+        J = np.stack([(f(u + h * e[:, None, None]) - r) / h for e in np.eye(2)], axis=1)  # J[i, k] = dr_i/du_k
         det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
         u = u - np.stack([J[1, 1] * r[0] - J[0, 1] * r[1], J[0, 0] * r[1] - J[1, 0] * r[0]]) / det
     solved = np.all(np.abs(f(u)) < tol, axis=0)
@@ -89,9 +97,14 @@ def main() -> None:
     repeat = 1 if args.quick else args.repeat
     model = vgamma_model(load_rcam())
     env, t_sweep = median_time(lambda: trim_envelope(model, V_GRID, GAMMA_GRID), repeat)
-    rows = [("per-point scipy.optimize.root", per_point_trim), ("vectorised Newton, all points", vectorised_newton_trim)]
-    print(f"grid: {V_GRID.size} x {GAMMA_GRID.size} = {V_GRID.size * GAMMA_GRID.size} points, "
-          f"{int(env.trimmable.sum())} trimmable; median of {repeat} warm runs per row")
+    rows = [
+        ("per-point scipy.optimize.root", per_point_trim),
+        ("vectorised Newton, all points", vectorised_newton_trim),
+    ]
+    print(
+        f"grid: {V_GRID.size} x {GAMMA_GRID.size} = {V_GRID.size * GAMMA_GRID.size} points, "
+        f"{int(env.trimmable.sum())} trimmable; median of {repeat} warm runs per row"
+    )
     print(f"closed-form sweep (eq. 19 + eq. 32 + stability): {t_sweep * 1e3:9.3f} ms")
     for label, fn in rows:
         (trimmable, stable), t = median_time(lambda fn=fn: fn(model, V_GRID, GAMMA_GRID), repeat)

@@ -10,6 +10,7 @@ Only [airframe]'s mass, wing area, chord, span and Iyy are required. What is not
 generic transport-aircraft default (each named in `Aircraft.defaulted`): identification starts from
 the coefficient priors with a 1-sigma of max(|prior|, 1) (core.identification.posterior), so a
 default prior only has to be of the right order."""
+
 from __future__ import annotations
 
 import math
@@ -23,10 +24,10 @@ AIRCRAFT_DIR = DATA_DIR / "aircraft"
 RCAM_FILE = DATA_DIR / "rcam.toml"
 
 # generic defaults (the [GEN] source tag of the aircraft files)
-OSWALD_E = 0.8                 # span efficiency of a transport wing
-CD_MIN = 0.025                 # zero-lift parasite drag of a transport in a clean to approach configuration
-CL_ZERO_ALPHA = 0.25           # CL at zero body alpha (wing incidence and camber)
-THRUST_TO_WEIGHT = 0.3         # maximum thrust / weight of a twin-engine transport
+OSWALD_E = 0.8  # span efficiency of a transport wing
+CD_MIN = 0.025  # zero-lift parasite drag of a transport in a clean to approach configuration
+CL_ZERO_ALPHA = 0.25  # CL at zero body alpha (wing incidence and camber)
+THRUST_TO_WEIGHT = 0.3  # maximum thrust / weight of a twin-engine transport
 
 
 class _Section(BaseModel):
@@ -43,7 +44,7 @@ class Airframe(_Section):
     # not given it is dropped (exact in wings-level flight, p = r = 0)
     Ixx_kgm2: float | None = Field(default=None, gt=0)
     Izz_kgm2: float | None = Field(default=None, gt=0)
-    Ixz_kgm2: float = 0.0      # product of inertia I_xz = -(tensor element xz)
+    Ixz_kgm2: float = 0.0  # product of inertia I_xz = -(tensor element xz)
 
 
 class Engines(_Section):
@@ -67,6 +68,7 @@ class ForcePriors(_Section):
     """Prior means of eq. 6-8 (alpha, beta in rad). Not given: a parabolic polar
     CD = CD_MIN + CL^2 / (pi e A) with CL = CL0 + CLa alpha and the lifting-line slope
     CLa = 2 pi A / (2 + sqrt(4 + A^2)) (Helmbold), expanded in alpha."""
+
     CD0: float | None = None
     CDa: float | None = None
     CDa2: float | None = None
@@ -77,12 +79,13 @@ class ForcePriors(_Section):
 
 class MomentPriors(_Section):
     """Prior means of eq. 10 (Cmq per q c-bar / V, Cmde and Cm_ih per rad)."""
+
     Cm0: float = 0.0
     Cma: float = -1.0
     Cmq: float = -15.0
     Cmde: float = -1.5
     Cm_ih: float = -3.0
-    Cm_T: float | None = None   # default: the thrust arm's moment, arm d_eng^2 / (S c-bar)
+    Cm_T: float | None = None  # default: the thrust arm's moment, arm d_eng^2 / (S c-bar)
 
 
 class Environment(_Section):
@@ -93,7 +96,7 @@ class Environment(_Section):
 class Aircraft(_Section):
     name: str = Field(min_length=1)
     description: str = ""
-    sources: dict[str, str] = {}        # source tag -> reference, for the tags in the file's comments
+    sources: dict[str, str] = {}  # source tag -> reference, for the tags in the file's comments
     airframe: Airframe
     engines: Engines = Engines()
     limits: Limits = Limits()
@@ -147,10 +150,15 @@ class Aircraft(_Section):
     @property
     def defaulted(self) -> list[str]:
         """The values this file does not give (generic defaults used instead)."""
-        out = [f"{section}.{key}" for section in ("engines", "limits", "force", "moment", "environment")
-               for key in type(getattr(self, section)).model_fields
-               if key not in getattr(self, section).model_fields_set]
-        out += [f"airframe.{k}" for k in ("Ixx_kgm2", "Izz_kgm2", "Ixz_kgm2") if k not in self.airframe.model_fields_set]
+        out = [
+            f"{section}.{key}"
+            for section in ("engines", "limits", "force", "moment", "environment")
+            for key in type(getattr(self, section)).model_fields
+            if key not in getattr(self, section).model_fields_set
+        ]
+        out += [
+            f"airframe.{k}" for k in ("Ixx_kgm2", "Izz_kgm2", "Ixz_kgm2") if k not in self.airframe.model_fields_set
+        ]
         return out
 
 
@@ -169,8 +177,10 @@ def aircraft_path(spec: str) -> Path:
         return path
     path = AIRCRAFT_DIR / f"{spec}.toml"
     if not path.is_file():
-        raise ValueError(f"unknown aircraft {spec!r}: shipped are {', '.join(shipped_aircraft())} "
-                         "(or give the path to an aircraft file)")
+        raise ValueError(
+            f"unknown aircraft {spec!r}: shipped are {', '.join(shipped_aircraft())} "
+            "(or give the path to an aircraft file)"
+        )
     return path
 
 
@@ -178,14 +188,26 @@ def _from_rcam_layout(raw: dict) -> dict:
     """core/data/rcam.toml's sections -> the aircraft file's (same values, same meaning)."""
     k, f, mo, b, j = raw["constants"], raw["force"], raw["moment"], raw["bounds"], raw["inertia"]
     return {
-        "name": "rcam", "description": "GARTEUR RCAM, landing configuration (seed 000 Table 1)",
-        "airframe": {"mass_kg": k["mass_kg"], "wing_area_m2": k["S_m2"], "mean_chord_m": k["chord_m"],
-                     "span_m": k["span_m"], "Ixx_kgm2": j["Ixx"], "Iyy_kgm2": j["Iyy"], "Izz_kgm2": j["Izz"],
-                     "Ixz_kgm2": -j["Ixz_tensor"]},
+        "name": "rcam",
+        "description": "GARTEUR RCAM, landing configuration (seed 000 Table 1)",
+        "airframe": {
+            "mass_kg": k["mass_kg"],
+            "wing_area_m2": k["S_m2"],
+            "mean_chord_m": k["chord_m"],
+            "span_m": k["span_m"],
+            "Ixx_kgm2": j["Ixx"],
+            "Iyy_kgm2": j["Iyy"],
+            "Izz_kgm2": j["Izz"],
+            "Ixz_kgm2": -j["Ixz_tensor"],
+        },
         "engines": {"thrust_min_N": b["T_min_N"], "thrust_max_N": b["T_max_N"], "thrust_arm_m": mo["d_eng_m"]},
-        "limits": {"alpha_min_deg": b["alpha_min_deg"], "alpha_max_deg": b["alpha_max_deg"],
-                   "elevator_min_deg": b["elevator_min_deg"], "elevator_max_deg": b["elevator_max_deg"],
-                   "bank_amber_deg": b["bank_amber_deg"]},
+        "limits": {
+            "alpha_min_deg": b["alpha_min_deg"],
+            "alpha_max_deg": b["alpha_max_deg"],
+            "elevator_min_deg": b["elevator_min_deg"],
+            "elevator_max_deg": b["elevator_max_deg"],
+            "bank_amber_deg": b["bank_amber_deg"],
+        },
         "force": {n: f[n] for n in ("CD0", "CDa", "CDa2", "CL0", "CLa", "CYb")},
         "moment": {n: mo[n] for n in ("Cm0", "Cma", "Cmq", "Cmde", "Cm_ih", "Cm_T")},
         "environment": {"g_mps2": k["g_mps2"], "rho_kgpm3": k["rho_kgpm3"]},

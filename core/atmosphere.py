@@ -4,6 +4,7 @@ The atmosphere itself comes from `ambiance` (ICAO 1993 standard atmosphere); onl
 calibrated-airspeed relation (compressible pitot formula) is written here, because no library
 exposes it. IAS is taken equal to CAS (no position error model).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -66,7 +67,7 @@ def tas_to_ias_kt(tas_mps, altitude_m):
 
 
 _TABLE_ALTITUDE_M = np.arange(-500.0, 12001.0, 10.0)
-_TABLE_DENSITY = density(_TABLE_ALTITUDE_M)      # a constant of the module, computed once at import
+_TABLE_DENSITY = density(_TABLE_ALTITUDE_M)  # a constant of the module, computed once at import
 
 
 def density_fast(altitude_m):

@@ -5,6 +5,7 @@ suite (tests/conftest.py) do; importing `core` changes nothing in the environmen
 are environment variables, so the processes started afterwards (the exact-solve worker of
 server/runtime.py, the Dask workers of core/envdb) inherit them. A value the user has set wins.
 """
+
 from __future__ import annotations
 
 import os
@@ -33,4 +34,3 @@ def prefer_512_bit_vectors() -> None:
     os.environ["NUMBA_CPU_FEATURES"] = binding.get_host_cpu_features().flatten() + ",-prefer-256-bit"
     if "numba" in sys.modules:
         sys.modules["numba"].config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]
-

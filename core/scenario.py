@@ -5,6 +5,7 @@ Validation is pydantic v2 with `extra="forbid"` everywhere: an unknown kind or f
 out of range, is an error naming the file, the field and what is allowed. The same event models
 validate `POST /api/inject` bodies.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,6 +30,7 @@ class _Event(_Strict):
 
 class AeroScaleEvent(_Event):
     """Icing-like change of the truth's lift and drag (seed 000 Sec. 4.1.1)."""
+
     kind: Literal["aero_scale"] = Field(description="icing and other lift/drag changes (seed 000 Sec. 4.1)")
     lift: float = Field(1.0, ge=0.3, le=1.5, description="factor on all lift coefficients")
     drag: float = Field(1.0, ge=0.5, le=3.0, description="factor on all drag coefficients")
@@ -37,6 +39,7 @@ class AeroScaleEvent(_Event):
 
 class AlphaMaxEvent(_Event):
     """Stall angle of attack of the truth (Sec. 4.1.1: 14.5 -> 8 deg with ice)."""
+
     kind: Literal["alpha_max"] = Field(description="stall angle of attack (seed 000 Sec. 4.1.2)")
     alpha_max_deg: float = Field(ge=2.0, le=20.0, description="stall angle of attack [deg]")
 
@@ -45,13 +48,17 @@ class AlphaMinEvent(_Event):
     """Lower angle-of-attack bound of the envelope computations. Table 1 has 0 deg, which ends level
     flight at 83 m/s; the paper's stabilizer study (Sec. 4.2, 135 m/s level maximum, L14) needs about
     -6.2 deg. A configuration limit, not physics: the truth simulator flies through it."""
+
     kind: Literal["alpha_min"] = Field(description="lower angle-of-attack bound of the envelope (seed 000 Sec. 4.2)")
     alpha_min_deg: float = Field(ge=-10.0, le=5.0, description="lower angle-of-attack bound [deg]")
 
 
 class StabilizerEvent(_Event):
     """Stabilizer incidence i_h (Sec. 4.2; -6 / -8 deg: nose-down misalignment)."""
-    kind: Literal["stabilizer"] = Field(description="stabilizer incidence, e.g. a trim misalignment (seed 000 Sec. 4.2)")
+
+    kind: Literal["stabilizer"] = Field(
+        description="stabilizer incidence, e.g. a trim misalignment (seed 000 Sec. 4.2)"
+    )
     i_h_deg: float = Field(ge=-15.0, le=15.0, description="stabilizer incidence [deg], negative nose down")
     ramp_s: float = Field(0.0, ge=0.0, le=600.0, description="linear ramp from the previous incidence [s]")
 
@@ -63,12 +70,14 @@ class ThrustLimitEvent(_Event):
 
 class PilotEvent(_Event):
     """Commands for the simulator's outer loop; omitted fields keep their previous value."""
+
     kind: Literal["pilot"] = Field(description="a new pilot/autopilot command")
     tas_mps: float | None = Field(None, ge=40.0, le=200.0, description="selected true airspeed [m/s]")
     gamma_deg: float | None = Field(None, ge=-15.0, le=15.0, description="selected flight-path angle [deg] (FPA)")
     phi_deg: float | None = Field(None, ge=-67.0, le=67.0, description="selected bank angle [deg]")
-    altitude_m: float | None = Field(None, ge=0.0, le=12000.0,
-                                     description="selected altitude: capture and hold it (ALT)")
+    altitude_m: float | None = Field(
+        None, ge=0.0, le=12000.0, description="selected altitude: capture and hold it (ALT)"
+    )
     excitation: bool | None = Field(None, description="identification excitation on/off")
 
     @model_validator(mode="after")
@@ -97,15 +106,28 @@ class SensorEvent(_Event):
 
 class TailLossEvent(_Event):
     """Citation II vertical-tail tip loss (seed 001)."""
+
     kind: Literal["tail_loss"] = Field(description="vertical-tail tip loss of the Citation II (seed 001)")
     percent: float = Field(ge=0.0, le=100.0, description="vertical-tail tip loss [% of the fin span]")
 
 
-Event = Annotated[AeroScaleEvent | AlphaMaxEvent | AlphaMinEvent | StabilizerEvent | ThrustLimitEvent | PilotEvent | TurbulenceEvent | SensorEvent | TailLossEvent, Field(discriminator="kind")]
+Event = Annotated[
+    AeroScaleEvent
+    | AlphaMaxEvent
+    | AlphaMinEvent
+    | StabilizerEvent
+    | ThrustLimitEvent
+    | PilotEvent
+    | TurbulenceEvent
+    | SensorEvent
+    | TailLossEvent,
+    Field(discriminator="kind"),
+]
 EVENT_ADAPTER = TypeAdapter(Event)
-AIRCRAFT_EVENTS = {"rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot",
-                            "turbulence", "sensor"},
-                   "citation": {"tail_loss", "pilot", "turbulence", "sensor", "thrust_limit"}}
+AIRCRAFT_EVENTS = {
+    "rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot", "turbulence", "sensor"},
+    "citation": {"tail_loss", "pilot", "turbulence", "sensor", "thrust_limit"},
+}
 
 
 class InitialState(_Strict):
@@ -120,16 +142,19 @@ class Scenario(_Strict):
     description: str = ""
     aircraft: Literal["rcam", "citation"] = "rcam"
     duration_s: float = Field(120.0, gt=0.0, le=86400.0)
-    terrain_elevation_m: float = Field(0.0, ge=-500.0, le=9000.0,
-                                       description="flat terrain under the flight; reaching it ends the run")
+    terrain_elevation_m: float = Field(
+        0.0, ge=-500.0, le=9000.0, description="flat terrain under the flight; reaching it ends the run"
+    )
     initial: InitialState = InitialState()
     events: list[Event] = []
 
     @model_validator(mode="after")
     def _starts_above_terrain(self):
         if self.initial.altitude_m <= self.terrain_elevation_m:
-            raise ValueError(f"initial.altitude_m = {self.initial.altitude_m:g} m must lie above "
-                             f"terrain_elevation_m = {self.terrain_elevation_m:g} m")
+            raise ValueError(
+                f"initial.altitude_m = {self.initial.altitude_m:g} m must lie above "
+                f"terrain_elevation_m = {self.terrain_elevation_m:g} m"
+            )
         return self
 
     @model_validator(mode="after")
@@ -137,8 +162,10 @@ class Scenario(_Strict):
         allowed = AIRCRAFT_EVENTS[self.aircraft]
         for i, ev in enumerate(self.events):
             if ev.kind not in allowed:
-                raise ValueError(f"events[{i}].kind: {ev.kind!r} does not apply to aircraft "
-                                 f"{self.aircraft!r} (allowed: {', '.join(sorted(allowed))})")
+                raise ValueError(
+                    f"events[{i}].kind: {ev.kind!r} does not apply to aircraft "
+                    f"{self.aircraft!r} (allowed: {', '.join(sorted(allowed))})"
+                )
         return self
 
     def sorted_events(self) -> list:
@@ -149,9 +176,20 @@ class ScenarioError(ValueError):
     """A scenario that cannot be used; the message names the file, field and allowed values."""
 
 
-EVENT_MODELS = {m.model_fields["kind"].annotation.__args__[0]: m
-                for m in (AeroScaleEvent, AlphaMaxEvent, AlphaMinEvent, StabilizerEvent, ThrustLimitEvent, PilotEvent,
-                          TurbulenceEvent, SensorEvent, TailLossEvent)}
+EVENT_MODELS = {
+    m.model_fields["kind"].annotation.__args__[0]: m
+    for m in (
+        AeroScaleEvent,
+        AlphaMaxEvent,
+        AlphaMinEvent,
+        StabilizerEvent,
+        ThrustLimitEvent,
+        PilotEvent,
+        TurbulenceEvent,
+        SensorEvent,
+        TailLossEvent,
+    )
+}
 
 
 def field_range(model: type[BaseModel], name: str) -> str | None:
@@ -230,7 +268,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return validate_scenario(data, str(path))
 
 
-RECENT_EVENTS = 8   # the newest events a frame lists; older ones are only counted (bounded frames)
+RECENT_EVENTS = 8  # the newest events a frame lists; older ones are only counted (bounded frames)
 
 
 def _targets(ev) -> dict[str, tuple[float, float]]:
@@ -273,8 +311,8 @@ class ConditionTrack:
     while no ramp runs, so callers can cache what they derive from it."""
 
     def __init__(self, base: AircraftCondition = AircraftCondition()):
-        self._settled = base                  # every field at its latest event's value
-        self._ramps: dict[str, _Ramp] = {}    # fields still moving towards it
+        self._settled = base  # every field at its latest event's value
+        self._ramps: dict[str, _Ramp] = {}  # fields still moving towards it
 
     def apply(self, ev, t0_s: float) -> None:
         """Event `ev` starting at time t0_s (not before the previous event's start)."""
@@ -298,8 +336,9 @@ class ConditionTrack:
         return replace(self._settled, **{name: r.at(t) for name, r in self._ramps.items()})
 
 
-def condition_at(scenario: Scenario, t: float | None = None,
-                 base: AircraftCondition | None = None) -> AircraftCondition:
+def condition_at(
+    scenario: Scenario, t: float | None = None, base: AircraftCondition | None = None
+) -> AircraftCondition:
     """The truth's aircraft condition at scenario time t (None: after the last event), from `base`
     (default: the unimpaired aircraft)."""
     t = math.inf if t is None else t

@@ -5,6 +5,7 @@ say; `#` lines before the header carry metadata (`# key: value`). An empty field
 missing value. Reading checks everything a log from another simulator or a flight recorder could get
 wrong and raises SensorLogError naming the column, row or time at fault.
 """
+
 from __future__ import annotations
 
 import csv
@@ -29,7 +30,7 @@ class SensorLogError(ValueError):
 
 @dataclass(frozen=True)
 class SensorLog:
-    samples: np.ndarray                    # (n, len(SAMPLE_FIELDS)), SAMPLE_FIELDS order
+    samples: np.ndarray  # (n, len(SAMPLE_FIELDS)), SAMPLE_FIELDS order
     metadata: dict = field(default_factory=dict)
 
     @property
@@ -78,8 +79,9 @@ def _longest_nan_run(t: np.ndarray, missing: np.ndarray) -> tuple[float, float, 
     return best
 
 
-def read_sensor_log(path: str | Path, max_nan_run_s: float = MAX_NAN_RUN_S,
-                    min_samples: int = MIN_SAMPLES) -> SensorLog:
+def read_sensor_log(
+    path: str | Path, max_nan_run_s: float = MAX_NAN_RUN_S, min_samples: int = MIN_SAMPLES
+) -> SensorLog:
     path = Path(path)
     try:
         lines = path.read_text().splitlines()
@@ -99,15 +101,19 @@ def read_sensor_log(path: str | Path, max_nan_run_s: float = MAX_NAN_RUN_S,
     header = [h.strip() for h in next(reader)]
     unknown = [h for h in header if h not in SAMPLE_FIELDS]
     if unknown:
-        raise SensorLogError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))} "
-                             f"(allowed: {', '.join(SAMPLE_FIELDS)}; see README.md, section Sensor logs)")
+        raise SensorLogError(
+            f"{path}: unknown column(s) {', '.join(map(repr, unknown))} "
+            f"(allowed: {', '.join(SAMPLE_FIELDS)}; see README.md, section Sensor logs)"
+        )
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
         raise SensorLogError(f"{path}: duplicate column(s) {', '.join(map(repr, dup))}")
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
-        raise SensorLogError(f"{path}: missing required column(s) {', '.join(map(repr, missing))} "
-                             f"(required: {', '.join(REQUIRED_COLUMNS)}; see README.md, section Sensor logs)")
+        raise SensorLogError(
+            f"{path}: missing required column(s) {', '.join(map(repr, missing))} "
+            f"(required: {', '.join(REQUIRED_COLUMNS)}; see README.md, section Sensor logs)"
+        )
     col = {h: i for i, h in enumerate(header)}
     rows = []
     for k, fields_ in enumerate(reader):
@@ -127,13 +133,17 @@ def read_sensor_log(path: str | Path, max_nan_run_s: float = MAX_NAN_RUN_S,
     dt = np.diff(t)
     if (dt <= 0).any():
         k = int(np.flatnonzero(dt <= 0)[0])
-        raise SensorLogError(f"{path}: time is not strictly increasing: t_s = {t[k + 1]:.6g} s at data row {k + 2} "
-                             f"follows t_s = {t[k]:.6g} s")
+        raise SensorLogError(
+            f"{path}: time is not strictly increasing: t_s = {t[k + 1]:.6g} s at data row {k + 2} "
+            f"follows t_s = {t[k]:.6g} s"
+        )
     for j, c in enumerate(SAMPLE_FIELDS):
         if c not in col or c in OPTIONAL_COLUMNS:
             continue
         run, t0, t1 = _longest_nan_run(t, ~np.isfinite(samples[:, j]))
         if run > max_nan_run_s:
-            raise SensorLogError(f"{path}: column {c!r} has no valid values from t = {t0:.6g} s to {t1:.6g} s "
-                                 f"({run:.3g} s; at most {max_nan_run_s:g} s allowed)")
+            raise SensorLogError(
+                f"{path}: column {c!r} has no valid values from t = {t0:.6g} s to {t1:.6g} s "
+                f"({run:.3g} s; at most {max_nan_run_s:g} s allowed)"
+            )
     return SensorLog(samples=samples, metadata=metadata)

@@ -6,6 +6,7 @@ Each channel adds white Gaussian noise (defaults in core/data/rcam_6dof.toml [se
 component of the channel) and drop the channel out for a while (its values are NaN meanwhile).
 The field names are the sensor-log CSV columns (README.md, section Sensor logs).
 """
+
 from __future__ import annotations
 
 import math
@@ -13,23 +14,51 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-NOISE_BLOCK = 1024          # samples of sensor noise drawn per generator call
+NOISE_BLOCK = 1024  # samples of sensor noise drawn per generator call
 
-SAMPLE_FIELDS = ("t_s", "tas_mps", "alpha_rad", "beta_rad", "ax_mps2", "ay_mps2", "az_mps2",
-                 "p_radps", "q_radps", "r_radps", "phi_rad", "theta_rad", "psi_rad", "gamma_rad",
-                 "altitude_m", "thrust_N", "elevator_rad", "i_h_rad")
+SAMPLE_FIELDS = (
+    "t_s",
+    "tas_mps",
+    "alpha_rad",
+    "beta_rad",
+    "ax_mps2",
+    "ay_mps2",
+    "az_mps2",
+    "p_radps",
+    "q_radps",
+    "r_radps",
+    "phi_rad",
+    "theta_rad",
+    "psi_rad",
+    "gamma_rad",
+    "altitude_m",
+    "thrust_N",
+    "elevator_rad",
+    "i_h_rad",
+)
 
 # sensor channel -> the sample fields it produces
 CHANNEL_FIELDS = {
-    "airspeed": ("tas_mps",), "alpha": ("alpha_rad",), "beta": ("beta_rad",),
-    "accel": ("ax_mps2", "ay_mps2", "az_mps2"), "gyro": ("p_radps", "q_radps", "r_radps"),
-    "attitude": ("phi_rad", "theta_rad", "psi_rad"), "gps": ("gamma_rad",), "baro": ("altitude_m",),
+    "airspeed": ("tas_mps",),
+    "alpha": ("alpha_rad",),
+    "beta": ("beta_rad",),
+    "accel": ("ax_mps2", "ay_mps2", "az_mps2"),
+    "gyro": ("p_radps", "q_radps", "r_radps"),
+    "attitude": ("phi_rad", "theta_rad", "psi_rad"),
+    "gps": ("gamma_rad",),
+    "baro": ("altitude_m",),
 }
 # default 1-sigma noise: rcam_6dof.toml key and the factor to SI
-_NOISE_KEYS = {"airspeed": ("airspeed_mps", 1.0), "alpha": ("alpha_deg", math.pi / 180),
-               "beta": ("beta_deg", math.pi / 180), "accel": ("accel_mps2", 1.0),
-               "gyro": ("gyro_degps", math.pi / 180), "attitude": ("attitude_deg", math.pi / 180),
-               "gps": ("gps_gamma_deg", math.pi / 180), "baro": ("baro_altitude_m", 1.0)}
+_NOISE_KEYS = {
+    "airspeed": ("airspeed_mps", 1.0),
+    "alpha": ("alpha_deg", math.pi / 180),
+    "beta": ("beta_deg", math.pi / 180),
+    "accel": ("accel_mps2", 1.0),
+    "gyro": ("gyro_degps", math.pi / 180),
+    "attitude": ("attitude_deg", math.pi / 180),
+    "gps": ("gps_gamma_deg", math.pi / 180),
+    "baro": ("baro_altitude_m", 1.0),
+}
 
 
 @dataclass(frozen=True)
@@ -38,20 +67,20 @@ class SensorSample:
     tas_mps: float
     alpha_rad: float
     beta_rad: float
-    ax_mps2: float          # specific force, body x (forward)
-    ay_mps2: float          # body y (right)
-    az_mps2: float          # body z (down); about -g in level flight
+    ax_mps2: float  # specific force, body x (forward)
+    ay_mps2: float  # body y (right)
+    az_mps2: float  # body z (down); about -g in level flight
     p_radps: float
     q_radps: float
     r_radps: float
     phi_rad: float
     theta_rad: float
     psi_rad: float
-    gamma_rad: float        # inertial flight-path angle (GPS)
+    gamma_rad: float  # inertial flight-path angle (GPS)
     altitude_m: float
-    thrust_N: float         # total engine thrust (engine model), a known input
-    elevator_rad: float     # surface position, positive trailing edge down
-    i_h_rad: float          # stabilizer position
+    thrust_N: float  # total engine thrust (engine model), a known input
+    elevator_rad: float  # surface position, positive trailing edge down
+    i_h_rad: float  # stabilizer position
 
     def as_array(self) -> np.ndarray:
         return np.array([getattr(self, f) for f in SAMPLE_FIELDS])

@@ -7,6 +7,7 @@ Driven by unit-intensity white noise, each filter's output variance is sigma^2 (
 The filters are integrated with Euler-Maruyama at the simulator step (dt << tau, ~0.01 s vs seconds).
 Only translational gusts are modelled (no gust rotation rates).
 """
+
 from __future__ import annotations
 
 import math
@@ -44,8 +45,10 @@ class DrydenTurbulence:
             s[i] = z + dt * zd
             s[i + 1] = zd + dt * (wi - z - 2.0 * tau * zd) / tau**2
         sig = self.intensity_mps
-        return np.array([
-            sig * math.sqrt(2.0 * tau_u) * s[0],
-            sig * math.sqrt(tau_v) * (s[1] + math.sqrt(3.0) * tau_v * s[2]),
-            sig * math.sqrt(tau_w) * (s[3] + math.sqrt(3.0) * tau_w * s[4]),
-        ])
+        return np.array(
+            [
+                sig * math.sqrt(2.0 * tau_u) * s[0],
+                sig * math.sqrt(tau_v) * (s[1] + math.sqrt(3.0) * tau_v * s[2]),
+                sig * math.sqrt(tau_w) * (s[3] + math.sqrt(3.0) * tau_w * s[4]),
+            ]
+        )

@@ -14,6 +14,7 @@ fills about [-1, 1]^3; labels at the box corners give the real ranges.
 `viser` is imported inside `EnvelopeViewer` only, so the pure functions (meshes, volumes) need no
 web stack.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,8 +30,8 @@ RCAM_DISPLAY = (("V", "m/s", np.asarray), ("gamma", "deg", np.degrees), ("phi", 
 
 @dataclass(frozen=True)
 class Mesh:
-    vertices: np.ndarray     # (V, 3) in the grid's physical coordinates
-    faces: np.ndarray        # (F, 3) int
+    vertices: np.ndarray  # (V, 3) in the grid's physical coordinates
+    faces: np.ndarray  # (F, 3) int
 
     @property
     def empty(self) -> bool:
@@ -41,6 +42,7 @@ def isosurface(values: np.ndarray, grid: Grid, level: float = 0.0) -> Mesh:
     """Surface {values = level} of a 3-D node field; the set {values <= level} is closed at the domain
     faces (one padding layer above the level). Empty mesh when the field never crosses the level."""
     from skimage.measure import marching_cubes
+
     if values.ndim != 3 or values.shape != grid.shape:
         raise ValueError(f"isosurface: needs a 3-D field on the grid {grid.shape}, got {values.shape}")
     v = np.asarray(values, dtype=np.float32)
@@ -49,8 +51,8 @@ def isosurface(values: np.ndarray, grid: Grid, level: float = 0.0) -> Mesh:
     pad = float(max(np.abs(v).max(), abs(level)) + 1.0)
     padded = np.pad(v, 1, constant_values=level + pad)
     verts, faces, _, _ = marching_cubes(padded, level=level, spacing=tuple(grid.spacing))
-    verts = verts - grid.spacing + np.asarray(grid.lo)        # undo the padding layer
-    verts = np.clip(verts, grid.lo, grid.hi)                  # the closing faces sit on the domain
+    verts = verts - grid.spacing + np.asarray(grid.lo)  # undo the padding layer
+    verts = np.clip(verts, grid.lo, grid.hi)  # the closing faces sit on the domain
     return Mesh(verts, faces.astype(np.int64))
 
 
@@ -61,15 +63,16 @@ def mask_isosurface(mask: np.ndarray, grid: Grid) -> Mesh:
 
 @dataclass(frozen=True)
 class TrimVolume:
-    grid: Grid               # axes (V [m/s], gamma [rad], phi [rad])
-    mask: np.ndarray         # (nV, ngamma, nphi) bool: stable trim point
+    grid: Grid  # axes (V [m/s], gamma [rad], phi [rad])
+    mask: np.ndarray  # (nV, ngamma, nphi) bool: stable trim point
 
 
 def rcam_trim_volume(model, V, gamma, phi) -> TrimVolume:
     """Stable RCAM trim envelope of seed 000 Sec. 2.2 on a (V, gamma) grid for every bank angle phi."""
     from core.rcam.trim import trim_envelope
+
     V, gamma, phi = (np.asarray(a, dtype=float) for a in (V, gamma, phi))
-    slabs = [trim_envelope(model, V, gamma, phi=float(p)).safe_trim.T for p in phi]   # (nV, ngamma) each
+    slabs = [trim_envelope(model, V, gamma, phi=float(p)).safe_trim.T for p in phi]  # (nV, ngamma) each
     return TrimVolume(Grid.from_axes(V, gamma, phi), np.stack(slabs, axis=-1))
 
 
@@ -86,27 +89,38 @@ class EnvelopeViewer:
     """The viser server with both scenes. `database`: a longitudinal `EnvelopeDatabase` or None;
     `rcam_model`: a `VGammaModel` or None."""
 
-    def __init__(self, database=None, rcam_model=None, host: str = "127.0.0.1", port: int = 8081,
-                 rcam_V=np.linspace(45.0, 130.0, 86), rcam_gamma_deg=np.linspace(-10.0, 10.0, 41),
-                 rcam_phi_deg=np.linspace(-60.0, 60.0, 49)):
+    def __init__(
+        self,
+        database=None,
+        rcam_model=None,
+        host: str = "127.0.0.1",
+        port: int = 8081,
+        rcam_V=np.linspace(45.0, 130.0, 86),
+        rcam_gamma_deg=np.linspace(-10.0, 10.0, 41),
+        rcam_phi_deg=np.linspace(-60.0, 60.0, 49),
+    ):
         import viser
+
         self.db = database
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self.meshes: dict[str, int] = {}        # scene name -> face count of what is shown
-        self.offsets: dict[str, tuple] = {}     # scene name -> where its [-1, 1]^3 box is centred
+        self.meshes: dict[str, int] = {}  # scene name -> face count of what is shown
+        self.offsets: dict[str, tuple] = {}  # scene name -> where its [-1, 1]^3 box is centred
         self.status = None
         gui = self.server.gui
         if database is not None:
             self._citation_gui(gui)
         else:
-            gui.add_markdown("**Citation II**: no longitudinal envelope database loaded "
-                             "(`sfe db build --aircraft citation`, then `sfe view --db PATH`).")
+            gui.add_markdown(
+                "**Citation II**: no longitudinal envelope database loaded "
+                "(`sfe db build --aircraft citation`, then `sfe view --db PATH`)."
+            )
         if rcam_model is not None:
             with gui.add_folder("RCAM V-gamma-phi trim volume"):
                 self.rcam_show = gui.add_checkbox("show trim volume", True)
             self.rcam_show.on_update(lambda _: self._draw_rcam())
-            self.rcam_volume = rcam_trim_volume(rcam_model, rcam_V, np.radians(rcam_gamma_deg),
-                                                np.radians(rcam_phi_deg))
+            self.rcam_volume = rcam_trim_volume(
+                rcam_model, rcam_V, np.radians(rcam_gamma_deg), np.radians(rcam_phi_deg)
+            )
             self._draw_rcam()
         if database is not None:
             self.update()
@@ -122,8 +136,9 @@ class EnvelopeViewer:
             self.loss = gui.add_slider("tail loss [%]", min(losses), max(losses), 1.0, min(losses))
             self.mach = gui.add_slider("Mach", min(machs), max(machs), 0.01, max(machs))
             self.altitude = gui.add_slider("altitude [m]", min(alts), max(alts), 100.0, min(alts))
-            self.horizon = gui.add_slider("horizon [s]", float(hz.min()), float(hz.max()), 0.05,
-                                          float(min(max(1.0, hz.min()), hz.max())))
+            self.horizon = gui.add_slider(
+                "horizon [s]", float(hz.min()), float(hz.max()), 0.05, float(min(max(1.0, hz.min()), hz.max()))
+            )
             self.show = {name: gui.add_checkbox(name, True) for name in ("forward", "backward", "target")}
             self.status = gui.add_markdown("")
         for handle in (self.loss, self.mach, self.altitude, self.horizon, *self.show.values()):
@@ -131,10 +146,13 @@ class EnvelopeViewer:
 
     def update(self) -> None:
         """Recompute the Citation isosurfaces for the slider values (also called by tests)."""
-        query = dict(mach=float(self.mach.value), altitude_m=float(self.altitude.value),
-                     tail_loss_percent=float(self.loss.value))
+        query = dict(
+            mach=float(self.mach.value), altitude_m=float(self.altitude.value), tail_loss_percent=float(self.loss.value)
+        )
         try:
-            fields = {d: self.db.value(d, horizon_s=float(self.horizon.value), **query) for d in ("forward", "backward")}
+            fields = {
+                d: self.db.value(d, horizon_s=float(self.horizon.value), **query) for d in ("forward", "backward")
+            }
             fields["target"] = self.db.value("target", **query)
         except ValueError as err:
             self.status.content = f"**outside the database**: {err}"
@@ -143,8 +161,15 @@ class EnvelopeViewer:
         for name, values in fields.items():
             pct = 100.0 * np.count_nonzero(values <= 0) / values.size
             lines.append(f"{name}: {pct:.2f} % of the grid")
-            self._show_mesh(f"/citation/{name}", isosurface(values, self.db.grid), self.db.grid, CITATION_DISPLAY,
-                            COLORS[name], self.show[name].value, 0.45 if name != "target" else 0.9)
+            self._show_mesh(
+                f"/citation/{name}",
+                isosurface(values, self.db.grid),
+                self.db.grid,
+                CITATION_DISPLAY,
+                COLORS[name],
+                self.show[name].value,
+                0.45 if name != "target" else 0.9,
+            )
         self.status.content = "  \n".join(lines)
 
     # -- RCAM
@@ -152,11 +177,18 @@ class EnvelopeViewer:
         vol = self.rcam_volume
         # beside the Citation box when both are shown, at the scene's centre (where the camera looks) alone
         offset = (3.0, 0.0, 0.0) if self.db is not None else (0.0, 0.0, 0.0)
-        self._show_mesh("/rcam/trim", mask_isosurface(vol.mask, vol.grid), vol.grid, RCAM_DISPLAY, COLORS["rcam"],
-                        self.rcam_show.value, 0.8, offset=offset)
+        self._show_mesh(
+            "/rcam/trim",
+            mask_isosurface(vol.mask, vol.grid),
+            vol.grid,
+            RCAM_DISPLAY,
+            COLORS["rcam"],
+            self.rcam_show.value,
+            0.8,
+            offset=offset,
+        )
 
-    def _show_mesh(self, name, mesh: Mesh, grid, axes_display, color, visible, opacity,
-                   offset=(0.0, 0.0, 0.0)) -> None:
+    def _show_mesh(self, name, mesh: Mesh, grid, axes_display, color, visible, opacity, offset=(0.0, 0.0, 0.0)) -> None:
         """Add (or replace) a mesh in the scene; an empty or hidden one is removed."""
         if mesh.empty or not visible:
             if name in self.meshes:
@@ -164,16 +196,25 @@ class EnvelopeViewer:
             self.meshes.pop(name, None)
             return
         verts, box = display_vertices(mesh.vertices, grid, [fn for *_, fn in axes_display])
-        self.server.scene.add_mesh_simple(name, (verts + np.asarray(offset)).astype(np.float32), mesh.faces,
-                                          color=color, opacity=opacity, side="double")
+        self.server.scene.add_mesh_simple(
+            name,
+            (verts + np.asarray(offset)).astype(np.float32),
+            mesh.faces,
+            color=color,
+            opacity=opacity,
+            side="double",
+        )
         self.meshes[name] = int(len(mesh.faces))
         self.offsets[name] = tuple(offset)
         root = name.rsplit("/", 1)[0]
         for k, (axis, unit, _) in enumerate(axes_display):
             end = np.zeros(3)
             end[k] = 1.05
-            self.server.scene.add_label(f"{root}/axis_{axis}", f"{axis} [{box[0, k]:.0f}, {box[1, k]:.0f}] {unit}",
-                                        position=tuple(end + np.asarray(offset)))
+            self.server.scene.add_label(
+                f"{root}/axis_{axis}",
+                f"{axis} [{box[0, k]:.0f}, {box[1, k]:.0f}] {unit}",
+                position=tuple(end + np.asarray(offset)),
+            )
 
     @property
     def port(self) -> int:

@@ -11,6 +11,7 @@ Every error, whatever its status (400, 401, 403, 404, 405, 413, 415, 422, 503), 
     {"schema": "sfe/error/v1", "error": "invalid request",
      "detail": [{"field": "lift", "message": "Input should be ...", "allowed": "0.3 <= lift <= 1.5"}]}
 """
+
 from __future__ import annotations
 
 import types
@@ -49,16 +50,22 @@ FIELD_DOCS: dict[tuple[str, str], str] = {
     ("Scenario", "events"): "events applied at their `at_s` (scenario time)",
 }
 AT_S_DOC = "scenario time the event starts [s]"
-INJECT_AT_S_DOC = ("must be 0 (or omitted): an injected event applies now; events at a later time "
-                   "belong in a scenario (POST /api/scenario)")
+INJECT_AT_S_DOC = (
+    "must be 0 (or omitted): an injected event applies now; events at a later time "
+    "belong in a scenario (POST /api/scenario)"
+)
 
 
 def _documented(model: type[BaseModel], name: str, **overrides: tuple[Any, Any]) -> type[BaseModel]:
     """A strict subclass of `model` named `name`, with FIELD_DOCS descriptions merged into the
     inherited fields and `overrides` (field -> (annotation, FieldInfo)) replacing fields."""
     annotations: dict[str, Any] = {}
-    namespace: dict[str, Any] = {"model_config": STRICT, "__module__": __name__, "__qualname__": name,
-                                 "__doc__": model.__doc__}
+    namespace: dict[str, Any] = {
+        "model_config": STRICT,
+        "__module__": __name__,
+        "__qualname__": name,
+        "__doc__": model.__doc__,
+    }
     for field_name, info in model.model_fields.items():
         doc = FIELD_DOCS.get((model.__name__, field_name)) or FIELD_DOCS.get(("*", field_name))
         if field_name in overrides:
@@ -77,42 +84,59 @@ def _discriminated(models: typing.Iterable[type[BaseModel]]):
 RCAM_KINDS = tuple(sorted(AIRCRAFT_EVENTS["rcam"]))
 SCENARIO_EVENT_MODELS = {k: _documented(CORE_EVENT_MODELS[k], CORE_EVENT_MODELS[k].__name__) for k in RCAM_KINDS}
 INJECT_AT_S = (float, Field(0.0, ge=0.0, le=0.0, description=INJECT_AT_S_DOC, json_schema_extra={"const": 0}))
-EVENT_MODELS = {k: _documented(CORE_EVENT_MODELS[k], "Inject" + CORE_EVENT_MODELS[k].__name__, at_s=INJECT_AT_S)
-                for k in RCAM_KINDS}
+EVENT_MODELS = {
+    k: _documented(CORE_EVENT_MODELS[k], "Inject" + CORE_EVENT_MODELS[k].__name__, at_s=INJECT_AT_S) for k in RCAM_KINDS
+}
 ScenarioEvent = _discriminated(SCENARIO_EVENT_MODELS.values())
 InjectRequest = _discriminated(EVENT_MODELS.values())
-INJECT_UNION = typing.get_args(InjectRequest)[0]      # the Union inside Annotated[..., discriminator]
+INJECT_UNION = typing.get_args(InjectRequest)[0]  # the Union inside Annotated[..., discriminator]
 
 ServerInitialState = _documented(InitialState, "InitialState")
 RcamScenario = _documented(
-    Scenario, "RcamScenario",
-    aircraft=(Literal["rcam"], Field("rcam", description="the server flies the RCAM; Citation scenarios "
-                                     "run offline only (sfe simulate, sfe damage)")),
-    initial=(ServerInitialState, Field(default_factory=ServerInitialState,
-                                       description=FIELD_DOCS[("Scenario", "initial")])),
-    events=(list[ScenarioEvent],  # type: ignore[valid-type]
-            Field(default_factory=list, description=FIELD_DOCS[("Scenario", "events")])))
+    Scenario,
+    "RcamScenario",
+    aircraft=(
+        Literal["rcam"],
+        Field(
+            "rcam",
+            description="the server flies the RCAM; Citation scenarios run offline only (sfe simulate, sfe damage)",
+        ),
+    ),
+    initial=(
+        ServerInitialState,
+        Field(default_factory=ServerInitialState, description=FIELD_DOCS[("Scenario", "initial")]),
+    ),
+    events=(
+        list[ScenarioEvent],  # type: ignore[valid-type]
+        Field(default_factory=list, description=FIELD_DOCS[("Scenario", "events")]),
+    ),
+)
 
 
-MAX_SCENARIO_EVENTS = 2000   # per inline scenario: the server's state stays bounded (issue 17)
+MAX_SCENARIO_EVENTS = 2000  # per inline scenario: the server's state stays bounded (issue 17)
 
 
 class ScenarioRequest(BaseModel):
     """Exactly one of `name` (a file in scenarios/, see GET /api/scenarios) or `scenario` (inline)."""
+
     model_config = ConfigDict(
-        extra="forbid", strict=True,
-        json_schema_extra={"oneOf": [{"required": ["name"]}, {"required": ["scenario"]}]})
+        extra="forbid", strict=True, json_schema_extra={"oneOf": [{"required": ["name"]}, {"required": ["scenario"]}]}
+    )
     # Absent, never null (JSON Schema: a string / an object), hence no `| None` in the annotations.
-    name: str = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
-                      description="a scenario in scenarios/ (exactly one of name or scenario)")  # type: ignore[assignment]
+    name: str = Field(
+        None,
+        min_length=1,
+        max_length=64,
+        pattern=r"^[A-Za-z0-9_.-]+$",
+        description="a scenario in scenarios/ (exactly one of name or scenario)",
+    )  # type: ignore[assignment]
     scenario: RcamScenario = Field(None, description="an inline scenario (exactly one of name or scenario)")  # type: ignore[valid-type]
 
     @field_validator("scenario")
     @classmethod
     def _events_capped(cls, scenario: Scenario | None) -> Scenario | None:
         if scenario is not None and len(scenario.events) > MAX_SCENARIO_EVENTS:
-            raise ValueError(f"a scenario has at most {MAX_SCENARIO_EVENTS} events, this one "
-                             f"{len(scenario.events)}")
+            raise ValueError(f"a scenario has at most {MAX_SCENARIO_EVENTS} events, this one {len(scenario.events)}")
         return scenario
 
     @model_validator(mode="after")
@@ -124,6 +148,7 @@ class ScenarioRequest(BaseModel):
 
 class ResetRequest(BaseModel):
     """No parameters: an empty object or no body at all."""
+
     model_config = STRICT
 
 
@@ -135,7 +160,6 @@ def _schema_tag():
     return Field(alias="schema", description="name and version of this body's schema")
 
 
-
 class ErrorDetail(BaseModel):
     field: str = Field(description="dotted path of the offending field, a header name, or '(body)'")
     message: str = Field(description="what is wrong")
@@ -144,6 +168,7 @@ class ErrorDetail(BaseModel):
 
 class ErrorBody(BaseModel):
     """The one error body of every status >= 400."""
+
     schema_: Literal["sfe/error/v1"] = _schema_tag()
     error: str = Field(description="the kind of error, one line")
     detail: list[ErrorDetail] = Field(description="one entry per problem (may be empty)")
@@ -151,25 +176,33 @@ class ErrorBody(BaseModel):
 
 class Health(BaseModel):
     """Loop and stream health. More fields may be added (additive, same schema version)."""
+
     model_config = ConfigDict(extra="allow")
     schema_: Literal["sfe/health/v1"] = _schema_tag()
     status: Literal["ok", "degraded", "failed"] = Field(
         description="ok: the latest frame is ok and the loop keeps 20 Hz; degraded otherwise; failed while "
-                    "the frame loop has published nothing for over 1 s (the watchdog)")
+        "the frame loop has published nothing for over 1 s (the watchdog)"
+    )
     version: str = Field(description="server version")
     limits_status: Literal["ok", "degraded", "failed"] | None = Field(description="status of the latest frame")
     token_required: bool = Field(description="whether control endpoints need 'Authorization: Bearer <token>'")
     viewer_url: str | None = Field(description="the 3-D envelope viewer's page, null while it starts or when off")
     frame_rate_hz: float = Field(description="frames published per second, over the last 2 s")
-    frame_age_s: float | None = Field(description="seconds since the frame loop last published; null before the first frame")
-    faults: dict[str, str] = Field(description="components the supervisor caught failing and has not seen recover, "
-                                               "with the reason (exact-solve worker, database build, identification, ...)")
+    frame_age_s: float | None = Field(
+        description="seconds since the frame loop last published; null before the first frame"
+    )
+    faults: dict[str, str] = Field(
+        description="components the supervisor caught failing and has not seen recover, "
+        "with the reason (exact-solve worker, database build, identification, ...)"
+    )
     clients: int = Field(description="connected WebSocket clients")
     dropped: int = Field(description="clients dropped for not reading (send or ping timeout)")
     rejected: int = Field(description="WebSocket handshakes refused (origin, host or connection limits)")
-    skipped: int = Field(description="frames not sent to a client because its queue of unsent frames was full "
-                                     "(the oldest is dropped), summed over clients; a client that reads slower than "
-                                     "the frame rate skips frames")
+    skipped: int = Field(
+        description="frames not sent to a client because its queue of unsent frames was full "
+        "(the oldest is dropped), summed over clients; a client that reads slower than "
+        "the frame rate skips frames"
+    )
 
 
 class ScenarioSummary(BaseModel):
@@ -236,9 +269,11 @@ def _model_at(root, loc: tuple):
     for part in loc:
         if isinstance(part, int):
             continue
-        if typing.get_origin(model) in (Union, types.UnionType):   # the part is the event kind that was tried
-            model = next((m for m in typing.get_args(model)
-                          if typing.get_args(m.model_fields["kind"].annotation) == (part,)), None)
+        if typing.get_origin(model) in (Union, types.UnionType):  # the part is the event kind that was tried
+            model = next(
+                (m for m in typing.get_args(model) if typing.get_args(m.model_fields["kind"].annotation) == (part,)),
+                None,
+            )
         elif isinstance(model, type) and issubclass(model, BaseModel) and part in model.model_fields:
             model = _unwrap(model.model_fields[part].annotation)
         else:
@@ -291,8 +326,13 @@ def validation_errors(raw_errors, root) -> list[dict]:
         if loc and loc[0] == "body":
             loc = loc[1:]
         if e.get("type") == "json_invalid":
-            out.append({"field": "(body)", "message": f"malformed JSON: {e.get('ctx', {}).get('error', e['msg'])}",
-                        "allowed": "a JSON object"})
+            out.append(
+                {
+                    "field": "(body)",
+                    "message": f"malformed JSON: {e.get('ctx', {}).get('error', e['msg'])}",
+                    "allowed": "a JSON object",
+                }
+            )
             continue
         if e.get("type") == "extra_forbidden":
             parent = _model_at(root, loc[:-1])
@@ -302,11 +342,21 @@ def validation_errors(raw_errors, root) -> list[dict]:
             continue
         if e.get("type") in ("union_tag_invalid", "union_tag_not_found"):
             field_loc = loc + ("kind",)
-            out.append({"field": ".".join(map(str, field_loc)), "message": e["msg"],
-                        "allowed": "one of: " + ", ".join(RCAM_KINDS)})
+            out.append(
+                {
+                    "field": ".".join(map(str, field_loc)),
+                    "message": e["msg"],
+                    "allowed": "one of: " + ", ".join(RCAM_KINDS),
+                }
+            )
             continue
         field_loc = _field_path(loc)
         name = ".".join(map(str, field_loc)) or "(body)"
-        out.append({"field": name, "message": e["msg"],
-                    "allowed": allowed_text(root, loc, str(field_loc[-1]) if field_loc else "body")})
+        out.append(
+            {
+                "field": name,
+                "message": e["msg"],
+                "allowed": allowed_text(root, loc, str(field_loc[-1]) if field_loc else "body"),
+            }
+        )
     return out

@@ -9,6 +9,7 @@ POSTs Origin, JSON content type and the bearer token); request bodies are capped
 HTTPException answers included, and the OpenAPI document (`/openapi.json`, `/docs`) lists every
 status each route can answer with that body. A wrong method on an API path is 405 with `Allow`.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -51,26 +52,27 @@ from server.security import Gate, SameOrigin, send_error
 
 log = logging.getLogger("sfe.app")
 
-VERSION = version("sfe")      # pyproject.toml is the one place the version is written
+VERSION = version("sfe")  # pyproject.toml is the one place the version is written
 
 
 def web_dir() -> Path:
     """The shipped `web/` folder beside `core/` (as core.scenario.scenario_dir), or $SFE_WEB."""
     import core
+
     return Path(os.environ.get("SFE_WEB") or Path(core.__file__).resolve().parents[1] / "web")
 
 
 @dataclass(frozen=True)
 class ServerConfig:
     runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
-    token: str | None = None                  # None: control endpoints open (loopback only)
-    bind_host: str = "127.0.0.1"              # --host: a name the Host and Origin headers may carry
-    allowed_origins: tuple[str, ...] = ()     # --allow-origin: extra Origins on the WebSocket
+    token: str | None = None  # None: control endpoints open (loopback only)
+    bind_host: str = "127.0.0.1"  # --host: a name the Host and Origin headers may carry
+    allowed_origins: tuple[str, ...] = ()  # --allow-origin: extra Origins on the WebSocket
     max_body_bytes: int = 64 * 1024
     send_timeout_s: float = 2.0
     max_clients: int = 256
     max_clients_per_address: int = 32
-    viewer_url: Callable[[], str | None] = lambda: None   # the 3-D viewer's page once it runs (sfe serve)
+    viewer_url: Callable[[], str | None] = lambda: None  # the 3-D viewer's page once it runs (sfe serve)
 
 
 class BodyLimit:
@@ -108,19 +110,30 @@ class BodyLimit:
         return await self.app(scope, replay, send)
 
     async def _reject(self, send):
-        await send_error(send, 413, [{"field": "(body)", "message": "request body too large",
-                                      "allowed": f"at most {self.limit} bytes"}], "request body too large")
+        await send_error(
+            send,
+            413,
+            [{"field": "(body)", "message": "request body too large", "allowed": f"at most {self.limit} bytes"}],
+            "request body too large",
+        )
 
 
 def _unprocessable(field_name: str, message: str, allowed: str | None) -> JSONResponse:
-    return JSONResponse(status_code=422, content=error_body([{"field": field_name, "message": message,
-                                                              "allowed": allowed}]))
+    return JSONResponse(
+        status_code=422, content=error_body([{"field": field_name, "message": message, "allowed": allowed}])
+    )
 
 
 def _api_methods(app: FastAPI, path: str) -> list[str]:
     """The methods the API routes answer on `path` (empty: no API route has that path)."""
-    return sorted({m for r in app.routes if isinstance(r, APIRoute) and r.include_in_schema
-                   and r.path_regex.match(path) for m in r.methods or ()})
+    return sorted(
+        {
+            m
+            for r in app.routes
+            if isinstance(r, APIRoute) and r.include_in_schema and r.path_regex.match(path)
+            for m in r.methods or ()
+        }
+    )
 
 
 def _openapi(app: FastAPI) -> dict:
@@ -151,20 +164,25 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         loop = asyncio.get_running_loop()
-        hub = Hub(send_timeout_s=config.send_timeout_s, policy=policy, max_clients=config.max_clients,
-                  max_per_address=config.max_clients_per_address)
+        hub = Hub(
+            send_timeout_s=config.send_timeout_s,
+            policy=policy,
+            max_clients=config.max_clients,
+            max_per_address=config.max_clients_per_address,
+        )
 
         def publish(frame: dict, text: str) -> None:
             try:
                 loop.call_soon_threadsafe(hub.publish, frame, text)
-            except RuntimeError:       # event loop already closed during shutdown
+            except RuntimeError:  # event loop already closed during shutdown
                 pass
 
         runtime = await asyncio.to_thread(Runtime, config.runtime, publish)
         runtime.start()
         app.state.hub, app.state.runtime = hub, runtime
-        log.info("runtime started: scenario %s, mode %s, speed %g", runtime.scenario.name, runtime.mode,
-                 config.runtime.speed)
+        log.info(
+            "runtime started: scenario %s, mode %s, speed %g", runtime.scenario.name, runtime.mode, config.runtime.speed
+        )
         try:
             yield
         finally:
@@ -175,7 +193,7 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     app.state.token_required = config.token is not None
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     app.add_middleware(BodyLimit, limit=config.max_body_bytes)
-    app.add_middleware(Gate, policy=policy, token=config.token)     # outermost: before any body is read
+    app.add_middleware(Gate, policy=policy, token=config.token)  # outermost: before any body is read
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):
@@ -184,17 +202,24 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(request: Request, exc: StarletteHTTPException):
-        return JSONResponse(status_code=exc.status_code, headers=exc.headers,
-                            content=error_body([], error=str(exc.detail)))
+        return JSONResponse(
+            status_code=exc.status_code, headers=exc.headers, content=error_body([], error=str(exc.detail))
+        )
 
     @app.get("/api/health", response_model=None, responses=responses(Health, 400))
     async def health(request: Request):
         """Loop and stream health: `ok` while the latest frame is ok and frames keep 20 Hz."""
         hub, runtime = request.app.state.hub, request.app.state.runtime
         loop = runtime.health()
-        return {"schema": "sfe/health/v1", "status": loop.pop("status"), "version": VERSION,
-                "token_required": config.token is not None, "viewer_url": config.viewer_url(),
-                **loop, **hub.stats()}
+        return {
+            "schema": "sfe/health/v1",
+            "status": loop.pop("status"),
+            "version": VERSION,
+            "token_required": config.token is not None,
+            "viewer_url": config.viewer_url(),
+            **loop,
+            **hub.stats(),
+        }
 
     @app.get("/api/limits", response_model=None, responses=responses(LimitsFrame, 400, 503))
     async def limits(request: Request):
@@ -208,15 +233,20 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     async def scenarios():
         """Names and descriptions of the scenario files in scenarios/ (names for POST /api/scenario)."""
         items = await asyncio.to_thread(list_scenarios)
-        return {"schema": "sfe/scenarios/v1",
-                "scenarios": [{"name": s.name, "description": s.description, "aircraft": s.aircraft,
-                               "duration_s": s.duration_s} for s in items]}
+        return {
+            "schema": "sfe/scenarios/v1",
+            "scenarios": [
+                {"name": s.name, "description": s.description, "aircraft": s.aircraft, "duration_s": s.duration_s}
+                for s in items
+            ],
+        }
 
     control = (400, 401, 403, 413, 415, 422)
 
     @app.post("/api/scenario", response_model=None, responses=responses(ScenarioStarted, *control))
-    async def start_scenario(body: Annotated[ScenarioRequest, Body(openapi_examples=SCENARIO_EXAMPLES)],
-                             request: Request):
+    async def start_scenario(
+        body: Annotated[ScenarioRequest, Body(openapi_examples=SCENARIO_EXAMPLES)], request: Request
+    ):
         """Starts a scenario by name or inline; sim time restarts at 0, stream connections stay."""
         if body.name is not None:
             try:
@@ -227,8 +257,11 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
                 names = ", ".join(p.stem for p in sorted(scenario_dir().glob("*.toml")))
                 return _unprocessable("name", f"unknown scenario {body.name!r}", f"one of: {names}")
             if scenario.aircraft != "rcam":
-                return _unprocessable("name", f"the server flies the RCAM; {scenario.aircraft!r} "
-                                      "scenarios run offline only", "an rcam scenario")
+                return _unprocessable(
+                    "name",
+                    f"the server flies the RCAM; {scenario.aircraft!r} scenarios run offline only",
+                    "an rcam scenario",
+                )
         else:
             scenario = body.scenario
         runtime = request.app.state.runtime
@@ -243,10 +276,19 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         try:
             await asyncio.to_thread(runtime.inject, event)
         except InjectionLimit as err:
-            return JSONResponse(status_code=409, content=error_body(
-                [{"field": "(body)", "message": str(err),
-                  "allowed": f"at most {runtime.config.max_injections} injections per run of a scenario"}],
-                "injection limit reached"))
+            return JSONResponse(
+                status_code=409,
+                content=error_body(
+                    [
+                        {
+                            "field": "(body)",
+                            "message": str(err),
+                            "allowed": f"at most {runtime.config.max_injections} injections per run of a scenario",
+                        }
+                    ],
+                    "injection limit reached",
+                ),
+            )
         log.info("event injected: %s", event.model_dump())
         return {"schema": "sfe/inject/v1", "applied": event.model_dump(), "t_s": round(runtime.sim.t_s, 3)}
 
@@ -261,15 +303,22 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
     async def pfd_stream(ws: WebSocket):
         await ws.app.state.hub.serve(ws)
 
-    @app.api_route("/api/{rest:path}", methods=["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"],
-                   include_in_schema=False)
+    @app.api_route(
+        "/api/{rest:path}",
+        methods=["GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"],
+        include_in_schema=False,
+    )
     async def not_an_api_route(request: Request):
         """405 with `Allow` for a wrong method on an API path, 404 for a path the API does not have."""
         allowed = _api_methods(request.app, request.url.path)
         if allowed:
-            return JSONResponse(status_code=405, headers={"Allow": ", ".join(allowed)},
-                                content=error_body([], f"method {request.method} not allowed on "
-                                                   f"{request.url.path}; allowed: {', '.join(allowed)}"))
+            return JSONResponse(
+                status_code=405,
+                headers={"Allow": ", ".join(allowed)},
+                content=error_body(
+                    [], f"method {request.method} not allowed on {request.url.path}; allowed: {', '.join(allowed)}"
+                ),
+            )
         return JSONResponse(status_code=404, content=error_body([], f"no API path {request.url.path}"))
 
     app.mount("/", StaticFiles(directory=web_dir(), html=True, check_dir=False), name="web")

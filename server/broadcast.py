@@ -24,6 +24,7 @@ A client that does not read is dropped: a send that does not complete within `se
 (2 s), or a keepalive ping unanswered for the `sfe serve` ping interval plus timeout (uvicorn's
 ws_ping_interval / ws_ping_timeout, 5 s + 5 s), whichever comes first.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -41,7 +42,7 @@ CLOSE_UNSUPPORTED_DATA = 1003
 CLOSE_POLICY_VIOLATION = 1008
 CLOSE_TRY_AGAIN = 1013
 MAX_REASON_BYTES = 123
-LOOPBACK_ONLY = SameOrigin()      # bound to 127.0.0.1, no extra origins
+LOOPBACK_ONLY = SameOrigin()  # bound to 127.0.0.1, no extra origins
 # A stalled loop's back-to-back publishes up to 4 deep reach every client; a client that reads
 # slower than the frame rate is at most 4 frames (160 ms at 25 Hz) behind before it skips. The
 # queues hold references to the one serialised text per frame, so their memory is that of 4 frames.
@@ -73,8 +74,14 @@ class Client:
 class Hub:
     """Holds the latest frame and the connected clients; lives on the event loop."""
 
-    def __init__(self, send_timeout_s: float = 2.0, policy: SameOrigin = LOOPBACK_ONLY,
-                 max_clients: int = 256, max_per_address: int = 32, queue_frames: int = QUEUE_FRAMES):
+    def __init__(
+        self,
+        send_timeout_s: float = 2.0,
+        policy: SameOrigin = LOOPBACK_ONLY,
+        max_clients: int = 256,
+        max_per_address: int = 32,
+        queue_frames: int = QUEUE_FRAMES,
+    ):
         self.send_timeout_s = send_timeout_s
         self.queue_frames = queue_frames
         self.policy = policy
@@ -115,7 +122,7 @@ class Hub:
             return
         client = Client(ws=ws, peer=f"{address}:{ws.client.port}" if ws.client else "?", queue_frames=self.queue_frames)
         if self.latest_text is not None:
-            client.offer(self.latest_text)          # snapshot on connect
+            client.offer(self.latest_text)  # snapshot on connect
         self.clients.add(client)
         self.per_address[address] += 1
         log.info("websocket client %s connected (%d clients)", client.peer, len(self.clients))
@@ -131,8 +138,13 @@ class Hub:
             for task in (sender, receiver):
                 task.cancel()
             await asyncio.gather(sender, receiver, return_exceptions=True)
-            log.info("websocket client %s gone after %d frames, %d skipped (%d clients)", client.peer, client.sent,
-                     client.skipped, len(self.clients))
+            log.info(
+                "websocket client %s gone after %d frames, %d skipped (%d clients)",
+                client.peer,
+                client.sent,
+                client.skipped,
+                len(self.clients),
+            )
 
     async def _send_loop(self, client: Client) -> None:
         while True:
@@ -162,8 +174,9 @@ class Hub:
             if msg["type"] == "websocket.disconnect":
                 return
             log.info("websocket client %s sent a message on the read-only stream: closed", client.peer)
-            await self._close(client, CLOSE_UNSUPPORTED_DATA,
-                              "read-only stream: /ws/pfd accepts no messages (use the REST API)")
+            await self._close(
+                client, CLOSE_UNSUPPORTED_DATA, "read-only stream: /ws/pfd accepts no messages (use the REST API)"
+            )
             return
 
     async def _close(self, client: Client, code: int, reason: str) -> None:
@@ -176,5 +189,9 @@ class Hub:
                 pass
 
     def stats(self) -> dict:
-        return {"clients": len(self.clients), "dropped": self.dropped, "rejected": self.rejected,
-                "skipped": self.skipped}
+        return {
+            "clients": len(self.clients),
+            "dropped": self.dropped,
+            "rejected": self.rejected,
+            "skipped": self.skipped,
+        }

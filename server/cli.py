@@ -4,6 +4,7 @@
 Start-up cost: a command module imports its numerics (numpy, numba, scipy, fastapi, ...) inside
 `run`, and only the named command's module is imported at all, so `sfe bank` or `sfe limits --help`
 does not pay for the others."""
+
 from __future__ import annotations
 
 import argparse
@@ -32,7 +33,7 @@ def join_negative_values(argv: list[str]) -> list[str]:
     with '-' for an option unless it is a plain number."""
     out: list[str] = []
     for token in argv:
-        if (re.match(r"^-[0-9.]", token) and out and out[-1].startswith("--") and "=" not in out[-1]):
+        if re.match(r"^-[0-9.]", token) and out and out[-1].startswith("--") and "=" not in out[-1]:
             out[-1] = f"{out[-1]}={token}"
         else:
             out.append(token)
@@ -40,12 +41,12 @@ def join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    configure_process()          # before a command imports numba, and before any worker process starts
+    configure_process()  # before a command imports numba, and before any worker process starts
     argv = join_negative_values(sys.argv[1:] if argv is None else argv)
     args = build_parser(argv).parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except ValueError as err:           # core.scenario.ScenarioError included
+    except ValueError as err:  # core.scenario.ScenarioError included
         print(f"sfe {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -1,4 +1,5 @@
 """The value database built in the background while the server runs (process control)."""
+
 from __future__ import annotations
 
 import logging
@@ -30,18 +31,25 @@ class DatabaseBuild:
     def __init__(self, path):
         self.path = Path(path)
         self.started = time.monotonic()
-        log.info("building the value database at %s in the background at low priority on one core "
-                 "(minutes; progress below)", self.path)
+        log.info(
+            "building the value database at %s in the background at low priority on one core (minutes; progress below)",
+            self.path,
+        )
         env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-        self.proc = subprocess.Popen([sys.executable, "-m", "server.cli", "db", "build", "--out", str(self.path)],
-                                     stdout=subprocess.DEVNULL, stderr=None, env=env,
-                                     preexec_fn=_background_priority)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "server.cli", "db", "build", "--out", str(self.path)],
+            stdout=subprocess.DEVNULL,
+            stderr=None,
+            env=env,
+            preexec_fn=_background_priority,
+        )
 
     def finished(self) -> bool:
         return self.proc.poll() is not None
 
     def result(self):
         from core.rcam.database import ValueDatabase
+
         if self.proc.returncode != 0:
             log.error("background database build failed (exit %s); exact solves only", self.proc.returncode)
             return None

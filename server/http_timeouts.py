@@ -10,6 +10,7 @@ kept-alive connection. The deadline is not moved by bytes that arrive meanwhile,
 header line now and then does not keep a connection open. Bodies, responses and WebSocket
 streams (upgraded once their head is complete) are not timed here.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -34,10 +35,10 @@ class HeadTimeoutProtocol(HttpToolsProtocol):
 
     def on_message_begin(self) -> None:
         super().on_message_begin()
-        self._arm_head_timer()      # a later request on a kept-alive connection: from its first byte
+        self._arm_head_timer()  # a later request on a kept-alive connection: from its first byte
 
     def on_headers_complete(self) -> None:
-        self._cancel_head_timer()   # before an upgrade hands the transport to the WebSocket protocol
+        self._cancel_head_timer()  # before an upgrade hands the transport to the WebSocket protocol
         super().on_headers_complete()
 
     def connection_lost(self, exc: Exception | None) -> None:

@@ -1,4 +1,5 @@
 """Logging of `sfe serve`: human lines (or JSON objects) on stderr, each warning at most once a minute."""
+
 from __future__ import annotations
 
 import json
@@ -11,8 +12,12 @@ class JsonLogFormatter(logging.Formatter):
     """One JSON object per log line (structured logging, `--log-format json`)."""
 
     def format(self, record: logging.LogRecord) -> str:
-        entry = {"ts": round(record.created, 3), "level": record.levelname, "logger": record.name,
-                 "msg": record.getMessage()}
+        entry = {
+            "ts": round(record.created, 3),
+            "level": record.levelname,
+            "logger": record.name,
+            "msg": record.getMessage(),
+        }
         if record.exc_info:
             entry["exc"] = self.formatException(record.exc_info)
         return json.dumps(entry)

@@ -1,4 +1,5 @@
 """Figures for the CLI (matplotlib, Agg backend: no display needed)."""
+
 from __future__ import annotations
 
 import matplotlib
@@ -23,8 +24,7 @@ def plot_trim_envelope(path: str, env: TrimEnvelope, title: str = "Trim envelope
     _shade(axes[0], env, env.thrust / 1e3, "required thrust [kN]", "viridis")
     _shade(axes[1], env, np.degrees(env.alpha), "required alpha [deg]", "plasma")
     for ax in axes:
-        ax.contour(env.V, np.degrees(env.gamma), env.stable.astype(float), levels=[0.5], colors="k",
-                   linewidths=0.8)
+        ax.contour(env.V, np.degrees(env.gamma), env.stable.astype(float), levels=[0.5], colors="k", linewidths=0.8)
     fig.suptitle(title)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -35,6 +35,7 @@ once with exact solves off; at the latest `database_build_delay_s` after the sta
 neither competes with the first envelopes for the cores nor compiles them a second time. The shown
 status is the per-frame status through core.estimator.status.StatusFilter (hysteresis).
 """
+
 from __future__ import annotations
 
 import json
@@ -73,7 +74,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("sfe.runtime")
 
-RATE_WINDOW_S = 2.0     # health's frame and step rates count the last this many seconds
+RATE_WINDOW_S = 2.0  # health's frame and step rates count the last this many seconds
 
 
 class InjectionLimit(RuntimeError):
@@ -83,22 +84,22 @@ class InjectionLimit(RuntimeError):
 @dataclass(frozen=True)
 class RuntimeConfig:
     scenario: Scenario = field(default_factory=lambda: load_scenario("nominal"))
-    mode: str = "oracle"                 # "oracle" | "identified"
-    speed: float = 1.0                   # simulated seconds per wall second
+    mode: str = "oracle"  # "oracle" | "identified"
+    speed: float = 1.0  # simulated seconds per wall second
     sim_rate_hz: float = 100.0
     frame_rate_hz: float = 25.0
     identification_period_s: float = 0.5
     identification_window_s: float = 30.0
     exact_solve: bool = True
-    value_db_path: str | None = None     # None: core.rcam.database's default database
-    build_database: bool = True          # build a missing or stale database in a background process
+    value_db_path: str | None = None  # None: core.rcam.database's default database
+    build_database: bool = True  # build a missing or stale database in a background process
     seed: int = 0
-    frame: FrameSettings = FrameSettings()   # status age limit and tape scales
-    stale_after_s: float = 1.0           # no frame for this long: the watchdog reports the loop failed
-    max_injections: int = 10_000         # per run of a scenario (until the next start or reset)
-    database_retry_s: float = 30.0       # first retry of a failed database build (doubling, <= 10 min)
-    status_hold: StatusHold = StatusHold()   # how long a status condition holds before it is shown
-    database_build_delay_s: float = 120.0    # start the build then at the latest (module docstring)
+    frame: FrameSettings = FrameSettings()  # status age limit and tape scales
+    stale_after_s: float = 1.0  # no frame for this long: the watchdog reports the loop failed
+    max_injections: int = 10_000  # per run of a scenario (until the next start or reset)
+    database_retry_s: float = 30.0  # first retry of a failed database build (doubling, <= 10 min)
+    status_hold: StatusHold = StatusHold()  # how long a status condition holds before it is shown
+    database_build_delay_s: float = 120.0  # start the build then at the latest (module docstring)
 
 
 class Runtime:
@@ -120,8 +121,8 @@ class Runtime:
         self.frames_published = 0
         self.faults = Faults()
         self._publish_lock = threading.Lock()
-        self._loop_frame: LimitsFrame | None = None     # the frame loop's latest, as published
-        self._published: LimitsFrame | None = None      # the latest published (loop or watchdog)
+        self._loop_frame: LimitsFrame | None = None  # the frame loop's latest, as published
+        self._published: LimitsFrame | None = None  # the latest published (loop or watchdog)
         self._loop_published_at: float | None = None
         self._frame_times: deque = deque(maxlen=int(RATE_WINDOW_S * config.frame_rate_hz * 2))
         self._step_times: deque = deque(maxlen=int(RATE_WINDOW_S * 100))
@@ -130,11 +131,11 @@ class Runtime:
         self._db_path: str | None = None
         self._db_retry_at: float | None = None
         self._db_backoff = Backoff(initial_s=config.database_retry_s, max_s=600.0)
-        self._db_build_pending: str | None = None   # path to build once the first envelope is up
+        self._db_build_pending: str | None = None  # path to build once the first envelope is up
         self._started = time.monotonic()
         self.status_filter = StatusFilter(config.status_hold)
         self.envelopes = self._envelope_manager()
-        self.envelopes.start_coarse()   # its worker starts up while the simulator's kernels load or compile
+        self.envelopes.start_coarse()  # its worker starts up while the simulator's kernels load or compile
         log.info("truth simulator: loading its kernels (compiled the first time on a machine)")
         t0 = time.perf_counter()
         self._new_simulator(config.scenario)
@@ -148,6 +149,7 @@ class Runtime:
         until then envelopes come from exact solves alone."""
         from core.rcam import database as value_db
         from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V
+
         path = self.config.value_db_path or value_db.default_path()
         db: value_db.ValueDatabase | None
         try:
@@ -158,8 +160,9 @@ class Runtime:
         if db is not None and problem is None:
             log.info("value database loaded from %s (%s conditions)", path, db.meta.get("conditions"))
             return EnvelopeManager(db, db.V, db.gamma, db.horizon_s, self.config.exact_solve, on_solved=self._wake.set)
-        log.warning("no usable value database at %s (%s): envelopes come from exact solves until one is built",
-                    path, problem)
+        log.warning(
+            "no usable value database at %s (%s): envelopes come from exact solves until one is built", path, problem
+        )
         if self.config.build_database:
             self._db_path = str(path)
             self._db_build_pending = str(path)
@@ -169,9 +172,10 @@ class Runtime:
         """Start the build once the exact kernels are compiled (module docstring); pick a finished
         build up; a failed one is retried after the back-off."""
         env = self.envelopes
-        kernels_ready = env.exact_solves > 0 or not env.exact   # without exact solves nothing else compiles
+        kernels_ready = env.exact_solves > 0 or not env.exact  # without exact solves nothing else compiles
         if self._db_build_pending is not None and (
-                kernels_ready or now - self._started >= self.config.database_build_delay_s):
+            kernels_ready or now - self._started >= self.config.database_build_delay_s
+        ):
             self._db_build_pending = None
             self._start_database_build(now)
         if self._db_build is None and self._db_retry_at is not None and now >= self._db_retry_at:
@@ -189,12 +193,16 @@ class Runtime:
             return self._database_build_failed(now, f"exit {build.proc.returncode}")
         self._db_backoff.succeeded()
         if not (np.array_equal(db.V, self.envelopes.V) and np.array_equal(db.gamma, self.envelopes.gamma)):
-            log.warning("background database %s has another (V, gamma) grid than the exact solves; not used",
-                        build.path)
+            log.warning(
+                "background database %s has another (V, gamma) grid than the exact solves; not used", build.path
+            )
             return
         self.envelopes.db = db
-        log.info("value database built in the background in %.0f s (%s conditions) and in use",
-                 time.monotonic() - build.started, db.meta.get("conditions"))
+        log.info(
+            "value database built in the background in %.0f s (%s conditions) and in use",
+            time.monotonic() - build.started,
+            db.meta.get("conditions"),
+        )
 
     def _start_database_build(self, now: float) -> None:
         try:
@@ -206,17 +214,23 @@ class Runtime:
     def _database_build_failed(self, now: float, problem: str) -> None:
         delay = self._db_backoff.failed()
         self._db_retry_at = now + delay
-        self.faults.set("database build", "degraded", f"value database build failed ({problem}); "
-                        f"envelopes from exact solves only; retrying in {delay:.0f} s")
+        self.faults.set(
+            "database build",
+            "degraded",
+            f"value database build failed ({problem}); envelopes from exact solves only; retrying in {delay:.0f} s",
+        )
 
     def _new_simulator(self, scenario: Scenario) -> None:
         from core.rcam.truth.simulator import Simulator
+
         sim = Simulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz)
         identifier, air_data = None, None
         if self.config.mode == "identified":
             from core.identification import OnlineIdentifier
-            identifier = OnlineIdentifier(self.params, window_s=self.config.identification_window_s,
-                                          rate_hz=self.config.sim_rate_hz)
+
+            identifier = OnlineIdentifier(
+                self.params, window_s=self.config.identification_window_s, rate_hz=self.config.sim_rate_hz
+            )
             air_data = AirData()
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
@@ -280,8 +294,10 @@ class Runtime:
         """Apply the event now; InjectionLimit beyond `max_injections` in this run of the scenario."""
         with self._lock:
             if self._injections >= self.config.max_injections:
-                raise InjectionLimit(f"at most {self.config.max_injections} injections per run of a scenario; "
-                                     "reset or start a scenario to inject more")
+                raise InjectionLimit(
+                    f"at most {self.config.max_injections} injections per run of a scenario; "
+                    "reset or start a scenario to inject more"
+                )
             self.sim.apply_event(event)
             self._injections += 1
         self._wake.set()
@@ -289,7 +305,7 @@ class Runtime:
     # -- threads
     def _sim_loop(self) -> None:
         rate, speed = self.config.sim_rate_hz, self.config.speed
-        max_steps = max(1, int(rate * speed * 0.25))   # fall behind by at most 0.25 s, then re-anchor
+        max_steps = max(1, int(rate * speed * 0.25))  # fall behind by at most 0.25 s, then re-anchor
         backoff = Backoff()
         while not self._stop.is_set():
             t0 = time.perf_counter()
@@ -308,7 +324,7 @@ class Runtime:
                             sample = self.sim.sensors()
                             if sample is not None:
                                 self._samples.append(sample)
-                        if self.air_data is not None:   # dropped-out channels included (NaN: held)
+                        if self.air_data is not None:  # dropped-out channels included (NaN: held)
                             self.air_data.update(self.sim.sensor_row())
                 except Exception as err:
                     failure: Exception | None = err
@@ -316,8 +332,9 @@ class Runtime:
                     failure = None
             if failure is not None:
                 delay = backoff.failed()
-                log.exception("simulator step failed; the scenario stays where it is, retried in %.1f s", delay,
-                              exc_info=failure)
+                log.exception(
+                    "simulator step failed; the scenario stays where it is, retried in %.1f s", delay, exc_info=failure
+                )
                 self.faults.set("simulator", "failed", f"simulator step failed ({failure}); retrying")
                 self._stop.wait(delay)
                 continue
@@ -346,21 +363,25 @@ class Runtime:
                             self._ident_result = result
                     backoff.succeeded()
                     self.faults.clear("identification")
-                except ValueError as err:       # too few samples in the window yet
+                except ValueError as err:  # too few samples in the window yet
                     log.debug("identification: %s", err)
                 except Exception as err:
                     wait = backoff.failed()
-                    log.exception("identification update failed; restarting it with an empty window in %.1f s",
-                                  wait)
-                    self.faults.set("identification", "degraded",
-                                    f"identification failed ({err}); restarted, previous estimate kept")
+                    log.exception("identification update failed; restarting it with an empty window in %.1f s", wait)
+                    self.faults.set(
+                        "identification",
+                        "degraded",
+                        f"identification failed ({err}); restarted, previous estimate kept",
+                    )
                     self._restart_identifier(identifier)
             self._stop.wait(wait)
 
     def _restart_identifier(self, failed) -> None:
         from core.identification import OnlineIdentifier
-        fresh = OnlineIdentifier(self.params, window_s=self.config.identification_window_s,
-                                 rate_hz=self.config.sim_rate_hz)
+
+        fresh = OnlineIdentifier(
+            self.params, window_s=self.config.identification_window_s, rate_hz=self.config.sim_rate_hz
+        )
         with self._lock:
             if self.identifier is failed:
                 self.identifier = fresh
@@ -470,24 +491,58 @@ class Runtime:
             # identified mode: the bands go against the sensed state, the truth rides along for evaluation
             sensed = self.air_data.state(truth) if self.air_data is not None and self.air_data.ready else None
         true_state = FlightState.from_truth(truth)
-        frame = self.frame_for(now, sensed or true_state, truth_cond, t_s, scenario.name, events, count,
-                               truth_state=None if sensed is None else true_state)
+        frame = self.frame_for(
+            now,
+            sensed or true_state,
+            truth_cond,
+            t_s,
+            scenario.name,
+            events,
+            count,
+            truth_state=None if sensed is None else true_state,
+        )
         status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
         return frame.model_copy(update={"status": status, "status_reasons": reasons})
 
-    def frame_for(self, now: float, state: FlightState, truth_condition: AircraftCondition, t_s: float,
-                  scenario_name: str, events_applied: list, events_count: int | None = None,
-                  truth_state: FlightState | None = None) -> LimitsFrame:
+    def frame_for(
+        self,
+        now: float,
+        state: FlightState,
+        truth_condition: AircraftCondition,
+        t_s: float,
+        scenario_name: str,
+        events_applied: list,
+        events_count: int | None = None,
+        truth_state: FlightState | None = None,
+    ) -> LimitsFrame:
         """The frame for one state of the aircraft: the current estimate, the envelope kept current
         for it, and core.estimator.pipeline.limits_frame. Frame thread only (the envelope manager)."""
         est = self._estimate(truth_condition)
         model = estimate_model(self.params, est, state.altitude_m)
-        self.envelopes.update(EnvelopeRequest(model=model, condition=est.condition, phi=state.phi_rad,
-                                              beta=state.beta_rad, sigma=est.sigma, altitude_m=state.altitude_m), now)
-        return limits_frame(t_s=t_s, state=state, estimate=est, model=model, envelope=self.envelopes.view(now),
-                            bank_amber_rad=self.params.bank_amber, scenario_name=scenario_name,
-                            events_applied=events_applied, events_count=events_count, settings=self.config.frame,
-                            truth_state=truth_state)
+        self.envelopes.update(
+            EnvelopeRequest(
+                model=model,
+                condition=est.condition,
+                phi=state.phi_rad,
+                beta=state.beta_rad,
+                sigma=est.sigma,
+                altitude_m=state.altitude_m,
+            ),
+            now,
+        )
+        return limits_frame(
+            t_s=t_s,
+            state=state,
+            estimate=est,
+            model=model,
+            envelope=self.envelopes.view(now),
+            bank_amber_rad=self.params.bank_amber,
+            scenario_name=scenario_name,
+            events_applied=events_applied,
+            events_count=events_count,
+            settings=self.config.frame,
+            truth_state=truth_state,
+        )
 
     # -- health
     def health(self) -> dict:
@@ -507,20 +562,32 @@ class Runtime:
         else:
             status = "degraded"
         env = self.envelopes
-        return {"status": status, "frame_age_s": rounded(age, 3),
-                "limits_status": None if published is None else published.status,
-                "mode": self.mode, "speed": self.config.speed, "sim_t_s": round(self.sim.t_s, 3),
-                "scenario": self.scenario.name, "frame_rate_hz": round(frame_rate, 2),
-                "sim_rate_hz": round(sim_rate, 1), "frames_published": self.frames_published,
-                "faults": {name: f.reason for name, f in self.faults.snapshot().items()},
-                "envelope_source": None if env.shown is None else env.shown.source,
-                "last_exact_solve_s": rounded(env.last_exact_solve_s), "last_database_s": rounded(env.last_database_s),
-                "exact_solves": env.exact_solves, "exact_solving": env.solving, "worker_pid": env.worker_pid,
-                "worker_restarts": env.worker_restarts,
-                "value_database": env.db is not None, "problems": dict(env.problems),
-                "status_changes": self.status_filter.changes,
-                "database_build": ("pending" if self._db_build_pending is not None
-                                   else "running" if self._db_build is not None else None)}
+        return {
+            "status": status,
+            "frame_age_s": rounded(age, 3),
+            "limits_status": None if published is None else published.status,
+            "mode": self.mode,
+            "speed": self.config.speed,
+            "sim_t_s": round(self.sim.t_s, 3),
+            "scenario": self.scenario.name,
+            "frame_rate_hz": round(frame_rate, 2),
+            "sim_rate_hz": round(sim_rate, 1),
+            "frames_published": self.frames_published,
+            "faults": {name: f.reason for name, f in self.faults.snapshot().items()},
+            "envelope_source": None if env.shown is None else env.shown.source,
+            "last_exact_solve_s": rounded(env.last_exact_solve_s),
+            "last_database_s": rounded(env.last_database_s),
+            "exact_solves": env.exact_solves,
+            "exact_solving": env.solving,
+            "worker_pid": env.worker_pid,
+            "worker_restarts": env.worker_restarts,
+            "value_database": env.db is not None,
+            "problems": dict(env.problems),
+            "status_changes": self.status_filter.changes,
+            "database_build": (
+                "pending" if self._db_build_pending is not None else "running" if self._db_build is not None else None
+            ),
+        }
 
 
 def _rate(now: float, times: list[float], counts: list[int]) -> float:

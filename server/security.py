@@ -22,6 +22,7 @@
 Read-only endpoints (health, limits, scenarios, the stream, the PFD) need no token. The
 WebSocket's Host and Origin rules are `SameOrigin.refusal` (used by server/broadcast.py).
 """
+
 from __future__ import annotations
 
 import ipaddress
@@ -38,8 +39,11 @@ TOKEN_ENV = "SFE_TOKEN"
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
 WILDCARD_HOSTS = ("0.0.0.0", "::", "")
 CONTROL_PATHS = frozenset({"/api/scenario", "/api/inject", "/api/reset"})
-FRAMING_HEADERS = ((b"content-security-policy", b"frame-ancestors 'none'"), (b"x-frame-options", b"DENY"),
-                   (b"x-content-type-options", b"nosniff"))
+FRAMING_HEADERS = (
+    (b"content-security-policy", b"frame-ancestors 'none'"),
+    (b"x-frame-options", b"DENY"),
+    (b"x-content-type-options", b"nosniff"),
+)
 
 
 def is_loopback(host: str) -> bool:
@@ -48,7 +52,7 @@ def is_loopback(host: str) -> bool:
     try:
         return ipaddress.ip_address(host).is_loopback
     except ValueError:
-        return False     # a host name other than localhost may resolve anywhere
+        return False  # a host name other than localhost may resolve anywhere
 
 
 def resolve_token(host: str, token: str | None) -> tuple[str | None, bool]:
@@ -71,7 +75,7 @@ def _with_port(authority: str) -> str:
     """'name:port' of a Host header or URL authority; a missing port is HTTP's default, 80."""
     authority = authority.lower()
     name, sep, port = authority.rpartition(":")
-    if sep and port.isdigit() and not name.endswith(":"):       # not the inside of a bare IPv6 literal
+    if sep and port.isdigit() and not name.endswith(":"):  # not the inside of a bare IPv6 literal
         return authority
     return f"{authority}:80"
 
@@ -79,6 +83,7 @@ def _with_port(authority: str) -> str:
 @dataclass(frozen=True)
 class SameOrigin:
     """The server's own names (see the module docstring) and the extra WebSocket origins."""
+
     bind_host: str = "127.0.0.1"
     extra_origins: tuple[str, ...] = ()
 
@@ -121,8 +126,11 @@ def is_json(content_type: str | None) -> bool:
 
 
 def _bodiless(headers: dict[str, str]) -> bool:
-    return ("content-type" not in headers and headers.get("content-length", "0") == "0"
-            and "transfer-encoding" not in headers)
+    return (
+        "content-type" not in headers
+        and headers.get("content-length", "0") == "0"
+        and "transfer-encoding" not in headers
+    )
 
 
 def token_ok(authorization: str | None, token: bytes) -> bool:
@@ -133,9 +141,13 @@ def token_ok(authorization: str | None, token: bytes) -> bool:
 async def send_error(send, status: int, detail: list[dict], error: str, headers=()) -> None:
     """An `sfe/error/v1` answer sent straight from ASGI middleware (before any route runs)."""
     body = json.dumps(error_body(detail, error=error)).encode()
-    await send({"type": "http.response.start", "status": status,
-                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
-                            *headers]})
+    await send(
+        {
+            "type": "http.response.start",
+            "status": status,
+            "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()), *headers],
+        }
+    )
     await send({"type": "http.response.body", "body": body})
 
 
@@ -177,9 +189,19 @@ class Gate:
         if origin is not None:
             return 403, "Origin", "control endpoint: " + origin, "absent, or this server's own origin", ()
         if not is_json(headers.get("content-type")) and not _bodiless(headers):
-            return (415, "Content-Type", f"control endpoint: Content-Type {headers.get('content-type')!r}",
-                    "application/json", ())
+            return (
+                415,
+                "Content-Type",
+                f"control endpoint: Content-Type {headers.get('content-type')!r}",
+                "application/json",
+                (),
+            )
         if self.token is not None and not token_ok(headers.get("authorization"), self.token):
-            return (401, "Authorization", "control endpoint: token missing or wrong", "Bearer <token>",
-                    ((b"www-authenticate", b"Bearer"),))
+            return (
+                401,
+                "Authorization",
+                "control endpoint: token missing or wrong",
+                "Bearer <token>",
+                ((b"www-authenticate", b"Bearer"),),
+            )
         return None

@@ -6,6 +6,7 @@ loop publishes carries the faults of the moment in its status and `status_reason
 fault makes the frame `failed` (no bands, phi_max null, as any failed frame: docs/INTERFACES.md),
 a `degraded` one turns `ok` into `degraded`.
 """
+
 from __future__ import annotations
 
 import threading
@@ -47,8 +48,15 @@ class Faults:
 def failed_frame(frame: LimitsFrame, reasons: list[str]) -> LimitsFrame:
     """The frame as `failed`: the limits it showed are not known to hold any more."""
     empty = Tape(amber=[], red=[])
-    return frame.model_copy(update={"status": "failed", "status_reasons": reasons, "speed_tape": empty,
-                                    "vs_tape": empty, "bank": frame.bank.model_copy(update={"phi_max_deg": None})})
+    return frame.model_copy(
+        update={
+            "status": "failed",
+            "status_reasons": reasons,
+            "speed_tape": empty,
+            "vs_tape": empty,
+            "bank": frame.bank.model_copy(update={"phi_max_deg": None}),
+        }
+    )
 
 
 def with_faults(frame: LimitsFrame, faults: Iterable[Fault]) -> LimitsFrame:

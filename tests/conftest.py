@@ -25,6 +25,7 @@ def pytest_configure(config):
     import os
     import shutil
     import tempfile
+
     folder = Path(tempfile.mkdtemp(prefix="sfe-tests-"))
     config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
     os.environ["SFE_DB"] = str(folder / "vgamma_db.npz")
@@ -36,6 +37,7 @@ def compiled_envelope_kernels():
     """Compile (or load) the V-gamma kernels once, before any test times a solve: a first compile
     on a fresh machine takes ~30 s per kernel (`sfe serve` does the same at start, `warm_up`)."""
     from core.rcam.envelope import warm_up
+
     warm_up()
 
 
@@ -63,6 +65,7 @@ def iced_stall(rcam):
 class SavedFigure(NamedTuple):
     """A figure a command saved, with its file: a plot test checks the artists (data coordinates)
     and the picture (the PNG's pixels inside an axes' box)."""
+
     figure: Figure
     path: Path
     dpi: float
@@ -115,6 +118,7 @@ def saved_figures(monkeypatch):
     def record(fig, fname, *args, **kwargs):
         save(fig, fname, *args, **kwargs)
         saved.append(SavedFigure(fig, Path(fname), kwargs.get("dpi", fig.dpi)))
+
     monkeypatch.setattr(Figure, "savefig", record)
     return saved
 
@@ -129,9 +133,24 @@ def identified_log(tmp_path, capsys):
 
     def run(scenario: str, duration_s: float, seed: int) -> tuple[dict, Path]:
         log = tmp_path / f"{scenario}.csv"
-        assert main(["simulate", "--scenario", scenario, "--out", str(log), "--duration-s", f"{duration_s:g}",
-                     "--seed", str(seed)]) == 0
+        assert (
+            main(
+                [
+                    "simulate",
+                    "--scenario",
+                    scenario,
+                    "--out",
+                    str(log),
+                    "--duration-s",
+                    f"{duration_s:g}",
+                    "--seed",
+                    str(seed),
+                ]
+            )
+            == 0
+        )
         capsys.readouterr()
         assert main(["identify", str(log), "--json"]) == 0
         return json.loads(capsys.readouterr().out), log
+
     return run

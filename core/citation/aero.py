@@ -2,6 +2,7 @@
 
 q_hat = q c-bar / 2V, p_hat = p b / 2V, r_hat = r b / 2V. Body axes, stability-axis lift and drag;
 the elevator's lift term CLde (eq. 24) is kept in CL although eq. 15 leaves it out."""
+
 from __future__ import annotations
 
 from core.citation.derivatives import Derivatives
@@ -24,10 +25,20 @@ def side_force_coefficient(d: Derivatives, alpha, beta, p_hat, rudder):
 
 
 def roll_coefficient(d: Derivatives, alpha, beta, p_hat, r_hat, aileron, rudder):
-    return ((d.Clb + d.Clb_a * alpha) * beta + d.Clp * p_hat + (d.Clr + d.Clr_a * alpha) * r_hat
-            + d.Clda * aileron + d.Cldr * rudder)
+    return (
+        (d.Clb + d.Clb_a * alpha) * beta
+        + d.Clp * p_hat
+        + (d.Clr + d.Clr_a * alpha) * r_hat
+        + d.Clda * aileron
+        + d.Cldr * rudder
+    )
 
 
 def yaw_coefficient(d: Derivatives, alpha, beta, p_hat, r_hat, aileron, rudder):
-    return (d.Cnb * beta + (d.Cnp + d.Cnp_a * alpha) * p_hat + d.Cnr * r_hat
-            + (d.Cnda + d.Cnda_a * alpha) * aileron + d.Cndr * rudder)
+    return (
+        d.Cnb * beta
+        + (d.Cnp + d.Cnp_a * alpha) * p_hat
+        + d.Cnr * r_hat
+        + (d.Cnda + d.Cnda_a * alpha) * aileron
+        + d.Cndr * rudder
+    )

@@ -6,6 +6,7 @@ Every variable is either free or at one of its bounds at the optimum; with n var
 (pseudo-inverse, so a variable that has no effect is set to zero); the pattern is admissible when
 its free values lie inside their bounds. The problem is convex, so the cheapest admissible pattern
 is the global minimum. Exact and loop-free over N; meant for n <= 3 (27 patterns)."""
+
 from __future__ import annotations
 
 import itertools
@@ -21,7 +22,7 @@ def box_least_squares(A, b, lo, hi, slack: float = 1e-12):
     hi = np.broadcast_to(np.asarray(hi, dtype=float), (N, n))
     best_x = np.zeros((N, n))
     best_cost = np.full(N, np.inf)
-    for pattern in itertools.product((0, 1, 2), repeat=n):        # 0 free, 1 at lo, 2 at hi
+    for pattern in itertools.product((0, 1, 2), repeat=n):  # 0 free, 1 at lo, 2 at hi
         free = np.array([s == 0 for s in pattern])
         x = np.where(np.array(pattern) == 1, lo, hi).copy()
         x[:, free] = 0.0

@@ -8,6 +8,7 @@ horizon with snapshots every 0.25 s, so the horizons 0.5-1.5 s all come from one
 monotone in the horizon). `solve_citation_case` is the case function that the generic builder
 (core/envdb/build.py) runs; core/citation/database.py opens what it stored.
 """
+
 from __future__ import annotations
 
 import time
@@ -23,8 +24,8 @@ if TYPE_CHECKING:
 SEA_LEVEL_MACHS = (0.2, 0.3, 0.4)
 MACH_04_ALTITUDES_M = (0.0, 5000.0, 10000.0)
 TAIL_LOSSES_PERCENT = (0.0, 25.0, 50.0, 75.0, 100.0)
-LATERAL_TAIL_LOSSES_PERCENT = (0.0, 25.0, 50.0, 75.0)    # Fig. 29(d): no rudder, no lateral set at 100 %
-REFERENCE_MACH = 0.4        # corner of the paper's "L" of flight conditions
+LATERAL_TAIL_LOSSES_PERCENT = (0.0, 25.0, 50.0, 75.0)  # Fig. 29(d): no rudder, no lateral set at 100 %
+REFERENCE_MACH = 0.4  # corner of the paper's "L" of flight conditions
 REFERENCE_ALTITUDE_M = 0.0
 HORIZON_STEP_S = 0.25
 MAX_HORIZON_S = 1.5
@@ -32,11 +33,11 @@ MAX_HORIZON_S = 1.5
 
 @dataclass(frozen=True)
 class CitationCase:
-    motion: str                       # "longitudinal" | "lateral"
+    motion: str  # "longitudinal" | "lateral"
     mach: float
     altitude_m: float
     tail_loss_percent: float
-    shape: tuple[int, ...] | None = None     # None: Table 3 / Table 6 node counts
+    shape: tuple[int, ...] | None = None  # None: Table 3 / Table 6 node counts
     horizon_s: float = MAX_HORIZON_S
     horizon_step_s: float = HORIZON_STEP_S
     scheme: str = "weno5"
@@ -53,19 +54,27 @@ class CitationCase:
 
     @property
     def coords(self) -> dict:
-        return {"motion": self.motion, "mach": float(self.mach), "altitude_m": float(self.altitude_m),
-                "tail_loss_percent": float(self.tail_loss_percent)}
+        return {
+            "motion": self.motion,
+            "mach": float(self.mach),
+            "altitude_m": float(self.altitude_m),
+            "tail_loss_percent": float(self.tail_loss_percent),
+        }
 
     def solver_settings(self) -> SolverSettings:
         from core.hj.solver import SolverSettings
-        return SolverSettings(scheme=self.scheme, order=self.order, cfl=self.cfl, band_cells=self.band_cells,
-                              n_outputs=self.n_outputs)
+
+        return SolverSettings(
+            scheme=self.scheme, order=self.order, cfl=self.cfl, band_cells=self.band_cells, n_outputs=self.n_outputs
+        )
 
     @property
     def n_outputs(self) -> int:
         n = self.horizon_s / self.horizon_step_s
         if abs(n - round(n)) > 1e-9 or round(n) < 1:
-            raise ValueError(f"horizon_s {self.horizon_s:g} is not a multiple of horizon_step_s {self.horizon_step_s:g}")
+            raise ValueError(
+                f"horizon_s {self.horizon_s:g} is not a multiple of horizon_step_s {self.horizon_step_s:g}"
+            )
         return int(round(n))
 
 
@@ -75,8 +84,12 @@ def paper_flight_conditions() -> list[tuple[float, float]]:
     return fcs + [(REFERENCE_MACH, h) for h in MACH_04_ALTITUDES_M if h != REFERENCE_ALTITUDE_M]
 
 
-def paper_cases(motion: str, losses: Iterable[float] | None = None,
-                flight_conditions: Iterable[tuple[float, float]] | None = None, **settings) -> list[CitationCase]:
+def paper_cases(
+    motion: str,
+    losses: Iterable[float] | None = None,
+    flight_conditions: Iterable[tuple[float, float]] | None = None,
+    **settings,
+) -> list[CitationCase]:
     """Every flight condition x every tail loss (default: 0-100 % longitudinal, 0-75 % lateral)."""
     fcs = paper_flight_conditions() if flight_conditions is None else list(flight_conditions)
     if losses is None:
@@ -88,6 +101,7 @@ def solve_citation_case(case: CitationCase) -> CaseResult:
     """Case function of the Citation database: forward and backward tubes of one case."""
     from core.citation.model import citation_model
     from core.citation.reach import envelopes
+
     model = citation_model(case.tail_loss_percent, case.mach, case.altitude_m)
     settings = case.solver_settings()
     t0 = time.perf_counter()
@@ -96,14 +110,30 @@ def solve_citation_case(case: CitationCase) -> CaseResult:
     solver = {k: v for k, v in asdict(settings).items() if k != "n_outputs"}
     solver.update({"n_outputs": case.n_outputs, "dt_s": env.forward.dt, "steps": env.forward.steps})
     metadata = {
-        "aircraft": "citation", "V_mps": model.condition.V, "rho_kgpm3": model.condition.rho,
-        "target": case.target, "trim_box": [list(b) for b in env.target.box],
+        "aircraft": "citation",
+        "V_mps": model.condition.V,
+        "rho_kgpm3": model.condition.rho,
+        "target": case.target,
+        "trim_box": [list(b) for b in env.target.box],
         "trim_points": env.target.trim_points,
-        "alpha_trim_rad": env.target.alpha_trim, "theta_trim_rad": env.target.theta_trim,
-        "inputs": list(env.system.inputs), "input_lo": env.system.u_lo.tolist(), "input_hi": env.system.u_hi.tolist(),
-        "mass_kg": float(model.mass.mass), "derivatives": model.derivatives.as_dict(),
+        "alpha_trim_rad": env.target.alpha_trim,
+        "theta_trim_rad": env.target.theta_trim,
+        "inputs": list(env.system.inputs),
+        "input_lo": env.system.u_lo.tolist(),
+        "input_hi": env.system.u_hi.tolist(),
+        "mass_kg": float(model.mass.mass),
+        "derivatives": model.derivatives.as_dict(),
     }
-    return CaseResult(coords=case.coords, grid=env.grid, axes=env.axes, units=env.units,
-                      horizons_s=env.forward.times, target=env.target.values,
-                      forward=env.forward.values, backward=env.backward.values,
-                      solver=solver, metadata=metadata, solve_s=solve_s)
+    return CaseResult(
+        coords=case.coords,
+        grid=env.grid,
+        axes=env.axes,
+        units=env.units,
+        horizons_s=env.forward.times,
+        target=env.target.values,
+        forward=env.forward.values,
+        backward=env.backward.values,
+        solver=solver,
+        metadata=metadata,
+        solve_s=solve_s,
+    )

@@ -10,6 +10,7 @@ lost x chord at the cut x maximum airfoil thickness). The product of inertia J_z
 does not cover, follows the same parallel-axis rule: J_zx + m_d Dx Dz - m_lost d_x d_z (a prism
 aligned with the axes has no product of inertia of its own).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -19,12 +20,13 @@ from scipy.optimize import least_squares
 
 from core.citation.params import CitationParameters, HorizontalTail, NominalMass, VerticalTail
 
-TOTAL_LOSS = 1.0 - 1e-9    # fractions at or above this are the 100 % case of eq. 12
+TOTAL_LOSS = 1.0 - 1e-9  # fractions at or above this are the 100 % case of eq. 12
 
 
 @dataclass(frozen=True)
 class LostPart:
     """A body removed by the damage: mass, centroid (Table 1 axes) and own inertia about it."""
+
     mass: float
     x: float
     z: float
@@ -35,16 +37,16 @@ class LostPart:
 
 @dataclass(frozen=True)
 class MassProperties:
-    tail_loss: float            # fraction of the fin span lost, 0..1
-    mass: float                 # kg
-    J_xx: float                 # kg m^2
+    tail_loss: float  # fraction of the fin span lost, 0..1
+    mass: float  # kg
+    J_xx: float  # kg m^2
     J_yy: float
     J_zz: float
     J_zx: float
-    x_cg: float                 # m from the nose, aft positive
-    z_cg: float                 # m, up positive
-    thrust_arm: float           # r_z: thrust line above the CG, m
-    vt_span: float              # remaining fin span, m
+    x_cg: float  # m from the nose, aft positive
+    z_cg: float  # m, up positive
+    thrust_arm: float  # r_z: thrust line above the CG, m
+    vt_span: float  # remaining fin span, m
     vt_tip_chord: float | None  # eq. 10; None when the fin is gone
 
     @property
@@ -74,8 +76,16 @@ def lost_parts(params: CitationParameters, loss: float) -> list[LostPart]:
     x = 1.0 if total else loss
     h, c, t = x * vt.span, tip_chord(vt, x), vt.thickness
     m = x * nom.vertical_tail_mass
-    parts = [LostPart(m, vt.centroid_x, vt.tip_height - 0.5 * h,
-                      m * (h**2 + t**2) / 12.0, m * (h**2 + c**2) / 12.0, m * (c**2 + t**2) / 12.0)]
+    parts = [
+        LostPart(
+            m,
+            vt.centroid_x,
+            vt.tip_height - 0.5 * h,
+            m * (h**2 + t**2) / 12.0,
+            m * (h**2 + c**2) / 12.0,
+            m * (c**2 + t**2) / 12.0,
+        )
+    ]
     if total:
         parts.append(_tail_and_dorsal_fin(nom, ht))
     return parts
@@ -85,23 +95,27 @@ def _tail_and_dorsal_fin(nom: NominalMass, ht: HorizontalTail) -> LostPart:
     """Horizontal tail (flat plate span x mean chord) and dorsal fin (point mass), lumped."""
     m_h = nom.horizontal_tail_mass
     b, c = ht.span, ht.mean_chord
-    return LostPart(m_h + nom.dorsal_fin_mass, ht.lost_centroid_x, ht.lost_centroid_z,
-                    m_h * b**2 / 12.0, m_h * c**2 / 12.0, m_h * (b**2 + c**2) / 12.0)
+    return LostPart(
+        m_h + nom.dorsal_fin_mass,
+        ht.lost_centroid_x,
+        ht.lost_centroid_z,
+        m_h * b**2 / 12.0,
+        m_h * c**2 / 12.0,
+        m_h * (b**2 + c**2) / 12.0,
+    )
 
 
 def _apply(nom: NominalMass, parts: list[LostPart]) -> tuple[float, float, float, np.ndarray]:
     """Eq. 11-14 for a list of removed bodies -> (mass, x_cg, z_cg, [J_xx, J_yy, J_zz, J_zx])."""
     m_lost = sum(p.mass for p in parts)
-    m_d = nom.mass - m_lost                               # eq. 11 / 12
-    x_cg = m_d / nom.mass * nom.x_cg                      # eq. 13
+    m_d = nom.mass - m_lost  # eq. 11 / 12
+    x_cg = m_d / nom.mass * nom.x_cg  # eq. 13
     z_cg = nom.mass / m_d * nom.z_cg
     dx, dz = x_cg - nom.x_cg, z_cg - nom.z_cg
-    J = np.array([nom.J_xx + m_d * dz**2, nom.J_yy + m_d * dz**2,
-                  nom.J_zz + m_d * dx**2, nom.J_zx + m_d * dx * dz])
-    for p in parts:                                       # eq. 14, offsets from the nominal CG
+    J = np.array([nom.J_xx + m_d * dz**2, nom.J_yy + m_d * dz**2, nom.J_zz + m_d * dx**2, nom.J_zx + m_d * dx * dz])
+    for p in parts:  # eq. 14, offsets from the nominal CG
         px, pz = p.x - nom.x_cg, p.z - nom.z_cg
-        J -= np.array([p.J_xx + p.mass * pz**2, p.J_yy + p.mass * pz**2,
-                       p.J_zz + p.mass * px**2, p.mass * px * pz])
+        J -= np.array([p.J_xx + p.mass * pz**2, p.J_yy + p.mass * pz**2, p.J_zz + p.mass * px**2, p.mass * px * pz])
     return m_d, x_cg, z_cg, J
 
 
@@ -114,16 +128,27 @@ def mass_properties(params: CitationParameters, loss: float) -> MassProperties:
     thrust_arm = nom.thrust_arm - (z_cg - nom.z_cg)
     total = loss >= TOTAL_LOSS
     return MassProperties(
-        tail_loss=loss, mass=m_d, J_xx=J[0], J_yy=J[1], J_zz=J[2], J_zx=J[3], x_cg=x_cg, z_cg=z_cg,
-        thrust_arm=thrust_arm, vt_span=0.0 if total else (1.0 - loss) * vt.span,
-        vt_tip_chord=None if total else tip_chord(vt, loss))
+        tail_loss=loss,
+        mass=m_d,
+        J_xx=J[0],
+        J_yy=J[1],
+        J_zz=J[2],
+        J_zx=J[3],
+        x_cg=x_cg,
+        z_cg=z_cg,
+        thrust_arm=thrust_arm,
+        vt_span=0.0 if total else (1.0 - loss) * vt.span,
+        vt_tip_chord=None if total else tip_chord(vt, loss),
+    )
 
 
-def fit_lost_part_geometry(params: CitationParameters,
-                           table: dict[float, tuple[float, float, float]]) -> dict[str, float]:
+def fit_lost_part_geometry(
+    params: CitationParameters, table: dict[float, tuple[float, float, float]]
+) -> dict[str, float]:
     """Fin span, tip height, thickness and centroid x that make eq. 14 reproduce J_xx, J_yy, J_zz of
     the partial-loss rows `table` {loss: (J_xx, J_yy, J_zz)}: how the [FIT] values of the fin were
     obtained (the paper gives no fin dimensions)."""
+
     def residual(p):
         vt = replace(params.vertical_tail, span=p[0], tip_height=p[1], thickness=p[2], centroid_x=p[3])
         trial = replace(params, vertical_tail=vt)
@@ -138,8 +163,9 @@ def fit_lost_part_geometry(params: CitationParameters,
     return dict(zip(("span", "tip_height", "thickness", "centroid_x"), map(float, sol.x)))
 
 
-def fit_lost_tail_centroid(params: CitationParameters, J_total_loss: tuple[float, float, float, float]
-                           ) -> dict[str, float]:
+def fit_lost_tail_centroid(
+    params: CitationParameters, J_total_loss: tuple[float, float, float, float]
+) -> dict[str, float]:
     """Centroid (x, z) of the lumped tailplane + dorsal fin that makes eq. 14 reproduce the 100 % row
     (J_xx, J_yy, J_zz, J_zx), in the least-squares sense of relative errors."""
     ref = np.asarray(J_total_loss)

@@ -5,6 +5,7 @@ reader core/envdb/interpolate.py interpolates over any "L" of flight conditions,
 Citation adds is the paper's corner of that L (Mach 0.4 at sea level, Sec. V-VI) and the store's
 default path.
 """
+
 from __future__ import annotations
 
 import os

@@ -10,6 +10,7 @@ Nominal values are the TU Delft data set (citation.toml). Damage changes them by
 * the CG shift of eq. 13: Cm0 and Cmalpha transferred to the damaged CG,
   Cm_cg' = Cm_cg + CL (x_cg' - x_cg) / c-bar (x aft), which makes partial loss more stable.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -24,25 +25,26 @@ from core.citation.vertical_tail import vertical_tail_terms
 class Derivatives(LongitudinalDerivatives):
     """Eq. 15-17: the eq. 15 set of LongitudinalDerivatives plus the lateral terms of eq. 16-17;
     lateral rates per (p b/2V), (r b/2V); *_a: alpha slope."""
+
     CYb: float
-    CYp: float          # Y_p0
-    CYp_a: float        # Y_p_alpha
+    CYp: float  # Y_p0
+    CYp_a: float  # Y_p_alpha
     CYdr: float
-    Clb: float          # l_beta0
+    Clb: float  # l_beta0
     Clb_a: float
     Clp: float
-    Clr: float          # l_r0
+    Clr: float  # l_r0
     Clr_a: float
     Clda: float
     Cldr: float
     Cnb: float
-    Cnp: float          # eta_p0
+    Cnp: float  # eta_p0
     Cnp_a: float
     Cnr: float
-    Cnda: float         # eta_da0
+    Cnda: float  # eta_da0
     Cnda_a: float
     Cndr: float
-    CYr: float          # fin build-up result; not a term of eq. 16
+    CYr: float  # fin build-up result; not a term of eq. 16
 
     def as_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
@@ -62,11 +64,35 @@ def damaged_derivatives(params: CitationParameters, mass: MassProperties, mach: 
         CLde = Cmde = 0.0
     shift = (mass.x_cg - params.mass.x_cg) / params.geometry.chord
     return Derivatives(
-        CL0=CL0, CLa=CLa, CLq=CLq, CLdf=lon.CLdf, CLde=CLde, CD0=lon.CD0, CDa=lon.CDa, CDa2=lon.CDa2,
-        Cm0=Cm0 + CL0 * shift, Cma=Cma + CLa * shift, Cmq=Cmq, Cmde=Cmde,
-        CYb=lat.CYb + fin.CYb, CYp=lat.CYp + fin.CYp, CYp_a=fin_now.CYp_a, CYdr=lat.CYdr * rudder,
-        Clb=lat.Clb + fin.Clb, Clb_a=fin_now.Clb_a, Clp=lat.Clp, Clr=lat.Clr + fin.Clr, Clr_a=fin_now.Clr_a,
-        Clda=lat.Clda, Cldr=lat.Cldr * rudder,
-        Cnb=lat.Cnb + fin.Cnb, Cnp=lat.Cnp + fin.Cnp, Cnp_a=fin_now.Cnp_a, Cnr=lat.Cnr + fin.Cnr,
-        Cnda=lat.Cnda, Cnda_a=0.0, Cndr=lat.Cndr * rudder, CYr=lat.CYr + fin.CYr,
+        CL0=CL0,
+        CLa=CLa,
+        CLq=CLq,
+        CLdf=lon.CLdf,
+        CLde=CLde,
+        CD0=lon.CD0,
+        CDa=lon.CDa,
+        CDa2=lon.CDa2,
+        Cm0=Cm0 + CL0 * shift,
+        Cma=Cma + CLa * shift,
+        Cmq=Cmq,
+        Cmde=Cmde,
+        CYb=lat.CYb + fin.CYb,
+        CYp=lat.CYp + fin.CYp,
+        CYp_a=fin_now.CYp_a,
+        CYdr=lat.CYdr * rudder,
+        Clb=lat.Clb + fin.Clb,
+        Clb_a=fin_now.Clb_a,
+        Clp=lat.Clp,
+        Clr=lat.Clr + fin.Clr,
+        Clr_a=fin_now.Clr_a,
+        Clda=lat.Clda,
+        Cldr=lat.Cldr * rudder,
+        Cnb=lat.Cnb + fin.Cnb,
+        Cnp=lat.Cnp + fin.Cnp,
+        Cnp_a=fin_now.Cnp_a,
+        Cnr=lat.Cnr + fin.Cnr,
+        Cnda=lat.Cnda,
+        Cnda_a=0.0,
+        Cndr=lat.Cndr * rudder,
+        CYr=lat.CYr + fin.CYr,
     )

@@ -23,6 +23,7 @@ Lateral (eq. 25, p = phi = 0 on the reduced beta-r plane, alpha and theta at the
     lateral_optimal_rudder(model, gain, costate, maximise=False) -> rudder (eq. 30)
     lateral_target(beta, r, box) -> l(x) of eq. 28
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -56,10 +57,13 @@ def longitudinal_rates(model: CitationModel, alpha, theta, q, thrust, flap, elev
     q_hat = q * c / (2.0 * V)
     gamma = theta - alpha
     Vdot = (thrust * np.cos(alpha) - qbar * S * drag_coefficient(d, alpha) - m * g * np.sin(gamma)) / m
-    alphadot = q + (-thrust * np.sin(alpha) - qbar * S * lift_coefficient(d, alpha, q_hat, flap, elevator)
-                    + m * g * np.cos(gamma)) / (m * V)
-    qdot = (qbar * S * c * pitch_coefficient(d, alpha, q_hat, elevator) - thrust * model.mass.thrust_arm) / model.mass.J_yy
-    thetadot = q + np.zeros(np.shape(alpha))     # eq. 18 last row, broadcast to the grid
+    alphadot = q + (
+        -thrust * np.sin(alpha) - qbar * S * lift_coefficient(d, alpha, q_hat, flap, elevator) + m * g * np.cos(gamma)
+    ) / (m * V)
+    qdot = (
+        qbar * S * c * pitch_coefficient(d, alpha, q_hat, elevator) - thrust * model.mass.thrust_arm
+    ) / model.mass.J_yy
+    thetadot = q + np.zeros(np.shape(alpha))  # eq. 18 last row, broadcast to the grid
     return Vdot, alphadot, qdot, thetadot
 
 
@@ -95,8 +99,10 @@ def longitudinal_optimal_inputs(model: CitationModel, gain, costate, maximise: b
     `costate` has shape (3, *S) in the state order (alpha, theta, q)."""
     b = model.params.bounds
     coeff = np.einsum("i...,ij...->j...", costate, gain)
-    return (_bang_bang(coeff[0], b.flap_min, b.flap_max, maximise),
-            _bang_bang(coeff[1], b.elevator_min, b.elevator_max, maximise))
+    return (
+        _bang_bang(coeff[0], b.flap_min, b.flap_max, maximise),
+        _bang_bang(coeff[1], b.elevator_min, b.elevator_max, maximise),
+    )
 
 
 def longitudinal_target(alpha, theta, q, box):
@@ -109,10 +115,16 @@ def longitudinal_target(alpha, theta, q, box):
 def _gravity(model: CitationModel, alpha, theta, beta, phi):
     """g1, g2 of seed 001 Sec. III (wind axes)."""
     g = model.params.geometry.g
-    g1 = g * (-np.cos(alpha) * np.cos(beta) * np.sin(theta) + np.sin(beta) * np.sin(phi) * np.cos(theta)
-              + np.sin(alpha) * np.cos(beta) * np.cos(phi) * np.cos(theta))
-    g2 = g * (np.cos(alpha) * np.sin(beta) * np.sin(theta) + np.cos(beta) * np.sin(phi) * np.cos(theta)
-              - np.sin(alpha) * np.sin(beta) * np.cos(phi) * np.cos(theta))
+    g1 = g * (
+        -np.cos(alpha) * np.cos(beta) * np.sin(theta)
+        + np.sin(beta) * np.sin(phi) * np.cos(theta)
+        + np.sin(alpha) * np.cos(beta) * np.cos(phi) * np.cos(theta)
+    )
+    g2 = g * (
+        np.cos(alpha) * np.sin(beta) * np.sin(theta)
+        + np.cos(beta) * np.sin(phi) * np.cos(theta)
+        - np.sin(alpha) * np.sin(beta) * np.cos(phi) * np.cos(theta)
+    )
     return g1, g2
 
 
@@ -130,9 +142,16 @@ def lateral_rates(model: CitationModel, alpha, theta, beta, p, r, phi, thrust, a
     p_hat, r_hat = p * b / (2.0 * V), r * b / (2.0 * V)
     g1, g2 = _gravity(model, alpha, theta, beta, phi)
     Vdot = (thrust * np.cos(alpha) * np.cos(beta) - qbar * S * drag_coefficient(d, alpha) + m * g1) / m
-    betadot = (p * np.sin(alpha) - r * np.cos(alpha)
-               + (-thrust * np.cos(alpha) * np.sin(beta) + qbar * S * side_force_coefficient(d, alpha, beta, p_hat, rudder)
-                  + m * g2) / (m * V))
+    betadot = (
+        p * np.sin(alpha)
+        - r * np.cos(alpha)
+        + (
+            -thrust * np.cos(alpha) * np.sin(beta)
+            + qbar * S * side_force_coefficient(d, alpha, beta, p_hat, rudder)
+            + m * g2
+        )
+        / (m * V)
+    )
     L = qbar * S * b * roll_coefficient(d, alpha, beta, p_hat, r_hat, aileron, rudder)
     N = qbar * S * b * yaw_coefficient(d, alpha, beta, p_hat, r_hat, aileron, rudder)
     gamma = mp.J_xx * mp.J_zz - mp.J_zx**2
@@ -147,8 +166,9 @@ def level_wings_aileron(model: CitationModel, alpha, beta, r, rudder):
     d, mp = model.derivatives, model.mass
     r_hat = r * model.params.geometry.span / (2.0 * model.condition.V)
     zero = 0.0 * alpha
-    rest = (mp.J_zz * roll_coefficient(d, alpha, beta, zero, r_hat, zero, rudder)
-            + mp.J_zx * yaw_coefficient(d, alpha, beta, zero, r_hat, zero, rudder))
+    rest = mp.J_zz * roll_coefficient(d, alpha, beta, zero, r_hat, zero, rudder) + mp.J_zx * yaw_coefficient(
+        d, alpha, beta, zero, r_hat, zero, rudder
+    )
     per_aileron = mp.J_zz * d.Clda + mp.J_zx * (d.Cnda + d.Cnda_a * alpha)
     return -rest / per_aileron
 
@@ -166,7 +186,7 @@ def lateral_affine(model: CitationModel, alpha, theta, beta, r):
         return np.stack([bd, rd])
 
     drift = rates(zero)
-    return drift, rates(zero + 1.0) - drift     # exact: both rates are affine in the rudder
+    return drift, rates(zero + 1.0) - drift  # exact: both rates are affine in the rudder
 
 
 def lateral_optimal_rudder(model: CitationModel, gain, costate, maximise: bool = False):

@@ -1,5 +1,6 @@
 """The damaged Citation II at one flight condition (Mach, ISA altitude): mass properties (eq. 10-14),
 coefficient set (eq. 15-17), air data. What the dynamics and trim functions take as `model`."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -9,7 +10,7 @@ from core.citation.damage import MassProperties, check_loss_fraction, mass_prope
 from core.citation.derivatives import Derivatives, damaged_derivatives
 from core.citation.params import CitationParameters, load_citation
 
-MACH_RANGE = (0.1, 0.7)          # the linear aerodynamic model is subsonic; the paper flies 0.2-0.4
+MACH_RANGE = (0.1, 0.7)  # the linear aerodynamic model is subsonic; the paper flies 0.2-0.4
 ALTITUDE_RANGE_M = (0.0, 12000.0)
 
 
@@ -17,8 +18,8 @@ ALTITUDE_RANGE_M = (0.0, 12000.0)
 class FlightCondition:
     mach: float
     altitude_m: float
-    V: float          # true airspeed, m/s
-    rho: float        # kg/m^3
+    V: float  # true airspeed, m/s
+    rho: float  # kg/m^3
 
     @property
     def qbar(self) -> float:
@@ -29,10 +30,16 @@ def flight_condition(mach: float, altitude_m: float) -> FlightCondition:
     if not MACH_RANGE[0] <= mach <= MACH_RANGE[1]:
         raise ValueError(f"mach {mach:g} is outside the allowed range [{MACH_RANGE[0]:g}, {MACH_RANGE[1]:g}]")
     if not ALTITUDE_RANGE_M[0] <= altitude_m <= ALTITUDE_RANGE_M[1]:
-        raise ValueError(f"altitude_m {altitude_m:g} is outside the allowed range "
-                         f"[{ALTITUDE_RANGE_M[0]:g}, {ALTITUDE_RANGE_M[1]:g}] m")
-    return FlightCondition(mach=float(mach), altitude_m=float(altitude_m),
-                           V=float(mach * speed_of_sound(altitude_m)), rho=float(density(altitude_m)))
+        raise ValueError(
+            f"altitude_m {altitude_m:g} is outside the allowed range "
+            f"[{ALTITUDE_RANGE_M[0]:g}, {ALTITUDE_RANGE_M[1]:g}] m"
+        )
+    return FlightCondition(
+        mach=float(mach),
+        altitude_m=float(altitude_m),
+        V=float(mach * speed_of_sound(altitude_m)),
+        rho=float(density(altitude_m)),
+    )
 
 
 @dataclass(frozen=True)
@@ -51,8 +58,9 @@ class CitationModel:
         return not self.mass.total_loss
 
 
-def citation_model(tail_loss_percent: float = 0.0, mach: float = 0.4, altitude_m: float = 0.0,
-                   params: CitationParameters | None = None) -> CitationModel:
+def citation_model(
+    tail_loss_percent: float = 0.0, mach: float = 0.4, altitude_m: float = 0.0, params: CitationParameters | None = None
+) -> CitationModel:
     """The Citation II with `tail_loss_percent` of its fin span lost, flying at `mach`, `altitude_m`."""
     if not 0.0 <= tail_loss_percent <= 100.0:
         raise ValueError(f"tail_loss_percent {tail_loss_percent:g} is outside the allowed range [0, 100] %")

@@ -1,6 +1,7 @@
 """Citation II parameters as data: `core/data/citation.toml` (each value with its source) -> dataclasses.
 
 Angles are converted to radians here; everything downstream is SI."""
+
 from __future__ import annotations
 
 import tomllib
@@ -31,6 +32,7 @@ class Geometry:
 @dataclass(frozen=True)
 class NominalMass:
     """Table 1, 0 % column, plus the component masses of the Sec. IV.A assumptions."""
+
     mass: float
     J_xx: float
     J_yy: float
@@ -91,6 +93,7 @@ class HorizontalTail:
 @dataclass(frozen=True)
 class LongitudinalDerivatives:
     """Eq. 15 coefficients; CLq, Cmq per (q c-bar / 2V)."""
+
     CL0: float
     CLa: float
     CLq: float
@@ -108,6 +111,7 @@ class LongitudinalDerivatives:
 @dataclass(frozen=True)
 class LateralDerivatives:
     """Data-set values (alpha = 0) of eq. 16; rates per (p b / 2V), (r b / 2V)."""
+
     CYb: float
     CYp: float
     CYr: float

@@ -28,6 +28,7 @@ because each rate is affine in u.
 The target is the trim set thickened to |q| <= 0.01 rad/s (|r| <= 0.01 rad/s): either its bounding
 box, l of eq. 22 / eq. 28 literally ("box"), or the trim grid's own mask on the reach grid ("trim").
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -53,7 +54,7 @@ LATERAL_DOMAIN = ((-60 * DEG, -57.3 * DEG), (60 * DEG, 57.3 * DEG))
 LATERAL_SHAPE = (200, 200)
 LATERAL_AXES = ("beta", "r")
 LATERAL_UNITS = ("rad", "rad/s")
-RATE_THICKNESS = 0.01        # rad/s: |q| <= 0.01 (Sec. V.B), |r| <= 0.01 (Sec. VI.B)
+RATE_THICKNESS = 0.01  # rad/s: |q| <= 0.01 (Sec. V.B), |r| <= 0.01 (Sec. VI.B)
 MOTIONS = ("longitudinal", "lateral")
 TARGETS = ("box", "trim")
 
@@ -119,10 +120,11 @@ def _constant_gain(gain: np.ndarray, n_state: int, n_inputs: int) -> np.ndarray:
 @dataclass(frozen=True)
 class ReducedSystem:
     """xdot = drift + gain @ u on a grid, u in [u_lo, u_hi]; what the Hamiltonian and Monte Carlo need."""
+
     motion: str
     grid: Grid
-    drift: np.ndarray = field(repr=False)     # (n, *shape)
-    gain: np.ndarray                          # (n, m)
+    drift: np.ndarray = field(repr=False)  # (n, *shape)
+    gain: np.ndarray  # (n, m)
     u_lo: np.ndarray
     u_hi: np.ndarray
     inputs: tuple[str, ...]
@@ -131,11 +133,11 @@ class ReducedSystem:
         prm = affine_params(self.gain, self.u_lo, self.u_hi)
         value = affine_value_3d if self.grid.ndim == 3 else affine_value_2d
         if self.gain.shape[1] != (2 if self.grid.ndim == 3 else 1):
-            raise ValueError(f"{self.motion}: the compiled Hamiltonians take 2 inputs in 3-D, 1 in 2-D; "
-                             f"got {self.gain.shape[1]}")
+            raise ValueError(
+                f"{self.motion}: the compiled Hamiltonians take 2 inputs in 3-D, 1 in 2-D; got {self.gain.shape[1]}"
+            )
         alphas = affine_dissipation(self.drift, self.gain, self.u_lo, self.u_hi)
-        return Hamiltonian(value, prm, lambda states: alphas, ndim=self.grid.ndim,
-                           fields=lambda states: self.drift)
+        return Hamiltonian(value, prm, lambda states: alphas, ndim=self.grid.ndim, fields=lambda states: self.drift)
 
 
 def longitudinal_grid(shape=LONGITUDINAL_SHAPE) -> Grid:
@@ -152,9 +154,15 @@ def longitudinal_system(model: CitationModel, grid: Grid) -> ReducedSystem:
         raise ValueError("longitudinal_system: needs a 3-D (alpha, theta, q) grid")
     drift, gain = longitudinal_affine(model, *grid.states())
     b = model.params.bounds
-    return ReducedSystem("longitudinal", grid, drift, _constant_gain(gain, 3, 2),
-                         np.array([b.flap_min, b.elevator_min]), np.array([b.flap_max, b.elevator_max]),
-                         ("flap", "elevator"))
+    return ReducedSystem(
+        "longitudinal",
+        grid,
+        drift,
+        _constant_gain(gain, 3, 2),
+        np.array([b.flap_min, b.elevator_min]),
+        np.array([b.flap_max, b.elevator_max]),
+        ("flap", "elevator"),
+    )
 
 
 def lateral_system(model: CitationModel, grid: Grid, alpha: float, theta: float) -> ReducedSystem:
@@ -164,8 +172,15 @@ def lateral_system(model: CitationModel, grid: Grid, alpha: float, theta: float)
     beta, r = grid.states()
     drift, gain = lateral_affine(model, alpha, theta, beta, r)
     b = model.params.bounds
-    return ReducedSystem("lateral", grid, drift, _constant_gain(gain, 2, 1),
-                         np.array([b.rudder_min]), np.array([b.rudder_max]), ("rudder",))
+    return ReducedSystem(
+        "lateral",
+        grid,
+        drift,
+        _constant_gain(gain, 2, 1),
+        np.array([b.rudder_min]),
+        np.array([b.rudder_max]),
+        ("rudder",),
+    )
 
 
 def _trim_mask_on(grid_axes, trim_axes, trimmed: np.ndarray) -> np.ndarray:
@@ -184,10 +199,10 @@ def _trim_mask_on(grid_axes, trim_axes, trimmed: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TrimTarget:
-    box: tuple                    # ((lo, hi), ...) per reach axis, the bounding box of the trim set
-    values: np.ndarray = field(repr=False)   # l(x) on the reach grid, negative inside
-    trim_points: int              # trimmed points on the trim grid
-    alpha_trim: float             # the representative trim point (Table 4 analogue)
+    box: tuple  # ((lo, hi), ...) per reach axis, the bounding box of the trim set
+    values: np.ndarray = field(repr=False)  # l(x) on the reach grid, negative inside
+    trim_points: int  # trimmed points on the trim grid
+    alpha_trim: float  # the representative trim point (Table 4 analogue)
     theta_trim: float
 
 
@@ -198,8 +213,10 @@ def longitudinal_trim_target(model: CitationModel, grid: Grid, kind: str = "box"
     trim = longitudinal_trim_envelope(model)
     rep = trim.representative()
     if rep is None:
-        raise ValueError(f"no longitudinal trim point at Mach {model.condition.mach:g}, "
-                         f"{model.condition.altitude_m:g} m, {model.tail_loss_percent:g} % tail loss")
+        raise ValueError(
+            f"no longitudinal trim point at Mach {model.condition.mach:g}, "
+            f"{model.condition.altitude_m:g} m, {model.tail_loss_percent:g} % tail loss"
+        )
     A, TH = np.meshgrid(trim.alpha, trim.theta)
     a, t = A[trim.trimmed], TH[trim.trimmed]
     box = ((float(a.min()), float(a.max())), (float(t.min()), float(t.max())), (-RATE_THICKNESS, RATE_THICKNESS))
@@ -219,22 +236,28 @@ def lateral_trim_target(model: CitationModel, grid: Grid) -> TrimTarget:
     trim = longitudinal_trim_envelope(model)
     rep = trim.representative()
     if rep is None:
-        raise ValueError(f"no longitudinal trim point (needed for the lateral set) at Mach {model.condition.mach:g}, "
-                         f"{model.condition.altitude_m:g} m, {model.tail_loss_percent:g} % tail loss")
+        raise ValueError(
+            f"no longitudinal trim point (needed for the lateral set) at Mach {model.condition.mach:g}, "
+            f"{model.condition.altitude_m:g} m, {model.tail_loss_percent:g} % tail loss"
+        )
     lat = lateral_trim_set(model, *rep)
     beta_range = lat.beta_range()
     if beta_range is None:
-        raise ValueError(f"no lateral trim point at Mach {model.condition.mach:g}, {model.condition.altitude_m:g} m, "
-                         f"{model.tail_loss_percent:g} % tail loss")
+        raise ValueError(
+            f"no lateral trim point at Mach {model.condition.mach:g}, {model.condition.altitude_m:g} m, "
+            f"{model.tail_loss_percent:g} % tail loss"
+        )
     box = (beta_range, (-RATE_THICKNESS, RATE_THICKNESS))
     beta, r = grid.states()
-    return TrimTarget(box=box, values=-lateral_target(beta, r, box), trim_points=lat.count,
-                      alpha_trim=rep[0], theta_trim=rep[1])
+    return TrimTarget(
+        box=box, values=-lateral_target(beta, r, box), trim_points=lat.count, alpha_trim=rep[0], theta_trim=rep[1]
+    )
 
 
 @dataclass
 class Envelopes:
     """Forward and backward reachable tubes of one case."""
+
     motion: str
     system: ReducedSystem
     target: TrimTarget
@@ -272,8 +295,15 @@ def reduced_case(model: CitationModel, motion: str, shape=None, target: str = "b
     return lateral_system(model, grid, tgt.alpha_trim, tgt.theta_trim), tgt
 
 
-def envelopes(model: CitationModel, motion: str, shape=None, horizon: float = 1.0, n_outputs: int = 4,
-              settings: SolverSettings | None = None, target: str = "box") -> Envelopes:
+def envelopes(
+    model: CitationModel,
+    motion: str,
+    shape=None,
+    horizon: float = 1.0,
+    n_outputs: int = 4,
+    settings: SolverSettings | None = None,
+    target: str = "box",
+) -> Envelopes:
     """Forward and backward reachable tubes of the trim set over `horizon` s (Sec. V.B / VI.B)."""
     system, tgt = reduced_case(model, motion, shape, target)
     s = settings or SolverSettings()
@@ -281,18 +311,29 @@ def envelopes(model: CitationModel, motion: str, shape=None, horizon: float = 1.
     ham = system.hamiltonian()
     # side by side, one single-threaded kernel each: no parallel launch per Runge-Kutta stage
     # (hj.solver.solve_concurrently; bench/citation_reach.py times both ways)
-    forward, backward = solve_concurrently([(system.grid, ham, tgt.values, horizon, d) for d in ("forward", "backward")], s)
+    forward, backward = solve_concurrently(
+        [(system.grid, ham, tgt.values, horizon, d) for d in ("forward", "backward")], s
+    )
     return Envelopes(motion, system, tgt, forward, backward)
 
 
 # ----------------------------------------------------------------------------- Monte Carlo (Fig. 20)
 
+
 def _in_box(x, box) -> np.ndarray:
     return np.all([(x[k] >= lo) & (x[k] <= hi) for k, (lo, hi) in enumerate(box)], axis=0)
 
 
-def monte_carlo_longitudinal(model: CitationModel, start, box, horizon: float = 1.0, n_histories: int = 2000,
-                             switch_s: float = 0.1, step_s: float = 0.005, seed: int = 0):
+def monte_carlo_longitudinal(
+    model: CitationModel,
+    start,
+    box,
+    horizon: float = 1.0,
+    n_histories: int = 2000,
+    switch_s: float = 0.1,
+    step_s: float = 0.005,
+    seed: int = 0,
+):
     """Sampled (flap, elevator) histories from one start state, as in Fig. 20: the inputs jump to new
     random values every `switch_s` (half the draws at a bound, where the optimal inputs of eq. 24
     live, half uniform inside), thrust holds V (clipped to its bounds), eq. 18 integrated with RK4.
@@ -302,13 +343,17 @@ def monte_carlo_longitudinal(model: CitationModel, start, box, horizon: float = 
     at a step, or q changes sign within a step with alpha and theta inside the box, since the box
     is only 2 x 0.01 rad/s thick in q."""
     from core.citation.dynamics import clipped_thrust, longitudinal_rates, thrust_for_constant_speed
+
     rng = np.random.default_rng(seed)
     b = model.params.bounds
     lo, hi = np.array([b.flap_min, b.elevator_min]), np.array([b.flap_max, b.elevator_max])
     n_sw = int(np.ceil(horizon / switch_s - 1e-9))
     bang = rng.random((n_histories, n_sw, 2)) < 0.5
-    inputs = np.where(bang, np.where(rng.random((n_histories, n_sw, 2)) < 0.5, lo, hi),
-                      lo + (hi - lo) * rng.random((n_histories, n_sw, 2)))
+    inputs = np.where(
+        bang,
+        np.where(rng.random((n_histories, n_sw, 2)) < 0.5, lo, hi),
+        lo + (hi - lo) * rng.random((n_histories, n_sw, 2)),
+    )
 
     def rates(x, u):
         T = clipped_thrust(model, thrust_for_constant_speed(model, x[0], x[1]))

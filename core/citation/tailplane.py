@@ -2,6 +2,7 @@
 slope 2 pi A_h / (A_h + 2), downwash gradient 4 / (A + 2), V_h / V = 1; literature.md 4.1), removed
 from the data set when the whole tail is lost (seed 001 Sec. IV.A: 100 % takes the tailplane).
 Rate terms per (q c-bar / 2V)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -36,6 +37,11 @@ def tailplane_terms(params: CitationParameters) -> TailplaneTerms:
     ht, geo = params.horizontal_tail, params.geometry
     k = normal_force_slope(params) * ht.area / geo.S
     arm = ht.arm / geo.chord
-    return TailplaneTerms(CL0=k * ht.incidence, CLa=k * (1.0 - downwash_gradient(params)), CLq=2.0 * k * arm,
-                          Cm0=-k * ht.incidence * arm, Cma=-k * (1.0 - downwash_gradient(params)) * arm,
-                          Cmq=-2.0 * k * arm**2)
+    return TailplaneTerms(
+        CL0=k * ht.incidence,
+        CLa=k * (1.0 - downwash_gradient(params)),
+        CLq=2.0 * k * arm,
+        Cm0=-k * ht.incidence * arm,
+        Cma=-k * (1.0 - downwash_gradient(params)) * arm,
+        Cmq=-2.0 * k * arm**2,
+    )

@@ -11,6 +11,7 @@ for the whole grid at once (core/citation/box_lsq.py) instead of the paper's fmi
 Lateral (eq. 25-27, Table 5): on the beta grid at p = r = phi = 0 and the trimmed alpha, theta, T
 solves Vdot = 0 and (aileron, rudder) minimise W (betadot^2 + pdot^2 + rdot^2); accepted by eq. 27.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -48,16 +49,16 @@ def _affine(fun, n_controls: int, shape):
 
 @dataclass(frozen=True)
 class LongitudinalTrim:
-    alpha: np.ndarray        # (na,) rad
-    theta: np.ndarray        # (nt,) rad
-    trimmed: np.ndarray      # (nt, na) bool; rows theta, columns alpha
-    thrust: np.ndarray       # (nt, na) N
-    flap: np.ndarray         # rad
-    elevator: np.ndarray     # rad
-    Vdot: np.ndarray         # m/s^2 at the minimising controls
+    alpha: np.ndarray  # (na,) rad
+    theta: np.ndarray  # (nt,) rad
+    trimmed: np.ndarray  # (nt, na) bool; rows theta, columns alpha
+    thrust: np.ndarray  # (nt, na) N
+    flap: np.ndarray  # rad
+    elevator: np.ndarray  # rad
+    Vdot: np.ndarray  # m/s^2 at the minimising controls
     alphadot: np.ndarray
     qdot: np.ndarray
-    pseudo: bool             # eq. 21 tolerances and W_V = 0
+    pseudo: bool  # eq. 21 tolerances and W_V = 0
 
     @property
     def count(self) -> int:
@@ -80,8 +81,9 @@ class LongitudinalTrim:
         return float(A[self.trimmed].mean()), float(T[self.trimmed].mean())
 
 
-def longitudinal_trim_envelope(model: CitationModel, alpha=None, theta=None, pseudo: bool | None = None
-                               ) -> LongitudinalTrim:
+def longitudinal_trim_envelope(
+    model: CitationModel, alpha=None, theta=None, pseudo: bool | None = None
+) -> LongitudinalTrim:
     """Trim envelope on the (alpha, theta) grid (default: Table 2 ranges and resolutions). `pseudo`
     defaults to True for the 100 % loss aircraft (eq. 21), False otherwise (eq. 20)."""
     b, s = model.params.bounds, model.params.trim
@@ -93,39 +95,52 @@ def longitudinal_trim_envelope(model: CitationModel, alpha=None, theta=None, pse
     w_a, w_q = np.sqrt(s.W_alpha), np.sqrt(s.W_q)
     zero = np.zeros(shape)
 
-    if pseudo:       # W_V = 0: thrust is a free variable of the minimisation
+    if pseudo:  # W_V = 0: thrust is a free variable of the minimisation
+
         def residuals(T, flap, elevator):
             _, ad, qd, _ = longitudinal_rates(model, A, TH, zero, T, flap, elevator)
             return np.stack([w_a * ad, w_q * qd])
+
         r0, G = _affine(residuals, 3, shape)
         lo = [b.thrust_min, b.flap_min, b.elevator_min]
         hi = [b.thrust_max, b.flap_max, b.elevator_max]
         u, _ = box_least_squares(G, -r0, lo, hi)
         T, flap, elev = (u[:, j].reshape(shape) for j in range(3))
         tol = (s.pseudo_tol_Vdot, s.pseudo_tol_alphadot, s.pseudo_tol_qdot, s.pseudo_tol_thetadot)
-    else:            # thrust holds V (eq. 18 first row), flap and elevator minimise eq. 19
+    else:  # thrust holds V (eq. 18 first row), flap and elevator minimise eq. 19
         T = clipped_thrust(model, thrust_for_constant_speed(model, A, TH))
 
         def residuals(flap, elevator):
             _, ad, qd, _ = longitudinal_rates(model, A, TH, zero, T, flap, elevator)
             return np.stack([w_a * ad, w_q * qd])
+
         r0, G = _affine(residuals, 2, shape)
         u, _ = box_least_squares(G, -r0, [b.flap_min, b.elevator_min], [b.flap_max, b.elevator_max])
         flap, elev = (u[:, j].reshape(shape) for j in range(2))
         tol = (s.tol_Vdot, s.tol_alphadot, s.tol_qdot, s.tol_thetadot)
 
     Vd, ad, qd, td = longitudinal_rates(model, A, TH, zero, T, flap, elev)
-    trimmed = ((np.abs(Vd) <= tol[0]) & (np.abs(ad) <= tol[1]) & (np.abs(qd) <= tol[2]) & (np.abs(td) <= tol[3]))
-    return LongitudinalTrim(alpha=alpha, theta=theta, trimmed=trimmed, thrust=T, flap=flap, elevator=elev,
-                            Vdot=Vd, alphadot=ad, qdot=qd, pseudo=bool(pseudo))
+    trimmed = (np.abs(Vd) <= tol[0]) & (np.abs(ad) <= tol[1]) & (np.abs(qd) <= tol[2]) & (np.abs(td) <= tol[3])
+    return LongitudinalTrim(
+        alpha=alpha,
+        theta=theta,
+        trimmed=trimmed,
+        thrust=T,
+        flap=flap,
+        elevator=elev,
+        Vdot=Vd,
+        alphadot=ad,
+        qdot=qd,
+        pseudo=bool(pseudo),
+    )
 
 
 @dataclass(frozen=True)
 class LateralTrim:
     alpha: float
     theta: float
-    beta: np.ndarray         # (nb,) rad
-    trimmed: np.ndarray      # (nb,) bool
+    beta: np.ndarray  # (nb,) rad
+    trimmed: np.ndarray  # (nb,) bool
     thrust: np.ndarray
     aileron: np.ndarray
     rudder: np.ndarray
@@ -161,7 +176,23 @@ def lateral_trim_set(model: CitationModel, alpha: float, theta: float, beta=None
     u, _ = box_least_squares(G, -r0, [b.aileron_min, b.rudder_min], [b.aileron_max, b.rudder_max])
     da, dr = u[:, 0], u[:, 1]
     Vd, bd, pd, rd, phid = lateral_rates(model, a, th, beta, zero, zero, zero, T, da, dr)
-    trimmed = ((np.abs(Vd) <= s.lat_tol_Vdot) & (np.abs(bd) <= s.lat_tol_betadot) & (np.abs(pd) <= s.lat_tol_pdot)
-               & (np.abs(rd) <= s.lat_tol_rdot) & (np.abs(phid) <= s.lat_tol_phidot))
-    return LateralTrim(alpha=float(alpha), theta=float(theta), beta=beta, trimmed=trimmed, thrust=T, aileron=da,
-                       rudder=dr, Vdot=Vd, betadot=bd, pdot=pd, rdot=rd)
+    trimmed = (
+        (np.abs(Vd) <= s.lat_tol_Vdot)
+        & (np.abs(bd) <= s.lat_tol_betadot)
+        & (np.abs(pd) <= s.lat_tol_pdot)
+        & (np.abs(rd) <= s.lat_tol_rdot)
+        & (np.abs(phid) <= s.lat_tol_phidot)
+    )
+    return LateralTrim(
+        alpha=float(alpha),
+        theta=float(theta),
+        beta=beta,
+        trimmed=trimmed,
+        thrust=T,
+        aileron=da,
+        rudder=dr,
+        Vdot=Vd,
+        betadot=bd,
+        pdot=pd,
+        rdot=rd,
+    )

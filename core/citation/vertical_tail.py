@@ -7,6 +7,7 @@ The remaining fin keeps the root chord, root leading edge and leading-edge sweep
 (Table 1 axes: x aft, z up). Rate terms are per (p b / 2V), (r b / 2V); each alpha-dependent term is
 returned as its value at alpha = 0 and its alpha slope there, the linear-in-alpha form of eq. 17.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
@@ -67,8 +68,8 @@ def root_leading_edge_x(vt: VerticalTail) -> float:
     cr, ct, b = vt.root_chord, vt.tip_chord, vt.span
     area = 0.5 * (cr + ct) * b
     lam = ct / cr
-    z_area = b / 3.0 * (1 + 2 * lam) / (1 + lam)               # spanwise area centroid
-    half_chord_moment = b / 6.0 * (cr**2 + cr * ct + ct**2)    # integral of c^2 / 2 over the span
+    z_area = b / 3.0 * (1 + 2 * lam) / (1 + lam)  # spanwise area centroid
+    half_chord_moment = b / 6.0 * (cr**2 + cr * ct + ct**2)  # integral of c^2 / 2 over the span
     return vt.centroid_x - np.tan(vt.leading_edge_sweep) * z_area - half_chord_moment / area
 
 
@@ -76,9 +77,14 @@ def remaining_fin(vt: VerticalTail, loss: float) -> FinPlanform | None:
     """The fin left after losing the top fraction `loss` of its span (None when nothing is left)."""
     if loss >= 1.0:
         return None
-    return FinPlanform(span=(1.0 - loss) * vt.span, root_chord=vt.root_chord, tip_chord=tip_chord(vt, loss),
-                       leading_edge_sweep=vt.leading_edge_sweep, root_leading_edge_x=root_leading_edge_x(vt),
-                       root_height=vt.tip_height - vt.span)
+    return FinPlanform(
+        span=(1.0 - loss) * vt.span,
+        root_chord=vt.root_chord,
+        tip_chord=tip_chord(vt, loss),
+        leading_edge_sweep=vt.leading_edge_sweep,
+        root_leading_edge_x=root_leading_edge_x(vt),
+        root_height=vt.tip_height - vt.span,
+    )
 
 
 def lift_curve_slope(aspect_ratio: float, mach: float, half_chord_sweep: float, kappa: float = 1.0) -> float:
@@ -91,8 +97,12 @@ def lift_curve_slope(aspect_ratio: float, mach: float, half_chord_sweep: float, 
 
 def sidewash_factor(area_ratio: float, geo: Geometry) -> float:
     """eta_v (1 + d sigma / d beta) = 0.724 + 3.06 (S_v/S)/(1 + cos L_c/4) + 0.4 z_w/d_f + 0.009 A."""
-    return (0.724 + 3.06 * area_ratio / (1.0 + np.cos(geo.wing_quarter_chord_sweep))
-            + 0.4 * geo.wing_root_height_over_body_depth + 0.009 * geo.aspect_ratio)
+    return (
+        0.724
+        + 3.06 * area_ratio / (1.0 + np.cos(geo.wing_quarter_chord_sweep))
+        + 0.4 * geo.wing_root_height_over_body_depth
+        + 0.009 * geo.aspect_ratio
+    )
 
 
 def span_factor(fin_span: float, body_depth: float) -> float:
@@ -104,6 +114,7 @@ def span_factor(fin_span: float, body_depth: float) -> float:
 @dataclass(frozen=True)
 class VerticalTailTerms:
     """Fin contributions; *_a are the alpha slopes at alpha = 0 (per rad)."""
+
     CYb: float = 0.0
     Cnb: float = 0.0
     Clb: float = 0.0
@@ -144,10 +155,16 @@ def vertical_tail_terms(params: CitationParameters, mass: MassProperties, mach: 
     x_ac, z_ac = fin.aerodynamic_centre
     l, z = x_ac - mass.x_cg, z_ac - mass.z_cg
     return VerticalTailTerms(
-        CYb=cyb, Cnb=-cyb * l / b,
-        Clb=cyb * z / b, Clb_a=-cyb * l / b,
-        CYp=0.0, CYp_a=-2.0 * cyb * l / b,
-        Cnp=0.0, Cnp_a=2.0 * cyb * l**2 / b**2,
-        CYr=-2.0 * cyb * l / b, Cnr=2.0 * cyb * l**2 / b**2,
-        Clr=-2.0 * cyb * l * z / b**2, Clr_a=-2.0 * cyb * (z**2 - l**2) / b**2,
+        CYb=cyb,
+        Cnb=-cyb * l / b,
+        Clb=cyb * z / b,
+        Clb_a=-cyb * l / b,
+        CYp=0.0,
+        CYp_a=-2.0 * cyb * l / b,
+        Cnp=0.0,
+        Cnp_a=2.0 * cyb * l**2 / b**2,
+        CYr=-2.0 * cyb * l / b,
+        Cnr=2.0 * cyb * l**2 / b**2,
+        Clr=-2.0 * cyb * l * z / b**2,
+        Clr_a=-2.0 * cyb * (z**2 - l**2) / b**2,
     )

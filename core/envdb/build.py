@@ -11,6 +11,7 @@ writer, no locks), and a tqdm bar shows progress. The solver is deterministic ce
 database built on a cluster equals the serial one bit for bit (tests/envdb/test_envelope_db_dask.py).
 The Citation's cases and case function are in core/citation/cases.py.
 """
+
 from __future__ import annotations
 
 import logging
@@ -29,7 +30,7 @@ from core.runtime_env import configure_process
 class BuildReport:
     computed: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
-    failed: dict[str, str] = field(default_factory=dict)     # case id -> why (e.g. no trim set to start from)
+    failed: dict[str, str] = field(default_factory=dict)  # case id -> why (e.g. no trim set to start from)
     wall_s: float = 0.0
     scheduler: str = ""
 
@@ -44,8 +45,15 @@ def _run_case(case_function: Callable, case, threads: int) -> CaseResult:
     return result.with_distances()
 
 
-def build(store: EnvelopeStore, cases: Sequence, case_function: Callable, scheduler: str = "local",
-          n_workers: int = 2, threads_per_case: int = 1, progress: bool = True) -> BuildReport:
+def build(
+    store: EnvelopeStore,
+    cases: Sequence,
+    case_function: Callable,
+    scheduler: str = "local",
+    n_workers: int = 2,
+    threads_per_case: int = 1,
+    progress: bool = True,
+) -> BuildReport:
     """Solve every case not yet complete in `store` (module docstring). `scheduler`: "local" (a
     LocalCluster of `n_workers` processes), "serial" (this process), or a scheduler address."""
     t0 = time.perf_counter()
@@ -58,8 +66,14 @@ def build(store: EnvelopeStore, cases: Sequence, case_function: Callable, schedu
         else:
             pending.append(case)
     from tqdm import tqdm
-    bar = tqdm(total=len(pending), desc=f"envelope cases ({len(report.skipped)} already stored)",
-               unit="case", file=sys.stderr, disable=not progress)
+
+    bar = tqdm(
+        total=len(pending),
+        desc=f"envelope cases ({len(report.skipped)} already stored)",
+        unit="case",
+        file=sys.stderr,
+        disable=not progress,
+    )
     try:
         if scheduler == "serial":
             for case in pending:
@@ -69,8 +83,7 @@ def build(store: EnvelopeStore, cases: Sequence, case_function: Callable, schedu
                     report.failed[case_id(case.coords)] = str(err)
                 bar.update(1)
         elif pending:
-            _build_distributed(store, pending, case_function, scheduler, n_workers, threads_per_case,
-                               report, bar)
+            _build_distributed(store, pending, case_function, scheduler, n_workers, threads_per_case, report, bar)
     finally:
         bar.close()
     report.wall_s = time.perf_counter() - t0
@@ -79,9 +92,15 @@ def build(store: EnvelopeStore, cases: Sequence, case_function: Callable, schedu
 
 def _build_distributed(store, pending, case_function, scheduler, n_workers, threads, report, bar):
     from dask.distributed import Client, LocalCluster, as_completed
+
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        cluster = LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
         client = Client(cluster)
     else:
         cluster, client = None, Client(scheduler)
@@ -89,8 +108,10 @@ def _build_distributed(store, pending, case_function, scheduler, n_workers, thre
         # the workers of a cluster started elsewhere did not inherit this process's numba / OpenMP
         # settings (core/runtime_env.py); a LocalCluster's did, and there this changes nothing
         client.run(configure_process)
-        futures = [client.submit(_run_case, case_function, case, threads, pure=False, key=f"case-{case_id(case.coords)}")
-                   for case in pending]
+        futures = [
+            client.submit(_run_case, case_function, case, threads, pure=False, key=f"case-{case_id(case.coords)}")
+            for case in pending
+        ]
         by_key = {f.key: c for f, c in zip(futures, pending, strict=True)}
         for future in as_completed(futures):
             err = future.exception()

@@ -18,6 +18,7 @@ sets by default (the solver's tube values are frozen inside the set and are no d
 source="value" uses the raw values. Between stored horizons the value is linear in the horizon
 (`horizon_weights`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -58,6 +59,7 @@ def polynomial_weights(nodes, x: float, degree: int, mode: str = "local") -> np.
 @dataclass(frozen=True)
 class Method:
     """How a query interpolates: polynomial degree per axis and local vs least-squares fit."""
+
     damage_degree: int = 2
     flight_degree: int = 1
     mode: str = "local"
@@ -69,8 +71,9 @@ def _check_range(name: str, value: float, nodes, unit: str) -> None:
         raise ValueError(f"{name} {value:g} is outside the database range [{lo:g}, {hi:g}] {unit}")
 
 
-def flight_condition_weights(flight_conditions, mach: float, altitude_m: float, corner: tuple[float, float],
-                             method: Method) -> dict:
+def flight_condition_weights(
+    flight_conditions, mach: float, altitude_m: float, corner: tuple[float, float], method: Method
+) -> dict:
     """{(mach, altitude_m): weight} on the "L" of `flight_conditions` through `corner` (module docstring)."""
     fcs = list(flight_conditions)
     if (mach, altitude_m) in fcs:
@@ -85,15 +88,19 @@ def flight_condition_weights(flight_conditions, mach: float, altitude_m: float, 
     out: dict = {}
     if altitude_m != ref[1] or mach == ref[0]:
         # on the corner's Mach line only the altitude line counts (also under a least-squares fit)
-        for h, w in zip(alts, polynomial_weights(alts, altitude_m, min(method.flight_degree, len(alts) - 1),
-                                                 method.mode), strict=True):
+        for h, w in zip(
+            alts,
+            polynomial_weights(alts, altitude_m, min(method.flight_degree, len(alts) - 1), method.mode),
+            strict=True,
+        ):
             out[(ref[0], h)] = out.get((ref[0], h), 0.0) + w
     if mach != ref[0]:
-        for m, w in zip(machs, polynomial_weights(machs, mach, min(method.flight_degree, len(machs) - 1),
-                                                  method.mode), strict=True):
+        for m, w in zip(
+            machs, polynomial_weights(machs, mach, min(method.flight_degree, len(machs) - 1), method.mode), strict=True
+        ):
             out[(m, ref[1])] = out.get((m, ref[1]), 0.0) + w
     if mach != ref[0] and altitude_m != ref[1]:
-        out[ref] = out.get(ref, 0.0) - 1.0      # the plane through the "L"
+        out[ref] = out.get(ref, 0.0) - 1.0  # the plane through the "L"
     return {k: w for k, w in out.items() if abs(w) > 1e-12}
 
 
@@ -143,12 +150,12 @@ class EnvelopeDatabase:
     def losses_at(self, mach: float, altitude_m: float) -> list[float]:
         return sorted(d for (m, h, d) in self.cases if (m, h) == (mach, altitude_m))
 
-    def weights(self, mach: float, altitude_m: float, tail_loss_percent: float,
-                method: Method = Method()) -> dict:
+    def weights(self, mach: float, altitude_m: float, tail_loss_percent: float, method: Method = Method()) -> dict:
         """{(mach, altitude_m, loss): weight} of a query; raises if it leaves the database."""
         out: dict = {}
-        for (m, h), wf in flight_condition_weights(self.flight_conditions, mach, altitude_m, self.corner,
-                                                   method).items():
+        for (m, h), wf in flight_condition_weights(
+            self.flight_conditions, mach, altitude_m, self.corner, method
+        ).items():
             losses = self.losses_at(m, h)
             _check_range("tail_loss_percent", tail_loss_percent, losses, "%")
             deg = min(method.damage_degree, len(losses) - 1)
@@ -167,8 +174,16 @@ class EnvelopeDatabase:
             self._cache[ck] = np.ascontiguousarray(arr[...] if direction == "target" else arr[k])
         return self._cache[ck]
 
-    def value(self, direction: str, mach: float, altitude_m: float, tail_loss_percent: float,
-              horizon_s: float = 1.0, method: Method = Method(), source: str = "distance") -> np.ndarray:
+    def value(
+        self,
+        direction: str,
+        mach: float,
+        altitude_m: float,
+        tail_loss_percent: float,
+        horizon_s: float = 1.0,
+        method: Method = Method(),
+        source: str = "distance",
+    ) -> np.ndarray:
         """Interpolated field on the database grid; the set is {v <= 0}. `source`: "distance" (the
         stored signed distances of the sets, default) or "value" (the solver's value functions)."""
         if source not in ("distance", "value"):
@@ -180,12 +195,20 @@ class EnvelopeDatabase:
             if direction == "target":
                 terms.append((self.snapshot(key, "target", 0), w))
             else:
-                terms += [(self.snapshot(key, direction, k), w * wh)
-                          for k, wh in horizon_weights(self.horizons_s, horizon_s)]
+                terms += [
+                    (self.snapshot(key, direction, k), w * wh) for k, wh in horizon_weights(self.horizons_s, horizon_s)
+                ]
         return weighted_sum([a for a, _ in terms], np.array([w for _, w in terms], dtype=np.float32))
 
-    def percent_inside(self, direction: str, mach: float, altitude_m: float, tail_loss_percent: float,
-                       horizon_s: float = 1.0, method: Method = Method()) -> float:
+    def percent_inside(
+        self,
+        direction: str,
+        mach: float,
+        altitude_m: float,
+        tail_loss_percent: float,
+        horizon_s: float = 1.0,
+        method: Method = Method(),
+    ) -> float:
         """Interpolated size metric (% grid nodes inside), from the stored metrics alone."""
         total = 0.0
         for key, w in self.weights(mach, altitude_m, tail_loss_percent, method).items():
@@ -193,8 +216,17 @@ class EnvelopeDatabase:
             total += w * sum(wh * metric[k] for k, wh in horizon_weights(self.horizons_s, horizon_s))
         return float(total)
 
-    def value_at(self, direction: str, points, mach: float, altitude_m: float, tail_loss_percent: float,
-                 horizon_s: float = 1.0, method: Method = Method(), source: str = "distance") -> np.ndarray:
+    def value_at(
+        self,
+        direction: str,
+        points,
+        mach: float,
+        altitude_m: float,
+        tail_loss_percent: float,
+        horizon_s: float = 1.0,
+        method: Method = Method(),
+        source: str = "distance",
+    ) -> np.ndarray:
         """Interpolated field at state points of shape (ndim, ...): multilinear in the state,
         weighted over cases as `value`; NaN outside the grid."""
         if source not in ("distance", "value"):

@@ -30,6 +30,7 @@ Layout of a store directory `NAME.zarr/`:
 Arrays are chunked one snapshot at a time, split along the first grid axis into blocks of at most
 CHUNK_CELLS cells, so a viewer or a point query reads only the slabs it touches.
 """
+
 from __future__ import annotations
 
 import re
@@ -44,7 +45,7 @@ from core.hj.grid import Grid
 SCHEMA = "sfe/envelope-store/v1"
 CHUNK_CELLS = 1 << 18
 FIELDS = ("target", "forward", "backward", "forward_distance", "backward_distance")
-NO_SET_DISTANCE = 1.0        # distance stored where a snapshot's set is empty (or -1 where it is everything)
+NO_SET_DISTANCE = 1.0  # distance stored where a snapshot's set is empty (or -1 where it is everything)
 
 
 def case_id(coords: dict) -> str:
@@ -60,6 +61,7 @@ def case_id(coords: dict) -> str:
 @dataclass
 class CaseResult:
     """What a case function returns and the store writes."""
+
     coords: dict
     grid: Grid
     axes: tuple[str, ...]
@@ -93,6 +95,7 @@ class CaseResult:
 @dataclass(frozen=True)
 class StoredCase:
     """A case as stored; arrays are zarr arrays, read only where sliced."""
+
     case_id: str
     attrs: dict
     group: zarr.Group = field(repr=False)
@@ -122,6 +125,7 @@ class StoredCase:
 def set_distance(grid: Grid, mask: np.ndarray) -> np.ndarray:
     """Signed distance of a node set (normalised coordinates), constant when it is empty or full."""
     from core.hj.sets import from_mask
+
     if not mask.any():
         return np.full(mask.shape, NO_SET_DISTANCE, dtype=np.float32)
     if mask.all():
@@ -186,18 +190,30 @@ class EnvelopeStore:
             expected = shape if name == "target" else (len(result.horizons_s),) + shape
             if data.shape != expected:
                 raise ValueError(f"case {cid}: {name} has shape {data.shape}, expected {expected}")
-            arr = group.create_array(name, shape=data.shape, dtype="float32", overwrite=True,
-                                     chunks=_chunks(shape, None if name == "target" else 1))
+            arr = group.create_array(
+                name,
+                shape=data.shape,
+                dtype="float32",
+                overwrite=True,
+                chunks=_chunks(shape, None if name == "target" else 1),
+            )
             arr[...] = data
-        group.attrs.update({
-            "coords": result.coords,
-            "grid": {"axes": list(result.axes), "units": list(result.units), "lo": list(result.grid.lo),
-                     "hi": list(result.grid.hi), "shape": list(result.grid.shape)},
-            "horizons_s": [float(h) for h in result.horizons_s],
-            "solver": result.solver,
-            "metadata": result.metadata,
-            "percent_inside": {d: result.percent_inside(d) for d in ("forward", "backward")},
-            "solve_s": float(result.solve_s),
-        })
+        group.attrs.update(
+            {
+                "coords": result.coords,
+                "grid": {
+                    "axes": list(result.axes),
+                    "units": list(result.units),
+                    "lo": list(result.grid.lo),
+                    "hi": list(result.grid.hi),
+                    "shape": list(result.grid.shape),
+                },
+                "horizons_s": [float(h) for h in result.horizons_s],
+                "solver": result.solver,
+                "metadata": result.metadata,
+                "percent_inside": {d: result.percent_inside(d) for d in ("forward", "backward")},
+                "solve_s": float(result.solve_s),
+            }
+        )
         group.attrs["complete"] = True
         return cid

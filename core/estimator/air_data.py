@@ -10,6 +10,7 @@ sqrt(dt / (2 tau)) (100 Hz: 0.5 m/s airspeed noise -> 0.08 m/s at tau = 0.2 s), 
 follow a manoeuvre (lag tau). Through a dropout (NaN samples) a channel holds its last value and is
 reported in `held`. Vertical speed is V sin(gamma) of the filtered airspeed and GPS flight path.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +27,10 @@ _INDEX = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 @dataclass(frozen=True)
 class AirDataSettings:
     """Low-pass time constants per sensor channel, s."""
-    tau_s: dict[str, float] = field(default_factory=lambda: {
-        "airspeed": 0.2, "alpha": 0.1, "beta": 0.1, "attitude": 0.05, "gps": 0.2, "baro": 0.5})
+
+    tau_s: dict[str, float] = field(
+        default_factory=lambda: {"airspeed": 0.2, "alpha": 0.1, "beta": 0.1, "attitude": 0.05, "gps": 0.2, "baro": 0.5}
+    )
 
 
 class AirData:
@@ -49,7 +52,7 @@ class AirData:
         for ch, cols in self._cols.items():
             z = sample[cols]
             if np.isnan(z).any():
-                held.append(ch)         # hold the last value through the dropout
+                held.append(ch)  # hold the last value through the dropout
                 continue
             x = self._x[cols]
             gain = dt / (self.settings.tau_s[ch] + dt)
@@ -68,8 +71,17 @@ class AirData:
         """The sensed state; the autopilot's modes and the ground contact come from `truth`
         (core.rcam.truth.simulator.TruthState): they are no sensor's."""
         v, gamma = self.value("tas_mps"), self.value("gamma_rad")
-        return FlightState(tas_mps=v, altitude_m=self.value("altitude_m"), gamma_rad=gamma,
-                           phi_rad=self.value("phi_rad"), beta_rad=self.value("beta_rad"),
-                           theta_rad=self.value("theta_rad"), alpha_rad=self.value("alpha_rad"),
-                           vs_mps=v * math.sin(gamma), psi_rad=self.value("psi_rad"),
-                           ground_contact=truth.ground_contact, modes=truth.modes, held=self.held)
+        return FlightState(
+            tas_mps=v,
+            altitude_m=self.value("altitude_m"),
+            gamma_rad=gamma,
+            phi_rad=self.value("phi_rad"),
+            beta_rad=self.value("beta_rad"),
+            theta_rad=self.value("theta_rad"),
+            alpha_rad=self.value("alpha_rad"),
+            vs_mps=v * math.sin(gamma),
+            psi_rad=self.value("psi_rad"),
+            ground_contact=truth.ground_contact,
+            modes=truth.modes,
+            held=self.held,
+        )

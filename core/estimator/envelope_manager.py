@@ -25,6 +25,7 @@ envelope replaces them and stops that worker.
 `envelope_age_s` is the time since the shown envelope last matched the current estimate (0 while it
 does; it grows while a newer condition waits for its envelope).
 """
+
 from __future__ import annotations
 
 import logging
@@ -51,6 +52,7 @@ log = logging.getLogger("sfe.runtime")
 @dataclass(frozen=True)
 class EnvelopeRequest:
     """What an envelope is computed for; `key` decides whether a shown envelope still applies."""
+
     model: VGammaModel
     condition: AircraftCondition
     phi: float
@@ -72,23 +74,29 @@ class EnvelopeRequest:
 
     def _key(self, scale: float) -> tuple:
         c = self.condition
-        return (round(c.lift_scale / (0.005 * scale)), round(c.drag_scale / (0.005 * scale)),
-                None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
-                round(math.degrees(c.i_h_rad) / (0.1 * scale)), round(c.thrust_max_fraction / (0.005 * scale)),
-                round(math.degrees(self.phi) / (2.0 * scale)), round(self.altitude_m / (100.0 * scale)))
+        return (
+            round(c.lift_scale / (0.005 * scale)),
+            round(c.drag_scale / (0.005 * scale)),
+            None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
+            round(math.degrees(c.i_h_rad) / (0.1 * scale)),
+            round(c.thrust_max_fraction / (0.005 * scale)),
+            round(math.degrees(self.phi) / (2.0 * scale)),
+            round(self.altitude_m / (100.0 * scale)),
+        )
 
 
 @dataclass(frozen=True)
 class EnvelopeView:
     """The envelope a frame is built from."""
-    V: np.ndarray                  # the envelope grid, also where trim existence is checked
+
+    V: np.ndarray  # the envelope grid, also where trim existence is checked
     gamma: np.ndarray
     horizon_s: float
-    envelope: object | None        # a ManeuveringEnvelope (core.rcam.envelope); None: none to show
+    envelope: object | None  # a ManeuveringEnvelope (core.rcam.envelope); None: none to show
     source: EnvelopeSource | None
-    age_s: float | None            # None without an envelope
-    exact_failed: bool = False     # the exact solve failed and no exact envelope is shown
-    problem: str | None = None     # why the envelope was rejected, if it is to be reported
+    age_s: float | None  # None without an envelope
+    exact_failed: bool = False  # the exact solve failed and no exact envelope is shown
+    problem: str | None = None  # why the envelope was rejected, if it is to be reported
 
 
 def envelope_problem(env) -> str | None:
@@ -108,6 +116,7 @@ def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
     """Worker-process entry point: one exact forward + backward solve (core.rcam.envelope), returned
     without the intermediate snapshots (the display needs the final tubes only)."""
     from core.rcam.envelope import maneuvering_envelope
+
     env = maneuvering_envelope(model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
     return replace(env, forward_tube=None, backward_tube=None)
 
@@ -115,6 +124,7 @@ def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
 def _coarse_solve(model, phi, beta, sigma, horizon_s):
     """Coarse-worker entry point: core.rcam.envelope.coarse_envelope (plain numpy, nothing compiled)."""
     from core.rcam.envelope import coarse_envelope
+
     return coarse_envelope(model, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
 
 
@@ -126,6 +136,7 @@ def _worker_ready() -> None:
 
 def _warm_worker():
     from core.rcam.envelope import warm_up
+
     warm_up()
 
 
@@ -140,7 +151,7 @@ def end_pool(pool: ProcessPoolExecutor, timeout_s: float = 2.0) -> None:
     """Shut the pool down and end its worker processes now: `shutdown(wait=False)` alone leaves a
     busy worker running its solve, and alive after the server has exited (it holds the resource
     tracker's pipe, so that stays too)."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())   # pid -> Process, private too
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # pid -> Process, private too
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         if proc.is_alive():
@@ -158,14 +169,21 @@ class Shown:
     envelope: object
     key: tuple
     source: EnvelopeSource
-    matched_wall: float    # last time its key equalled the estimate's
+    matched_wall: float  # last time its key equalled the estimate's
 
 
 class EnvelopeManager:
     """Keeps the envelope shown on the PFD current. Called from the frame thread only."""
 
-    def __init__(self, db=None, V=None, gamma=None, horizon_s: float = 5.0, exact: bool = True,
-                 on_solved: Callable[[], None] | None = None):
+    def __init__(
+        self,
+        db=None,
+        V=None,
+        gamma=None,
+        horizon_s: float = 5.0,
+        exact: bool = True,
+        on_solved: Callable[[], None] | None = None,
+    ):
         """on_solved: called (from the pool's thread) when an exact solve ends, so the frame thread
         can show it at once instead of at its next tick (up to a frame period later)."""
         self.db = db
@@ -175,7 +193,7 @@ class EnvelopeManager:
         self.horizon_s = horizon_s
         self.exact = exact
         self.shown: Shown | None = None
-        self.problems: dict[str, str] = {}      # "database" / "exact" -> last failure
+        self.problems: dict[str, str] = {}  # "database" / "exact" -> last failure
         self.last_exact_solve_s: float | None = None
         self.last_database_s: float | None = None
         self.exact_solves = 0
@@ -185,14 +203,14 @@ class EnvelopeManager:
         self._future_submitted = 0.0
         self._exact_key_done: tuple | None = None
         self._database_key_tried: tuple | None = None
-        self.worker_fault: str | None = None     # the worker died; cleared once a replacement runs
+        self.worker_fault: str | None = None  # the worker died; cleared once a replacement runs
         self.worker_pid: int | None = None
         self.worker_restarts = 0
         self._backoff = Backoff()
         self._restart_at: float | None = None
         self._probe: Future | None = None
         self._coarse_pool: ProcessPoolExecutor | None = None
-        self._coarse: tuple[Future, tuple, float] | None = None     # (future, key, submitted)
+        self._coarse: tuple[Future, tuple, float] | None = None  # (future, key, submitted)
         self._coarse_key_done: tuple | None = None
         self._started = time.monotonic()
 
@@ -202,10 +220,13 @@ class EnvelopeManager:
         25-50 s, then reports its pid), and without a database the coarse worker (`start_coarse`)."""
         self.start_coarse()
         if self.exact and self._pool is None:
-            log.info("exact-solve worker starting: loading the level-set kernels (compiling them takes "
-                     "25-50 s the first time on a machine)")
-            self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_warm_worker)
+            log.info(
+                "exact-solve worker starting: loading the level-set kernels (compiling them takes "
+                "25-50 s the first time on a machine)"
+            )
+            self._pool = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_warm_worker
+            )
             self._probe = self._pool.submit(os.getpid)
 
     def start_coarse(self) -> None:
@@ -213,8 +234,9 @@ class EnvelopeManager:
         solves give the first envelopes (module docstring)."""
         if not self.exact or self.db is not None or self.exact_solves or self._coarse_pool is not None:
             return
-        log.info("coarse worker starting: first envelopes from uncompiled 31 x 31 solves until the "
-                 "exact solves are ready")
+        log.info(
+            "coarse worker starting: first envelopes from uncompiled 31 x 31 solves until the exact solves are ready"
+        )
         self._started = time.monotonic()
         self._coarse_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
         self._coarse_pool.submit(_worker_ready)
@@ -228,7 +250,7 @@ class EnvelopeManager:
 
     def _stop_coarse(self) -> None:
         if self._coarse_pool is not None:
-            end_pool(self._coarse_pool)        # its process too: nothing may outlive the server
+            end_pool(self._coarse_pool)  # its process too: nothing may outlive the server
             self._coarse_pool, self._coarse = None, None
 
     def _worker_died(self, now: float, err: BaseException | str) -> None:
@@ -275,10 +297,15 @@ class EnvelopeManager:
         reported per frame: a rejected computation leaves the last good envelope on display."""
         shown = self.shown
         exact_failed = "exact" in self.problems and (shown is None or shown.source != "exact")
-        return EnvelopeView(V=self.V, gamma=self.gamma, horizon_s=self.horizon_s,
-                            envelope=None if shown is None else shown.envelope,
-                            source=None if shown is None else shown.source,
-                            age_s=None if shown is None else now - shown.matched_wall, exact_failed=exact_failed)
+        return EnvelopeView(
+            V=self.V,
+            gamma=self.gamma,
+            horizon_s=self.horizon_s,
+            envelope=None if shown is None else shown.envelope,
+            source=None if shown is None else shown.source,
+            age_s=None if shown is None else now - shown.matched_wall,
+            exact_failed=exact_failed,
+        )
 
     def _show(self, env, key, source, now) -> None:
         self.shown = Shown(envelope=env, key=key, source=source, matched_wall=now)
@@ -290,7 +317,7 @@ class EnvelopeManager:
             # robust to the estimate's posterior and at the model's density, as the exact solve is
             env = self.db.interpolate(req.condition, phi=req.phi, sigma=req.sigma, rho=req.model.rho)
             problem = envelope_problem(env)
-        except ValueError as err:     # a condition the lattice does not span: the exact solve covers it
+        except ValueError as err:  # a condition the lattice does not span: the exact solve covers it
             log.info("database does not cover the condition (%s); waiting for the exact solve", err)
             problem = f"database: {err}"
         except Exception as err:  # a failing computation never kills the loop
@@ -323,9 +350,12 @@ class EnvelopeManager:
             if problem is None:
                 self._backoff.succeeded()
                 if self.exact_solves == 0:
-                    log.info("first exact envelope %.1f s after the workers started (solve %.2f s)%s",
-                             time.monotonic() - self._started, getattr(env, "solve_s", math.nan),
-                             "; coarse solves stopped" if self._coarse_pool is not None else "")
+                    log.info(
+                        "first exact envelope %.1f s after the workers started (solve %.2f s)%s",
+                        time.monotonic() - self._started,
+                        getattr(env, "solve_s", math.nan),
+                        "; coarse solves stopped" if self._coarse_pool is not None else "",
+                    )
                     self._stop_coarse()
                 self.exact_solves += 1
                 self.last_exact_solve_s = float(getattr(env, "solve_s", math.nan))
@@ -342,9 +372,10 @@ class EnvelopeManager:
             self._future_key = key
             self._future_submitted = now
             try:
-                self._future = self._pool.submit(_exact_solve, req.model, self.V, self.gamma, req.phi, req.beta,
-                                                 req.sigma, self.horizon_s)
-            except (BrokenProcessPool, RuntimeError) as err:   # RuntimeError: shut down after a death
+                self._future = self._pool.submit(
+                    _exact_solve, req.model, self.V, self.gamma, req.phi, req.beta, req.sigma, self.horizon_s
+                )
+            except (BrokenProcessPool, RuntimeError) as err:  # RuntimeError: shut down after a death
                 return self._worker_died(now, err)
             on_solved = self.on_solved
             if on_solved is not None:
@@ -373,8 +404,11 @@ class EnvelopeManager:
                 self.problems["coarse"] = problem
             elif self.shown is None or self.shown.source == "coarse":
                 if self.shown is None:
-                    log.info("first envelope from the coarse solve %.1f s after the workers started (solve %.2f s)",
-                             time.monotonic() - self._started, env.solve_s)
+                    log.info(
+                        "first envelope from the coarse solve %.1f s after the workers started (solve %.2f s)",
+                        time.monotonic() - self._started,
+                        env.solve_s,
+                    )
                 self.problems.pop("coarse", None)
                 self._show(env, fkey, "coarse", now if fkey == key else submitted)
         stale = self.shown is None or (self.shown.source == "coarse" and self.shown.key != key)

@@ -9,6 +9,7 @@ are read from the truth condition. For the value database, which is indexed by a
 the identified polars CL(alpha), CD(alpha) are mapped to (lift_scale, drag_scale) by least squares
 against the nominal ones over the alpha range (`coefficient_scales`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -23,13 +24,13 @@ from core.rcam.vgamma import VGammaModel, drag_coefficient, lift_coefficient, vg
 
 @dataclass(frozen=True)
 class Estimate:
-    c: np.ndarray                     # [CD0, CDa, CDa2, CL0, CLa]
-    sigma: np.ndarray | None          # 5x5 covariance of c (None in oracle mode)
-    condition: AircraftCondition      # scales fitted to c, known alpha_max / i_h / thrust fraction
+    c: np.ndarray  # [CD0, CDa, CDa2, CL0, CLa]
+    sigma: np.ndarray | None  # 5x5 covariance of c (None in oracle mode)
+    condition: AircraftCondition  # scales fitted to c, known alpha_max / i_h / thrust fraction
     source: CoefficientSource
     converged: bool
     n_samples: int = 0
-    adapting: bool = False            # a change was detected and the estimate has not settled yet
+    adapting: bool = False  # a change was detected and the estimate has not settled yet
 
 
 def coefficient_scales(c, c_nominal, alpha_min: float, alpha_max: float) -> tuple[float, float]:
@@ -40,9 +41,11 @@ def coefficient_scales(c, c_nominal, alpha_min: float, alpha_max: float) -> tupl
     in coefficient space would follow the poorly determined CDa2 (0.5x on a nominal aircraft),
     while the polar over [alpha_min, alpha_max] is what the envelope depends on."""
     alpha = np.linspace(alpha_min, alpha_max, 16)
+
     def fit(curve):  # least-squares factor s minimising |curve(c) - s curve(c_nominal)| over alpha
         a, b = curve(np.asarray(c, dtype=float), alpha), curve(np.asarray(c_nominal, dtype=float), alpha)
         return float(a @ b / (b @ b))
+
     return fit(lift_coefficient), fit(drag_coefficient)
 
 
@@ -56,17 +59,28 @@ def identified_estimate(params, truth_condition: AircraftCondition, result) -> E
     model = vgamma_model(params, truth_condition)
     lift, drag = coefficient_scales(result.c, params.c, model.alpha_min, model.alpha_max)
     cond = replace(truth_condition, lift_scale=lift, drag_scale=drag)
-    return Estimate(c=np.asarray(result.c, dtype=float), sigma=np.asarray(result.c_cov, dtype=float),
-                    condition=cond, source="identified", converged=bool(result.converged),
-                    n_samples=int(result.n_samples), adapting=bool(result.adapting))
+    return Estimate(
+        c=np.asarray(result.c, dtype=float),
+        sigma=np.asarray(result.c_cov, dtype=float),
+        condition=cond,
+        source="identified",
+        converged=bool(result.converged),
+        n_samples=int(result.n_samples),
+        adapting=bool(result.adapting),
+    )
 
 
 def unidentified_estimate(params, truth_condition: AircraftCondition) -> Estimate:
     """Identified mode before the first identification result: nominal coefficients with the
     known configuration (alpha_max, i_h, thrust fraction), flagged as not converged."""
-    est = oracle_estimate(params, AircraftCondition(
-        alpha_max_rad=truth_condition.alpha_max_rad, i_h_rad=truth_condition.i_h_rad,
-        thrust_max_fraction=truth_condition.thrust_max_fraction))
+    est = oracle_estimate(
+        params,
+        AircraftCondition(
+            alpha_max_rad=truth_condition.alpha_max_rad,
+            i_h_rad=truth_condition.i_h_rad,
+            thrust_max_fraction=truth_condition.thrust_max_fraction,
+        ),
+    )
     return replace(est, source="identified", converged=False)
 
 

@@ -9,6 +9,7 @@ the field is no quantity); NaN and inf are rejected, non-finite numbers are writ
 `python -m core.estimator.frame` prints the JSON Schema; the checked-in copy is
 docs/limits.schema.json (a test keeps the two equal).
 """
+
 from __future__ import annotations
 
 import json
@@ -44,6 +45,7 @@ class _Part(BaseModel):
 class State(_Part):
     """The aircraft state the limits are for. A value that is not finite (or not known, as the
     angle of attack where no trim exists in `sfe limits`) is null."""
+
     tas_mps: float | None = quantity("true airspeed", "m/s")
     ias_kt: float | None = quantity("indicated airspeed (ISA at the current altitude)", "kt")
     altitude_ft: float | None = quantity("altitude", "ft")
@@ -53,27 +55,42 @@ class State(_Part):
     theta_deg: float | None = quantity("pitch angle", "deg")
     beta_deg: float | None = quantity("sideslip angle", "deg")
     alpha_deg: float | None = quantity("angle of attack", "deg")
-    heading_deg: float | None = quantity("true heading (the yaw angle psi), in [0, 360); null where no heading is "
-                                         "known (sfe limits)", "deg", default=None)
-    mach: float | None = quantity("Mach number: true airspeed over the ISA speed of sound at the altitude", "1",
-                                  default=None)
-    ground_contact: bool = quantity("the flight has ended on the terrain (the simulator stops there: no ground "
-                                    "dynamics are modelled)", "-", default=False)
-    sensors_held: list[str] = quantity("sensor channels in a dropout: their values are the last ones sensed "
-                                       "(core/estimator/air_data.py); always empty for the truth", "-",
-                                       default=[])
+    heading_deg: float | None = quantity(
+        "true heading (the yaw angle psi), in [0, 360); null where no heading is known (sfe limits)",
+        "deg",
+        default=None,
+    )
+    mach: float | None = quantity(
+        "Mach number: true airspeed over the ISA speed of sound at the altitude", "1", default=None
+    )
+    ground_contact: bool = quantity(
+        "the flight has ended on the terrain (the simulator stops there: no ground dynamics are modelled)",
+        "-",
+        default=False,
+    )
+    sensors_held: list[str] = quantity(
+        "sensor channels in a dropout: their values are the last ones sensed "
+        "(core/estimator/air_data.py); always empty for the truth",
+        "-",
+        default=[],
+    )
 
 
 class Modes(_Part):
     """The autopilot's modes for the flight-mode annunciator (core.rcam.truth.autopilot.AutopilotModes);
     every field null where no autopilot flies (sfe limits)."""
+
     speed: SpeedMode | None = quantity(
-        "SPD: thrust holds the selected speed; SPD PROT: the alpha protection raised the speed target", "-",
-        default=None)
-    vertical: VerticalMode | None = quantity("ALT: selected altitude held by pitch; FPA: selected "
-                                                      "flight-path angle", "-", default=None)
-    lateral: LateralMode | None = quantity("ROLL: the commanded bank angle is held (no heading hold is "
-                                               "modelled)", "-", default=None)
+        "SPD: thrust holds the selected speed; SPD PROT: the alpha protection raised the speed target",
+        "-",
+        default=None,
+    )
+    vertical: VerticalMode | None = quantity(
+        "ALT: selected altitude held by pitch; FPA: selected flight-path angle", "-", default=None
+    )
+    lateral: LateralMode | None = quantity(
+        "ROLL: the commanded bank angle is held (no heading hold is modelled)", "-", default=None
+    )
     selected_altitude_ft: float | None = quantity("selected altitude (ALT); null in FPA", "ft", default=None)
 
 
@@ -82,21 +99,28 @@ Band = Annotated[list[float], Field(min_length=2, max_length=2)]
 
 class Tape(_Part):
     """Ranges to avoid on one tape, each [lo, hi] on the tape's scale; an empty list is no limit."""
-    amber: list[Band] = quantity("no equilibrium exists (the trim inputs of eq. 19 / eq. 32 leave "
-                                 "their bounds)", "tape scale")
-    red: list[Band] = quantity("outside the safe manoeuvring envelope (forward and backward reachable "
-                               "sets over the horizon, Sec. 2.3) or outside the computed grid", "tape scale")
+
+    amber: list[Band] = quantity(
+        "no equilibrium exists (the trim inputs of eq. 19 / eq. 32 leave their bounds)", "tape scale"
+    )
+    red: list[Band] = quantity(
+        "outside the safe manoeuvring envelope (forward and backward reachable "
+        "sets over the horizon, Sec. 2.3) or outside the computed grid",
+        "tape scale",
+    )
 
 
 class Bank(_Part):
     amber_deg: float = quantity("fixed amber mark of the bank scale (the cap of eq. 29)", "deg")
-    phi_max_deg: float | None = quantity("red beyond: maximum bank angle of eq. 28, uncapped; null with "
-                                         "status failed", "deg")
+    phi_max_deg: float | None = quantity(
+        "red beyond: maximum bank angle of eq. 28, uncapped; null with status failed", "deg"
+    )
 
 
 class CoefficientValues(_Part):
     """The reduced model's force coefficients c (eq. 9): CD = CD0 + CDa alpha + CDa2 alpha^2,
     CL = CL0 + CLa alpha (alpha in rad), in the order of core.rcam.parameters.FORCE_COEFFICIENTS."""
+
     CD0: float | None = quantity("drag coefficient at zero angle of attack", "1")
     CDa: float | None = quantity("linear drag term", "1/rad")
     CDa2: float | None = quantity("quadratic drag term", "1/rad^2")
@@ -105,77 +129,107 @@ class CoefficientValues(_Part):
 
 
 class Coefficients(CoefficientValues):
-    sigma: CoefficientValues = quantity("standard deviations of the coefficients (square root of the "
-                                        "covariance diagonal); 0 in oracle mode", "as the coefficient")
+    sigma: CoefficientValues = quantity(
+        "standard deviations of the coefficients (square root of the covariance diagonal); 0 in oracle mode",
+        "as the coefficient",
+    )
 
 
 class ScenarioSummary(_Part):
     """The events as a bounded summary (their count and the newest few), so that a frame's size does
     not grow with the number of events."""
+
     name: str = quantity("scenario name", "-")
-    events_count: int = quantity("number of events applied so far (server) or in the scenario (sfe limits)",
-                                 "-", ge=0)
-    events_applied: list[Event] = quantity(f"the newest of those events, at most {RECENT_EVENTS}, oldest first, "
-                                           "each as in a scenario file", "-", max_length=RECENT_EVENTS)
+    events_count: int = quantity("number of events applied so far (server) or in the scenario (sfe limits)", "-", ge=0)
+    events_applied: list[Event] = quantity(
+        f"the newest of those events, at most {RECENT_EVENTS}, oldest first, each as in a scenario file",
+        "-",
+        max_length=RECENT_EVENTS,
+    )
 
 
 class LimitsFrame(_Part):
     """One PFD frame: the bands of the speed tape, the vertical-speed tape and the bank scale for
     the current state and estimate (seed 000 Sec. 3, core.estimator.pfd_limits)."""
+
     # `schema` has a default (no caller passes it) but is always written: required on the wire.
     model_config = ConfigDict(json_schema_extra=lambda schema: schema["required"].insert(0, "schema"))
 
-    seq: int | None = quantity("frame number of the server's stream (server only; a client sees what "
-                               "it skipped)", "-", default=None)
-    wall_time_s: float | None = quantity("Unix time the server published the frame (server only)", "s",
-                                         default=None)
-    schema_id: Literal["sfe/limits/v1"] = quantity("schema and version of this object", "-",
-                                                   alias="schema", default=LIMITS_SCHEMA)
+    seq: int | None = quantity(
+        "frame number of the server's stream (server only; a client sees what it skipped)", "-", default=None
+    )
+    wall_time_s: float | None = quantity("Unix time the server published the frame (server only)", "s", default=None)
+    schema_id: Literal["sfe/limits/v1"] = quantity(
+        "schema and version of this object", "-", alias="schema", default=LIMITS_SCHEMA
+    )
     t_s: float | None = quantity("simulated time of the state (0 in sfe limits)", "s")
     status: Status = quantity(
         "failed: no equilibrium at the current bank or no envelope yet (every band list empty, "
         "phi_max_deg null); degraded: envelope older than the limit, identification not converged, "
         "or the exact solve failed; else ok. The server changes it only after a condition has held "
-        "for its hold time (core/estimator/status.py)", "-")
-    status_reasons: list[str] = quantity("why the status is not ok (empty when ok); on the server, the "
-                                         "conditions that held, or how long they have been clear while "
-                                         "a degraded status recovers", "-")
+        "for its hold time (core/estimator/status.py)",
+        "-",
+    )
+    status_reasons: list[str] = quantity(
+        "why the status is not ok (empty when ok); on the server, the "
+        "conditions that held, or how long they have been clear while "
+        "a degraded status recovers",
+        "-",
+    )
     source: CoefficientSource = quantity("where the coefficients come from", "-")
     envelope_source: EnvelopeSource | None = quantity(
         "where the shown envelope comes from: the value database (interpolated), an exact solve, or "
-        "the coarse uncompiled solve shown while a fresh server compiles its kernels; null before the first", "-")
-    envelope_age_s: float | None = quantity("time since the shown envelope last matched the current "
-                                            "estimate; null without an envelope", "s")
+        "the coarse uncompiled solve shown while a fresh server compiles its kernels; null before the first",
+        "-",
+    )
+    envelope_age_s: float | None = quantity(
+        "time since the shown envelope last matched the current estimate; null without an envelope", "s"
+    )
     horizon_s: float = quantity("reachability horizon of the envelope", "s")
-    state: State = quantity("the aircraft state the bands are placed against: in identified mode as sensed "
-                            "(the sensors' samples, with their faults, low-pass filtered as by an air-data "
-                            "computer, core/estimator/air_data.py), in oracle mode the simulator's truth", "-")
-    truth_state: State | None = quantity("the simulator's true state, for evaluation, where `state` is the "
-                                         "sensed one (identified mode on the server); null otherwise. The "
-                                         "PFD does not show it", "-", default=None)
+    state: State = quantity(
+        "the aircraft state the bands are placed against: in identified mode as sensed "
+        "(the sensors' samples, with their faults, low-pass filtered as by an air-data "
+        "computer, core/estimator/air_data.py), in oracle mode the simulator's truth",
+        "-",
+    )
+    truth_state: State | None = quantity(
+        "the simulator's true state, for evaluation, where `state` is the "
+        "sensed one (identified mode on the server); null otherwise. The "
+        "PFD does not show it",
+        "-",
+        default=None,
+    )
     modes: Modes = quantity("the autopilot's modes (flight-mode annunciator)", "-", default=Modes())
     speed_tape: Tape = quantity("speed-tape bands", "kt (IAS)")
     vs_tape: Tape = quantity("vertical-speed-tape bands", "ft/min")
     bank: Bank = quantity("bank-scale limits", "deg")
     coefficients: Coefficients = quantity("the estimate's force coefficients", "-")
     scenario: ScenarioSummary = quantity("the scenario flown (server) or evaluated (sfe limits)", "-")
-    envelope_solve_s: float | None = quantity("wall time of the exact forward + backward solve (sfe "
-                                              "limits only)", "s", default=None)
-    frame_age_s: float | None = quantity("time since the server's frame loop last published a frame, as of "
-                                         "this answer (GET /api/limits only)", "s", default=None)
+    envelope_solve_s: float | None = quantity(
+        "wall time of the exact forward + backward solve (sfe limits only)", "s", default=None
+    )
+    frame_age_s: float | None = quantity(
+        "time since the server's frame loop last published a frame, as of this answer (GET /api/limits only)",
+        "s",
+        default=None,
+    )
 
     def to_wire(self) -> dict:
         """The JSON object: field names as on the wire, the absent server-only or command-only
         fields left out."""
-        absent = {name for name in ("seq", "wall_time_s", "envelope_solve_s", "frame_age_s")
-                  if getattr(self, name) is None}
+        absent = {
+            name for name in ("seq", "wall_time_s", "envelope_solve_s", "frame_age_s") if getattr(self, name) is None
+        }
         return self.model_dump(by_alias=True, exclude=absent)
 
 
 def json_schema() -> dict:
     """JSON Schema (2020-12) of the `limits` object."""
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": LIMITS_SCHEMA,
-            **LimitsFrame.model_json_schema(by_alias=True)}
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": LIMITS_SCHEMA,
+        **LimitsFrame.model_json_schema(by_alias=True),
+    }
 
 
 def schema_text() -> str:

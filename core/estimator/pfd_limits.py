@@ -22,6 +22,7 @@ True airspeed is converted to IAS with the ISA density at the current altitude (
 Outside the envelope's grid nothing is known, so the red band runs on to the end of the tape's
 scale (`TapeScales`): the display never shows as safe a range nobody computed.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -39,10 +40,11 @@ Bands = list[list[float]]
 @dataclass(frozen=True)
 class TapeScales:
     """The ends of each tape's scale: where bands that leave the computed domain stop."""
+
     speed_kt: tuple[float, float] = (0.0, 400.0)
     vs_fpm: tuple[float, float] = (-8000.0, 8000.0)
-    samples: int = 801          # points of the fine line the trim margin is evaluated on
-    max_gamma_rad: float = np.radians(60.0)   # steepest flight path the VS tape's trim line covers
+    samples: int = 801  # points of the fine line the trim margin is evaluated on
+    max_gamma_rad: float = np.radians(60.0)  # steepest flight path the VS tape's trim line covers
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ class PfdBands:
     speed_red_kt: Bands
     vs_amber_fpm: Bands
     vs_red_fpm: Bands
-    phi_max_rad: float          # eq. 28, uncapped
+    phi_max_rad: float  # eq. 28, uncapped
     bank_amber_rad: float
 
 
@@ -59,7 +61,7 @@ def equilibrium_margin(model: VGammaModel, V, gamma, phi=0.0, beta=0.0) -> np.nd
     """>= 0 exactly where a stable equilibrium exists: minus core.rcam.envelope.trim_margin (the stable
     trim envelope of eq. 19 / eq. 32 as an implicit function, negative inside), broadcast over
     one-dimensional V and gamma and squeezed to the line the caller passes."""
-    with np.errstate(divide="ignore", invalid="ignore"):   # zero-width bounds: inf/NaN = outside
+    with np.errstate(divide="ignore", invalid="ignore"):  # zero-width bounds: inf/NaN = outside
         margin = -trim_margin(model, np.atleast_1d(V), np.atleast_1d(gamma), phi, beta)
     return margin.reshape(np.broadcast_shapes(np.shape(V), np.shape(gamma)))
 
@@ -85,7 +87,7 @@ def outside_intervals(x: np.ndarray, margin: np.ndarray) -> list[tuple[float, fl
         if enters_outside:
             start = float(e)
         else:
-            assert start is not None      # crossings alternate: a run that ends has begun
+            assert start is not None  # crossings alternate: a run that ends has begun
             bounds.append((start, float(e)))
             start = None
     if start is not None:
@@ -120,8 +122,9 @@ def _interp_line(axis: np.ndarray, field: np.ndarray, x: float) -> np.ndarray | 
     return (1.0 - w) * field[j] + w * field[j + 1]
 
 
-def speed_tape(model: VGammaModel, envelope, V, gamma, phi, beta, altitude_m,
-               scales: TapeScales = TapeScales()) -> tuple[Bands, Bands]:
+def speed_tape(
+    model: VGammaModel, envelope, V, gamma, phi, beta, altitude_m, scales: TapeScales = TapeScales()
+) -> tuple[Bands, Bands]:
     """(amber, red) IAS-knot bands along V at the current gamma."""
     v_lo, v_hi = cas_to_tas(np.array(scales.speed_kt) / KT_PER_MPS, altitude_m)
     v_lo, v_hi = max(float(v_lo), 1.0), float(v_hi)
@@ -129,8 +132,9 @@ def speed_tape(model: VGammaModel, envelope, V, gamma, phi, beta, altitude_m,
     # IAS along the line in one ISA evaluation; edges are interpolated on it (smooth, monotonic).
     ias_line = tas_to_ias_kt(line, altitude_m)
     to_ias = lambda v: np.interp(v, line, ias_line)  # noqa: E731
-    amber = _extend_to_scale(outside_intervals(line, equilibrium_margin(model, line, gamma, phi, beta)),
-                             v_lo, v_hi, to_ias, scales.speed_kt)
+    amber = _extend_to_scale(
+        outside_intervals(line, equilibrium_margin(model, line, gamma, phi, beta)), v_lo, v_hi, to_ias, scales.speed_kt
+    )
     if envelope is None:
         return amber, []
     Vg = np.asarray(envelope.V, dtype=float)
@@ -142,16 +146,18 @@ def speed_tape(model: VGammaModel, envelope, V, gamma, phi, beta, altitude_m,
     return amber, red
 
 
-def vs_tape(model: VGammaModel, envelope, V, gamma, phi, beta,
-            scales: TapeScales = TapeScales()) -> tuple[Bands, Bands]:
+def vs_tape(
+    model: VGammaModel, envelope, V, gamma, phi, beta, scales: TapeScales = TapeScales()
+) -> tuple[Bands, Bands]:
     """(amber, red) ft/min bands along gamma at the current airspeed; h_dot = V sin(gamma)."""
     to_fpm = lambda g: V * np.sin(g) * FPM_PER_MPS  # noqa: E731
     s = np.clip(np.array(scales.vs_fpm) / (V * FPM_PER_MPS), -1.0, 1.0)
     g_lo = max(float(np.arcsin(s[0])), -scales.max_gamma_rad)
     g_hi = min(float(np.arcsin(s[1])), scales.max_gamma_rad)
     line = np.linspace(g_lo, g_hi, scales.samples)
-    amber = _extend_to_scale(outside_intervals(line, equilibrium_margin(model, V, line, phi, beta)),
-                             g_lo, g_hi, to_fpm, scales.vs_fpm)
+    amber = _extend_to_scale(
+        outside_intervals(line, equilibrium_margin(model, V, line, phi, beta)), g_lo, g_hi, to_fpm, scales.vs_fpm
+    )
     if envelope is None:
         return amber, []
     Gg = np.asarray(envelope.gamma, dtype=float)
@@ -180,13 +186,27 @@ def trim_exists(model: VGammaModel, V_grid, gamma_grid, phi=0.0, beta=0.0) -> bo
     return bool((margin <= 0.0).any())
 
 
-def pfd_bands(model: VGammaModel, envelope, V: float, gamma: float, phi: float, beta: float,
-              altitude_m: float, bank_amber_rad: float = np.radians(35.0),
-              scales: TapeScales = TapeScales()) -> PfdBands:
+def pfd_bands(
+    model: VGammaModel,
+    envelope,
+    V: float,
+    gamma: float,
+    phi: float,
+    beta: float,
+    altitude_m: float,
+    bank_amber_rad: float = np.radians(35.0),
+    scales: TapeScales = TapeScales(),
+) -> PfdBands:
     """All bands for one state. `envelope` (a ManeuveringEnvelope, or None for amber only) must
     have been computed at this bank angle; `model` carries the coefficients and bounds in use."""
     speed_amber, speed_red = speed_tape(model, envelope, V, gamma, phi, beta, altitude_m, scales)
     vs_amber, vs_red = vs_tape(model, envelope, V, gamma, phi, beta, scales)
     phi_max, _ = max_bank_angle(model, V, gamma)
-    return PfdBands(speed_amber_kt=speed_amber, speed_red_kt=speed_red, vs_amber_fpm=vs_amber,
-                    vs_red_fpm=vs_red, phi_max_rad=float(phi_max), bank_amber_rad=float(bank_amber_rad))
+    return PfdBands(
+        speed_amber_kt=speed_amber,
+        speed_red_kt=speed_red,
+        vs_amber_fpm=vs_amber,
+        vs_red_fpm=vs_red,
+        phi_max_rad=float(phi_max),
+        bank_amber_rad=float(bank_amber_rad),
+    )

@@ -6,6 +6,7 @@ bank, or no envelope is there to show (all bands empty, phi_max null: the PFD sh
 `degraded` when the envelope lags the estimate by more than `max_envelope_age_s`, identification
 has not converged, or the exact solve failed and the interpolated envelope is shown; else `ok`.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,19 +36,20 @@ from core.rcam.parameters import FORCE_COEFFICIENTS
 from core.rcam.vgamma import VGammaModel
 from core.scenario import RECENT_EVENTS
 
-if TYPE_CHECKING:            # the estimator reads the truth's modes, it does not import the simulator
+if TYPE_CHECKING:  # the estimator reads the truth's modes, it does not import the simulator
     from core.rcam.truth.autopilot import AutopilotModes
 
 
 @dataclass(frozen=True)
 class FrameSettings:
-    max_envelope_age_s: float = 1.0     # older than this: status degraded
+    max_envelope_age_s: float = 1.0  # older than this: status degraded
     scales: TapeScales = TapeScales()
 
 
 @dataclass(frozen=True)
 class FlightState:
     """The state the limits are for, SI units and radians; None where not known."""
+
     tas_mps: float
     altitude_m: float
     gamma_rad: float
@@ -58,16 +60,25 @@ class FlightState:
     vs_mps: float
     psi_rad: float | None = None
     ground_contact: bool = False
-    modes: AutopilotModes | None = None      # None where no autopilot flies (sfe limits)
-    held: tuple[str, ...] = ()               # sensor channels holding their last value (air_data.py)
+    modes: AutopilotModes | None = None  # None where no autopilot flies (sfe limits)
+    held: tuple[str, ...] = ()  # sensor channels holding their last value (air_data.py)
 
     @classmethod
     def from_truth(cls, truth) -> FlightState:
         """From core.rcam.truth.simulator.TruthState."""
-        return cls(tas_mps=truth.tas_mps, altitude_m=truth.altitude_m, gamma_rad=truth.gamma_rad,
-                   phi_rad=truth.phi_rad, beta_rad=truth.beta_rad, theta_rad=truth.theta_rad,
-                   alpha_rad=truth.alpha_rad, vs_mps=truth.vs_mps, psi_rad=truth.psi_rad,
-                   ground_contact=truth.ground_contact, modes=truth.modes)
+        return cls(
+            tas_mps=truth.tas_mps,
+            altitude_m=truth.altitude_m,
+            gamma_rad=truth.gamma_rad,
+            phi_rad=truth.phi_rad,
+            beta_rad=truth.beta_rad,
+            theta_rad=truth.theta_rad,
+            alpha_rad=truth.alpha_rad,
+            vs_mps=truth.vs_mps,
+            psi_rad=truth.psi_rad,
+            ground_contact=truth.ground_contact,
+            modes=truth.modes,
+        )
 
 
 def _degrees(x: float | None) -> float | None:
@@ -81,35 +92,55 @@ def heading_deg(psi_rad: float | None) -> float | None:
 
 
 def state_part(s: FlightState) -> State:
-    return State(tas_mps=rounded(s.tas_mps), ias_kt=rounded(float(tas_to_ias_kt(s.tas_mps, s.altitude_m))),
-                 altitude_ft=rounded(s.altitude_m * FT_PER_M, 2), vs_fpm=rounded(s.vs_mps * FPM_PER_MPS, 2),
-                 gamma_deg=rounded(math.degrees(s.gamma_rad)), phi_deg=rounded(math.degrees(s.phi_rad)),
-                 theta_deg=rounded(_degrees(s.theta_rad)), beta_deg=rounded(math.degrees(s.beta_rad)),
-                 alpha_deg=rounded(_degrees(s.alpha_rad)), heading_deg=heading_deg(s.psi_rad),
-                 mach=rounded(s.tas_mps / float(speed_of_sound(s.altitude_m))), ground_contact=s.ground_contact,
-                 sensors_held=list(s.held))
+    return State(
+        tas_mps=rounded(s.tas_mps),
+        ias_kt=rounded(float(tas_to_ias_kt(s.tas_mps, s.altitude_m))),
+        altitude_ft=rounded(s.altitude_m * FT_PER_M, 2),
+        vs_fpm=rounded(s.vs_mps * FPM_PER_MPS, 2),
+        gamma_deg=rounded(math.degrees(s.gamma_rad)),
+        phi_deg=rounded(math.degrees(s.phi_rad)),
+        theta_deg=rounded(_degrees(s.theta_rad)),
+        beta_deg=rounded(math.degrees(s.beta_rad)),
+        alpha_deg=rounded(_degrees(s.alpha_rad)),
+        heading_deg=heading_deg(s.psi_rad),
+        mach=rounded(s.tas_mps / float(speed_of_sound(s.altitude_m))),
+        ground_contact=s.ground_contact,
+        sensors_held=list(s.held),
+    )
 
 
 def modes_part(m: AutopilotModes | None) -> Modes:
     if m is None:
         return Modes()
-    return Modes(speed=m.speed, vertical=m.vertical, lateral=m.lateral,
-                 selected_altitude_ft=None if m.selected_altitude_m is None
-                 else rounded(m.selected_altitude_m * FT_PER_M, 1))
+    return Modes(
+        speed=m.speed,
+        vertical=m.vertical,
+        lateral=m.lateral,
+        selected_altitude_ft=None if m.selected_altitude_m is None else rounded(m.selected_altitude_m * FT_PER_M, 1),
+    )
 
 
 def coefficients_part(estimate: Estimate) -> Coefficients:
     sig = np.zeros(5) if estimate.sigma is None else np.sqrt(np.clip(np.diag(estimate.sigma), 0.0, None))
+
     def values(v) -> dict[str, float | None]:
         return {n: rounded(x, 6) for n, x in zip(FORCE_COEFFICIENTS, v, strict=True)}
+
     return Coefficients(**values(estimate.c), sigma=CoefficientValues(**values(sig)))
 
 
 IDENTIFICATION_ADAPTING = "identification adapting"
 
 
-def frame_status(trim_exists_now: bool, have_envelope: bool, age_s: float, max_age_s: float,
-                 converged: bool, exact_failed: bool, adapting: bool = False) -> tuple[Status, list[str]]:
+def frame_status(
+    trim_exists_now: bool,
+    have_envelope: bool,
+    age_s: float,
+    max_age_s: float,
+    converged: bool,
+    exact_failed: bool,
+    adapting: bool = False,
+) -> tuple[Status, list[str]]:
     """(status, reasons) of the semantics in the module docstring."""
     failed = []
     if not trim_exists_now:
@@ -135,14 +166,26 @@ def frame_status(trim_exists_now: bool, have_envelope: bool, age_s: float, max_a
 def _tapes(bands: PfdBands, show: bool) -> tuple[Tape, Tape]:
     if not show:
         return Tape(amber=[], red=[]), Tape(amber=[], red=[])
-    return (Tape(amber=bands.speed_amber_kt, red=bands.speed_red_kt),
-            Tape(amber=bands.vs_amber_fpm, red=bands.vs_red_fpm))
+    return (
+        Tape(amber=bands.speed_amber_kt, red=bands.speed_red_kt),
+        Tape(amber=bands.vs_amber_fpm, red=bands.vs_red_fpm),
+    )
 
 
-def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: VGammaModel, envelope: EnvelopeView,
-                 bank_amber_rad: float, scenario_name: str, events_applied: Sequence,
-                 events_count: int | None = None, settings: FrameSettings = FrameSettings(),
-                 truth_state: FlightState | None = None) -> LimitsFrame:
+def limits_frame(
+    *,
+    t_s: float,
+    state: FlightState,
+    estimate: Estimate,
+    model: VGammaModel,
+    envelope: EnvelopeView,
+    bank_amber_rad: float,
+    scenario_name: str,
+    events_applied: Sequence,
+    events_count: int | None = None,
+    settings: FrameSettings = FrameSettings(),
+    truth_state: FlightState | None = None,
+) -> LimitsFrame:
     """The frame for one state. `events_applied`: the events so far, or at least the newest
     RECENT_EVENTS of them with `events_count` the number of all (default: len(events_applied)).
     `model` is the estimate's reduced model at the state's altitude
@@ -152,22 +195,49 @@ def limits_frame(*, t_s: float, state: FlightState, estimate: Estimate, model: V
     evaluation only."""
     status, reasons = frame_status(
         trim_exists(model, envelope.V, envelope.gamma, state.phi_rad, state.beta_rad),
-        envelope.envelope is not None, envelope.age_s or 0.0, settings.max_envelope_age_s, estimate.converged,
-        envelope.exact_failed, estimate.adapting)
+        envelope.envelope is not None,
+        envelope.age_s or 0.0,
+        settings.max_envelope_age_s,
+        estimate.converged,
+        envelope.exact_failed,
+        estimate.adapting,
+    )
     if envelope.problem is not None:
         reasons = reasons + [envelope.problem]
-    bands = pfd_bands(model, envelope.envelope, state.tas_mps, state.gamma_rad, state.phi_rad, state.beta_rad,
-                      state.altitude_m, bank_amber_rad, settings.scales)
+    bands = pfd_bands(
+        model,
+        envelope.envelope,
+        state.tas_mps,
+        state.gamma_rad,
+        state.phi_rad,
+        state.beta_rad,
+        state.altitude_m,
+        bank_amber_rad,
+        settings.scales,
+    )
     show = status != "failed"
     speed, vs = _tapes(bands, show)
     return LimitsFrame(
-        t_s=rounded(t_s, 3), status=status, status_reasons=reasons, source=estimate.source,
-        envelope_source=envelope.source, envelope_age_s=rounded(envelope.age_s, 3), horizon_s=envelope.horizon_s,
-        state=state_part(state), truth_state=None if truth_state is None else state_part(truth_state),
-        modes=modes_part(state.modes), speed_tape=speed, vs_tape=vs,
-        bank=Bank(amber_deg=round(math.degrees(bands.bank_amber_rad), 3),
-                  phi_max_deg=rounded(math.degrees(bands.phi_max_rad), 3) if show else None),
+        t_s=rounded(t_s, 3),
+        status=status,
+        status_reasons=reasons,
+        source=estimate.source,
+        envelope_source=envelope.source,
+        envelope_age_s=rounded(envelope.age_s, 3),
+        horizon_s=envelope.horizon_s,
+        state=state_part(state),
+        truth_state=None if truth_state is None else state_part(truth_state),
+        modes=modes_part(state.modes),
+        speed_tape=speed,
+        vs_tape=vs,
+        bank=Bank(
+            amber_deg=round(math.degrees(bands.bank_amber_rad), 3),
+            phi_max_deg=rounded(math.degrees(bands.phi_max_rad), 3) if show else None,
+        ),
         coefficients=coefficients_part(estimate),
-        scenario=ScenarioSummary(name=scenario_name,
-                                 events_count=len(events_applied) if events_count is None else events_count,
-                                 events_applied=list(events_applied)[-RECENT_EVENTS:]))
+        scenario=ScenarioSummary(
+            name=scenario_name,
+            events_count=len(events_applied) if events_count is None else events_count,
+            events_applied=list(events_applied)[-RECENT_EVENTS:],
+        ),
+    )

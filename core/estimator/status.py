@@ -18,6 +18,7 @@ judgement into the shown status:
 While a condition is pending the shown status stays and its reasons are those of the shown status:
 an ok frame has no reasons; a degraded frame that is recovering says so and since when.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,8 +28,8 @@ from core.estimator.frame import Status
 
 @dataclass(frozen=True)
 class StatusHold:
-    degrade_hold_s: float = 2.0     # a degraded condition must hold this long before ok -> degraded
-    recover_hold_s: float = 1.0     # ok must hold this long before degraded -> ok
+    degrade_hold_s: float = 2.0  # a degraded condition must hold this long before ok -> degraded
+    recover_hold_s: float = 1.0  # ok must hold this long before degraded -> ok
     # degraded reasons shown at once (prefixes): the estimate itself is in doubt, not its timing
     immediate: tuple[str, ...] = ("identification adapting", "identification not converged")
 
@@ -54,8 +55,11 @@ class StatusFilter:
         held = now - self._raw_since
         if self.shown is None or status == "failed" or self.shown == "failed":
             new = status
-        elif status == "degraded" and self.shown == "ok" and (
-                held >= self.hold.degrade_hold_s or any(r.startswith(self.hold.immediate) for r in reasons)):
+        elif (
+            status == "degraded"
+            and self.shown == "ok"
+            and (held >= self.hold.degrade_hold_s or any(r.startswith(self.hold.immediate) for r in reasons))
+        ):
             new = status
         elif status == "ok" and self.shown == "degraded" and held >= self.hold.recover_hold_s:
             new = status
@@ -66,8 +70,9 @@ class StatusFilter:
         self.shown = new
         if new == status:
             if status == "degraded":
-                self._held_reasons = [f"{r} (held {held:.1f} s)" if held >= self.hold.degrade_hold_s else r
-                                      for r in reasons]
+                self._held_reasons = [
+                    f"{r} (held {held:.1f} s)" if held >= self.hold.degrade_hold_s else r for r in reasons
+                ]
             return new, (self._held_reasons if status == "degraded" else list(reasons))
         if new == "ok":
             return new, []

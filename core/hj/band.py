@@ -17,6 +17,7 @@ inner loop of the stage kernel runs whole vectors (a 3-cell remainder costs as m
 Functions take 3-D views (before, axis, after) of the padded N-d arrays, as the generated kernel
 module's `fill_ghosts` does, so one compiled version serves every dimension.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,7 +25,7 @@ import math
 import numba as nb
 import numpy as np
 
-ALIGN = 8           # cells: one AVX-512 vector of float64, half of one of float32
+ALIGN = 8  # cells: one AVX-512 vector of float64, half of one of float32
 
 
 def rebuild_every(width: int, cfl: float, stencil: int) -> int:
@@ -113,7 +114,7 @@ def line_spans(mask, rate, ghost, width, spans, nspans):
             lo = (max(i - width, 0) // ALIGN) * ALIGN
             hi = min(((j + width + ALIGN - 1) // ALIGN) * ALIGN, n)
             if count > 0 and lo <= spans[line, 2 * count - 1]:
-                spans[line, 2 * count - 1] = hi          # touches the previous span: merge
+                spans[line, 2 * count - 1] = hi  # touches the previous span: merge
             else:
                 spans[line, 2 * count] = lo
                 spans[line, 2 * count + 1] = hi
@@ -133,4 +134,3 @@ def full_spans(n_last, spans, nspans):
         spans[line, 0] = 0
         spans[line, 1] = n_last
         nspans[line] = 1
-

@@ -10,12 +10,13 @@ scalar version (`weno5_nb`, `eno2_nb`) into the fused stage kernel (`kernels/tem
 plain-numpy baseline calls `weno5`, `eno2` on whole shifted arrays. There is no second copy of the
 scheme to drift apart.
 """
+
 from __future__ import annotations
 
 import numba as nb
 
 WENO_EPS = 1e-6
-GHOST_LAYERS = 3          # WENO5 needs three nodes on each side of the one being updated
+GHOST_LAYERS = 3  # WENO5 needs three nodes on each side of the one being updated
 SCHEMES = {"eno2": 2, "weno5": 5}
 
 
@@ -25,6 +26,7 @@ def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx, T):
     T is the floating type of the values (np.float32 or np.float64): every constant is made a T,
     since numba widens a float32 operation with a float64 literal to float64 (with them typed a
     float32 stage runs 16 lanes per AVX-512 vector instead of 8)."""
+
     def one_sided(v1, v2, v3, v4, v5):
         # the five divided differences ordered along the upwind direction (O&F eqs. 3.28-3.35).
         # Squares are written as products: numba lowers `x ** 2` to a loop, which stops LLVM
@@ -49,7 +51,7 @@ def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx, T):
         a3 = T(0.3) * t1 * t2
         return (a1 * phi1 + a2 * phi2 + a3 * phi3) / (a1 + a2 + a3)
 
-    d0 = (um2 - um3) * inv_dx      # divided differences D_{i-3} .. D_{i+2}
+    d0 = (um2 - um3) * inv_dx  # divided differences D_{i-3} .. D_{i+2}
     d1 = (um1 - um2) * inv_dx
     d2 = (u0 - um1) * inv_dx
     d3 = (up1 - u0) * inv_dx
@@ -61,6 +63,7 @@ def weno5(um3, um2, um1, u0, up1, up2, up3, inv_dx, T):
 def eno2(um2, um1, u0, up1, up2, inv_dx, T):
     """(p-, p+) at u0 from the five values u0-2 .. u0+2 (second-order ENO, O&F Sec. 3.3); T as
     in `weno5`."""
+
     def smaller_magnitude(a, b):
         keep_a = T(abs(a) <= abs(b))
         return keep_a * a + (T(1) - keep_a) * b

@@ -11,6 +11,7 @@ dissipation bounds. Axis 0 is x_0, axis 1 is x_1.
 * double_integrator: dx_0/dt = x_1, dx_1/dt = u, |u| <= 1, target the slab |x_0| <= a. The tube
   up to T is, for each x_1, the interval x_0 in [-a + min(0, -x_1 T - T^2/2), a + max(0, T^2/2 - x_1 T)].
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -28,9 +29,11 @@ def advection_value(x0, x1, p0, p1, time_sign, prm):
 
 def advection(velocity) -> Hamiltonian:
     a = np.asarray(velocity, dtype=float)
-    return Hamiltonian(advection_value, a,
-                       lambda states: np.stack([np.full_like(states[0], abs(a[0])),
-                                                np.full_like(states[0], abs(a[1]))]))
+    return Hamiltonian(
+        advection_value,
+        a,
+        lambda states: np.stack([np.full_like(states[0], abs(a[0])), np.full_like(states[0], abs(a[1]))]),
+    )
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
@@ -48,8 +51,9 @@ def speed_ball_3d_value(x0, x1, x2, p0, p1, p2, time_sign, prm):
 def speed_ball(grows: bool = True, ndim: int = 2) -> Hamiltonian:
     values: dict[int, Callable] = {2: speed_ball_value, 3: speed_ball_3d_value}
     value = values[ndim]
-    return Hamiltonian(value, np.array([-1.0 if grows else 1.0]),
-                       lambda states: np.ones((ndim,) + states[0].shape), ndim=ndim)
+    return Hamiltonian(
+        value, np.array([-1.0 if grows else 1.0]), lambda states: np.ones((ndim,) + states[0].shape), ndim=ndim
+    )
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
@@ -58,8 +62,11 @@ def double_integrator_value(x0, x1, p0, p1, time_sign, prm):
 
 
 def double_integrator(u_max: float = 1.0) -> Hamiltonian:
-    return Hamiltonian(double_integrator_value, np.array([u_max]),
-                       lambda states: np.stack([np.abs(states[1]), np.full_like(states[0], u_max)]))
+    return Hamiltonian(
+        double_integrator_value,
+        np.array([u_max]),
+        lambda states: np.stack([np.abs(states[1]), np.full_like(states[0], u_max)]),
+    )
 
 
 def double_integrator_tube_bounds(x1, half_width: float, horizon: float):

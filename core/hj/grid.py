@@ -4,6 +4,7 @@ Nodes include both ends of every axis, as in the `LO:HI:N` grids of docs/INTERFA
 the array order: a 2-D problem whose arrays are "rows indexed by gamma, columns by V" puts gamma on
 axis 0 and V on axis 1.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -65,8 +66,9 @@ class Grid:
     def fractional_index(self, point) -> np.ndarray:
         """Continuous node index of a point along each axis (0 at lo, n-1 at hi)."""
         p = np.asarray(point, dtype=float)
-        return (p - np.array(self.lo).reshape((-1,) + (1,) * (p.ndim - 1))) / \
-            self.spacing.reshape((-1,) + (1,) * (p.ndim - 1))
+        return (p - np.array(self.lo).reshape((-1,) + (1,) * (p.ndim - 1))) / self.spacing.reshape(
+            (-1,) + (1,) * (p.ndim - 1)
+        )
 
     def interpolate(self, values: np.ndarray, points) -> np.ndarray:
         """Multilinear interpolation of a node field at points of shape (ndim, ...).

@@ -8,6 +8,7 @@ when it has one (the value function written for whole arrays: nothing is compile
 the server's first coarse envelopes need on a fresh machine), else from the generated module's
 `hamiltonian_field`, since the value function is a scalar numba one.
 """
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -56,9 +57,7 @@ def one_sided(padded: np.ndarray, axis: int, scheme: str, inv_dx: float):
 
 def rk_weights(order: int):
     """Shu-Osher TVD-RK as (w_base, w_stage) per stage: u_new = w_base u_n + w_stage (u + dt L(u))."""
-    return {1: ((0.0, 1.0),),
-            2: ((0.0, 1.0), (0.5, 0.5)),
-            3: ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))}[order]
+    return {1: ((0.0, 1.0),), 2: ((0.0, 1.0), (0.5, 0.5)), 3: ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0))}[order]
 
 
 def hamiltonian_field(grid: Grid, hamiltonian: Hamiltonian, dtype, parallel: bool):
@@ -69,17 +68,28 @@ def hamiltonian_field(grid: Grid, hamiltonian: Hamiltonian, dtype, parallel: boo
     if array_value is None:
         kernel = compiled_kernels(hamiltonian.value, grid.ndim, parallel).hamiltonian_field
         coords = [a.astype(dtype) for a in grid.axes]
-        return lambda p, time_sign, prm, fields, out: kernel(*coords, *p, time_sign, prm,
-                                                              *((fields,) if len(fields) else ()), out)
+        return lambda p, time_sign, prm, fields, out: kernel(
+            *coords, *p, time_sign, prm, *((fields,) if len(fields) else ()), out
+        )
     states = [s.astype(dtype) for s in grid.states()]
 
     def field(p, time_sign, prm, fields, out):
         out[...] = array_value(*states, *p, time_sign, prm, *fields)
+
     return field
 
 
-def march(grid: Grid, hamiltonian: Hamiltonian, target: np.ndarray, alphas: np.ndarray, interval: float,
-          time_sign: float, settings: SolverSettings, out: np.ndarray, max_dt: float) -> int:
+def march(
+    grid: Grid,
+    hamiltonian: Hamiltonian,
+    target: np.ndarray,
+    alphas: np.ndarray,
+    interval: float,
+    time_sign: float,
+    settings: SolverSettings,
+    out: np.ndarray,
+    max_dt: float,
+) -> int:
     """Fill out[1..] with the value every `interval` of time-to-go, in equal steps of at most
     `max_dt` (the CFL step, solver.time_step); returns the number of steps."""
     sub = max(1, int(np.ceil(interval / max_dt - 1e-9)))

@@ -4,6 +4,7 @@ Distances are measured in *normalised* coordinates, each axis divided by its dom
 axes with different units (m/s against rad) weigh alike. Only the zero level set matters for the
 reachable sets; the scale of l sets how fast |grad v| is and therefore nothing but round-off.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -79,7 +80,7 @@ PYTHON_RECTANGLE_CELLS = 48 * 48
 def _largest_rectangle(mask):
     # compiled: in Python the stack loop would cost a large part of an exact envelope's time
     rows, cols = mask.shape
-    heights = np.zeros(cols + 1, dtype=np.int64)       # heights[cols] = 0 closes every row
+    heights = np.zeros(cols + 1, dtype=np.int64)  # heights[cols] = 0 closes every row
     stack = np.empty(cols + 1, dtype=np.int64)
     best, out = 0, (0, 0, 0, 0)
     for r in range(rows):

@@ -39,6 +39,7 @@ only sees the scalar function.
 A plain-numpy implementation of the identical scheme (`backend="numpy"`, numpy_reference.py)
 serves as the in-process baseline of bench/reach.py and as a cross-check of the fused kernel.
 """
+
 from __future__ import annotations
 
 import os
@@ -73,6 +74,7 @@ class Hamiltonian:
     array_value: optional, `value` evaluated elementwise on whole arrays (same arguments, arrays
         of the grid's shape); the numpy backend uses it and then compiles nothing.
     """
+
     value: Callable
     params: np.ndarray
     dissipation: Callable
@@ -84,8 +86,10 @@ class Hamiltonian:
         """(k, *grid.shape) C-contiguous fields for the kernel; k = 0 without `fields`."""
         k = value_extras(self.value, grid.ndim)
         if (self.fields is None) != (k == 0):
-            raise ValueError(f"Hamiltonian: value takes {k} per-node fields but fields is "
-                             f"{'missing' if self.fields is None else 'given'}")
+            raise ValueError(
+                f"Hamiltonian: value takes {k} per-node fields but fields is "
+                f"{'missing' if self.fields is None else 'given'}"
+            )
         if self.fields is None:
             return np.empty((0,) + grid.shape, dtype=dtype)
         f = np.asarray(self.fields(grid.states()), dtype=dtype)
@@ -96,16 +100,16 @@ class Hamiltonian:
 
 @dataclass(frozen=True)
 class SolverSettings:
-    scheme: str = "weno5"          # "weno5" | "eno2"
-    order: int = 3                 # TVD-RK order: 1 (Euler), 2, 3
-    cfl: float = 0.75              # hj_reachability default; WENO5 + RK3 also holds at 1.2 (tests)
-    n_outputs: int = 10            # value snapshots at k * horizon / n_outputs, k = 1..n_outputs
-    tube: bool = True              # target absorbing (reachable tube) or set at exactly the horizon
+    scheme: str = "weno5"  # "weno5" | "eno2"
+    order: int = 3  # TVD-RK order: 1 (Euler), 2, 3
+    cfl: float = 0.75  # hj_reachability default; WENO5 + RK3 also holds at 1.2 (tests)
+    n_outputs: int = 10  # value snapshots at k * horizon / n_outputs, k = 1..n_outputs
+    tube: bool = True  # target absorbing (reachable tube) or set at exactly the horizon
     dtype: str = "float32"
-    backend: str = "numba"         # "numba" (fused kernel) | "numpy" (reference baseline)
-    parallel: bool = True          # numba: rows of a stage over all cores; False: one thread per solve
-    band_cells: int = 0            # narrow band half-width in cells (band.py), 0: every cell every step.
-                                   # The tube's sign is kept, its value away from the front is not.
+    backend: str = "numba"  # "numba" (fused kernel) | "numpy" (reference baseline)
+    parallel: bool = True  # numba: rows of a stage over all cores; False: one thread per solve
+    band_cells: int = 0  # narrow band half-width in cells (band.py), 0: every cell every step.
+    # The tube's sign is kept, its value away from the front is not.
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:
@@ -129,9 +133,10 @@ class SolverSettings:
 @dataclass
 class ReachTube:
     """Value snapshots v(x, tau_k); the tube up to tau_k is {values[k] <= 0}."""
+
     grid: Grid
-    times: np.ndarray               # (n_outputs + 1,) time-to-go, times[0] = 0
-    values: np.ndarray = field(repr=False)   # (n_outputs + 1, *grid.shape)
+    times: np.ndarray  # (n_outputs + 1,) time-to-go, times[0] = 0
+    values: np.ndarray = field(repr=False)  # (n_outputs + 1, *grid.shape)
     dt: float
     steps: int
     solve_s: float
@@ -157,8 +162,14 @@ def time_step(grid: Grid, alphas: np.ndarray, cfl: float) -> float:
     return float(cfl / rate) if rate > 0 else np.inf
 
 
-def solve(grid: Grid, hamiltonian: Hamiltonian, target_values: np.ndarray, horizon: float,
-          direction: str = "backward", settings: SolverSettings = SolverSettings()) -> ReachTube:
+def solve(
+    grid: Grid,
+    hamiltonian: Hamiltonian,
+    target_values: np.ndarray,
+    horizon: float,
+    direction: str = "backward",
+    settings: SolverSettings = SolverSettings(),
+) -> ReachTube:
     """Reachable tube (or set) of the target {target_values <= 0} over `horizon` seconds."""
     if direction not in DIRECTIONS:
         raise ValueError(f"direction: {direction!r} not in {sorted(DIRECTIONS)}")
@@ -173,14 +184,28 @@ def solve(grid: Grid, hamiltonian: Hamiltonian, target_values: np.ndarray, horiz
     alphas = np.ascontiguousarray(hamiltonian.dissipation(grid.states()), dtype=dtype)
     interval = horizon / settings.n_outputs
     values = np.empty((settings.n_outputs + 1,) + grid.shape, dtype=dtype)
-    args = (grid, hamiltonian, np.asarray(target_values, dtype=dtype), alphas, interval,
-            DIRECTIONS[direction], settings, values)
+    args = (
+        grid,
+        hamiltonian,
+        np.asarray(target_values, dtype=dtype),
+        alphas,
+        interval,
+        DIRECTIONS[direction],
+        settings,
+        values,
+    )
     if settings.backend == "numba":
         steps = _march_numba(*args)
     else:
         steps = numpy_reference.march(*args, max_dt=time_step(grid, alphas, settings.cfl))
-    return ReachTube(grid=grid, times=np.linspace(0.0, horizon, settings.n_outputs + 1), values=values,
-                     dt=horizon / steps, steps=steps, solve_s=time.perf_counter() - t0)
+    return ReachTube(
+        grid=grid,
+        times=np.linspace(0.0, horizon, settings.n_outputs + 1),
+        values=values,
+        dt=horizon / steps,
+        steps=steps,
+        solve_s=time.perf_counter() - t0,
+    )
 
 
 # solve's positional arguments: grid, hamiltonian, target values, horizon, direction
@@ -196,6 +221,7 @@ def solve_concurrently(jobs: Sequence[SolveJob], settings: SolverSettings = Solv
     core.rcam.envelope uses for the forward/backward pair."""
     from concurrent.futures import ThreadPoolExecutor
     from dataclasses import replace
+
     serial = replace(settings, parallel=False)
 
     def run(job: SolveJob) -> ReachTube:
@@ -212,13 +238,27 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
     interior = tuple(slice(G, -G) for _ in range(grid.ndim))
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
     padded[interior] = target
-    rate = np.zeros(padded.shape)            # CFL rate sum_i a_i / dx_i per node, 0 in the ghosts
+    rate = np.zeros(padded.shape)  # CFL rate sum_i a_i / dx_i per node, 0 in the ghosts
     rate[interior] = cfl_rate(grid, alphas)
     # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
     node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype)])
     every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
     march = getattr(kernels, f"march_{settings.scheme}")
-    return int(march(padded, *[a.astype(dtype) for a in grid.axes], (1.0 / grid.spacing).astype(dtype),
-                     node, np.asarray(hamiltonian.params, dtype=dtype), dtype.type(time_sign), rate,
-                     float(settings.cfl), float(interval), settings.order, settings.tube, settings.band_cells,
-                     every, out))
+    return int(
+        march(
+            padded,
+            *[a.astype(dtype) for a in grid.axes],
+            (1.0 / grid.spacing).astype(dtype),
+            node,
+            np.asarray(hamiltonian.params, dtype=dtype),
+            dtype.type(time_sign),
+            rate,
+            float(settings.cfl),
+            float(interval),
+            settings.order,
+            settings.tube,
+            settings.band_cells,
+            every,
+            out,
+        )
+    )

@@ -48,34 +48,54 @@ evidence), `change` (detection of an abrupt change: Bayes factor of "a change at
 model" over the same statistics), `online` (sliding window that restarts after a change, batch
 identification of a log and of its segments between changes, the truth's effective fit).
 """
+
 from core.identification.change import ChangeDetection, ChangePoint
 from core.identification.online import (
-                                        IdentificationResult,
-                                        OnlineIdentifier,
-                                        Segment,
-                                        identify_samples,
-                                        identify_segments,
-                                        truth_fit,
+    IdentificationResult,
+    OnlineIdentifier,
+    Segment,
+    identify_samples,
+    identify_segments,
+    truth_fit,
 )
 from core.identification.posterior import (
-                                           IdentificationPrior,
-                                           MapSolution,
-                                           gaussian_posterior,
-                                           log_posterior,
-                                           map_estimate,
-                                           structure_error_covariance,
+    IdentificationPrior,
+    MapSolution,
+    gaussian_posterior,
+    log_posterior,
+    map_estimate,
+    structure_error_covariance,
 )
 from core.identification.processes import (
-                                           BlockStats,
-                                           ProcessStats,
-                                           accelerometer_rows,
-                                           block_stats,
-                                           moment_rows,
-                                           process_stats,
-                                           state_rows,
+    BlockStats,
+    ProcessStats,
+    accelerometer_rows,
+    block_stats,
+    moment_rows,
+    process_stats,
+    state_rows,
 )
 
-__all__ = ["BlockStats", "ChangeDetection", "ChangePoint", "IdentificationPrior", "IdentificationResult",
-           "MapSolution", "OnlineIdentifier", "ProcessStats", "Segment", "accelerometer_rows", "block_stats",
-           "gaussian_posterior", "identify_samples", "identify_segments", "log_posterior", "map_estimate",
-           "moment_rows", "process_stats", "state_rows", "structure_error_covariance", "truth_fit"]
+__all__ = [
+    "BlockStats",
+    "ChangeDetection",
+    "ChangePoint",
+    "IdentificationPrior",
+    "IdentificationResult",
+    "MapSolution",
+    "OnlineIdentifier",
+    "ProcessStats",
+    "Segment",
+    "accelerometer_rows",
+    "block_stats",
+    "gaussian_posterior",
+    "identify_samples",
+    "identify_segments",
+    "log_posterior",
+    "map_estimate",
+    "moment_rows",
+    "process_stats",
+    "state_rows",
+    "structure_error_covariance",
+    "truth_fit",
+]

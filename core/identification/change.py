@@ -31,6 +31,7 @@ projection of the truth's tail term (CL_t of the elevator and pitch rate) on [1,
 the trim moves a lot (after icing the elevator goes from -11 to -15 deg over 15 s) they change too,
 and the detector says so; the identification then follows them, which is what the envelope needs.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,17 +42,18 @@ import numpy as np
 @dataclass(frozen=True)
 class ChangeDetection:
     """Settings of the change test (per process model: force = state + accelerometer, moment)."""
-    log_bf_threshold: float = 15.0   # declare a change when the marginal log B exceeds this
+
+    log_bf_threshold: float = 15.0  # declare a change when the marginal log B exceeds this
     # while adapting (a change was detected and the estimate has not settled) the candidates span the
     # whole window and the bar is below zero: a change just found is often still under way (icing
     # builds up over 10 s), and the losses are lopsided, dropping valid data only widens sigma while
     # keeping data from before the change biases the estimate (an optimistic envelope). A bar this
     # low drops the last, barely distinguishable 0.5 s of a ramp too (tests/core/test_ident_change.py)
     adapting_log_bf_threshold: float = -6.0
-    start_quantile: float = 0.9      # the window restarts at this quantile of p(tau | change)
-    search_s: float = 2.0            # candidate change times lie within the last search_s seconds
-    min_after_s: float = 0.25        # at least this much data after a candidate tau
-    min_before_s: float = 0.1        # and this much before it, inside the window
+    start_quantile: float = 0.9  # the window restarts at this quantile of p(tau | change)
+    search_s: float = 2.0  # candidate change times lie within the last search_s seconds
+    min_after_s: float = 0.25  # at least this much data after a candidate tau
+    min_before_s: float = 0.1  # and this much before it, inside the window
 
     def __post_init__(self):
         if not 0.0 < self.min_after_s < self.search_s:
@@ -64,13 +66,19 @@ class ChangeDetection:
 
 @dataclass(frozen=True)
 class ChangePoint:
-    t_s: float                 # end time of the last block before the change
-    log_bayes_factor: float    # marginal log B of the change (of the model with the larger one)
-    model: str                 # "force" or "moment"
+    t_s: float  # end time of the last block before the change
+    log_bayes_factor: float  # marginal log B of the change (of the model with the larger one)
+    model: str  # "force" or "moment"
 
 
-def _evidence_terms(HtH: list[np.ndarray], Hty: list[np.ndarray], precisions: list[np.ndarray],
-                    Lambda0: np.ndarray, eta0: np.ndarray, free: np.ndarray) -> np.ndarray:
+def _evidence_terms(
+    HtH: list[np.ndarray],
+    Hty: list[np.ndarray],
+    precisions: list[np.ndarray],
+    Lambda0: np.ndarray,
+    eta0: np.ndarray,
+    free: np.ndarray,
+) -> np.ndarray:
     """T(X) for a batch of block sets X: HtH[p] (K, d, d, P, P), Hty[p] (K, d, d, P) of process p."""
     Lam = np.broadcast_to(Lambda0, (HtH[0].shape[0],) + Lambda0.shape).copy()
     eta = np.broadcast_to(eta0, (HtH[0].shape[0],) + eta0.shape).copy()
@@ -81,9 +89,14 @@ def _evidence_terms(HtH: list[np.ndarray], Hty: list[np.ndarray], precisions: li
     return -0.5 * logdet + 0.5 * np.einsum("kp,kp->k", eta, np.linalg.solve(Lam, eta[..., None])[..., 0])
 
 
-def split_log_bayes_factors(window: list[tuple[np.ndarray, np.ndarray]], after: list[tuple[np.ndarray, np.ndarray]],
-                            precisions: list[np.ndarray], mean0: np.ndarray, Lambda0: np.ndarray,
-                            free: np.ndarray | None = None) -> np.ndarray:
+def split_log_bayes_factors(
+    window: list[tuple[np.ndarray, np.ndarray]],
+    after: list[tuple[np.ndarray, np.ndarray]],
+    precisions: list[np.ndarray],
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    free: np.ndarray | None = None,
+) -> np.ndarray:
     """log B(tau) of "a change at tau" against "one model" for K candidates at once.
 
     window[p] = (HtH, Hty) of process p summed over the window, after[p] = (HtH (K, ...), Hty (K, ...))

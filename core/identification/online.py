@@ -1,5 +1,6 @@
 """Front ends: the sliding-window OnlineIdentifier, batch identification of a whole log, and the
 truth's effective coefficients (`truth_fit`)."""
+
 from __future__ import annotations
 
 import itertools
@@ -18,19 +19,19 @@ from core.sensors import SAMPLE_FIELDS, SensorSample
 
 @dataclass(frozen=True)
 class IdentificationResult:
-    c: np.ndarray            # (5,) [CD0, CDa, CDa2, CL0, CLa]
-    c_cov: np.ndarray        # (5, 5) posterior covariance, widened for model-structure error
-    m: np.ndarray            # (6,) [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
-    m_cov: np.ndarray        # (6, 6)
-    log_evidence: float      # force model (state + accelerometer processes)
-    m_log_evidence: float    # moment model
-    n_samples: int           # sensor samples in the window
-    converged: bool          # both MAP iterations converged and the window holds enough data
-    S: np.ndarray = field(repr=False)    # state-process precision (2x2, diagonal by default)
+    c: np.ndarray  # (5,) [CD0, CDa, CDa2, CL0, CLa]
+    c_cov: np.ndarray  # (5, 5) posterior covariance, widened for model-structure error
+    m: np.ndarray  # (6,) [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
+    m_cov: np.ndarray  # (6, 6)
+    log_evidence: float  # force model (state + accelerometer processes)
+    m_log_evidence: float  # moment model
+    n_samples: int  # sensor samples in the window
+    converged: bool  # both MAP iterations converged and the window holds enough data
+    S: np.ndarray = field(repr=False)  # state-process precision (2x2, diagonal by default)
     S_a: np.ndarray = field(repr=False)  # accelerometer precision (2x2)
     S_m: float = 0.0
-    window_s: float = 0.0    # time span of the data used
-    change_t_s: float | None = None   # the last detected change (the window starts there), None if none
+    window_s: float = 0.0  # time span of the data used
+    change_t_s: float | None = None  # the last detected change (the window starts there), None if none
     # a change was detected and the estimate has not settled since (OnlineIdentifier): settled is the
     # first update at which the window spans min_window_s again and no coefficient of c or m moved by
     # more than its 1-sigma since the previous update
@@ -79,11 +80,20 @@ class OnlineIdentifier:
     (the default, what the server runs) the window restarts after a detected change
     (core.identification.change) and grows back to window_s while nothing changes."""
 
-    def __init__(self, params: RcamParameters, window_s: float = 30.0, block_s: float = 0.05,
-                 prior: IdentificationPrior = IdentificationPrior(), min_window_s: float = MIN_WINDOW_S,
-                 c_free=None, rate_hz: float = 100.0, accel_precision: str = "diagonal",
-                 detection: ChangeDetection | None = ChangeDetection(), state_precision: str = "diagonal",
-                 structure_error: bool = True):
+    def __init__(
+        self,
+        params: RcamParameters,
+        window_s: float = 30.0,
+        block_s: float = 0.05,
+        prior: IdentificationPrior = IdentificationPrior(),
+        min_window_s: float = MIN_WINDOW_S,
+        c_free=None,
+        rate_hz: float = 100.0,
+        accel_precision: str = "diagonal",
+        detection: ChangeDetection | None = ChangeDetection(),
+        state_precision: str = "diagonal",
+        structure_error: bool = True,
+    ):
         self.state_diagonal = _is_diagonal("state_precision", state_precision)
         self.accel_diagonal = _is_diagonal("accel_precision", accel_precision)
         if not 1.0 <= window_s <= 86400.0:
@@ -118,14 +128,19 @@ class OnlineIdentifier:
             return
         rows = np.array(self._pending[: nb * self.per_block + 1])
         self._push(block_stats(self.params, rows, self.per_block))
-        self._pending = self._pending[nb * self.per_block:]
+        self._pending = self._pending[nb * self.per_block :]
 
     def _push(self, b: BlockStats) -> None:
         """Append blocks and drop those older than the window, keeping running sums of the sufficient
         statistics (re-summed from scratch every 1000 blocks so rounding cannot accumulate)."""
         for k in range(b.t_end.size):
-            block = (b.t_end[k], b.n_samples[k], tuple(x[k] for x in b.state),
-                     tuple(x[k] for x in b.accel), tuple(x[k] for x in b.moment))
+            block = (
+                b.t_end[k],
+                b.n_samples[k],
+                tuple(x[k] for x in b.state),
+                tuple(x[k] for x in b.accel),
+                tuple(x[k] for x in b.moment),
+            )
             self._blocks.append(block)
             self._accumulate(block, +1.0)
             self._pushes += 1
@@ -153,7 +168,7 @@ class OnlineIdentifier:
     def reset(self) -> None:
         self._pending, self._blocks, self._t_last = [], deque(), -math.inf
         self._sums, self._n, self._pushes = None, 0, 0
-        self.change: ChangePoint | None = None      # the last detected change
+        self.change: ChangePoint | None = None  # the last detected change
         self._adapting = False
         self._previous: IdentificationResult | None = None
 
@@ -167,44 +182,67 @@ class OnlineIdentifier:
         if change is not None:
             while self._blocks and self._blocks[0][0] <= change.t_s + 1e-9:
                 self._blocks.popleft()
-            self._resum()                       # a few blocks left: re-sum instead of subtracting the rest
+            self._resum()  # a few blocks left: re-sum instead of subtracting the rest
             self.change, self._adapting = change, True
             result = self._estimate()
         elif self._adapting and self._settled(result):
             self._adapting = False
         self._previous = result
-        return replace(result, change_t_s=None if self.change is None else self.change.t_s,
-                       adapting=self._adapting)
+        return replace(result, change_t_s=None if self.change is None else self.change.t_s, adapting=self._adapting)
 
     def _settled(self, result: IdentificationResult) -> bool:
         """Settled after a change: the window again spans min_window_s and no coefficient moved by
         more than its 1-sigma since the previous update."""
         prev = self._previous
-        return (prev is not None and result.window_s >= self.min_window_s
-                and bool(np.all(np.abs(result.c - prev.c) <= result.c_sigma))
-                and bool(np.all(np.abs(result.m - prev.m) <= result.m_sigma)))
+        return (
+            prev is not None
+            and result.window_s >= self.min_window_s
+            and bool(np.all(np.abs(result.c - prev.c) <= result.c_sigma))
+            and bool(np.all(np.abs(result.m - prev.m) <= result.m_sigma))
+        )
 
     def _estimate(self) -> IdentificationResult:
         if len(self._blocks) < 3:
-            raise ValueError(f"too few samples for identification: {len(self._blocks)} blocks of "
-                             f"{self.per_block} samples in the window (need at least 3)")
+            raise ValueError(
+                f"too few samples for identification: {len(self._blocks)} blocks of "
+                f"{self.per_block} samples in the window (need at least 3)"
+            )
         blocks = self._blocks
-        state, accel, moment = (ProcessStats(HtH=a[0], Hty=a[1], yy=a[2], n=self._n, sum_log_s=float(a[3]))
-                                for a in self._sums)
+        state, accel, moment = (
+            ProcessStats(HtH=a[0], Hty=a[1], yy=a[2], n=self._n, sum_log_s=float(a[3])) for a in self._sums
+        )
         w0 = self.prior.w0_inv
-        force = map_estimate([state, accel], self._c0, self._Lc, free=self.c_free, w0_inv=w0,
-                             diagonal=[self.state_diagonal, self.accel_diagonal])
+        force = map_estimate(
+            [state, accel],
+            self._c0,
+            self._Lc,
+            free=self.c_free,
+            w0_inv=w0,
+            diagonal=[self.state_diagonal, self.accel_diagonal],
+        )
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
-        c_cov = (structure_error_covariance([state, accel], force.precisions, force.theta, force.cov, self._c0,
-                                            self._Lc, self.c_free) if self.structure_error else force.cov)
+        c_cov = (
+            structure_error_covariance(
+                [state, accel], force.precisions, force.theta, force.cov, self._c0, self._Lc, self.c_free
+            )
+            if self.structure_error
+            else force.cov
+        )
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         return IdentificationResult(
-            c=force.theta, c_cov=c_cov, m=mom.theta, m_cov=mom.cov,
-            log_evidence=force.log_evidence, m_log_evidence=mom.log_evidence,
+            c=force.theta,
+            c_cov=c_cov,
+            m=mom.theta,
+            m_cov=mom.cov,
+            log_evidence=force.log_evidence,
+            m_log_evidence=mom.log_evidence,
             n_samples=int(sum(b[1] for b in blocks)),
             converged=force.converged and mom.converged and span >= self.min_window_s,
-            S=force.precisions[0], S_a=force.precisions[1], S_m=float(mom.precisions[0][0, 0]),
-            window_s=float(span))
+            S=force.precisions[0],
+            S_a=force.precisions[1],
+            S_m=float(mom.precisions[0][0, 0]),
+            window_s=float(span),
+        )
 
     def _block_duration(self) -> float:
         return self._blocks[1][0] - self._blocks[0][0]
@@ -215,22 +253,28 @@ class OnlineIdentifier:
         or the moment model; None if there is none."""
         blocks = self._blocks
         t = np.array([b[0] for b in blocks])
-        search_s, threshold = ((math.inf, cfg.adapting_log_bf_threshold) if self._adapting
-                               else (cfg.search_s, cfg.log_bf_threshold))
+        search_s, threshold = (
+            (math.inf, cfg.adapting_log_bf_threshold) if self._adapting else (cfg.search_s, cfg.log_bf_threshold)
+        )
         # candidate tau = end of block j: min_after_s of data after it, min_before_s before it
-        j = np.flatnonzero((t >= t[-1] - search_s) & (t <= t[-1] - cfg.min_after_s + 1e-9)
-                           & (t - (t[0] - self._block_duration()) >= cfg.min_before_s - 1e-9))
+        j = np.flatnonzero(
+            (t >= t[-1] - search_s)
+            & (t <= t[-1] - cfg.min_after_s + 1e-9)
+            & (t - (t[0] - self._block_duration()) >= cfg.min_before_s - 1e-9)
+        )
         if j.size == 0:
             return None
         recent = list(itertools.islice(blocks, int(j[0]) + 1, None))
         best = None
         for model, part, precisions, mean0, Lambda0, free in (
-                ("force", (2, 3), [result.S, result.S_a], self._c0, self._Lc, self.c_free),
-                ("moment", (4,), [np.array([[result.S_m]])], self._m0, self._Lm, None)):
+            ("force", (2, 3), [result.S, result.S_a], self._c0, self._Lc, self.c_free),
+            ("moment", (4,), [np.array([[result.S_m]])], self._m0, self._Lm, None),
+        ):
             window = [tuple(self._sums[p - 2][:2]) for p in part]
             after = [_suffix_sums(recent, p, j - j[0]) for p in part]
-            log_b, k = locate_change(split_log_bayes_factors(window, after, precisions, mean0, Lambda0, free),
-                                     cfg.start_quantile)
+            log_b, k = locate_change(
+                split_log_bayes_factors(window, after, precisions, mean0, Lambda0, free), cfg.start_quantile
+            )
             if log_b > threshold and (best is None or log_b > best.log_bayes_factor):
                 best = ChangePoint(t_s=float(t[j[k]]), log_bayes_factor=log_b, model=model)
         return best
@@ -251,18 +295,33 @@ def truth_fit(alpha: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
     return np.concatenate([cd, cl])
 
 
-def identify_samples(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
-                     prior: IdentificationPrior = IdentificationPrior(), c_free=None,
-                     accel_precision: str = "diagonal", state_precision: str = "diagonal",
-                     structure_error: bool = True) -> IdentificationResult:
+def identify_samples(
+    params: RcamParameters,
+    samples: np.ndarray,
+    block_s: float = 0.05,
+    prior: IdentificationPrior = IdentificationPrior(),
+    c_free=None,
+    accel_precision: str = "diagonal",
+    state_precision: str = "diagonal",
+    structure_error: bool = True,
+) -> IdentificationResult:
     """Identification over all of `samples` (n, len(SAMPLE_FIELDS)), e.g. a whole sensor log."""
     samples = np.asarray(samples, dtype=float)
     t = samples[:, FIELD_INDEX["t_s"]]
     dt = _sample_interval(t)
-    ident = OnlineIdentifier(params, window_s=max(1.0, t[-1] - t[0] + 10.0 * dt), block_s=block_s,
-                             prior=prior, min_window_s=0.0, c_free=c_free, rate_hz=1.0 / dt,
-                             accel_precision=accel_precision, detection=None, state_precision=state_precision,
-                             structure_error=structure_error)
+    ident = OnlineIdentifier(
+        params,
+        window_s=max(1.0, t[-1] - t[0] + 10.0 * dt),
+        block_s=block_s,
+        prior=prior,
+        min_window_s=0.0,
+        c_free=c_free,
+        rate_hz=1.0 / dt,
+        accel_precision=accel_precision,
+        detection=None,
+        state_precision=state_precision,
+        structure_error=structure_error,
+    )
     ident.add_many(samples)
     return ident.update()
 
@@ -270,10 +329,11 @@ def identify_samples(params: RcamParameters, samples: np.ndarray, block_s: float
 @dataclass(frozen=True)
 class Segment:
     """A stretch of a log between detected changes, identified on its own."""
+
     t_start_s: float
     t_end_s: float
     result: IdentificationResult
-    transition: bool     # shorter than MIN_WINDOW_S: the aircraft was changing (a ramp gives a run of these)
+    transition: bool  # shorter than MIN_WINDOW_S: the aircraft was changing (a ramp gives a run of these)
 
     def as_dict(self) -> dict:
         out = {"t_start_s": self.t_start_s, "t_end_s": self.t_end_s, "transition": self.transition}
@@ -281,8 +341,13 @@ class Segment:
         return out
 
 
-def change_times(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
-                 update_period_s: float = UPDATE_PERIOD_S, **identifier) -> list[float]:
+def change_times(
+    params: RcamParameters,
+    samples: np.ndarray,
+    block_s: float = 0.05,
+    update_period_s: float = UPDATE_PERIOD_S,
+    **identifier,
+) -> list[float]:
     """Where the on-line identifier (product defaults, updated every update_period_s as the server
     does) restarts its window while the log streams past: each detected change, and while adapting
     each later restart (a ramp's progress and its end)."""
@@ -293,15 +358,19 @@ def change_times(params: RcamParameters, samples: np.ndarray, block_s: float = 0
         ident.add_many(chunk)
         try:
             ident.update()
-        except ValueError:              # the first blocks: too few to identify yet
+        except ValueError:  # the first blocks: too few to identify yet
             continue
         if ident.change is not None and (not out or ident.change.t_s != out[-1]):
             out.append(ident.change.t_s)
     return out
 
 
-def identify_segments(params: RcamParameters, samples: np.ndarray, block_s: float = 0.05,
-                      prior: IdentificationPrior = IdentificationPrior()) -> list[Segment]:
+def identify_segments(
+    params: RcamParameters,
+    samples: np.ndarray,
+    block_s: float = 0.05,
+    prior: IdentificationPrior = IdentificationPrior(),
+) -> list[Segment]:
     """Split a log where the on-line identifier restarted its window and identify every segment;
     a segment shorter than MIN_WINDOW_S is a transition and never counts as converged (see
     MIN_WINDOW_S)."""

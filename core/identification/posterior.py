@@ -1,5 +1,6 @@
 """MAP of eq. 18 by block-coordinate ascent, the Gaussian posterior and the log model evidence
 (literature 1.3), over the sufficient statistics of core.identification.processes."""
+
 from __future__ import annotations
 
 import math
@@ -16,6 +17,7 @@ class IdentificationPrior:
     of `relative_sigma` times the magnitude (at least `min_sigma`: Table 1's Cm0 = -0.015 is not the
     RCAM value, literature 3.5, so a small coefficient must not get a tight prior); noise precisions:
     Wishart with nu0 = d + 1 and W0^-1 = `w0_inv` I (the vague limit: the updates become N R^-1)."""
+
     relative_sigma: float = 1.0
     min_sigma: float = 1.0
     w0_inv: float = 1e-12
@@ -56,9 +58,16 @@ def _precision_mode(st: ProcessStats, R: np.ndarray, w0_inv: float, diagonal: bo
     return st.n * np.linalg.inv(w0_inv * np.eye(st.d) + R)
 
 
-def map_estimate(processes: list[ProcessStats], mean0: np.ndarray, Lambda0: np.ndarray,
-                 free: np.ndarray | None = None, w0_inv: float = 1e-12, diagonal=None,
-                 max_iter: int = 200, tol: float = 1e-10) -> MapSolution:
+def map_estimate(
+    processes: list[ProcessStats],
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    free: np.ndarray | None = None,
+    w0_inv: float = 1e-12,
+    diagonal=None,
+    max_iter: int = 200,
+    tol: float = 1e-10,
+) -> MapSolution:
     """Maximise p(theta, S_1..S_P | data) (eq. 18) by exact block updates (literature 1.3).
 
     Coefficients outside `free` are held at zero (model-structure selection). `diagonal[k]` restricts
@@ -78,20 +87,26 @@ def map_estimate(processes: list[ProcessStats], mean0: np.ndarray, Lambda0: np.n
             eta += b
         new = np.zeros(P)
         new[free] = np.linalg.solve(Lam, eta)
-        S = [_precision_mode(st, _residual_scatter(st, new), w0_inv, diag)
-             for st, diag in zip(processes, diagonal or [False] * len(processes))]
+        S = [
+            _precision_mode(st, _residual_scatter(st, new), w0_inv, diag)
+            for st, diag in zip(processes, diagonal or [False] * len(processes))
+        ]
         step = np.max(np.abs(new - theta) / (np.abs(new) + 1e-12))
         theta = new
         if step < tol:
             converged = True
             break
     theta, cov, log_ev = gaussian_posterior(processes, S, mean0, Lambda0, free)
-    return MapSolution(theta=theta, cov=cov, precisions=S, log_evidence=log_ev,
-                       iterations=it, converged=converged)
+    return MapSolution(theta=theta, cov=cov, precisions=S, log_evidence=log_ev, iterations=it, converged=converged)
 
 
-def gaussian_posterior(processes: list[ProcessStats], S: list[np.ndarray], mean0: np.ndarray,
-                       Lambda0: np.ndarray, free: np.ndarray | None = None):
+def gaussian_posterior(
+    processes: list[ProcessStats],
+    S: list[np.ndarray],
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    free: np.ndarray | None = None,
+):
     """Posterior mean, covariance Lambda^-1 and log evidence log p(data | S, model) of the
     coefficients at fixed noise precisions (literature 1.3, completing the square)."""
     P = mean0.size
@@ -111,29 +126,43 @@ def gaussian_posterior(processes: list[ProcessStats], S: list[np.ndarray], mean0
     theta[free] = cov_free @ eta
     cov = np.zeros((P, P))
     cov[np.ix_(free, free)] = cov_free
-    log_ev = (-0.5 * n_out * math.log(2 * math.pi) + 0.5 * logdet_noise
-              + 0.5 * np.linalg.slogdet(L0)[1] - 0.5 * np.linalg.slogdet(Lam)[1]
-              - 0.5 * (quad + m0 @ L0 @ m0 - eta @ cov_free @ eta))
+    log_ev = (
+        -0.5 * n_out * math.log(2 * math.pi)
+        + 0.5 * logdet_noise
+        + 0.5 * np.linalg.slogdet(L0)[1]
+        - 0.5 * np.linalg.slogdet(Lam)[1]
+        - 0.5 * (quad + m0 @ L0 @ m0 - eta @ cov_free @ eta)
+    )
     return theta, cov, float(log_ev)
 
 
-def log_posterior(processes: list[ProcessStats], theta: np.ndarray, S: list[np.ndarray],
-                  mean0: np.ndarray, Lambda0: np.ndarray, w0_inv: float = 1e-12) -> float:
+def log_posterior(
+    processes: list[ProcessStats],
+    theta: np.ndarray,
+    S: list[np.ndarray],
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    w0_inv: float = 1e-12,
+) -> float:
     """The log of eq. 17 up to a constant (literature 1.3): the objective the block updates ascend.
     Wishart priors with nu0 = d + 1, so the log|S| factor carries N / 2."""
     r = theta - mean0
     out = -0.5 * r @ Lambda0 @ r
     for st, Sk in zip(processes, S):
         R = _residual_scatter(st, theta)
-        out += (-0.5 * np.einsum("ij,ij->", Sk, R) + 0.5 * st.n * np.linalg.slogdet(Sk)[1]
-                - 0.5 * w0_inv * np.trace(Sk))
+        out += -0.5 * np.einsum("ij,ij->", Sk, R) + 0.5 * st.n * np.linalg.slogdet(Sk)[1] - 0.5 * w0_inv * np.trace(Sk)
     return float(out)
 
 
-
-def structure_error_covariance(processes: list[ProcessStats], S: list[np.ndarray], theta: np.ndarray,
-                               cov: np.ndarray, mean0: np.ndarray, Lambda0: np.ndarray,
-                               free: np.ndarray | None = None) -> np.ndarray:
+def structure_error_covariance(
+    processes: list[ProcessStats],
+    S: list[np.ndarray],
+    theta: np.ndarray,
+    cov: np.ndarray,
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    free: np.ndarray | None = None,
+) -> np.ndarray:
     """The posterior covariance widened by the processes' disagreement (model-structure error).
 
     The processes see the same coefficients through different physics (eq. 11-13 the forces

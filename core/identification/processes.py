@@ -1,4 +1,5 @@
 """Rows of the three measurement processes (eq. 11-15) and their per-block sufficient statistics."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -13,19 +14,40 @@ from core.sensors import SAMPLE_FIELDS
 # column of each SAMPLE_FIELDS name in a sample row
 FIELD_INDEX = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 # fields each process reads (a NaN in any of them drops the block)
-_NEEDED = np.array([FIELD_INDEX[f] for f in ("t_s", "tas_mps", "alpha_rad", "beta_rad", "ax_mps2", "ay_mps2", "az_mps2",
-                                    "p_radps", "q_radps", "r_radps", "phi_rad", "gamma_rad", "altitude_m",
-                                    "thrust_N", "elevator_rad", "i_h_rad")])
+_NEEDED = np.array(
+    [
+        FIELD_INDEX[f]
+        for f in (
+            "t_s",
+            "tas_mps",
+            "alpha_rad",
+            "beta_rad",
+            "ax_mps2",
+            "ay_mps2",
+            "az_mps2",
+            "p_radps",
+            "q_radps",
+            "r_radps",
+            "phi_rad",
+            "gamma_rad",
+            "altitude_m",
+            "thrust_N",
+            "elevator_rad",
+            "i_h_rad",
+        )
+    ]
+)
 
 
 @dataclass(frozen=True)
 class ProcessStats:
     """Sufficient statistics of one process over a set of blocks (each row pre-divided by its scale s)."""
-    HtH: np.ndarray      # (d, d, P, P): sum_k H_k[i]^T H_k[j] / s_k
-    Hty: np.ndarray      # (d, d, P):    sum_k H_k[i]^T y_k[j] / s_k
-    yy: np.ndarray       # (d, d):       sum_k y_k[i] y_k[j] / s_k
-    n: int               # number of blocks
-    sum_log_s: float     # sum_k log s_k
+
+    HtH: np.ndarray  # (d, d, P, P): sum_k H_k[i]^T H_k[j] / s_k
+    Hty: np.ndarray  # (d, d, P):    sum_k H_k[i]^T y_k[j] / s_k
+    yy: np.ndarray  # (d, d):       sum_k y_k[i] y_k[j] / s_k
+    n: int  # number of blocks
+    sum_log_s: float  # sum_k log s_k
 
     @property
     def d(self) -> int:
@@ -56,8 +78,7 @@ def accelerometer_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarra
     CD = -(ca * cb * CX + sb * CY + sa * cb * CZ)
     CL = sa * CX - ca * CZ
     one, zero = np.ones_like(alpha), np.zeros_like(alpha)
-    A = np.stack([np.stack([one, alpha, alpha**2, zero, zero], -1),
-                  np.stack([zero, zero, zero, one, alpha], -1)], 1)
+    A = np.stack([np.stack([one, alpha, alpha**2, zero, zero], -1), np.stack([zero, zero, zero, one, alpha], -1)], 1)
     return np.stack([CD, CL], -1), A
 
 
@@ -71,9 +92,10 @@ def state_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarray, np.nd
     model = replace(vgamma_model(params), rho=rho)
     f0 = drift(model, Vm, gm, Tm, pm, bm)
     # exact thrust projection (see module docstring)
-    f0 = f0 + np.stack([Tm * (np.cos(am) * np.cos(bm) - 1.0) / params.mass,
-                        Tm * np.sin(am) * np.cos(pm) / (params.mass * Vm)])
-    G = regressor(model, Vm, am, pm)                          # (2, 5, n-1)
+    f0 = f0 + np.stack(
+        [Tm * (np.cos(am) * np.cos(bm) - 1.0) / params.mass, Tm * np.sin(am) * np.cos(pm) / (params.mass * Vm)]
+    )
+    G = regressor(model, Vm, am, pm)  # (2, 5, n-1)
     y = np.stack([np.diff(V), np.diff(gamma)], -1) - h[:, None] * f0.T
     return y, h[:, None, None] * np.moveaxis(G, -1, 0), h
 
@@ -85,8 +107,10 @@ def moment_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarray, np.n
     Ixx, Iyy, Izz, Ixz = J[0, 0], J[1, 1], J[2, 2], -J[0, 2]
     q = _column(s, "q_radps")
     qdot = np.diff(q) / h
-    pm, qm, rm, Vm, am, dem, ihm, Tm = (_midpoint(_column(s, n)) for n in (
-        "p_radps", "q_radps", "r_radps", "tas_mps", "alpha_rad", "elevator_rad", "i_h_rad", "thrust_N"))
+    pm, qm, rm, Vm, am, dem, ihm, Tm = (
+        _midpoint(_column(s, n))
+        for n in ("p_radps", "q_radps", "r_radps", "tas_mps", "alpha_rad", "elevator_rad", "i_h_rad", "thrust_N")
+    )
     qbar = 0.5 * _density(_midpoint(_column(s, "altitude_m"))) * Vm**2
     Cm = (qdot * Iyy + pm * rm * (Ixx - Izz) + (pm**2 - rm**2) * Ixz) / (qbar * params.S * params.chord)
     M = np.stack([np.ones_like(Vm), am, qm * params.chord / Vm, dem, ihm, Tm / (qbar * params.d_eng**2)], -1)
@@ -105,6 +129,7 @@ def _stats(y: np.ndarray, H: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray,
 @dataclass(frozen=True)
 class BlockStats:
     """Sufficient statistics of consecutive blocks for the three processes (leading axis: block)."""
+
     t_end: np.ndarray
     n_samples: np.ndarray
     state: tuple
@@ -129,16 +154,19 @@ def block_stats(params: RcamParameters, s: np.ndarray, per_block: int) -> BlockS
     def summed(a):
         return a.reshape(nb, per_block, *a.shape[1:]).sum(axis=1)[ok]
 
-    with np.errstate(all="ignore"):      # non-finite rows only reach blocks that are dropped
+    with np.errstate(all="ignore"):  # non-finite rows only reach blocks that are dropped
         ys, Hs, h = state_rows(params, s)
         ya, A = accelerometer_rows(params, s[1:])
         ym, M = moment_rows(params, s)
     count = np.full(int(ok.sum()), float(per_block))
     t_end = s[per_block::per_block, FIELD_INDEX["t_s"]][ok]
-    return BlockStats(t_end=t_end, n_samples=count.astype(int),
-                      state=_stats(summed(ys), summed(Hs), summed(h)),
-                      accel=_stats(summed(ya), summed(A), count),
-                      moment=_stats(summed(ym), summed(M), count))
+    return BlockStats(
+        t_end=t_end,
+        n_samples=count.astype(int),
+        state=_stats(summed(ys), summed(Hs), summed(h)),
+        accel=_stats(summed(ya), summed(A), count),
+        moment=_stats(summed(ym), summed(M), count),
+    )
 
 
 def process_stats(parts: tuple) -> ProcessStats:

@@ -4,6 +4,7 @@ cos(phi_max) = W / (CL_max qbar S cos(gamma)),  CL_max = CL0 + CLa alpha_max  (e
 Where the maximum lift cannot carry the weight even wings-level (argument > 1) there is no
 bank authority left: phi_max = 0 (Table 2, "~0 at 53 m/s").
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -34,6 +34,7 @@ conditions instead of one. Measured on the product grid with the product identif
 robust sets, and the database keeps 82-96 % of their area (conservative: the box applies the
 widest alpha's relative sigma at every state).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -97,8 +98,14 @@ def default_path() -> Path:
 # Everything the stored values depend on: a database built by other numerics or another parameter
 # file is stale and is rebuilt, never used (ValueDatabase.stale_reason).
 CORE = Path(__file__).resolve().parents[1]
-NUMERICS_SOURCES = ("rcam/hamiltonian.py", "rcam/envelope.py", "rcam/vgamma.py", "rcam/trim.py", "rcam/database.py",
-                    "data/rcam.toml")
+NUMERICS_SOURCES = (
+    "rcam/hamiltonian.py",
+    "rcam/envelope.py",
+    "rcam/vgamma.py",
+    "rcam/trim.py",
+    "rcam/database.py",
+    "data/rcam.toml",
+)
 
 
 def numerics_fingerprint() -> str:
@@ -133,18 +140,25 @@ def robust_scale_margins(model: VGammaModel, sigma, kappa: float = 2.0) -> tuple
 
 @dataclass
 class ValueDatabase:
-    lattice: dict                        # axis name -> increasing node tuple
+    lattice: dict  # axis name -> increasing node tuple
     V: np.ndarray
     gamma: np.ndarray
-    values: dict = field(repr=False)     # field name -> (n_1..n_4, M, N) float32
+    values: dict = field(repr=False)  # field name -> (n_1..n_4, M, N) float32
     horizon_s: float = 5.0
     meta: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------------ build / save / load
     @classmethod
-    def build(cls, lattice: dict | None = None, V=None, gamma=None, horizon_s: float = 5.0,
-              target: str = "rectangle", settings: SolverSettings | None = None,
-              progress: bool = True) -> ValueDatabase:
+    def build(
+        cls,
+        lattice: dict | None = None,
+        V=None,
+        gamma=None,
+        horizon_s: float = 5.0,
+        target: str = "rectangle",
+        settings: SolverSettings | None = None,
+        progress: bool = True,
+    ) -> ValueDatabase:
         """Solve every lattice condition exactly (tqdm progress bar when `progress`)."""
         lattice = {k: tuple(float(x) for x in v) for k, v in (lattice or DEFAULT_LATTICE).items()}
         if tuple(lattice) != AXES:
@@ -161,15 +175,20 @@ class ValueDatabase:
         nodes = list(itertools.product(*(range(n) for n in shape)))
         t0 = time.perf_counter()
         from tqdm import tqdm
+
         for index in tqdm(nodes, desc="sfe db build", unit="condition", disable=not progress):
             lift, drag, alpha_max, bank = (lattice[a][i] for a, i in zip(AXES, index))
             model = vgamma_model(params, AircraftCondition(lift_scale=lift, drag_scale=drag, alpha_max_rad=alpha_max))
-            env = maneuvering_envelope(model, V, gamma, phi=bank, horizon_s=horizon_s, target=target,
-                                       settings=settings)
+            env = maneuvering_envelope(model, V, gamma, phi=bank, horizon_s=horizon_s, target=target, settings=settings)
             for f, v in zip(FIELDS, (env.forward_value, env.backward_value, env.target_value, env.trim_value)):
                 values[f][index] = v
-        meta = {"settings": asdict(settings), "target": target, "fingerprint": numerics_fingerprint(),
-                "build_s": round(time.perf_counter() - t0, 2), "conditions": len(nodes)}
+        meta = {
+            "settings": asdict(settings),
+            "target": target,
+            "fingerprint": numerics_fingerprint(),
+            "build_s": round(time.perf_counter() - t0, 2),
+            "conditions": len(nodes),
+        }
         return cls(lattice=lattice, V=V, gamma=gamma, values=values, horizon_s=float(horizon_s), meta=meta)
 
     def save(self, path) -> Path:
@@ -177,10 +196,18 @@ class ValueDatabase:
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {f"axis_{k}": np.asarray(v) for k, v in self.lattice.items()}
         tmp = path.with_name(path.name + f".{os.getpid()}.tmp.npz")
-        np.savez_compressed(tmp, format=np.array(FORMAT), axis_names=np.array(AXES), V=self.V,
-                            gamma=self.gamma, horizon_s=np.array(self.horizon_s),
-                            settings_json=np.array(json.dumps(self.meta)), **arrays, **self.values)
-        os.replace(tmp, path)            # a reader never sees half a file
+        np.savez_compressed(
+            tmp,
+            format=np.array(FORMAT),
+            axis_names=np.array(AXES),
+            V=self.V,
+            gamma=self.gamma,
+            horizon_s=np.array(self.horizon_s),
+            settings_json=np.array(json.dumps(self.meta)),
+            **arrays,
+            **self.values,
+        )
+        os.replace(tmp, path)  # a reader never sees half a file
         return path
 
     @classmethod
@@ -189,16 +216,22 @@ class ValueDatabase:
             if "format" not in z or str(z["format"]) != FORMAT:
                 raise ValueError(f"{path}: not a {FORMAT} database")
             lattice = {str(k): tuple(z[f"axis_{k}"].tolist()) for k in z["axis_names"]}
-            return cls(lattice=lattice, V=z["V"], gamma=z["gamma"],
-                       values={f: z[f] for f in FIELDS}, horizon_s=float(z["horizon_s"]),
-                       meta=json.loads(str(z["settings_json"])))
+            return cls(
+                lattice=lattice,
+                V=z["V"],
+                gamma=z["gamma"],
+                values={f: z[f] for f in FIELDS},
+                horizon_s=float(z["horizon_s"]),
+                meta=json.loads(str(z["settings_json"])),
+            )
 
     def stale_reason(self) -> str | None:
         """Why this database must not be used with the code running now (None: it may)."""
         current = numerics_fingerprint()
         if self.meta.get("fingerprint") != current:
-            return (f"built by other numerics or parameters (fingerprint {self.meta.get('fingerprint')}, "
-                    f"current {current})")
+            return (
+                f"built by other numerics or parameters (fingerprint {self.meta.get('fingerprint')}, current {current})"
+            )
         return None
 
     # ------------------------------------------------------------------ lookup
@@ -208,11 +241,15 @@ class ValueDatabase:
         if condition.i_h_rad != 0.0:
             raise ValueError(f"condition.i_h_rad: {condition.i_h_rad:g} not covered by the database (only 0)")
         if condition.thrust_max_fraction != 1.0:
-            raise ValueError(f"condition.thrust_max_fraction: {condition.thrust_max_fraction:g} not covered "
-                             "by the database (only 1)")
-        point = {"lift_scale": condition.lift_scale, "drag_scale": condition.drag_scale,
-                 "alpha_max_rad": params.alpha_max if condition.alpha_max_rad is None else condition.alpha_max_rad,
-                 "bank_rad": abs(phi)}
+            raise ValueError(
+                f"condition.thrust_max_fraction: {condition.thrust_max_fraction:g} not covered by the database (only 1)"
+            )
+        point = {
+            "lift_scale": condition.lift_scale,
+            "drag_scale": condition.drag_scale,
+            "alpha_max_rad": params.alpha_max if condition.alpha_max_rad is None else condition.alpha_max_rad,
+            "bank_rad": abs(phi),
+        }
         for name, x in point.items():
             lo, hi = self.lattice[name][0], self.lattice[name][-1]
             # 1e-6: at sea level ISA's density and the parameter file's differ in the 8th digit
@@ -251,8 +288,10 @@ class ValueDatabase:
         for name in ("lift_scale", "drag_scale"):
             nodes, x = self.lattice[name], getattr(condition, name)
             if not 2 * nodes[0] - nodes[1] <= x <= 2 * nodes[-1] - nodes[-2]:
-                raise ValueError(f"{name}: the robust box of sigma reaches {x:g}, beyond one cell outside the "
-                                 f"database range [{nodes[0]:g}, {nodes[-1]:g}]")
+                raise ValueError(
+                    f"{name}: the robust box of sigma reaches {x:g}, beyond one cell outside the "
+                    f"database range [{nodes[0]:g}, {nodes[-1]:g}]"
+                )
             moved[name] = float(np.clip(x, nodes[0], nodes[-1]))
         return replace(condition, **moved)
 
@@ -268,15 +307,21 @@ class ValueDatabase:
         if eps_lift == 0.0 and eps_drag == 0.0:
             return v
         for sl, sd in itertools.product((-1.0, 1.0), repeat=2):
-            corner = self.clamped(replace(condition, lift_scale=condition.lift_scale * (1.0 + sl * eps_lift),
-                                          drag_scale=condition.drag_scale * (1.0 + sd * eps_drag)))
+            corner = self.clamped(
+                replace(
+                    condition,
+                    lift_scale=condition.lift_scale * (1.0 + sl * eps_lift),
+                    drag_scale=condition.drag_scale * (1.0 + sd * eps_drag),
+                )
+            )
             w = self.interpolate_values(corner, phi, fields=("forward", "backward"))
             for f in ("forward", "backward"):
                 np.maximum(v[f], w[f], out=v[f])
         return v
 
-    def interpolate(self, condition: AircraftCondition, phi: float = 0.0, sigma=None,
-                    kappa: float = 2.0, rho: float | None = None) -> ManeuveringEnvelope:
+    def interpolate(
+        self, condition: AircraftCondition, phi: float = 0.0, sigma=None, kappa: float = 2.0, rho: float | None = None
+    ) -> ManeuveringEnvelope:
         """The envelope at a condition and air density `rho` (None: the parameter file's, which the
         lattice is built at); with the posterior covariance `sigma` of the identified coefficients
         (core/rcam/hamiltonian.py, eq. 25) the same kind of envelope as the exact robust solve: the
@@ -288,25 +333,43 @@ class ValueDatabase:
         rho / rho0 (the masks agree cell for cell, tests/rcam/test_value_db_robust.py)."""
         t0 = time.perf_counter()
         # relative to the identified polars, before the density scaling (sigma is of those)
-        margins = (0.0, 0.0) if sigma is None else robust_scale_margins(
-            vgamma_model(load_rcam(), condition), sigma, kappa)
+        margins = (
+            (0.0, 0.0) if sigma is None else robust_scale_margins(vgamma_model(load_rcam(), condition), sigma, kappa)
+        )
         if rho is not None:
             r = rho / load_rcam().rho0
             condition = replace(condition, lift_scale=condition.lift_scale * r, drag_scale=condition.drag_scale * r)
         v = self.robust_values(condition, phi, margins)
         forward, backward = v["forward"] <= 0, v["backward"] <= 0
         return ManeuveringEnvelope(
-            V=self.V, gamma=self.gamma, target=v["target"] <= 0, trim=v["trim"] <= 0,
-            forward=forward, backward=backward, safe=forward & backward,
-            forward_value=v["forward"], backward_value=v["backward"], horizon_s=self.horizon_s,
-            solve_s=time.perf_counter() - t0, source="database", target_value=v["target"], trim_value=v["trim"])
+            V=self.V,
+            gamma=self.gamma,
+            target=v["target"] <= 0,
+            trim=v["trim"] <= 0,
+            forward=forward,
+            backward=backward,
+            safe=forward & backward,
+            forward_value=v["forward"],
+            backward_value=v["backward"],
+            horizon_s=self.horizon_s,
+            solve_s=time.perf_counter() - t0,
+            source="database",
+            target_value=v["target"],
+            trim_value=v["trim"],
+        )
 
     def info(self) -> dict:
-        return {"format": FORMAT, "lattice": {k: list(v) for k, v in self.lattice.items()},
-                "conditions": int(np.prod([len(v) for v in self.lattice.values()])),
-                "grid": {"V_mps": [float(self.V[0]), float(self.V[-1]), int(self.V.size)],
-                         "gamma_rad": [float(self.gamma[0]), float(self.gamma[-1]), int(self.gamma.size)]},
-                "horizon_s": self.horizon_s, **self.meta}
+        return {
+            "format": FORMAT,
+            "lattice": {k: list(v) for k, v in self.lattice.items()},
+            "conditions": int(np.prod([len(v) for v in self.lattice.values()])),
+            "grid": {
+                "V_mps": [float(self.V[0]), float(self.V[-1]), int(self.V.size)],
+                "gamma_rad": [float(self.gamma[0]), float(self.gamma[-1]), int(self.gamma.size)],
+            },
+            "horizon_s": self.horizon_s,
+            **self.meta,
+        }
 
 
 def load_or_build(path=None, progress: bool = False) -> ValueDatabase:

@@ -29,6 +29,7 @@ tests/rcam/test_envelope_vgamma.py), well inside the full solve's own error agai
 reference (IoU 0.989 / 0.992). Away from the front the value functions are frozen (their sign is
 kept, their magnitude is not).
 """
+
 from __future__ import annotations
 
 import time
@@ -57,23 +58,23 @@ COARSE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=1, 
 
 @dataclass
 class ManeuveringEnvelope:
-    V: np.ndarray                       # (N,) m/s
-    gamma: np.ndarray                   # (M,) rad
-    target: np.ndarray                  # (M, N) bool
-    trim: np.ndarray                    # (M, N) bool, stable trimmable
-    forward: np.ndarray                 # (M, N) bool
-    backward: np.ndarray                # (M, N) bool
-    safe: np.ndarray                    # (M, N) bool
-    forward_value: np.ndarray           # (M, N) float, forward = {forward_value <= 0}
-    backward_value: np.ndarray          # (M, N) float, backward = {backward_value <= 0}
+    V: np.ndarray  # (N,) m/s
+    gamma: np.ndarray  # (M,) rad
+    target: np.ndarray  # (M, N) bool
+    trim: np.ndarray  # (M, N) bool, stable trimmable
+    forward: np.ndarray  # (M, N) bool
+    backward: np.ndarray  # (M, N) bool
+    safe: np.ndarray  # (M, N) bool
+    forward_value: np.ndarray  # (M, N) float, forward = {forward_value <= 0}
+    backward_value: np.ndarray  # (M, N) float, backward = {backward_value <= 0}
     horizon_s: float
-    solve_s: float                      # wall time of the forward + backward solves
-    source: str                         # "exact" | "database" | "coarse"
-    target_value: np.ndarray | None = field(default=None, repr=False)   # l(x), target = {l <= 0}
-    trim_value: np.ndarray | None = field(default=None, repr=False)     # trim margin, trim = {<= 0}
-    forward_tube: ReachTube | None = field(default=None, repr=False)    # all snapshots (exact solves)
+    solve_s: float  # wall time of the forward + backward solves
+    source: str  # "exact" | "database" | "coarse"
+    target_value: np.ndarray | None = field(default=None, repr=False)  # l(x), target = {l <= 0}
+    trim_value: np.ndarray | None = field(default=None, repr=False)  # trim margin, trim = {<= 0}
+    forward_tube: ReachTube | None = field(default=None, repr=False)  # all snapshots (exact solves)
     backward_tube: ReachTube | None = field(default=None, repr=False)
-    target_box: tuple | None = None     # ((gamma_lo, V_lo), (gamma_hi, V_hi)) of the rectangle target
+    target_box: tuple | None = None  # ((gamma_lo, V_lo), (gamma_hi, V_hi)) of the rectangle target
 
     @property
     def grid(self) -> Grid:
@@ -107,13 +108,18 @@ def trim_margin(model: VGammaModel, V, gamma, phi: float = 0.0, beta: float = 0.
         return np.maximum(lo - x, x - hi) / (hi - lo)
 
     eps = 1e-12
-    return np.max(np.stack([
-        outside(thrust, model.T_min, model.T_max),
-        outside(alpha, model.alpha_min, model.alpha_max),
-        outside(elevator, model.elevator_min, model.elevator_max),
-        (J11 + J22) / (np.abs(J11) + np.abs(J22) + eps),
-        -(J11 * J22 - J12 * J21) / (np.abs(J11 * J22) + np.abs(J12 * J21) + eps),
-    ]), axis=0)
+    return np.max(
+        np.stack(
+            [
+                outside(thrust, model.T_min, model.T_max),
+                outside(alpha, model.alpha_min, model.alpha_max),
+                outside(elevator, model.elevator_min, model.elevator_max),
+                (J11 + J22) / (np.abs(J11) + np.abs(J22) + eps),
+                -(J11 * J22 - J12 * J21) / (np.abs(J11 * J22) + np.abs(J12 * J21) + eps),
+            ]
+        ),
+        axis=0,
+    )
 
 
 def rectangle_in(grid: Grid, margin: np.ndarray):
@@ -133,10 +139,10 @@ def rectangle_in(grid: Grid, margin: np.ndarray):
         return float(np.clip(crossing, 0.0, 1.0).min())
 
     M, N = margin.shape
-    g_lo = g_axis[r0] - (dg * reach(margin[r0, c0:c1 + 1], margin[r0 - 1, c0:c1 + 1]) if r0 > 0 else 0.0)
-    g_hi = g_axis[r1] + (dg * reach(margin[r1, c0:c1 + 1], margin[r1 + 1, c0:c1 + 1]) if r1 < M - 1 else 0.0)
-    v_lo = v_axis[c0] - (dv * reach(margin[r0:r1 + 1, c0], margin[r0:r1 + 1, c0 - 1]) if c0 > 0 else 0.0)
-    v_hi = v_axis[c1] + (dv * reach(margin[r0:r1 + 1, c1], margin[r0:r1 + 1, c1 + 1]) if c1 < N - 1 else 0.0)
+    g_lo = g_axis[r0] - (dg * reach(margin[r0, c0 : c1 + 1], margin[r0 - 1, c0 : c1 + 1]) if r0 > 0 else 0.0)
+    g_hi = g_axis[r1] + (dg * reach(margin[r1, c0 : c1 + 1], margin[r1 + 1, c0 : c1 + 1]) if r1 < M - 1 else 0.0)
+    v_lo = v_axis[c0] - (dv * reach(margin[r0 : r1 + 1, c0], margin[r0 : r1 + 1, c0 - 1]) if c0 > 0 else 0.0)
+    v_hi = v_axis[c1] + (dv * reach(margin[r0 : r1 + 1, c1], margin[r0 : r1 + 1, c1 + 1]) if c1 < N - 1 else 0.0)
     return (g_lo, v_lo), (g_hi, v_hi)
 
 
@@ -152,9 +158,18 @@ def target_function(grid: Grid, margin: np.ndarray, target: str = "rectangle"):
     return sets.rectangle(grid, lo, hi), (lo, hi)
 
 
-def maneuvering_envelope(model: VGammaModel, V=None, gamma=None, phi: float = 0.0, beta: float = 0.0,
-                         horizon_s: float = 5.0, target: str = "rectangle", sigma=None, kappa: float = 2.0,
-                         settings: SolverSettings | None = None) -> ManeuveringEnvelope:
+def maneuvering_envelope(
+    model: VGammaModel,
+    V=None,
+    gamma=None,
+    phi: float = 0.0,
+    beta: float = 0.0,
+    horizon_s: float = 5.0,
+    target: str = "rectangle",
+    sigma=None,
+    kappa: float = 2.0,
+    settings: SolverSettings | None = None,
+) -> ManeuveringEnvelope:
     """Trim, forward, backward and safe sets over `horizon_s` (robust to N(c_hat, sigma) at kappa)."""
     V, gamma = _check_axes(V, gamma)
     if not 0.0 < horizon_s <= 60.0:
@@ -166,24 +181,38 @@ def maneuvering_envelope(model: VGammaModel, V=None, gamma=None, phi: float = 0.
     hamiltonian = vgamma_hamiltonian(model, phi, beta, sigma, kappa)
     t0 = time.perf_counter()
     backward, forward = solve_concurrently(
-        [(grid, hamiltonian, l, horizon_s, direction) for direction in ("backward", "forward")], settings)
+        [(grid, hamiltonian, l, horizon_s, direction) for direction in ("backward", "forward")], settings
+    )
     solve_s = time.perf_counter() - t0
     return ManeuveringEnvelope(
-        V=V, gamma=gamma, target=l <= 0, trim=margin <= 0,
-        forward=forward.final <= 0, backward=backward.final <= 0,
+        V=V,
+        gamma=gamma,
+        target=l <= 0,
+        trim=margin <= 0,
+        forward=forward.final <= 0,
+        backward=backward.final <= 0,
         safe=(forward.final <= 0) & (backward.final <= 0),
-        forward_value=forward.final, backward_value=backward.final,
-        horizon_s=float(horizon_s), solve_s=solve_s, source="exact",
-        target_value=l, trim_value=margin,
-        forward_tube=forward, backward_tube=backward, target_box=box)
+        forward_value=forward.final,
+        backward_value=backward.final,
+        horizon_s=float(horizon_s),
+        solve_s=solve_s,
+        source="exact",
+        target_value=l,
+        trim_value=margin,
+        forward_tube=forward,
+        backward_tube=backward,
+        target_box=box,
+    )
 
 
-def coarse_envelope(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, horizon_s: float = 5.0,
-                    sigma=None) -> ManeuveringEnvelope:
+def coarse_envelope(
+    model: VGammaModel, phi: float = 0.0, beta: float = 0.0, horizon_s: float = 5.0, sigma=None
+) -> ManeuveringEnvelope:
     """The envelope on the COARSE grid with COARSE_SETTINGS (no compilation), source "coarse",
     without the tubes' snapshots."""
-    env = maneuvering_envelope(model, COARSE_V, COARSE_GAMMA, phi=phi, beta=beta, horizon_s=horizon_s,
-                               sigma=sigma, settings=COARSE_SETTINGS)
+    env = maneuvering_envelope(
+        model, COARSE_V, COARSE_GAMMA, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma, settings=COARSE_SETTINGS
+    )
     return replace(env, source="coarse", forward_tube=None, backward_tube=None)
 
 
@@ -192,7 +221,8 @@ def warm_up() -> None:
     server never waits for numba on its first envelope."""
     from core.rcam.parameters import load_rcam
     from core.rcam.vgamma import vgamma_model
+
     model = vgamma_model(load_rcam())
     V, gamma = np.linspace(45.0, 150.0, 15), np.linspace(-0.4, 0.4, 15)
-    for sigma in (None, np.zeros((5, 5))):          # nominal and robust kernels
+    for sigma in (None, np.zeros((5, 5))):  # nominal and robust kernels
         maneuvering_envelope(model, V, gamma, horizon_s=0.2, sigma=sigma)

@@ -15,6 +15,7 @@ alpha* = (q_gamma cos(phi) CLa / V - q_V CDa) / (2 q_V CDa2) (literature 2.3); t
 evaluated at the same three candidates and the smallest total is taken (issue 3). Bank phi and
 sideslip beta are frozen parameters (Sec. 2.2).
 """
+
 from __future__ import annotations
 
 import types
@@ -27,9 +28,9 @@ from core.rcam.vgamma import VGammaModel
 
 # Layout of the parameter vector handed to the compiled Hamiltonian.
 _K, _G, _MASS, _TMIN, _TMAX, _AMIN, _AMAX, _COSPHI, _SIDE, _KAPPA = range(10)
-_C = 10          # c_hat: CD0, CDa, CDa2, CL0, CLa
-_QUAD = 15       # robust-term polynomial coefficients in alpha, see `_robust_polynomials`
-_ACC_MIN, _ACC_MAX = 27, 28    # T_min / m, T_max / m
+_C = 10  # c_hat: CD0, CDa, CDa2, CL0, CLa
+_QUAD = 15  # robust-term polynomial coefficients in alpha, see `_robust_polynomials`
+_ACC_MIN, _ACC_MAX = 27, 28  # T_min / m, T_max / m
 N_PARAMS = 29
 
 
@@ -43,24 +44,50 @@ def _robust_polynomials(sig: np.ndarray) -> np.ndarray:
     C = S33 + 2 S34 a + S44 a^2.
     Written out so the compiled Hamiltonian has no loops or branches (it vectorises)."""
     S = sig
-    return np.array([S[0, 0], 2 * S[0, 1], 2 * S[0, 2] + S[1, 1], 2 * S[1, 2], S[2, 2],
-                     S[0, 3], S[0, 4] + S[1, 3], S[1, 4] + S[2, 3], S[2, 4],
-                     S[3, 3], 2 * S[3, 4], S[4, 4]])
+    return np.array(
+        [
+            S[0, 0],
+            2 * S[0, 1],
+            2 * S[0, 2] + S[1, 1],
+            2 * S[1, 2],
+            S[2, 2],
+            S[0, 3],
+            S[0, 4] + S[1, 3],
+            S[1, 4] + S[2, 3],
+            S[2, 4],
+            S[3, 3],
+            2 * S[3, 4],
+            S[4, 4],
+        ]
+    )
 
 
-def hamiltonian_params(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, sigma=None,
-                       kappa: float = 2.0) -> np.ndarray:
+def hamiltonian_params(
+    model: VGammaModel, phi: float = 0.0, beta: float = 0.0, sigma=None, kappa: float = 2.0
+) -> np.ndarray:
     """Parameter vector of `vgamma_value` for a model, bank phi, sideslip beta [rad] and covariance."""
     sig = np.zeros((5, 5)) if sigma is None else np.asarray(sigma, dtype=float)
     if sig.shape != (5, 5):
         raise ValueError(f"sigma: expected a 5x5 covariance of [CD0, CDa, CDa2, CL0, CLa], got shape {sig.shape}")
-    if not np.allclose(sig, sig.T) or np.linalg.eigvalsh(0.5 * (sig + sig.T)).min() < -1e-12 * max(1.0, np.abs(sig).max()):
+    if not np.allclose(sig, sig.T) or np.linalg.eigvalsh(0.5 * (sig + sig.T)).min() < -1e-12 * max(
+        1.0, np.abs(sig).max()
+    ):
         raise ValueError("sigma: must be symmetric positive semi-definite")
     if kappa < 0:
         raise ValueError(f"kappa: {kappa} must be >= 0")
     prm = np.zeros(N_PARAMS)
-    prm[:_C] = [model.k, model.g, model.mass, model.T_min, model.T_max, model.alpha_min, model.alpha_max,
-                np.cos(phi), -model.k * model.CYb * beta * np.sin(phi), kappa if sigma is not None else 0.0]
+    prm[:_C] = [
+        model.k,
+        model.g,
+        model.mass,
+        model.T_min,
+        model.T_max,
+        model.alpha_min,
+        model.alpha_max,
+        np.cos(phi),
+        -model.k * model.CYb * beta * np.sin(phi),
+        kappa if sigma is not None else 0.0,
+    ]
     prm[_C:_QUAD] = model.c
     prm[_QUAD:_ACC_MIN] = _robust_polynomials(sig)
     prm[_ACC_MIN:] = model.T_min / model.mass, model.T_max / model.mass
@@ -73,8 +100,15 @@ def node_fields(prm: np.ndarray, states) -> np.ndarray:
     gammadot drift -g cos(gamma) / V + side V, Vdot drift -g sin(gamma), k V^2, k V cos(phi) and
     cos(phi) CLa / V (the lift slope over V in the alpha vertex)."""
     gamma, V = states
-    return np.stack([-prm[_G] / V * np.cos(gamma) + prm[_SIDE] * V, -prm[_G] * np.sin(gamma), prm[_K] * V * V,
-                     prm[_K] * V * prm[_COSPHI], prm[_COSPHI] * prm[_C + 4] / V])
+    return np.stack(
+        [
+            -prm[_G] / V * np.cos(gamma) + prm[_SIDE] * V,
+            -prm[_G] * np.sin(gamma),
+            prm[_K] * V * V,
+            prm[_K] * V * prm[_COSPHI],
+            prm[_COSPHI] * prm[_C + 4] / V,
+        ]
+    )
 
 
 @nb.njit(fastmath=True, cache=True, inline="always", error_model="numpy")
@@ -104,7 +138,9 @@ def _alpha_part(alpha, kv2, kvc, qg, qV, prm, robust):
     w3 = qg * kvc
     if not robust:
         return w0 * cd + w3 * cl
-    a = prm[_QUAD] + alpha * (prm[_QUAD + 1] + alpha * (prm[_QUAD + 2] + alpha * (prm[_QUAD + 3] + alpha * prm[_QUAD + 4])))
+    a = prm[_QUAD] + alpha * (
+        prm[_QUAD + 1] + alpha * (prm[_QUAD + 2] + alpha * (prm[_QUAD + 3] + alpha * prm[_QUAD + 4]))
+    )
     b = prm[_QUAD + 5] + alpha * (prm[_QUAD + 6] + alpha * (prm[_QUAD + 7] + alpha * prm[_QUAD + 8]))
     c = prm[_QUAD + 9] + alpha * (prm[_QUAD + 10] + alpha * prm[_QUAD + 11])
     quad = w0 * w0 * a + T(2) * w0 * w3 * b + w3 * w3 * c
@@ -189,17 +225,24 @@ def dissipation_bounds(prm: np.ndarray, states) -> np.ndarray:
     return np.stack([gdot, vdot])
 
 
-def vgamma_hamiltonian(model: VGammaModel, phi: float = 0.0, beta: float = 0.0, sigma=None,
-                       kappa: float = 2.0) -> Hamiltonian:
+def vgamma_hamiltonian(
+    model: VGammaModel, phi: float = 0.0, beta: float = 0.0, sigma=None, kappa: float = 2.0
+) -> Hamiltonian:
     """The robust Hamiltonian; sigma=None compiles the nominal one (sigma = 0 gives the same sets,
     tests/rcam/test_envelope_vgamma.py)."""
     prm = hamiltonian_params(model, phi, beta, sigma, kappa)
     value = vgamma_value_nominal if sigma is None else vgamma_value
-    return Hamiltonian(value, prm, lambda states: dissipation_bounds(prm, states),
-                       fields=lambda states: node_fields(prm, states), array_value=ARRAY_VALUES[value])
+    return Hamiltonian(
+        value,
+        prm,
+        lambda states: dissipation_bounds(prm, states),
+        fields=lambda states: node_fields(prm, states),
+        array_value=ARRAY_VALUES[value],
+    )
 
 
 # ----------------------------------------------------------------------------- Monte Carlo model
+
 
 def full_dynamics(model: VGammaModel, gamma, V, thrust, alpha, phi=0.0, beta=0.0, c=None, small_angle=False):
     """Point-mass wind-axes equations without the small-angle simplifications of eq. 9.
@@ -215,15 +258,16 @@ def full_dynamics(model: VGammaModel, gamma, V, thrust, alpha, phi=0.0, beta=0.0
     Returns (gammadot, Vdot) in the state-axis order.
     """
     c = model.c if c is None else np.asarray(c, dtype=float)
-    ta = np.zeros_like(alpha) if small_angle else alpha      # angles as the thrust terms see them
+    ta = np.zeros_like(alpha) if small_angle else alpha  # angles as the thrust terms see them
     tb = np.zeros_like(beta) if small_angle else beta
     qS = 0.5 * model.rho * V**2 * model.S
     drag = qS * (c[0] + c[1] * alpha + c[2] * alpha**2)
     lift = qS * (c[3] + c[4] * alpha)
     side = qS * model.CYb * beta
     vdot = (thrust * np.cos(ta) * np.cos(tb) - drag) / model.mass - model.g * np.sin(gamma)
-    gdot = (((lift + thrust * np.sin(ta)) * np.cos(phi) - (side - thrust * np.cos(ta) * np.sin(tb))
-             * np.sin(phi)) / (model.mass * V) - model.g * np.cos(gamma) / V)
+    gdot = ((lift + thrust * np.sin(ta)) * np.cos(phi) - (side - thrust * np.cos(ta) * np.sin(tb)) * np.sin(phi)) / (
+        model.mass * V
+    ) - model.g * np.cos(gamma) / V
     return np.stack([gdot, vdot])
 
 
@@ -233,8 +277,7 @@ def box_contains(box, gamma, V) -> np.ndarray:
     return (gamma >= g_lo) & (gamma <= g_hi) & (V >= v_lo) & (V <= v_hi)
 
 
-def min_time_feedback(tube, model: VGammaModel, gamma, V, phi=0.0, beta=0.0, time_sign=1.0,
-                      n_alpha: int = 15):
+def min_time_feedback(tube, model: VGammaModel, gamma, V, phi=0.0, beta=0.0, time_sign=1.0, n_alpha: int = 15):
     """Minimum-time feedback from a reach tube's snapshots (issue 3, the plateau remedy).
 
     For each state take the smallest horizon tau_k at which it is inside (v_k <= 0; the largest
@@ -245,7 +288,7 @@ def min_time_feedback(tube, model: VGammaModel, gamma, V, phi=0.0, beta=0.0, tim
     """
     grid = tube.grid
     points = np.stack([gamma, V])
-    inside = np.stack([grid.interpolate(v, points) <= 0 for v in tube.values])   # (K, n)
+    inside = np.stack([grid.interpolate(v, points) <= 0 for v in tube.values])  # (K, n)
     k = np.where(inside.any(axis=0), inside.argmax(axis=0), len(tube.values) - 1)
     grad = np.zeros((2,) + np.shape(gamma))
     for level in np.unique(k):
@@ -256,13 +299,24 @@ def min_time_feedback(tube, model: VGammaModel, gamma, V, phi=0.0, beta=0.0, tim
     alphas = np.linspace(model.alpha_min, model.alpha_max, n_alpha)
     T, A = np.meshgrid(thrusts, alphas, indexing="ij")
     T, A = T.ravel()[:, None], A.ravel()[:, None]
-    rate = time_sign * full_dynamics(model, gamma[None], V[None], T, A, phi, beta)   # (2, n_u, n)
+    rate = time_sign * full_dynamics(model, gamma[None], V[None], T, A, phi, beta)  # (2, n_u, n)
     best = np.argmin(grad[0][None] * rate[0] + grad[1][None] * rate[1], axis=0)
     return T[best, 0], A[best, 0]
 
 
-def simulate_to_target(model: VGammaModel, box, gamma, V, controller, horizon: float = 5.0, dt: float = 0.01,
-                       phi=0.0, beta=0.0, time_sign=1.0, small_angle=False):
+def simulate_to_target(
+    model: VGammaModel,
+    box,
+    gamma,
+    V,
+    controller,
+    horizon: float = 5.0,
+    dt: float = 0.01,
+    phi=0.0,
+    beta=0.0,
+    time_sign=1.0,
+    small_angle=False,
+):
     """Integrate the full model (RK4, input held over each step) from many states at once.
 
     controller(t, gamma, V) -> (thrust, alpha). time_sign = -1 integrates backwards in time (the

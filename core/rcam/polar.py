@@ -1,4 +1,5 @@
 """Lift-drag polar and power-required curve (seed 000 Fig. 4), and the minimum-drag speed."""
+
 from __future__ import annotations
 
 import numpy as np

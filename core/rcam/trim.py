@@ -14,6 +14,7 @@ A cell is trimmable when T, alpha and delta_e lie within their bounds. Stability
 the 2x2 Jacobian at fixed inputs: both eigenvalues have negative real part iff trace < 0 and
 det > 0 (closed form, no eigen-solver loop).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,13 +26,13 @@ from core.rcam.vgamma import VGammaModel, drag_coefficient, state_jacobian
 
 @dataclass(frozen=True)
 class TrimEnvelope:
-    V: np.ndarray                  # (N,) m/s
-    gamma: np.ndarray              # (M,) rad
-    alpha: np.ndarray              # (M, N) rad, NaN where not trimmable
-    thrust: np.ndarray             # (M, N) N, NaN where not trimmable
-    elevator: np.ndarray           # (M, N) rad, NaN where not trimmable
-    trimmable: np.ndarray          # (M, N) bool: T, alpha, elevator within bounds
-    stable: np.ndarray             # (M, N) bool: trimmable and both eigenvalues in the left half-plane
+    V: np.ndarray  # (N,) m/s
+    gamma: np.ndarray  # (M,) rad
+    alpha: np.ndarray  # (M, N) rad, NaN where not trimmable
+    thrust: np.ndarray  # (M, N) N, NaN where not trimmable
+    elevator: np.ndarray  # (M, N) rad, NaN where not trimmable
+    trimmable: np.ndarray  # (M, N) bool: T, alpha, elevator within bounds
+    stable: np.ndarray  # (M, N) bool: trimmable and both eigenvalues in the left half-plane
     lift_drag_trimmable: np.ndarray  # (M, N) bool: T and alpha within bounds (before eq. 32)
 
     @property
@@ -69,14 +70,22 @@ def trim_envelope(model: VGammaModel, V, gamma, phi=0.0, beta=0.0) -> TrimEnvelo
     VV, GG = np.meshgrid(V, gamma)
     alpha, thrust = trim_inputs(model, VV, GG, phi, beta)
     elevator = elevator_trim(model, VV, alpha, thrust)
-    lift_drag = ((thrust >= model.T_min) & (thrust <= model.T_max)
-                 & (alpha >= model.alpha_min) & (alpha <= model.alpha_max))
+    lift_drag = (
+        (thrust >= model.T_min) & (thrust <= model.T_max) & (alpha >= model.alpha_min) & (alpha <= model.alpha_max)
+    )
     trimmable = lift_drag & (elevator >= model.elevator_min) & (elevator <= model.elevator_max)
     stable = trimmable & trim_stable(model, VV, GG, alpha, phi, beta)
     nan_outside = lambda a: np.where(trimmable, a, np.nan)  # noqa: E731
-    return TrimEnvelope(V=V, gamma=gamma, alpha=nan_outside(alpha), thrust=nan_outside(thrust),
-                        elevator=nan_outside(elevator), trimmable=trimmable, stable=stable,
-                        lift_drag_trimmable=lift_drag)
+    return TrimEnvelope(
+        V=V,
+        gamma=gamma,
+        alpha=nan_outside(alpha),
+        thrust=nan_outside(thrust),
+        elevator=nan_outside(elevator),
+        trimmable=trimmable,
+        stable=stable,
+        lift_drag_trimmable=lift_drag,
+    )
 
 
 def level_flight_speed_range(model: VGammaModel, V, phi=0.0, beta=0.0):

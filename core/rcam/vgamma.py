@@ -10,6 +10,7 @@
 Bank phi and sideslip beta are parameters (frozen at their current values, Sec. 2.2 step 2).
 Every function broadcasts over numpy arrays; nothing here loops over grid points.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -23,6 +24,7 @@ from core.rcam.parameters import DRAG_INDICES, LIFT_INDICES, RcamParameters
 @dataclass(frozen=True)
 class VGammaModel:
     """Everything the reduced model, the trim sweep and the reachability need about one aircraft."""
+
     c: np.ndarray = field(repr=False)
     CYb: float
     mass: float
@@ -33,7 +35,7 @@ class VGammaModel:
     T_max: float
     alpha_min: float
     alpha_max: float
-    m: np.ndarray = field(repr=False)   # moment coefficients [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
+    m: np.ndarray = field(repr=False)  # moment coefficients [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
     d_eng: float
     i_h: float
     elevator_min: float
@@ -59,33 +61,47 @@ def scaled_coefficients(c, lift_scale: float = 1.0, drag_scale: float = 1.0) -> 
     return out
 
 
-def vgamma_model(params: RcamParameters, condition: AircraftCondition = AircraftCondition(),
-                 rho: float | None = None, c=None) -> VGammaModel:
+def vgamma_model(
+    params: RcamParameters, condition: AircraftCondition = AircraftCondition(), rho: float | None = None, c=None
+) -> VGammaModel:
     """The reduced model for an aircraft condition.
 
     `c=None` takes the true (oracle) coefficients implied by the condition; pass identified
     coefficients to build the estimator's model. `rho=None` uses the parameter file's density.
     """
-    coeffs = (scaled_coefficients(params.c, condition.lift_scale, condition.drag_scale)
-              if c is None else np.asarray(c, dtype=float))
+    coeffs = (
+        scaled_coefficients(params.c, condition.lift_scale, condition.drag_scale)
+        if c is None
+        else np.asarray(c, dtype=float)
+    )
     return VGammaModel(
-        c=coeffs, CYb=params.CYb, mass=params.mass, S=params.S,
-        rho=params.rho0 if rho is None else float(rho), g=params.g,
-        T_min=params.T_min, T_max=params.T_max * condition.thrust_max_fraction,
+        c=coeffs,
+        CYb=params.CYb,
+        mass=params.mass,
+        S=params.S,
+        rho=params.rho0 if rho is None else float(rho),
+        g=params.g,
+        T_min=params.T_min,
+        T_max=params.T_max * condition.thrust_max_fraction,
         alpha_min=params.alpha_min if condition.alpha_min_rad is None else condition.alpha_min_rad,
         alpha_max=params.alpha_max if condition.alpha_max_rad is None else condition.alpha_max_rad,
-        m=params.m, d_eng=params.d_eng, i_h=condition.i_h_rad,
-        elevator_min=params.elevator_min, elevator_max=params.elevator_max,
+        m=params.m,
+        d_eng=params.d_eng,
+        i_h=condition.i_h_rad,
+        elevator_min=params.elevator_min,
+        elevator_max=params.elevator_max,
     )
 
 
 def drift(model: VGammaModel, V, gamma, T, phi=0.0, beta=0.0) -> np.ndarray:
     """f0(x, u): the part of eq. 9 that does not depend on c. Shape (2, *broadcast)."""
     V, gamma, T = np.broadcast_arrays(*map(np.asarray, (V, gamma, T)))
-    return np.stack([
-        -model.g * np.sin(gamma) + T / model.mass,
-        -(model.g / V) * np.cos(gamma) - model.k * V * model.CYb * beta * np.sin(phi),
-    ])
+    return np.stack(
+        [
+            -model.g * np.sin(gamma) + T / model.mass,
+            -(model.g / V) * np.cos(gamma) - model.k * V * model.CYb * beta * np.sin(phi),
+        ]
+    )
 
 
 def regressor(model: VGammaModel, V, alpha, phi=0.0) -> np.ndarray:
@@ -93,10 +109,12 @@ def regressor(model: VGammaModel, V, alpha, phi=0.0) -> np.ndarray:
     V, alpha = np.broadcast_arrays(np.asarray(V, dtype=float), np.asarray(alpha, dtype=float))
     kv2, zero = -model.k * V**2, np.zeros_like(V)
     kvc = model.k * V * np.cos(phi)
-    return np.stack([
-        np.stack([kv2, kv2 * alpha, kv2 * alpha**2, zero, zero]),
-        np.stack([zero, zero, zero, kvc, kvc * alpha]),
-    ])
+    return np.stack(
+        [
+            np.stack([kv2, kv2 * alpha, kv2 * alpha**2, zero, zero]),
+            np.stack([zero, zero, zero, kvc, kvc * alpha]),
+        ]
+    )
 
 
 def dynamics(model: VGammaModel, V, gamma, T, alpha, phi=0.0, beta=0.0, c=None) -> np.ndarray:
@@ -118,7 +136,8 @@ def state_jacobian(model: VGammaModel, V, gamma, alpha, phi=0.0, beta=0.0):
     k, c = model.k, model.c
     J11 = -2.0 * k * V * drag_coefficient(c, alpha)
     J12 = -model.g * np.cos(gamma)
-    J21 = (k * (lift_coefficient(c, alpha) * np.cos(phi) - model.CYb * beta * np.sin(phi))
-           + model.g * np.cos(gamma) / V**2)
+    J21 = (
+        k * (lift_coefficient(c, alpha) * np.cos(phi) - model.CYb * beta * np.sin(phi)) + model.g * np.cos(gamma) / V**2
+    )
     J22 = model.g * np.sin(gamma) / V
     return J11, J12, J21, J22

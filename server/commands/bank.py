@@ -1,4 +1,5 @@
 """`sfe bank`: maximum bank angle of seed 000 eq. 29, uncapped and capped at 35 deg."""
+
 from __future__ import annotations
 
 from server.commands.common import add_scenario_arguments, bounded, print_json, scenario_model
@@ -17,13 +18,23 @@ def run(args) -> int:
     import numpy as np
 
     from core.rcam.bank import max_bank_angle
+
     sc, model = scenario_model(args)
     phi, capped = max_bank_angle(model, args.V_mps, np.radians(args.gamma_deg))
     if args.json:
-        print_json({"schema": "sfe/bank/v1", "scenario": sc.name, "V_mps": args.V_mps,
-                    "gamma_deg": args.gamma_deg, "phi_max_deg": round(float(np.degrees(phi)), 4),
-                    "phi_max_capped_deg": round(float(np.degrees(capped)), 4)})
+        print_json(
+            {
+                "schema": "sfe/bank/v1",
+                "scenario": sc.name,
+                "V_mps": args.V_mps,
+                "gamma_deg": args.gamma_deg,
+                "phi_max_deg": round(float(np.degrees(phi)), 4),
+                "phi_max_capped_deg": round(float(np.degrees(capped)), 4),
+            }
+        )
     else:
-        print(f"scenario {sc.name}, V = {args.V_mps:g} m/s, gamma = {args.gamma_deg:g} deg: "
-              f"phi_max = {np.degrees(phi):.1f} deg (capped: {np.degrees(capped):.1f} deg)")
+        print(
+            f"scenario {sc.name}, V = {args.V_mps:g} m/s, gamma = {args.gamma_deg:g} deg: "
+            f"phi_max = {np.degrees(phi):.1f} deg (capped: {np.degrees(capped):.1f} deg)"
+        )
     return 0

@@ -6,6 +6,7 @@ a `query` verb, and routes `--aircraft citation` here, in one call at the end of
 Options the db parsers already define (e.g. --horizon-s) are reused, not redefined. Stand-alone:
 `python -m server.commands.citation_db build|query ...` (the same options).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,7 +25,7 @@ from core.envdb.store import EnvelopeStore
 from core.runtime_env import configure_process
 from server.commands.common import bounded, bounded_int, print_json
 
-AddOption = Callable[..., None]      # argparse's add_argument signature: flags, then keywords
+AddOption = Callable[..., None]  # argparse's add_argument signature: flags, then keywords
 MOTIONS = ("longitudinal", "lateral")
 
 
@@ -41,6 +42,7 @@ def _losses(text: str) -> tuple[float, ...]:
 def _band_cells(text: str) -> int:
     """0 (every cell) or a narrow-band half-width the solver accepts (SolverSettings.band_cells)."""
     from core.hj.solver import SolverSettings
+
     try:
         cells = int(text)
     except ValueError:
@@ -54,27 +56,54 @@ def _band_cells(text: str) -> int:
 
 def _common_arguments(add: AddOption) -> None:
     add("--aircraft", choices=("rcam", "citation"), default="rcam", help="which aircraft's database")
-    add("--store", default=DEFAULT_STORE, metavar="PATH",
-        help=f"Zarr envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE})")
+    add(
+        "--store",
+        default=DEFAULT_STORE,
+        metavar="PATH",
+        help=f"Zarr envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE})",
+    )
     add("--json", action="store_true", help="print a JSON object")
 
 
 def add_build_arguments(add: AddOption) -> None:
     _common_arguments(add)
     add("--motion", choices=MOTIONS + ("both",), default="both", help="which reduced motion (default both)")
-    add("--scheduler", default="local", metavar="ADDRESS",
-        help="'local' (a dask LocalCluster, default), 'serial' (this process) or a dask scheduler address")
+    add(
+        "--scheduler",
+        default="local",
+        metavar="ADDRESS",
+        help="'local' (a dask LocalCluster, default), 'serial' (this process) or a dask scheduler address",
+    )
     add("--workers", type=bounded_int(1, 64), default=2, help="LocalCluster worker processes (default 2)")
-    add("--nodes", type=bounded_int(11, 400), default=None, metavar="N",
-        help="nodes per axis instead of Table 3 (100^3) / Table 6 (200^2)")
-    add("--tail-losses", type=_losses, default=None, metavar="L1,L2,..",
-        help="tail losses in %% (default 0,25,50,75,100 longitudinal; 0,25,50,75 lateral)")
-    add("--horizon-s", type=bounded(0.25, 5.0, "s"), default=MAX_HORIZON_S,
-        help="longest horizon; snapshots every 0.25 s (default 1.5)")
+    add(
+        "--nodes",
+        type=bounded_int(11, 400),
+        default=None,
+        metavar="N",
+        help="nodes per axis instead of Table 3 (100^3) / Table 6 (200^2)",
+    )
+    add(
+        "--tail-losses",
+        type=_losses,
+        default=None,
+        metavar="L1,L2,..",
+        help="tail losses in %% (default 0,25,50,75,100 longitudinal; 0,25,50,75 lateral)",
+    )
+    add(
+        "--horizon-s",
+        type=bounded(0.25, 5.0, "s"),
+        default=MAX_HORIZON_S,
+        help="longest horizon; snapshots every 0.25 s (default 1.5)",
+    )
     add("--scheme", choices=("weno5", "eno2"), default="weno5", help="upwind scheme (default weno5)")
     add("--order", type=bounded_int(1, 3), default=3, help="TVD Runge-Kutta order (default 3)")
-    add("--band-cells", type=_band_cells, default=CitationCase.band_cells, metavar="N",
-        help=f"narrow-band half-width in cells, 0: every cell (default {CitationCase.band_cells})")
+    add(
+        "--band-cells",
+        type=_band_cells,
+        default=CitationCase.band_cells,
+        metavar="N",
+        help=f"narrow-band half-width in cells, 0: every cell (default {CitationCase.band_cells})",
+    )
     add("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -85,11 +114,19 @@ def add_query_arguments(add: AddOption) -> None:
     add("--altitude-m", type=bounded(0.0, 12000.0, "m"), default=0.0, help="ISA altitude")
     add("--tail-loss", type=bounded(0.0, 100.0, "%"), default=0.0, help="vertical-tail span lost, %%")
     add("--horizon-s", type=bounded(0.0, 5.0, "s"), default=1.0, help="horizon (default 1)")
-    add("--mode", choices=("local", "fit"), default="local",
-        help="interpolate the nearest nodes (local) or least-squares fit all nodes (fit, Tables 7-8)")
+    add(
+        "--mode",
+        choices=("local", "fit"),
+        default="local",
+        help="interpolate the nearest nodes (local) or least-squares fit all nodes (fit, Tables 7-8)",
+    )
     add("--damage-degree", type=bounded_int(1, 2), default=2, help="polynomial degree in tail loss (default 2)")
-    add("--source", choices=("distance", "value"), default="distance",
-        help="interpolate the stored signed distances of the sets (default) or the raw value functions")
+    add(
+        "--source",
+        choices=("distance", "value"),
+        default="distance",
+        help="interpolate the stored signed distances of the sets (default) or the raw value functions",
+    )
 
 
 def run_build(args) -> int:
@@ -97,22 +134,42 @@ def run_build(args) -> int:
     cases = []
     for motion in motions:
         shape = None if args.nodes is None else (args.nodes,) * (3 if motion == "longitudinal" else 2)
-        cases += paper_cases(motion, losses=args.tail_losses, shape=shape, horizon_s=args.horizon_s,
-                             scheme=args.scheme, order=args.order,
-                             band_cells=args.band_cells)
+        cases += paper_cases(
+            motion,
+            losses=args.tail_losses,
+            shape=shape,
+            horizon_s=args.horizon_s,
+            scheme=args.scheme,
+            order=args.order,
+            band_cells=args.band_cells,
+        )
     store = EnvelopeStore(args.store)
-    report = build(store, cases, solve_citation_case, scheduler=args.scheduler, n_workers=args.workers,
-                   progress=not args.no_progress)
-    payload = {"schema": "sfe/db-build/v1", "aircraft": "citation", "store": str(store.path),
-               "computed": report.computed, "skipped": report.skipped, "failed": report.failed,
-               "wall_s": round(report.wall_s, 3),
-               "scheduler": report.scheduler}
+    report = build(
+        store,
+        cases,
+        solve_citation_case,
+        scheduler=args.scheduler,
+        n_workers=args.workers,
+        progress=not args.no_progress,
+    )
+    payload = {
+        "schema": "sfe/db-build/v1",
+        "aircraft": "citation",
+        "store": str(store.path),
+        "computed": report.computed,
+        "skipped": report.skipped,
+        "failed": report.failed,
+        "wall_s": round(report.wall_s, 3),
+        "scheduler": report.scheduler,
+    }
     if args.json:
         print_json(payload)
     else:
-        print(f"citation database {store.path}: {len(report.computed)} cases computed, "
-              f"{len(report.skipped)} already stored, {len(report.failed)} failed, {report.wall_s:.1f} s "
-              f"({report.scheduler})")
+        print(
+            f"citation database {store.path}: {len(report.computed)} cases computed, "
+            f"{len(report.skipped)} already stored, {len(report.failed)} failed, {report.wall_s:.1f} s "
+            f"({report.scheduler})"
+        )
         for cid, why in report.failed.items():
             print(f"  failed {cid}: {why}")
     return 0
@@ -120,17 +177,35 @@ def run_build(args) -> int:
 
 def run_query(args) -> int:
     if not os.path.exists(args.store):
-        raise ValueError(f"--store {args.store}: no such envelope store (build it with `sfe db build --aircraft citation`)")
+        raise ValueError(
+            f"--store {args.store}: no such envelope store (build it with `sfe db build --aircraft citation`)"
+        )
     db = open_database(args.motion, args.store)
     method = Method(damage_degree=args.damage_degree, mode=args.mode)
-    q = dict(mach=args.mach, altitude_m=args.altitude_m, tail_loss_percent=args.tail_loss, horizon_s=args.horizon_s,
-             method=method)
-    out = {"schema": "sfe/db-query/v1", "aircraft": "citation", "motion": args.motion, "mach": args.mach,
-           "altitude_m": args.altitude_m, "tail_loss_percent": args.tail_loss, "horizon_s": args.horizon_s,
-           "mode": args.mode, "damage_degree": args.damage_degree, "source": args.source,
-           "cases": [{"mach": m, "altitude_m": h, "tail_loss_percent": d, "weight": round(w, 6)}
-                     for (m, h, d), w in db.weights(args.mach, args.altitude_m, args.tail_loss, method).items()],
-           "grid": {"axes": list(db.axes), "units": list(db.units), "shape": list(db.grid.shape)}}
+    q = dict(
+        mach=args.mach,
+        altitude_m=args.altitude_m,
+        tail_loss_percent=args.tail_loss,
+        horizon_s=args.horizon_s,
+        method=method,
+    )
+    out = {
+        "schema": "sfe/db-query/v1",
+        "aircraft": "citation",
+        "motion": args.motion,
+        "mach": args.mach,
+        "altitude_m": args.altitude_m,
+        "tail_loss_percent": args.tail_loss,
+        "horizon_s": args.horizon_s,
+        "mode": args.mode,
+        "damage_degree": args.damage_degree,
+        "source": args.source,
+        "cases": [
+            {"mach": m, "altitude_m": h, "tail_loss_percent": d, "weight": round(w, 6)}
+            for (m, h, d), w in db.weights(args.mach, args.altitude_m, args.tail_loss, method).items()
+        ],
+        "grid": {"axes": list(db.axes), "units": list(db.units), "shape": list(db.grid.shape)},
+    }
     for direction in ("forward", "backward"):
         t0 = time.perf_counter()
         v = db.value(direction, **q, source=args.source)
@@ -140,17 +215,22 @@ def run_query(args) -> int:
     if args.json:
         print_json(out)
     else:
-        print(f"{args.motion} set at Mach {args.mach:g}, {args.altitude_m:g} m, {args.tail_loss:g} % tail loss, "
-              f"T = {args.horizon_s:g} s ({args.mode}, damage degree {args.damage_degree}):")
+        print(
+            f"{args.motion} set at Mach {args.mach:g}, {args.altitude_m:g} m, {args.tail_loss:g} % tail loss, "
+            f"T = {args.horizon_s:g} s ({args.mode}, damage degree {args.damage_degree}):"
+        )
         for d in ("forward", "backward"):
-            print(f"  {d:8s} {out[f'{d}_percent_inside']:7.3f} % of the grid (interpolated value function), "
-                  f"{out[f'{d}_percent_inside_metric']:7.3f} % (interpolated size metric), "
-                  f"query {1e3 * out[f'{d}_query_s']:.1f} ms")
+            print(
+                f"  {d:8s} {out[f'{d}_percent_inside']:7.3f} % of the grid (interpolated value function), "
+                f"{out[f'{d}_percent_inside_metric']:7.3f} % (interpolated size metric), "
+                f"query {1e3 * out[f'{d}_query_s']:.1f} ms"
+            )
     return 0
 
 
 def _dispatch(previous, citation, defaults: dict):
     """Route by --aircraft; options shared with the RCAM command get each aircraft's own default."""
+
     def run(args):
         aircraft = getattr(args, "aircraft", "rcam")
         for dest, per_aircraft in defaults.items():
@@ -161,19 +241,20 @@ def _dispatch(previous, citation, defaults: dict):
         if previous is None:
             raise ValueError(f"--aircraft {aircraft}: this database command exists only for --aircraft citation")
         return previous(args)
+
     return run
 
 
 def _install_one(parser: argparse.ArgumentParser, add_arguments: Callable[[AddOption], None], citation) -> None:
     """Add the Citation options to `parser`, except those whose flags it already has (the db
     command's own, e.g. --horizon-s); of those, each aircraft keeps its own default."""
-    shared: dict[str, object] = {}      # dest -> the Citation default of an option the parser has
+    shared: dict[str, object] = {}  # dest -> the Citation default of an option the parser has
 
     def add(*flags, **kw) -> None:
         mine = argparse.ArgumentParser(add_help=False).add_argument(*flags, **kw)
         try:
             parser.add_argument(*flags, **kw)
-        except argparse.ArgumentError:      # a flag in use: argparse's default conflict_handler="error"
+        except argparse.ArgumentError:  # a flag in use: argparse's default conflict_handler="error"
             shared[mine.dest] = mine.default
 
     add_arguments(add)
@@ -213,7 +294,7 @@ def standalone_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = standalone_parser().parse_args(argv)
-    configure_process()          # before the Dask workers start (they inherit the environment)
+    configure_process()  # before the Dask workers start (they inherit the environment)
     try:
         return int(args.func(args) or 0)
     except ValueError as err:

@@ -2,6 +2,7 @@
 
 Imported by every command's parser, so it imports numpy and the core models only inside the
 helpers that use them (server/cli.py: start-up cost)."""
+
 from __future__ import annotations
 
 import argparse
@@ -32,6 +33,7 @@ def grid(text: str) -> tuple[float, float, int]:
 def _ranged(convert, noun: str, lo, hi, unit: str = ""):
     """argparse type: `convert(text)` within [lo, hi], else an error naming the allowed range."""
     u = f" {unit}" if unit else ""
+
     def parse(text: str):
         try:
             x = convert(text)
@@ -40,6 +42,7 @@ def _ranged(convert, noun: str, lo, hi, unit: str = ""):
         if not lo <= x <= hi:
             raise argparse.ArgumentTypeError(f"{x:g}{u} is outside the allowed range [{lo:g}, {hi:g}]{u}")
         return x
+
     return parse
 
 
@@ -55,23 +58,41 @@ def bounded_int(lo: int, hi: int):
 
 def linspace(spec: tuple[float, float, int]) -> np.ndarray:
     import numpy as np
+
     return np.linspace(*spec)
 
 
 def add_aircraft_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--aircraft", default="rcam", metavar="NAME|FILE",
-                   help="aircraft file: a shipped name (rcam, 737) or a path to a TOML file "
-                        "(README: How to add an aircraft; default: rcam)")
+    p.add_argument(
+        "--aircraft",
+        default="rcam",
+        metavar="NAME|FILE",
+        help="aircraft file: a shipped name (rcam, 737) or a path to a TOML file "
+        "(README: How to add an aircraft; default: rcam)",
+    )
 
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     add_aircraft_argument(p)
-    p.add_argument("--scenario", default="nominal", metavar="NAME|FILE",
-                   help="scenario name from scenarios/ or a path to a scenario file (default: nominal)")
-    p.add_argument("--at-s", type=bounded(0.0, 86400.0, "s"), default=None, metavar="T",
-                   help="evaluate the scenario's aircraft condition at time T (default: after its last event)")
-    p.add_argument("--altitude-m", type=bounded(-500.0, 12000.0, "m"), default=None,
-                   help="ISA altitude for the air density (default: the parameter file's sea-level density)")
+    p.add_argument(
+        "--scenario",
+        default="nominal",
+        metavar="NAME|FILE",
+        help="scenario name from scenarios/ or a path to a scenario file (default: nominal)",
+    )
+    p.add_argument(
+        "--at-s",
+        type=bounded(0.0, 86400.0, "s"),
+        default=None,
+        metavar="T",
+        help="evaluate the scenario's aircraft condition at time T (default: after its last event)",
+    )
+    p.add_argument(
+        "--altitude-m",
+        type=bounded(-500.0, 12000.0, "m"),
+        default=None,
+        help="ISA altitude for the air density (default: the parameter file's sea-level density)",
+    )
 
 
 def scenario_model(args, scenario: str | None = None) -> tuple[Scenario, VGammaModel]:
@@ -82,12 +103,14 @@ def scenario_model(args, scenario: str | None = None) -> tuple[Scenario, VGammaM
     from core.rcam.parameters import load_aircraft
     from core.rcam.vgamma import vgamma_model
     from core.scenario import condition_at, load_scenario
+
     sc = load_scenario(scenario or args.scenario)
     params = load_aircraft(args.aircraft)
     check_scenario_aircraft(sc, params.name)
     rho = None
     if getattr(args, "altitude_m", None) is not None:
         from core.atmosphere import density  # ambiance imports scipy.optimize: only when asked
+
         rho = density(args.altitude_m)
     return sc, vgamma_model(params, condition_at(sc, args.at_s), rho=rho)
 
@@ -103,12 +126,16 @@ def check_scenario_aircraft(sc: Scenario, aircraft: str) -> None:
 def json_array(a: np.ndarray, digits: int = 6):
     """Nested lists with NaN -> null (JSON has no NaN)."""
     import numpy as np
+
     a = np.asarray(a)
     if a.dtype == bool:
         return a.tolist()
     rounded = np.round(a.astype(float), digits)
-    return [[None if not math.isfinite(v) else v for v in row] for row in rounded.tolist()] if a.ndim == 2 \
+    return (
+        [[None if not math.isfinite(v) else v for v in row] for row in rounded.tolist()]
+        if a.ndim == 2
         else [None if not math.isfinite(v) else v for v in rounded.tolist()]
+    )
 
 
 def print_json(payload: dict) -> None:

@@ -1,4 +1,5 @@
 """`sfe db build` / `sfe db info`: the precomputed value-function database (core/rcam/database.py)."""
+
 from __future__ import annotations
 
 import json
@@ -13,13 +14,18 @@ def register(sub) -> None:
     p = sub.add_parser("db", help="value-function database over aircraft conditions (build, info)")
     verbs = p.add_subparsers(dest="db_command", required=True)
     b = verbs.add_parser("build", help="solve every lattice condition and save the database (progress bar)")
-    b.add_argument("--out", default=None, metavar="FILE.npz",
-                   help=f"output file (default: $SFE_DB or {default_path()})")
+    b.add_argument(
+        "--out", default=None, metavar="FILE.npz", help=f"output file (default: $SFE_DB or {default_path()})"
+    )
     b.add_argument("--horizon-s", type=bounded(0.1, 60.0, "s"), default=5.0, help="time horizon (default 5)")
-    b.add_argument("--target", choices=("rectangle", "trim"), default="rectangle", help="target set (default rectangle)")
+    b.add_argument(
+        "--target", choices=("rectangle", "trim"), default="rectangle", help="target set (default rectangle)"
+    )
     b.set_defaults(func=run_build)
     i = verbs.add_parser("info", help="lattice, grid and solver settings of a database")
-    i.add_argument("path", nargs="?", default=None, metavar="FILE.npz", help="database file (default: the default path)")
+    i.add_argument(
+        "path", nargs="?", default=None, metavar="FILE.npz", help="database file (default: the default path)"
+    )
     i.add_argument("--json", action="store_true", help="print the sfe/db/v1 JSON object")
     i.set_defaults(func=run_info)
     citation_db.install(b, verbs)
@@ -30,8 +36,7 @@ def run_build(args) -> int:
     t0 = time.perf_counter()
     db = ValueDatabase.build(horizon_s=args.horizon_s, target=args.target, progress=True)
     db.save(path)
-    print(f"database with {db.info()['conditions']} conditions written to {path} "
-          f"in {time.perf_counter() - t0:.1f} s")
+    print(f"database with {db.info()['conditions']} conditions written to {path} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 

@@ -1,4 +1,5 @@
 """`sfe serve`: the display server (FastAPI under uvicorn) with the estimator loop and the PFD at `/`."""
+
 from __future__ import annotations
 
 import logging
@@ -25,10 +26,11 @@ class BackgroundViewer:
 
     def _start(self, port: int) -> None:
         from server.commands.view import start_viewer
+
         try:
             self.viewer = start_viewer(port)
             log.info("3-D envelope viewer at %s", self.url())
-        except Exception as exc:   # noqa: BLE001 - any failure only means no viewer
+        except Exception as exc:  # noqa: BLE001 - any failure only means no viewer
             log.warning("3-D envelope viewer not started: %s", exc)
 
     def url(self) -> str | None:
@@ -44,25 +46,54 @@ class BackgroundViewer:
 def register(sub) -> None:
     p = sub.add_parser("serve", help="run the display server: estimator loop, REST, WebSocket, PFD at /")
     p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1; anything else needs a token)")
-    p.add_argument("--port", type=bounded_int(0, 65535), default=8000, help="TCP port (default 8000; 0 picks a free one)")
+    p.add_argument(
+        "--port", type=bounded_int(0, 65535), default=8000, help="TCP port (default 8000; 0 picks a free one)"
+    )
     p.add_argument("--scenario", default="nominal", metavar="NAME|FILE", help="starting scenario (default nominal)")
-    p.add_argument("--speed", type=bounded(0.1, 50.0, "x"), default=1.0,
-                   help="simulated seconds per wall second (default 1: real time)")
-    p.add_argument("--token", default=None, help="bearer token for control endpoints (default: $SFE_TOKEN; "
-                   "generated and printed when bound off loopback)")
-    p.add_argument("--mode", choices=("identified", "oracle"), default="identified",
-                   help="coefficients from on-line identification or from the truth (oracle; labelled in every frame)")
+    p.add_argument(
+        "--speed",
+        type=bounded(0.1, 50.0, "x"),
+        default=1.0,
+        help="simulated seconds per wall second (default 1: real time)",
+    )
+    p.add_argument(
+        "--token",
+        default=None,
+        help="bearer token for control endpoints (default: $SFE_TOKEN; generated and printed when bound off loopback)",
+    )
+    p.add_argument(
+        "--mode",
+        choices=("identified", "oracle"),
+        default="identified",
+        help="coefficients from on-line identification or from the truth (oracle; labelled in every frame)",
+    )
     p.add_argument("--no-exact", action="store_true", help="show database envelopes only (no exact re-solve)")
-    p.add_argument("--no-db-build", action="store_true",
-                   help="do not build a missing or stale value database in the background (exact solves only)")
-    p.add_argument("--allow-origin", action="append", default=[], metavar="URL",
-                   help="extra Origin allowed on the WebSocket (repeatable; same-origin is always allowed)")
-    p.add_argument("--viewer-port", type=bounded_int(1024, 65535), default=8081,
-                   help="port of the 3-D envelope viewer started beside the server, linked from the PFD (default 8081)")
+    p.add_argument(
+        "--no-db-build",
+        action="store_true",
+        help="do not build a missing or stale value database in the background (exact solves only)",
+    )
+    p.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="extra Origin allowed on the WebSocket (repeatable; same-origin is always allowed)",
+    )
+    p.add_argument(
+        "--viewer-port",
+        type=bounded_int(1024, 65535),
+        default=8081,
+        help="port of the 3-D envelope viewer started beside the server, linked from the PFD (default 8081)",
+    )
     p.add_argument("--no-viewer", action="store_true", help="do not start the 3-D envelope viewer")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
-    p.add_argument("--log-format", default="text", choices=("text", "json"),
-                   help="log lines for people (default) or one JSON object per line")
+    p.add_argument(
+        "--log-format",
+        default="text",
+        choices=("text", "json"),
+        help="log lines for people (default) or one JSON object per line",
+    )
     p.add_argument("--access-log", action="store_true", help="log every HTTP request (default off)")
     p.set_defaults(func=run)
 
@@ -77,6 +108,7 @@ def free_port(host: str) -> int:
 def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     """What `sfe serve` prints first: where the PFD is, then what runs where."""
     from core.rcam import database as value_db
+
     db = Path(value_db.default_path())
     if db.exists():
         db_state = f"{db}"
@@ -86,9 +118,11 @@ def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
         db_state = f"none at {db}: built in the background once the exact solves run"
     viewer = "off" if args.no_viewer else f"starting on port {args.viewer_port} (or the next free one)"
     shown = "localhost" if host in ("127.0.0.1", "::1") else host
-    return [f"sfe serve: PFD at http://{shown}:{port}/",
-            f"  mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
-            f"{'off' if args.no_exact else 'on'}; 3-D viewer {viewer}; value database {db_state}"]
+    return [
+        f"sfe serve: PFD at http://{shown}:{port}/",
+        f"  mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
+        f"{'off' if args.no_exact else 'on'}; 3-D viewer {viewer}; value database {db_state}",
+    ]
 
 
 def run(args) -> int:
@@ -109,19 +143,38 @@ def run(args) -> int:
     if generated:
         print(f"sfe serve: control token (send 'Authorization: Bearer <token>'): {token}", flush=True)
     viewer = None if args.no_viewer else BackgroundViewer(args.viewer_port)
-    config = ServerConfig(runtime=RuntimeConfig(scenario=scenario, mode=args.mode, speed=args.speed,
-                                                exact_solve=not args.no_exact,
-                                                build_database=not args.no_db_build),
-                          token=token, bind_host=args.host, allowed_origins=tuple(args.allow_origin),
-                          viewer_url=(lambda: None) if viewer is None else viewer.url)
+    config = ServerConfig(
+        runtime=RuntimeConfig(
+            scenario=scenario,
+            mode=args.mode,
+            speed=args.speed,
+            exact_solve=not args.no_exact,
+            build_database=not args.no_db_build,
+        ),
+        token=token,
+        bind_host=args.host,
+        allowed_origins=tuple(args.allow_origin),
+        viewer_url=(lambda: None) if viewer is None else viewer.url,
+    )
     try:
         # Admission (server/broadcast.py): a stream client that leaves a ping unanswered 5 s is
         # dropped; an idle keep-alive connection closes after 5 s, one that has not completed its
         # request head after 5 s (server/http_timeouts.py); beyond 1024 open connections (4x the
         # stream's 256 clients) uvicorn answers 503 instead of queueing.
-        uvicorn.run(create_app(config), host=args.host, port=port, http=HeadTimeoutProtocol, log_config=None,
-                    log_level=args.log_level, access_log=args.access_log, timeout_graceful_shutdown=5, timeout_keep_alive=5,
-                    limit_concurrency=1024, ws_ping_interval=5.0, ws_ping_timeout=5.0)
+        uvicorn.run(
+            create_app(config),
+            host=args.host,
+            port=port,
+            http=HeadTimeoutProtocol,
+            log_config=None,
+            log_level=args.log_level,
+            access_log=args.access_log,
+            timeout_graceful_shutdown=5,
+            timeout_keep_alive=5,
+            limit_concurrency=1024,
+            ws_ping_interval=5.0,
+            ws_ping_timeout=5.0,
+        )
     finally:
         if viewer is not None:
             viewer.stop()

@@ -2,6 +2,7 @@
 
 Shows the RCAM V-gamma-phi trim volume of the nominal scenario and, when a Citation envelope store
 exists, the interpolated alpha-theta-q sets with sliders (core/viewer.py)."""
+
 from __future__ import annotations
 
 import os
@@ -18,16 +19,25 @@ HOST = "127.0.0.1"
 def register(sub) -> None:
     p = sub.add_parser("view", help="3-D envelope viewer (viser) on 127.0.0.1")
     p.add_argument("--port", type=bounded_int(1024, 65535), default=8081, help="viewer port (default 8081)")
-    p.add_argument("--db", default=DEFAULT_STORE, metavar="PATH",
-                   help=f"Citation envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE}); skipped if absent")
-    p.add_argument("--duration-s", type=bounded(0.0, 1e7, "s"), default=None,
-                   help="stop after this many seconds (default: run until interrupted)")
+    p.add_argument(
+        "--db",
+        default=DEFAULT_STORE,
+        metavar="PATH",
+        help=f"Citation envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE}); skipped if absent",
+    )
+    p.add_argument(
+        "--duration-s",
+        type=bounded(0.0, 1e7, "s"),
+        default=None,
+        help="stop after this many seconds (default: run until interrupted)",
+    )
     p.set_defaults(func=run)
 
 
 def start_viewer(port: int = 8081, db_path: str | None = DEFAULT_STORE):
     """Start the viewer and return it (also what `sfe serve` can call to run it beside the PFD)."""
     from core.viewer import EnvelopeViewer
+
     database = open_database("longitudinal", db_path) if db_path and os.path.exists(db_path) else None
     return EnvelopeViewer(database, vgamma_model(load_rcam()), host=HOST, port=port)
 

@@ -1,4 +1,5 @@
 """Seed 001 eq. 10-14: damaged mass properties against Table 1 (paper_numbers N1)."""
+
 import pytest
 
 from core.citation.damage import fit_lost_part_geometry, fit_lost_tail_centroid, mass_properties

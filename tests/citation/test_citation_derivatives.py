@@ -1,4 +1,5 @@
 """Damaged coefficient set: data-set nominal values, derivations, and the Fig. 11 trends (N2)."""
+
 import numpy as np
 import pytest
 
@@ -20,7 +21,7 @@ def test_nominal_is_the_data_set(series):
     d = series[0]
     for name in ("CYb", "Clb", "Clp", "Clr", "Clda", "Cldr", "Cnb", "Cnp", "Cnr", "Cnda", "Cndr", "CYdr", "CYp", "CYr"):
         assert getattr(d, name) == pytest.approx(getattr(p.lateral, name), abs=1e-12), name
-    assert d.Cmq == pytest.approx(2 * -8.79415) and d.CLq == pytest.approx(2 * 5.6629)    # q c/V -> q c/2V
+    assert d.Cmq == pytest.approx(2 * -8.79415) and d.CLq == pytest.approx(2 * 5.6629)  # q c/V -> q c/2V
     assert d.Cma == pytest.approx(-0.5626)
 
 
@@ -38,7 +39,7 @@ def test_lift_curve_slope_limits():
     A = 1.5
     assert lift_curve_slope(A, 0.0, 0.0) == pytest.approx(2 * np.pi * A / (2 + np.sqrt(A**2 + 4)))
     assert lift_curve_slope(1e-4, 0.0, 0.0) == pytest.approx(np.pi * 1e-4 / 2, rel=1e-3)
-    assert lift_curve_slope(A, 0.4, 0.3) > lift_curve_slope(A, 0.0, 0.3)        # Prandtl-Glauert rise
+    assert lift_curve_slope(A, 0.4, 0.3) > lift_curve_slope(A, 0.0, 0.3)  # Prandtl-Glauert rise
 
 
 def test_N2_cnbeta_changes_sign_near_50_percent(series):
@@ -55,7 +56,7 @@ def test_N2_yaw_damping_and_side_force_degrade(series):
     for name in ("Cnr", "CYb", "Clb"):
         values = [getattr(series[x], name) for x in LOSSES]
         assert all(v < 0 for v in values), name
-        assert np.all(np.diff(values) > 0), name          # less negative each step
+        assert np.all(np.diff(values) > 0), name  # less negative each step
     # README: Cnr -0.206 -> -0.097, CYbeta -0.75 -> -0.21 at 100 % loss
     assert series[0].Cnr == pytest.approx(-0.206, abs=5e-4) and series[100].Cnr == pytest.approx(-0.097, abs=5e-4)
     assert series[0].CYb == pytest.approx(-0.75, abs=5e-3) and series[100].CYb == pytest.approx(-0.21, abs=5e-3)
@@ -64,6 +65,7 @@ def test_N2_yaw_damping_and_side_force_degrade(series):
 def test_N2_roll_due_to_yaw_rate_nearly_unchanged(series):
     """N2: Clr is almost unaffected: it is wing-dominated. Ours changes by 18 % at 75 % loss (the fin's
     l_v z_v term), much less than the yaw damping (51 %)."""
+
     def rel(n, x):
         return abs(getattr(series[x], n) / getattr(series[0], n) - 1.0)
 

@@ -1,4 +1,5 @@
 """Seed 001 eq. 18, 22-25, 28-30 as vectorised functions: consistency of the reduced forms."""
+
 import itertools
 
 import numpy as np
@@ -57,8 +58,10 @@ def test_eq24_inputs_extremise_the_hamiltonian(model):
     b = model.params.bounds
     for maximise in (False, True):
         uf, ue = longitudinal_optimal_inputs(model, gain, costate, maximise)
+
         def h(f, e):
             return np.einsum("i...,i...->...", costate, gain[:, 0] * f + gain[:, 1] * e)
+
         best = h(uf, ue)
         for f, e in itertools.product((b.flap_min, b.flap_max), (b.elevator_min, b.elevator_max)):
             assert np.all(best >= h(f, e) - 1e-12) if maximise else np.all(best <= h(f, e) + 1e-12)
@@ -79,7 +82,9 @@ def test_lateral_affine_keeps_wings_level_and_matches_eq25(model):
     u = lateral_optimal_rudder(model, gain, costate)
     hu = np.sum(costate * gain, axis=0) * u
     b = model.params.bounds
-    assert np.all(hu <= np.minimum(np.sum(costate * gain, 0) * b.rudder_min, np.sum(costate * gain, 0) * b.rudder_max) + 1e-12)
+    assert np.all(
+        hu <= np.minimum(np.sum(costate * gain, 0) * b.rudder_min, np.sum(costate * gain, 0) * b.rudder_max) + 1e-12
+    )
 
 
 def test_targets_eq22_eq28_signs():

@@ -3,6 +3,7 @@ reduced grids: longitudinal 33^3 (Table 3 domain; odd so that q = 0 is a node), 
 (Table 6 domain). Full-size 100^3 / 200^2 solves run in bench/citation_reach.py.
 
 Numbers reproduced: N6, N7 (Fig. 19), N9 (Figs. 25-29), N10 (Table 7), N11 (Table 8)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -42,6 +43,7 @@ def linear_r2(x, y) -> float:
 
 # ----------------------------------------------------------------------------- the Hamiltonians
 
+
 @pytest.mark.parametrize("time_sign", [1.0, -1.0])
 def test_tabulated_hamiltonian_is_the_bang_bang_minimum_of_the_dynamics(time_sign):
     """Eq. 23-24 and 29-30: the compiled H equals min over the input-box vertices of (s p).f, with
@@ -55,8 +57,9 @@ def test_tabulated_hamiltonian_is_the_bang_bang_minimum_of_the_dynamics(time_sig
         p = [rng.normal(size=system.grid.shape) for _ in states]
         out = np.empty(system.grid.shape)
         fields = ham.fields_on(system.grid, np.float64)
-        compiled_kernels(ham.value, len(shape)).hamiltonian_field(*system.grid.axes, *p, time_sign, ham.params,
-                                                                  fields, out)
+        compiled_kernels(ham.value, len(shape)).hamiltonian_field(
+            *system.grid.axes, *p, time_sign, ham.params, fields, out
+        )
         if motion == "longitudinal":
             drift, gain = longitudinal_affine(model, *states)
         else:
@@ -97,18 +100,19 @@ def test_targets_are_the_trim_sets_thickened_in_rate():
 
 # ----------------------------------------------------------------------------- longitudinal (N6, N7)
 
+
 @pytest.fixture(scope="module")
 def longitudinal_db(tmp_path_factory):
     store = EnvelopeStore(tmp_path_factory.mktemp("lon") / "lon.zarr")
-    cases = (paper_cases("longitudinal", losses=(0.0,), shape=LON, horizon_s=1.0)
-             + paper_cases("longitudinal", losses=(50.0, 100.0), flight_conditions=[REF, (0.4, 10000.0)],
-                           shape=LON, horizon_s=1.0))
+    cases = paper_cases("longitudinal", losses=(0.0,), shape=LON, horizon_s=1.0) + paper_cases(
+        "longitudinal", losses=(50.0, 100.0), flight_conditions=[REF, (0.4, 10000.0)], shape=LON, horizon_s=1.0
+    )
     report = build(store, cases, solve_citation_case, scheduler="serial", progress=False)
     return open_database("longitudinal", store), report
 
 
-N7_BY_MACH = {"forward": (17.9, 44.8, 64.7), "backward": (53.7, 78.9, 90.5)}          # Mach 0.2/0.3/0.4 SL
-N7_BY_ALTITUDE = {"forward": (64.7, 48.3, 25.0), "backward": (90.5, 70.5, 45.0)}      # Mach 0.4, 0/5000/10000 m
+N7_BY_MACH = {"forward": (17.9, 44.8, 64.7), "backward": (53.7, 78.9, 90.5)}  # Mach 0.2/0.3/0.4 SL
+N7_BY_ALTITUDE = {"forward": (64.7, 48.3, 25.0), "backward": (90.5, 70.5, 45.0)}  # Mach 0.4, 0/5000/10000 m
 
 
 def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitudinal_db):
@@ -117,8 +121,10 @@ def test_longitudinal_sets_grow_with_mach_and_shrink_with_altitude_N6_N7(longitu
     for d in ("forward", "backward"):
         by_mach = [db.percent_inside(d, m, SL, 0.0, 1.0) for m in machs]
         by_alt = [db.percent_inside(d, 0.4, h, 0.0, 1.0) for h in alts]
-        print(f"N7 longitudinal {d}: Mach 0.2/0.3/0.4 SL {np.round(by_mach, 2)} %, "
-              f"Mach 0.4 at 0/5000/10000 m {np.round(by_alt, 2)} %")
+        print(
+            f"N7 longitudinal {d}: Mach 0.2/0.3/0.4 SL {np.round(by_mach, 2)} %, "
+            f"Mach 0.4 at 0/5000/10000 m {np.round(by_alt, 2)} %"
+        )
         assert by_mach[0] < by_mach[1] < by_mach[2] and by_alt[0] > by_alt[1] > by_alt[2]
         assert linear_r2(machs, by_mach) > 0.95 and linear_r2(alts, by_alt) > 0.95
         # README's N7 row, % of the 33^3 grid at 0.1 precision
@@ -149,8 +155,10 @@ def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
     nominal = {d: db.percent_inside(d, 0.4, 10000.0, 0.0, 1.0) for d in ("forward", "backward")}
     partial = {d: db.percent_inside(d, 0.4, 10000.0, 50.0, 1.0) for d in ("forward", "backward")}
     total = {d: db.percent_inside(d, 0.4, 10000.0, 100.0, 1.0) for d in ("forward", "backward")}
-    print(f"N7 100 % loss at Mach 0.4, 10000 m: forward {total['forward']:.3f} %, backward {total['backward']:.3f} % "
-          f"(paper 0.11 %); 0 %: {nominal}; 50 %: {partial}")
+    print(
+        f"N7 100 % loss at Mach 0.4, 10000 m: forward {total['forward']:.3f} %, backward {total['backward']:.3f} % "
+        f"(paper 0.11 %); 0 %: {nominal}; 50 %: {partial}"
+    )
     assert total["backward"] == pytest.approx(0.11, abs=0.005)
     assert total["forward"] == pytest.approx(0.03, abs=0.005)
     for d in ("forward", "backward"):
@@ -161,17 +169,22 @@ def test_total_tail_loss_leaves_a_tiny_longitudinal_set_N7(longitudinal_db):
 
 # ----------------------------------------------------------------------------- lateral (N9-N11)
 
+
 @pytest.fixture(scope="module")
 def lateral(tmp_path_factory):
     store = EnvelopeStore(tmp_path_factory.mktemp("lat") / "lat.zarr")
-    cases = (paper_cases("lateral", losses=(0.0,), shape=LAT, horizon_s=1.0)
-             + paper_cases("lateral", losses=(25.0, 50.0, 75.0), flight_conditions=[REF], shape=LAT, horizon_s=1.0))
+    cases = paper_cases("lateral", losses=(0.0,), shape=LAT, horizon_s=1.0) + paper_cases(
+        "lateral", losses=(25.0, 50.0, 75.0), flight_conditions=[REF], shape=LAT, horizon_s=1.0
+    )
     report = build(store, cases, solve_citation_case, scheduler="serial", progress=False)
     assert not report.failed
-    direct = {key: solve_citation_case(paper_cases("lateral", losses=(loss,), flight_conditions=[(m, h)],
-                                                   shape=LAT, horizon_s=1.0)[0])
-              for key in ((0.35, 0.0, 0.0), (0.4, 7500.0, 0.0), (0.4, 0.0, 40.0), (0.4, 0.0, 60.0))
-              for (m, h, loss) in [key]}
+    direct = {
+        key: solve_citation_case(
+            paper_cases("lateral", losses=(loss,), flight_conditions=[(m, h)], shape=LAT, horizon_s=1.0)[0]
+        )
+        for key in ((0.35, 0.0, 0.0), (0.4, 7500.0, 0.0), (0.4, 0.0, 40.0), (0.4, 0.0, 60.0))
+        for (m, h, loss) in [key]
+    }
     return open_database("lateral", store), direct
 
 
@@ -183,8 +196,10 @@ def test_lateral_sets_follow_speed_altitude_damage_and_horizon_N9(lateral):
         by_alt = [db.percent_inside(d, 0.4, h, 0.0) for h in alts]
         by_loss = np.array([db.percent_inside(d, 0.4, SL, x) for x in losses])
         by_hz = [db.percent_inside(d, 0.4, 5000.0, 0.0, h) for h in hz]
-        print(f"N9 lateral {d}: Mach {np.round(by_mach, 2)}, altitude {np.round(by_alt, 2)}, "
-              f"loss {np.round(by_loss, 2)}, horizon 0.5/0.75/1 s at 5000 m {np.round(by_hz, 2)} %")
+        print(
+            f"N9 lateral {d}: Mach {np.round(by_mach, 2)}, altitude {np.round(by_alt, 2)}, "
+            f"loss {np.round(by_loss, 2)}, horizon 0.5/0.75/1 s at 5000 m {np.round(by_hz, 2)} %"
+        )
         assert by_mach[0] < by_mach[1] < by_mach[2] and by_alt[0] > by_alt[1] > by_alt[2]
         assert linear_r2(alts, by_alt) > 0.95
         assert by_loss[-1] < 0.5 * by_loss[0]
@@ -229,14 +244,18 @@ def test_interpolated_grid_counts_against_direct_solves_N10_N11(lateral):
                 e_metric.append(100.0 * (metric - actual) / actual)
                 e_set.append(100.0 * (from_fields - actual) / actual)
                 dis.append(100.0 * disagree / actual)
-                print(f"{str(key):21s} {d:9s} {actual:6d}  {metric:8.0f} ({e_metric[-1]:+6.2f} %)  {from_fields:6d} "
-                      f"({e_set[-1]:+7.2f} %)  {100.0 * disagree / db.grid.shape[0] / db.grid.shape[1]:5.2f} % of grid, "
-                      f"{dis[-1]:6.2f} % of the set")
+                print(
+                    f"{str(key):21s} {d:9s} {actual:6d}  {metric:8.0f} ({e_metric[-1]:+6.2f} %)  {from_fields:6d} "
+                    f"({e_set[-1]:+7.2f} %)  {100.0 * disagree / db.grid.shape[0] / db.grid.shape[1]:5.2f} % of grid, "
+                    f"{dis[-1]:6.2f} % of the set"
+                )
             worst[mode, field] = (max(map(abs, e_metric)), max(map(abs, e_set)), max(dis))
             median[mode, field] = (np.median(np.abs(e_metric)), np.median(np.abs(e_set)))
     for key, (m, s, c) in worst.items():
-        print(f"largest |error| {key}: size metric {m:.2f} %, set from fields {s:.2f} %, cells {c:.2f} % "
-              f"(paper, size metric: 6.68 %); median |error| {median[key][0]:.2f} %, {median[key][1]:.2f} %")
+        print(
+            f"largest |error| {key}: size metric {m:.2f} %, set from fields {s:.2f} %, cells {c:.2f} % "
+            f"(paper, size metric: 6.68 %); median |error| {median[key][0]:.2f} %, {median[key][1]:.2f} %"
+        )
     # The paper's worst size-metric error is 6.68 %; ours on the 81^2 test grid (README, N10/N11) is
     # 17.5 % under the least-squares fit (60 % loss forward) and 13.8 % under nearest-node
     # interpolation (Mach 0.4 at 7500 m backward); the median local errors, 6.0 % (size metric) and
@@ -280,6 +299,7 @@ def _cpu_timed(f, *args):
 
 # ----------------------------------------------------------------------------- Monte Carlo (N12)
 
+
 def test_monte_carlo_histories_from_the_backward_set_reach_the_trim_set_N12(longitudinal_db):
     """Fig. 20: from (18 deg, 31 deg, 0) at Mach 0.4 SL, inside the backward set, sampled flap and
     elevator histories (new values every 0.1 s, thrust holding V) reach the trim set within 1 s.
@@ -293,17 +313,21 @@ def test_monte_carlo_histories_from_the_backward_set_reach_the_trim_set_N12(long
     start = np.radians([18.0, 31.0, 0.0])
     assert db.grid.interpolate(dist, start[:, None])[0] < 0
     reached, hit_t, inputs = reach.monte_carlo_longitudinal(model, start, box, 1.0, 2000, seed=20)
-    print(f"N12: {reached.sum()} of 2000 sampled histories from (18, 31, 0) reach the trim set, "
-          f"first after {hit_t[reached].min():.2f} s")
+    print(
+        f"N12: {reached.sum()} of 2000 sampled histories from (18, 31, 0) reach the trim set, "
+        f"first after {hit_t[reached].min():.2f} s"
+    )
     assert reached.any() and hit_t[reached].max() <= 1.0
-    assert np.ptp(inputs[reached][0], axis=0).min() > 0      # the inputs really change along the history
+    assert np.ptp(inputs[reached][0], axis=0).min() > 0  # the inputs really change along the history
     cell = np.min(db.grid.spacing / db.grid.span)
     states = np.stack(db.grid.states()).reshape(3, -1)
     rng = np.random.default_rng(0)
     for name, band in (("inside", (-np.inf, -2 * cell)), ("outside", (2 * cell, 4 * cell))):
         nodes = np.flatnonzero((dist.ravel() > band[0]) & (dist.ravel() < band[1]))
-        counts = [reach.monte_carlo_longitudinal(model, states[:, i], box, 1.0, 1000, seed=int(i))[0].sum()
-                  for i in rng.choice(nodes, 8, replace=False)]
+        counts = [
+            reach.monte_carlo_longitudinal(model, states[:, i], box, 1.0, 1000, seed=int(i))[0].sum()
+            for i in rng.choice(nodes, 8, replace=False)
+        ]
         print(f"N12 {name} nodes: histories reaching the trim set {counts} (of 1000 each)")
         if name == "inside":
             assert min(counts) > 0

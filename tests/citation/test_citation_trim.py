@@ -1,4 +1,5 @@
 """Citation II trim sets (seed 001 Sec. V.A, VI.A): solver checks, then N3, N4, N5, N8."""
+
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear, minimize
@@ -10,8 +11,13 @@ from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope, tri
 
 DEG = np.pi / 180
 # Table 4: trimmed (alpha, theta) [deg] per (Mach, altitude m)
-TABLE4 = {(0.2, 0.0): (0.286, 5.73), (0.3, 0.0): (-0.286, 2.86), (0.4, 0.0): (-1.43, 0.0),
-          (0.4, 5000.0): (-0.286, 2.86), (0.4, 10000.0): (0.286, 5.73)}
+TABLE4 = {
+    (0.2, 0.0): (0.286, 5.73),
+    (0.3, 0.0): (-0.286, 2.86),
+    (0.4, 0.0): (-1.43, 0.0),
+    (0.4, 5000.0): (-0.286, 2.86),
+    (0.4, 10000.0): (0.286, 5.73),
+}
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +58,10 @@ def test_batched_trim_equals_a_pointwise_optimiser():
                 e = np.clip(u[1], b.elevator_min, b.elevator_max)
                 Vd, ad, qd, td = longitudinal_rates(model, a, th, 0.0, T, f, e)
                 return s.W_V * Vd**2 + s.W_alpha * ad**2 + s.W_q * qd**2 + s.W_theta * td**2
-            ref = minimize(cost, [0.3, 0.0], method="Nelder-Mead", options={"xatol": 1e-12, "fatol": 1e-20,
-                                                                              "maxiter": 4000})
+
+            ref = minimize(
+                cost, [0.3, 0.0], method="Nelder-Mead", options={"xatol": 1e-12, "fatol": 1e-20, "maxiter": 4000}
+            )
             ours = cost([env.flap[i, j], env.elevator[i, j]])
             assert ours <= ref.fun + 1e-12
 
@@ -116,7 +124,7 @@ def test_N5_total_loss_pseudo_trim_is_much_smaller():
     assert (nominal.count, total.count) == (107, 0)
     nominal_hi = longitudinal_trim_envelope(citation_model(0.0, 0.4, 10000.0))
     hi = longitudinal_trim_envelope(citation_model(100.0, 0.4, 10000.0))
-    assert (nominal_hi.count, hi.count) == (105, 18)          # README: 18 points vs 105
+    assert (nominal_hi.count, hi.count) == (105, 18)  # README: 18 points vs 105
     A, TH = np.meshgrid(hi.alpha, hi.theta)
     vdot, theta = hi.Vdot[hi.trimmed], TH[hi.trimmed]
     assert np.corrcoef(theta, vdot)[0, 1] < -0.9
@@ -135,8 +143,14 @@ def test_N8_beta_trim_set_nearly_unchanged(lateral_sets):
     at 40 %, -1.55 / +1.66 deg at 50-75 %: each edge moves by at most one Table 5 grid step (0.4 deg).
     At 100 % no rudder is left and Cl = Cn = 0 cannot both be met by the aileron: only beta ~ 0 could
     trim and that is not a grid point of Table 5."""
-    expected = {0: (-1.15, 1.26), 25: (-1.15, 1.26), 40: (-1.55, 1.26), 50: (-1.55, 1.66),
-                60: (-1.55, 1.66), 75: (-1.55, 1.66)}
+    expected = {
+        0: (-1.15, 1.26),
+        25: (-1.15, 1.26),
+        40: (-1.55, 1.26),
+        50: (-1.55, 1.66),
+        60: (-1.55, 1.66),
+        75: (-1.55, 1.66),
+    }
     for x, edges in expected.items():
         np.testing.assert_allclose(np.degrees(lateral_sets[x].beta_range()), edges, atol=0.005, err_msg=str(x))
     step = np.degrees(np.diff(lateral_sets[0].beta[:2]))[0]
@@ -146,9 +160,11 @@ def test_N8_beta_trim_set_nearly_unchanged(lateral_sets):
 
 def test_N8_rudder_reverses_near_50_percent(lateral_sets):
     """N8 / Fig. 24: the trim rudder for a given sideslip changes sign near 50 % loss (Cnbeta does)."""
+
     def rudder_slope(s):
         t = s.trimmed
         return np.polyfit(s.beta[t], s.rudder[t], 1)[0]
+
     slopes = {x: rudder_slope(s) for x, s in lateral_sets.items() if x < 100}
     assert slopes[0] > 0 and slopes[25] > 0 and slopes[40] > 0
     assert slopes[60] < 0 and slopes[75] < 0

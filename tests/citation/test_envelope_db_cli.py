@@ -1,5 +1,6 @@
 """`sfe db build|query --aircraft citation` (server/commands/citation_db.py): the stand-alone entry
 point, the hook that `sfe db` installs, and bad input."""
+
 from __future__ import annotations
 
 import argparse
@@ -13,8 +14,9 @@ from server.commands import citation_db
 
 
 def run(*argv, timeout=300):
-    return subprocess.run([sys.executable, "-m", "server.commands.citation_db", *argv], capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "server.commands.citation_db", *argv], capture_output=True, text=True, timeout=timeout
+    )
 
 
 @pytest.mark.slow
@@ -28,14 +30,35 @@ def test_build_resume_and_query(tmp_path):
     again = run("build", *common, "--scheduler", "serial", "--json", "--no-progress")
     resumed = json.loads(again.stdout)
     assert not resumed["computed"] and sorted(resumed["skipped"]) == sorted(out["computed"])
-    q = run("query", "--store", store, "--motion", "lateral", "--mach", "0.35", "--tail-loss", "25",
-            "--horizon-s", "0.5", "--damage-degree", "1", "--json")
+    q = run(
+        "query",
+        "--store",
+        store,
+        "--motion",
+        "lateral",
+        "--mach",
+        "0.35",
+        "--tail-loss",
+        "25",
+        "--horizon-s",
+        "0.5",
+        "--damage-degree",
+        "1",
+        "--json",
+    )
     assert q.returncode == 0, q.stderr
     res = json.loads(q.stdout)
     assert res["schema"] == "sfe/db-query/v1"
     assert sum(c["weight"] for c in res["cases"]) == pytest.approx(1.0)
-    assert {(c["mach"], c["tail_loss_percent"]) for c in res["cases"]} == {(0.3, 0.0), (0.3, 50.0), (0.4, 0.0), (0.4, 50.0)}
-    assert 0.0 < res["backward_percent_inside"] < 100.0 and res["backward_query_s"] >= 0.0   # wall time: reported, not judged
+    assert {(c["mach"], c["tail_loss_percent"]) for c in res["cases"]} == {
+        (0.3, 0.0),
+        (0.3, 50.0),
+        (0.4, 0.0),
+        (0.4, 50.0),
+    }
+    assert (
+        0.0 < res["backward_percent_inside"] < 100.0 and res["backward_query_s"] >= 0.0
+    )  # wall time: reported, not judged
     bad = run("query", "--store", store, "--motion", "lateral", "--mach", "0.5", "--json")
     assert bad.returncode == 2 and "mach 0.5 is outside the database range [0.2, 0.4]" in bad.stderr
 

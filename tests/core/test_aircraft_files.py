@@ -1,5 +1,6 @@
 """Aircraft files (core.aircraft): the documented minimum identifies a log, errors name the field,
 the RCAM's parameters come from core/data/rcam.toml through the same model."""
+
 import json
 
 import numpy as np
@@ -37,9 +38,9 @@ def test_minimal_file_gets_generic_defaults(tmp_path):
     assert "force.CLa" in ac.defaulted and "engines.thrust_max_N" in ac.defaulted
     p = load_aircraft(str(path))
     A = 44.8**2 / 260.0
-    assert p.c[4] == pytest.approx(2 * np.pi * A / (2 + np.sqrt(4 + A**2)))      # Helmbold lift slope
+    assert p.c[4] == pytest.approx(2 * np.pi * A / (2 + np.sqrt(4 + A**2)))  # Helmbold lift slope
     assert p.T_max == pytest.approx(THRUST_TO_WEIGHT * 120000.0 * 9.81)
-    assert p.inertia[0, 0] == p.inertia[2, 2] and p.inertia[0, 2] == 0.0       # coupling term dropped
+    assert p.inertia[0, 0] == p.inertia[2, 2] and p.inertia[0, 2] == 0.0  # coupling term dropped
 
 
 def test_minimal_file_identifies_like_the_full_one(tmp_path):
@@ -53,13 +54,16 @@ def test_minimal_file_identifies_like_the_full_one(tmp_path):
     assert np.all(np.abs(minimal.c - full.c) < 0.25 * full.c_sigma), (minimal.c - full.c) / full.c_sigma
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    (MINIMAL.replace("mass_kg = 120000.0", "mass_kg = -1.0"), "airframe.mass_kg: Input should be greater than 0"),
-    (MINIMAL.replace("span_m = 44.8\n", ""), "airframe.span_m: Field required"),
-    (MINIMAL + "[limits]\nalpha_min_deg = 20.0\n", "alpha_min_deg must be below alpha_max_deg"),
-    (MINIMAL + "[engines]\nthrust_max_nm = 1.0\n", "engines.thrust_max_nm: Extra inputs are not permitted"),
-    ("name = ", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (MINIMAL.replace("mass_kg = 120000.0", "mass_kg = -1.0"), "airframe.mass_kg: Input should be greater than 0"),
+        (MINIMAL.replace("span_m = 44.8\n", ""), "airframe.span_m: Field required"),
+        (MINIMAL + "[limits]\nalpha_min_deg = 20.0\n", "alpha_min_deg must be below alpha_max_deg"),
+        (MINIMAL + "[engines]\nthrust_max_nm = 1.0\n", "engines.thrust_max_nm: Extra inputs are not permitted"),
+        ("name = ", "not valid TOML"),
+    ],
+)
 def test_invalid_files_name_the_field(tmp_path, capsys, text, message):
     path = tmp_path / "bad.toml"
     path.write_text(text)

@@ -1,5 +1,6 @@
 """Calibrated uncertainty (issue 4): over 100 seeds of the 60 s nominal flight, the fraction of runs
 in which each coefficient lies within its 2-sigma interval around the effective coefficients."""
+
 import os
 from concurrent.futures import ProcessPoolExecutor
 
@@ -25,9 +26,13 @@ def _normalised_error(seed: int) -> np.ndarray:
 
 @pytest.mark.slow
 def test_two_sigma_coverage_between_90_and_99_percent():
-    with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:   # seeds are independent
+    with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:  # seeds are independent
         z = np.array(list(pool.map(_normalised_error, range(100))))
     coverage = (np.abs(z) < 2.0).mean(axis=0)
-    print("2-sigma coverage", dict(zip(FORCE_COEFFICIENTS, coverage)),
-          "z std", dict(zip(FORCE_COEFFICIENTS, z.std(axis=0).round(2))))
+    print(
+        "2-sigma coverage",
+        dict(zip(FORCE_COEFFICIENTS, coverage)),
+        "z std",
+        dict(zip(FORCE_COEFFICIENTS, z.std(axis=0).round(2))),
+    )
     assert np.all((coverage >= 0.90) & (coverage <= 0.99)), coverage

@@ -1,6 +1,7 @@
 """Change detection and adaptive identification (issue 15) on the product configuration: the
 identifier the server builds (RuntimeConfig's window and rate, OnlineIdentifier's defaults),
 updated every identification_period_s, on the product's scenarios, sensors and truth simulator."""
+
 import os
 from concurrent.futures import ProcessPoolExecutor
 
@@ -24,8 +25,9 @@ CONFIG = RuntimeConfig()
 
 def _identifier(**overrides) -> OnlineIdentifier:
     """What Runtime._new_simulator builds in identified mode."""
-    return OnlineIdentifier(load_rcam(), window_s=CONFIG.identification_window_s,
-                            rate_hz=CONFIG.sim_rate_hz, **overrides)
+    return OnlineIdentifier(
+        load_rcam(), window_s=CONFIG.identification_window_s, rate_hz=CONFIG.sim_rate_hz, **overrides
+    )
 
 
 def _updates(rows: np.ndarray, ident: OnlineIdentifier | None = None) -> list:
@@ -34,19 +36,20 @@ def _updates(rows: np.ndarray, ident: OnlineIdentifier | None = None) -> list:
     per = int(round(CONFIG.identification_period_s * CONFIG.sim_rate_hz))
     out = []
     for k in range(0, rows.shape[0], per):
-        ident.add_many(rows[k:k + per])
+        ident.add_many(rows[k : k + per])
         try:
             out.append((float(rows[min(k + per, rows.shape[0]) - 1, COL["t_s"]]), ident.update()))
-        except ValueError:                  # the first blocks: too few yet
+        except ValueError:  # the first blocks: too few yet
             pass
     return out
 
 
 def _record(name: str, seed: int, duration_s: float, step: bool = False):
     scenario = load_scenario(name)
-    if step:                                # the same event without its ramp
-        scenario = scenario.model_copy(update={"events": [e.model_copy(update={"ramp_s": 0.0})
-                                                          for e in scenario.events]})
+    if step:  # the same event without its ramp
+        scenario = scenario.model_copy(
+            update={"events": [e.model_copy(update={"ramp_s": 0.0}) for e in scenario.events]}
+        )
     return scenario, Simulator(scenario, seed=seed, rate_hz=CONFIG.sim_rate_hz).record(duration_s)
 
 
@@ -69,13 +72,23 @@ def _block(rng, d: int, P: int) -> ProcessStats:
     """Statistics of one random block (rows H, y, scale s)."""
     H, y, s = rng.normal(size=(3, d, P)), rng.normal(size=(3, d)), rng.uniform(0.5, 2.0, 3)
     w = 1 / s
-    return ProcessStats(HtH=np.einsum("b,bip,bjq->ijpq", w, H, H), Hty=np.einsum("b,bip,bj->ijp", w, H, y),
-                        yy=np.einsum("b,bi,bj->ij", w, y, y), n=3, sum_log_s=float(np.log(s).sum()))
+    return ProcessStats(
+        HtH=np.einsum("b,bip,bjq->ijpq", w, H, H),
+        Hty=np.einsum("b,bip,bj->ijp", w, H, y),
+        yy=np.einsum("b,bi,bj->ij", w, y, y),
+        n=3,
+        sum_log_s=float(np.log(s).sum()),
+    )
 
 
 def _sum(blocks: list[ProcessStats]) -> ProcessStats:
-    return ProcessStats(sum(b.HtH for b in blocks), sum(b.Hty for b in blocks), sum(b.yy for b in blocks),
-                        sum(b.n for b in blocks), sum(b.sum_log_s for b in blocks))
+    return ProcessStats(
+        sum(b.HtH for b in blocks),
+        sum(b.Hty for b in blocks),
+        sum(b.yy for b in blocks),
+        sum(b.n for b in blocks),
+        sum(b.sum_log_s for b in blocks),
+    )
 
 
 def test_split_bayes_factor_is_the_difference_of_closed_form_evidences():
@@ -84,14 +97,18 @@ def test_split_bayes_factor_is_the_difference_of_closed_form_evidences():
     rng = np.random.default_rng(1)
     P, S = 4, [np.array([[2.0, 0.3], [0.3, 0.5]]), np.array([[1.5, 0.0], [0.0, 0.7]])]
     m0, L0, free = rng.normal(size=P), np.diag([0.5, 2.0, 1.0, 3.0]), np.array([True, True, False, True])
-    blocks = [[_block(rng, 2, P) for _ in range(12)] for _ in S]          # [process][block]
+    blocks = [[_block(rng, 2, P) for _ in range(12)] for _ in S]  # [process][block]
     cuts = range(3, 9)
 
     def evidence(part):
         return gaussian_posterior(part, S, m0, L0, free)[2]
 
-    expected = [evidence([_sum(b[:k]) for b in blocks]) + evidence([_sum(b[k:]) for b in blocks])
-                - evidence([_sum(b) for b in blocks]) for k in cuts]
+    expected = [
+        evidence([_sum(b[:k]) for b in blocks])
+        + evidence([_sum(b[k:]) for b in blocks])
+        - evidence([_sum(b) for b in blocks])
+        for k in cuts
+    ]
     window = [(_sum(b).HtH, _sum(b).Hty) for b in blocks]
     after = [(np.stack([_sum(b[k:]).HtH for k in cuts]), np.stack([_sum(b[k:]).Hty for k in cuts])) for b in blocks]
     np.testing.assert_allclose(split_log_bayes_factors(window, after, S, m0, L0, free), expected, rtol=1e-9)
@@ -99,7 +116,7 @@ def test_split_bayes_factor_is_the_difference_of_closed_form_evidences():
 
 def test_marginal_bayes_factor_and_restart_quantile():
     flat = np.zeros(10)
-    assert locate_change(flat, 0.9) == (pytest.approx(0.0), 8)       # B = 1 everywhere: mean 1, 90 % at the 9th
+    assert locate_change(flat, 0.9) == (pytest.approx(0.0), 8)  # B = 1 everywhere: mean 1, 90 % at the 9th
     peak = np.full(10, -50.0)
     peak[3] = 20.0
     marginal, k = locate_change(peak, 0.9)
@@ -119,18 +136,20 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     before = next(r for t, r in reversed(updates) if t <= at)
     detected = next((t, r) for t, r in updates if r.change_t_s is not None)
     t_det, r_det = detected
-    print(f"icing step at {at:g} s: detected at {t_det:.2f} s (change placed at {r_det.change_t_s:.2f} s), "
-          f"window {before.window_s:.1f} -> {r_det.window_s:.2f} s, CLa sigma {before.c_sigma[4]:.3f} -> "
-          f"{r_det.c_sigma[4]:.3f}")
+    print(
+        f"icing step at {at:g} s: detected at {t_det:.2f} s (change placed at {r_det.change_t_s:.2f} s), "
+        f"window {before.window_s:.1f} -> {r_det.window_s:.2f} s, CLa sigma {before.c_sigma[4]:.3f} -> "
+        f"{r_det.c_sigma[4]:.3f}"
+    )
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
-    assert np.all(r_det.c_sigma > 3 * before.c_sigma)              # the widened posterior of fewer data
+    assert np.all(r_det.c_sigma > 3 * before.c_sigma)  # the widened posterior of fewer data
     reached = next(t for t, r in updates if t > at and np.all(np.abs(_z_to_new_effective(rec, t, r, at)) < 2.0))
     r = dict(updates)[reached]
     print(f"within 2 sigma of the new effective coefficients {reached - at:.1f} s after the step")
     assert reached - at <= 3.0
-    assert before.c[3] - r.c[3] > 3 * r.c_sigma[3]                  # and it is not the stale estimate
+    assert before.c[3] - r.c[3] > 3 * r.c_sigma[3]  # and it is not the stale estimate
     # adapting until settled: window back to MIN_WINDOW_S and the estimate steady within its sigma
     settled = next(t for t, r in updates if t > t_det and not r.adapting)
     print(f"settled {settled - at:.1f} s after the step")
@@ -146,8 +165,10 @@ def _ramp_reach(name: str, seed: int):
     updates = _updates(rec.sensors)
     first = next(t for t, r in updates if r.change_t_s is not None)
     reached = next(t for t, r in updates if t >= end and np.all(np.abs(_z_to_new_effective(rec, t, r, end)) < 2.0))
-    print(f"{name} seed {seed}: ramp {ev.at_s:g}-{end:g} s detected at {first:.1f} s, within 2 sigma of the "
-          f"new effective coefficients {reached - end:.1f} s after the ramp ended")
+    print(
+        f"{name} seed {seed}: ramp {ev.at_s:g}-{end:g} s detected at {first:.1f} s, within 2 sigma of the "
+        f"new effective coefficients {reached - end:.1f} s after the ramp ended"
+    )
     return ev.at_s, first, reached - end
 
 
@@ -182,7 +203,7 @@ def _detections(seed: int) -> list[float]:
 
 @pytest.mark.slow
 def test_no_false_detection_on_nominal_flight():
-    seeds = range(1, 6)                         # 5 x 120 s: 10 minutes of nominal flight
+    seeds = range(1, 6)  # 5 x 120 s: 10 minutes of nominal flight
     with ProcessPoolExecutor(max_workers=min(5, os.cpu_count() or 1)) as pool:
         found = dict(zip(seeds, pool.map(_detections, seeds)))
     print("detections on nominal flight per seed:", found)
@@ -194,19 +215,21 @@ def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(identified_log, c
     out, log = identified_log("icing", 60.0, 0)
     ev = load_scenario("icing").events[0]
     changes = out["change_points_s"]
-    print("change points", changes, "segments", [(s["t_start_s"], s["t_end_s"], s["transition"])
-                                                  for s in out["segments"]])
+    print(
+        "change points", changes, "segments", [(s["t_start_s"], s["t_end_s"], s["transition"]) for s in out["segments"]]
+    )
     assert out["schema"] == "sfe/identify/v1"
     assert min(abs(c - ev.at_s) for c in changes) <= 1.0
     assert min(abs(c - (ev.at_s + ev.ramp_s)) for c in changes) <= 1.0
-    assert min(changes) >= ev.at_s - 1.0                           # nothing in the nominal part
+    assert min(changes) >= ev.at_s - 1.0  # nothing in the nominal part
     first, last = out["segments"][0], out["segments"][-1]
     assert [first["t_start_s"], last["t_end_s"]] == pytest.approx([0.01, 60.0], abs=0.02)
-    assert {k: out[k] for k in ("c", "c_sigma", "m", "converged")} == {k: last[k] for k in ("c", "c_sigma", "m",
-                                                                                              "converged")}
+    assert {k: out[k] for k in ("c", "c_sigma", "m", "converged")} == {
+        k: last[k] for k in ("c", "c_sigma", "m", "converged")
+    }
     # the iced aircraft lifts less: the last segment's CL0 is many sigma below the first one's
     assert first["c"]["CL0"] - last["c"]["CL0"] > 20 * last["c_sigma"]["CL0"]
-    assert main(["identify", str(log)]) == 0                       # the text report says the same
+    assert main(["identify", str(log)]) == 0  # the text report says the same
     text = capsys.readouterr().out
     assert f"changes detected at t = {', '.join(f'{c:.2f}' for c in changes)} s" in text
     assert text.count("segment ") == len(out["segments"]) and "(transition: under" in text
@@ -217,7 +240,7 @@ def test_identify_finds_the_ramp_start_and_end_in_an_icing_log(identified_log, c
 
 
 def test_identify_refuses_a_log_too_short_in_time(tmp_path, capsys):
-    rec = Simulator(load_scenario("nominal"), seed=0).record(0.5)      # 50 rows, 0.49 s
+    rec = Simulator(load_scenario("nominal"), seed=0).record(0.5)  # 50 rows, 0.49 s
     path = tmp_path / "short.csv"
     write_sensor_log(path, rec.sensors, {"scenario": "nominal"})
     assert main(["identify", str(path)]) == 2

@@ -1,6 +1,7 @@
 """Excitation matters for the envelope too (issue 4): the robust 5 s manoeuvring envelope (core.rcam.envelope,
 robust to the identified N(c, c_cov) at 2 sigma) shrinks when the coefficients come from flight
 without excitation."""
+
 import pytest
 
 from core.identification import identify_samples
@@ -18,10 +19,14 @@ def test_robust_envelope_shrinks_without_excitation(rcam):
     window_s = RuntimeConfig().identification_window_s
     excited = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0).record(window_s).sensors)
     # the same flight (3000 ft, 75 m/s) without the excitation
-    quiet = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(window_s).sensors)
-    model = vgamma_model(rcam, c=excited.c)          # same point estimate: only the uncertainty differs
-    safe = {name: int(maneuvering_envelope(model, sigma=cov, kappa=2.0).safe.sum())
-            for name, cov in (("none", None), ("excited", excited.c_cov), ("quiet", quiet.c_cov))}
+    quiet = identify_samples(
+        rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(window_s).sensors
+    )
+    model = vgamma_model(rcam, c=excited.c)  # same point estimate: only the uncertainty differs
+    safe = {
+        name: int(maneuvering_envelope(model, sigma=cov, kappa=2.0).safe.sum())
+        for name, cov in (("none", None), ("excited", excited.c_cov), ("quiet", quiet.c_cov))
+    }
     print("safe-set grid points:", safe)
     assert safe["excited"] >= 0.97 * safe["none"]
     assert safe["quiet"] < 0.9 * safe["excited"]

@@ -2,6 +2,7 @@
 converted to the documented sensor-log CSV (README "Sensor logs") and `sfe identify --aircraft 737`
 must reproduce a least-squares fit of JSBSim's own aerodynamic force coefficients over the flown
 alpha range (the reduced model's effective coefficients, core.identification.truth_fit)."""
+
 import csv
 import json
 import subprocess
@@ -30,7 +31,9 @@ def _manoeuvre(t: float, rng_phase: np.ndarray) -> tuple[float, float]:
         for a, b, s in ((0, 3, 1), (3, 5, -1), (5, 6, 1), (6, 7, -1)):
             if start + a <= t < start + b:
                 elevator = 0.12 * sign * s
-    throttle = (0.3 if rng_phase[3] <= t < rng_phase[3] + 20 else 0.0) - (0.3 if rng_phase[4] <= t < rng_phase[4] + 15 else 0.0)
+    throttle = (0.3 if rng_phase[3] <= t < rng_phase[3] + 20 else 0.0) - (
+        0.3 if rng_phase[4] <= t < rng_phase[4] + 15 else 0.0
+    )
     return elevator, throttle
 
 
@@ -41,20 +44,48 @@ def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
     fdm.set_debug_level(0)
     fdm.load_model("737")
     fdm.set_dt(1.0 / RATE_HZ)
-    for key, value in (("ic/h-sl-ft", 3000.0 / FT), ("ic/vt-fps", 140.0 / FT), ("ic/gamma-deg", 0.0),
-                       ("propulsion/set-running", -1), ("gear/gear-cmd-norm", 0.0), ("fcs/flap-cmd-norm", 0.0)):
+    for key, value in (
+        ("ic/h-sl-ft", 3000.0 / FT),
+        ("ic/vt-fps", 140.0 / FT),
+        ("ic/gamma-deg", 0.0),
+        ("propulsion/set-running", -1),
+        ("gear/gear-cmd-norm", 0.0),
+        ("fcs/flap-cmd-norm", 0.0),
+    ):
         fdm[key] = value
     fdm.run_ic()
     fdm["propulsion/fuel_freeze"] = 1
     fdm["simulation/do_simple_trim"] = 1
     de0, th0 = fdm["fcs/elevator-cmd-norm"], fdm["fcs/throttle-cmd-norm[0]"]
     rng = np.random.default_rng(seed)
-    phase = np.concatenate([np.sort(rng.uniform(2.0, 50.0, 3)) + [0.0, 1.0, 2.0], rng.uniform(5.0, 20.0, 1),
-                            rng.uniform(30.0, 42.0, 1)])
-    out: dict[str, list] = {k: [] for k in ("t_s", "tas_mps", "alpha_rad", "beta_rad", "ax_mps2", "ay_mps2",
-                                            "az_mps2", "p_radps", "q_radps", "r_radps", "phi_rad", "theta_rad",
-                                            "psi_rad", "gamma_rad", "altitude_m", "thrust_N", "elevator_rad",
-                                            "i_h_rad", "CL", "CD")}
+    phase = np.concatenate(
+        [np.sort(rng.uniform(2.0, 50.0, 3)) + [0.0, 1.0, 2.0], rng.uniform(5.0, 20.0, 1), rng.uniform(30.0, 42.0, 1)]
+    )
+    out: dict[str, list] = {
+        k: []
+        for k in (
+            "t_s",
+            "tas_mps",
+            "alpha_rad",
+            "beta_rad",
+            "ax_mps2",
+            "ay_mps2",
+            "az_mps2",
+            "p_radps",
+            "q_radps",
+            "r_radps",
+            "phi_rad",
+            "theta_rad",
+            "psi_rad",
+            "gamma_rad",
+            "altitude_m",
+            "thrust_N",
+            "elevator_rad",
+            "i_h_rad",
+            "CL",
+            "CD",
+        )
+    }
     for k in range(int(duration_s * RATE_HZ) + 1):
         elevator, throttle = _manoeuvre(k / RATE_HZ, phase)
         fdm["fcs/elevator-cmd-norm"] = de0 + elevator
@@ -66,19 +97,26 @@ def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
         X, Y, Z = (fdm[f"forces/fb{a}-aero-lbs"] for a in "xyz")
         qS = fdm["aero/qbar-psf"] * fdm["metrics/Sw-sqft"]
         ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-        row = {"t_s": fdm["simulation/sim-time-sec"], "tas_mps": fdm["velocities/vt-fps"] * FT,
-               "alpha_rad": alpha, "beta_rad": beta,
-               # specific force: every force but gravity (aerodynamic + thrust) over the mass
-               **{f"a{a}_mps2": fdm[f"forces/fb{a}-total-lbs"] / mass * FT for a in "xyz"},
-               **{f"{a}_radps": fdm[f"velocities/{a}-rad_sec"] for a in "pqr"},
-               **{f"{a}_rad": fdm[f"attitude/{a}-rad"] for a in ("phi", "theta", "psi")},
-               "gamma_rad": fdm["flight-path/gamma-rad"], "altitude_m": fdm["position/h-sl-meters"],
-               "thrust_N": sum(fdm[f"propulsion/engine[{e}]/thrust-lbs"] for e in (0, 1)) * LBF,
-               "elevator_rad": fdm["fcs/elevator-pos-rad"], "i_h_rad": 0.0,
-               "CL": (sa * X - ca * Z) / qS, "CD": -(ca * cb * X + sb * Y + sa * cb * Z) / qS}
+        row = {
+            "t_s": fdm["simulation/sim-time-sec"],
+            "tas_mps": fdm["velocities/vt-fps"] * FT,
+            "alpha_rad": alpha,
+            "beta_rad": beta,
+            # specific force: every force but gravity (aerodynamic + thrust) over the mass
+            **{f"a{a}_mps2": fdm[f"forces/fb{a}-total-lbs"] / mass * FT for a in "xyz"},
+            **{f"{a}_radps": fdm[f"velocities/{a}-rad_sec"] for a in "pqr"},
+            **{f"{a}_rad": fdm[f"attitude/{a}-rad"] for a in ("phi", "theta", "psi")},
+            "gamma_rad": fdm["flight-path/gamma-rad"],
+            "altitude_m": fdm["position/h-sl-meters"],
+            "thrust_N": sum(fdm[f"propulsion/engine[{e}]/thrust-lbs"] for e in (0, 1)) * LBF,
+            "elevator_rad": fdm["fcs/elevator-pos-rad"],
+            "i_h_rad": 0.0,
+            "CL": (sa * X - ca * Z) / qS,
+            "CD": -(ca * cb * X + sb * Y + sa * cb * Z) / qS,
+        }
         for key, value in row.items():
             out[key].append(value)
-    assert mass * SLUG == pytest.approx(load_aircraft("737").mass, rel=1e-4)   # the file's mass is the flown one
+    assert mass * SLUG == pytest.approx(load_aircraft("737").mass, rel=1e-4)  # the file's mass is the flown one
     return {k: np.array(v) for k, v in out.items()}
 
 
@@ -103,15 +141,16 @@ def test_737_file_values_are_the_xml_ones():
     thrust converted to SI."""
     root = Path(jsbsim.get_default_root_dir())
     xml = ET.parse(root / "aircraft/737/737.xml").getroot()
-    num = lambda path: float(xml.find(path).text)                      # noqa: E731
+    num = lambda path: float(xml.find(path).text)  # noqa: E731
     p = load_aircraft("737")
     lbs = num("mass_balance/emptywt") + sum(float(t.find("contents").text) for t in xml.iter("tank"))
     assert p.mass == pytest.approx(lbs * 0.45359237, rel=1e-6)
     assert p.S == pytest.approx(num("metrics/wingarea") * FT**2, rel=1e-5)
     assert p.chord == pytest.approx(num("metrics/chord") * FT, rel=1e-5)
     assert p.span == pytest.approx(num("metrics/wingspan") * FT, rel=1e-5)
-    np.testing.assert_allclose(np.diag(p.inertia), [num(f"mass_balance/i{a}{a}") * SLUG * FT**2 for a in "xyz"],
-                               rtol=1e-5)
+    np.testing.assert_allclose(
+        np.diag(p.inertia), [num(f"mass_balance/i{a}{a}") * SLUG * FT**2 for a in "xyz"], rtol=1e-5
+    )
     milthrust = float(ET.parse(root / "engine/CFM56.xml").getroot().find("milthrust").text)
     assert p.T_max == pytest.approx(len(xml.findall("propulsion/engine")) * milthrust * LBF, rel=1e-5)
 
@@ -126,8 +165,12 @@ def test_sfe_identify_737_matches_jsbsim_forces(tmp_path):
     write_csv(log, measured(flight, seed=0))
     # one aircraft throughout: the change detector's threshold is the RCAM's, and the 737's elevator
     # lift (not in eq. 6-7) makes each elevator step look like a change to it
-    r = subprocess.run(["sfe", "identify", str(log), "--aircraft", "737", "--one-segment", "--json"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        ["sfe", "identify", str(log), "--aircraft", "737", "--one-segment", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["change_points_s"] == [] and out["converged"]
@@ -136,10 +179,21 @@ def test_sfe_identify_737_matches_jsbsim_forces(tmp_path):
     fit = truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])
     alpha = np.linspace(flight["alpha_rad"].min(), flight["alpha_rad"].max(), 50)
     (CL, CD), (CL_fit, CD_fit) = _curves(c, alpha), _curves(fit, alpha)
-    print("flown alpha", np.degrees(alpha[[0, -1]]).round(2), "deg; identified", c.round(4), "+-", sigma.round(4),
-          "fit", fit.round(4), "; curve errors CL", np.abs(CL / CL_fit - 1).max().round(4),
-          "CD", np.abs(CD / CD_fit - 1).max().round(4))
-    assert np.degrees(alpha[-1] - alpha[0]) > 3.0                  # the manoeuvre spans the polar
+    print(
+        "flown alpha",
+        np.degrees(alpha[[0, -1]]).round(2),
+        "deg; identified",
+        c.round(4),
+        "+-",
+        sigma.round(4),
+        "fit",
+        fit.round(4),
+        "; curve errors CL",
+        np.abs(CL / CL_fit - 1).max().round(4),
+        "CD",
+        np.abs(CD / CD_fit - 1).max().round(4),
+    )
+    assert np.degrees(alpha[-1] - alpha[0]) > 3.0  # the manoeuvre spans the polar
     assert np.abs(CL / CL_fit - 1).max() < 0.02
     assert np.abs(CD / CD_fit - 1).max() < 0.02
     assert np.all(np.abs(c - fit) < 2.0 * sigma), (c - fit) / sigma
@@ -172,7 +226,10 @@ def test_737_full_state_precision_leaks_lift_misfit_into_drag():
     flight = fly_737(seed=1)
     samples = np.stack([flight[f] for f in SAMPLE_FIELDS], 1)
     fit = truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])
-    z = {kind: (r.c - fit) / r.c_sigma for kind in ("full", "diagonal")
-         for r in [identify_samples(params, samples, state_precision=kind, structure_error=False)]}
+    z = {
+        kind: (r.c - fit) / r.c_sigma
+        for kind in ("full", "diagonal")
+        for r in [identify_samples(params, samples, state_precision=kind, structure_error=False)]
+    }
     assert np.abs(z["full"][:3]).min() > 5.0, z
     assert np.abs(z["diagonal"][:3]).max() < 2.0, z

@@ -1,6 +1,7 @@
 """Identification (seed 000 eq. 11-18, literature 1.3) on the 6-DOF truth: recovery of the effective
 coefficients, the Table 1 bias the tail term explains, evidence, excitation, exactness of the closed
 forms, on-line cost."""
+
 import math
 import time
 
@@ -70,8 +71,10 @@ def test_table1_differs_from_effective_by_the_tail_term(rcam, nominal_60s, nomin
     c_eff = _effective(rec)
     np.testing.assert_allclose(c_eff[3:] - full, bias, atol=1e-9)
     np.testing.assert_allclose(c_eff[:3], rcam.c[:3], atol=2e-4)
-    print(f"tail-term bias: dCL0 = {bias[0]:+.4f}, dCLa = {bias[1]:+.4f} (mean elevator "
-          f"{math.degrees(de.mean()):.1f} deg)")
+    print(
+        f"tail-term bias: dCL0 = {bias[0]:+.4f}, dCLa = {bias[1]:+.4f} (mean elevator "
+        f"{math.degrees(de.mean()):.1f} deg)"
+    )
     # the identified lift is Table 1 plus that bias, within 2 sigma; drag is Table 1 within 2 sigma
     r = nominal_result
     assert np.all(np.abs(r.c[3:] - (rcam.c[3:] + bias)) < 2 * r.c_sigma[3:] + 2e-4)
@@ -83,7 +86,7 @@ def test_table1_differs_from_effective_by_the_tail_term(rcam, nominal_60s, nomin
 def test_evidence_prefers_the_structure_with_cda2(rcam, nominal_60s, nominal_result):
     without = identify_samples(rcam, nominal_60s.sensors, c_free=[True, True, False, True, True])
     print(f"log evidence with CDa2 {nominal_result.log_evidence:.2f}, without {without.log_evidence:.2f}")
-    assert nominal_result.log_evidence - without.log_evidence > 5.0      # Jeffreys: 'strong' is > log(10) ~ 2.3
+    assert nominal_result.log_evidence - without.log_evidence > 5.0  # Jeffreys: 'strong' is > log(10) ~ 2.3
 
 
 def test_excitation_shrinks_the_posterior_5x(rcam, nominal_result):
@@ -91,7 +94,7 @@ def test_excitation_shrinks_the_posterior_5x(rcam, nominal_result):
     quiet = identify_samples(rcam, Simulator(load_scenario("nominal"), seed=0, excitation=False).record(60.0).sensors)
     ratio = quiet.c_sigma / nominal_result.c_sigma
     print("sigma ratio without/with excitation", dict(zip(FORCE_COEFFICIENTS, ratio.round(1), strict=True)))
-    assert ratio[2] >= 5.0 and ratio[4] >= 5.0                  # CDa2, CLa
+    assert ratio[2] >= 5.0 and ratio[4] >= 5.0  # CDa2, CLa
 
 
 def test_block_coordinate_map_equals_a_general_optimiser(rcam, nominal_60s):
@@ -116,7 +119,7 @@ def test_block_coordinate_map_equals_a_general_optimiser(rcam, nominal_60s):
 
     scale = np.concatenate([sigma, np.ones(6)])
     z0 = np.concatenate([rcam.c] + [chol(np.diag(p.n / np.diag(p.yy))) for p in procs])
-    f = lambda w: -log_posterior(procs, *unpack(w * scale), c0, L0)    # noqa: E731
+    f = lambda w: -log_posterior(procs, *unpack(w * scale), c0, L0)  # noqa: E731
     res = minimize(f, z0 / scale, method="BFGS", options={"gtol": 1e-10, "maxiter": 20000})
     c_opt, _ = unpack(res.x * scale)
     assert np.all(np.abs(c_opt - sol.theta) < 0.1 * sigma)
@@ -134,8 +137,13 @@ def test_evidence_closed_form_equals_the_gaussian_marginal():
     S = np.array([[2.0, 0.3], [0.3, 0.5]])
     m0, L0 = rng.normal(size=P), np.diag([0.5, 2.0, 1.0])
     w = 1 / s
-    st = ProcessStats(HtH=np.einsum("b,bip,bjq->ijpq", w, H, H), Hty=np.einsum("b,bip,bj->ijp", w, H, y),
-                      yy=np.einsum("b,bi,bj->ij", w, y, y), n=n, sum_log_s=float(np.log(s).sum()))
+    st = ProcessStats(
+        HtH=np.einsum("b,bip,bjq->ijpq", w, H, H),
+        Hty=np.einsum("b,bip,bj->ijp", w, H, y),
+        yy=np.einsum("b,bi,bj->ij", w, y, y),
+        n=n,
+        sum_log_s=float(np.log(s).sum()),
+    )
     _, _, log_ev = gaussian_posterior([st], [S], m0, L0)
     Hs = H.reshape(n * d, P)
     noise = np.kron(np.diag(s), np.linalg.inv(S))
@@ -146,7 +154,7 @@ def test_evidence_closed_form_equals_the_gaussian_marginal():
 def test_online_identifier_equals_batch_and_is_cheap(rcam, nominal_60s):
     samples = nominal_60s.sensors[:3000]
     online = OnlineIdentifier(rcam, window_s=30.0)
-    t = time.thread_time()          # CPU time of this thread: host steal does not inflate it
+    t = time.thread_time()  # CPU time of this thread: host steal does not inflate it
     for row in samples:
         online.add(row)
     per_sample = (time.thread_time() - t) / samples.shape[0]
@@ -166,7 +174,7 @@ def test_window_slides(rcam, nominal_60s):
     r = online.update()
     assert r.window_s == pytest.approx(10.0, abs=0.06)
     assert r.n_samples == pytest.approx(1000, abs=5)
-    ref = identify_samples(rcam, nominal_60s.sensors[2995:3996])     # the same 200 blocks of 5 pairs
+    ref = identify_samples(rcam, nominal_60s.sensors[2995:3996])  # the same 200 blocks of 5 pairs
     np.testing.assert_allclose(r.c, ref.c, rtol=1e-6)
 
 

@@ -44,13 +44,18 @@ def test_columns_in_any_order_and_optional_columns_may_be_absent(rcam, tmp_path,
     np.testing.assert_allclose(identify_samples(rcam, log.samples).c, identify_samples(rcam, samples).c, rtol=1e-9)
 
 
-@pytest.mark.parametrize("mutate, message", [
-    (lambda s, h: (s, h[:2] + ("airspeed_kt",) + h[3:]), "unknown column.*airspeed_kt.*allowed"),
-    (lambda s, h: (s[:, [i for i in range(len(h)) if h[i] != "q_radps"]], tuple(x for x in h if x != "q_radps")),
-     "missing required column.*q_radps"),
-    (lambda s, h: (s[:30], h), "too few samples: 30 rows"),
-    (lambda s, h: (np.concatenate([s[:100], s[99:]]), h), "not strictly increasing.*row 101"),
-])
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda s, h: (s, h[:2] + ("airspeed_kt",) + h[3:]), "unknown column.*airspeed_kt.*allowed"),
+        (
+            lambda s, h: (s[:, [i for i in range(len(h)) if h[i] != "q_radps"]], tuple(x for x in h if x != "q_radps")),
+            "missing required column.*q_radps",
+        ),
+        (lambda s, h: (s[:30], h), "too few samples: 30 rows"),
+        (lambda s, h: (np.concatenate([s[:100], s[99:]]), h), "not strictly increasing.*row 101"),
+    ],
+)
 def test_bad_logs_give_clear_errors(tmp_path, samples, mutate, message):
     s, h = mutate(samples.copy(), SAMPLE_FIELDS)
     path = tmp_path / "bad.csv"
@@ -61,7 +66,7 @@ def test_bad_logs_give_clear_errors(tmp_path, samples, mutate, message):
 
 def test_nan_run_longer_than_allowed_names_the_column_and_time(tmp_path, samples):
     s = samples.copy()
-    s[500:700, COL["alpha_rad"]] = np.nan                  # 2 s gap
+    s[500:700, COL["alpha_rad"]] = np.nan  # 2 s gap
     path = tmp_path / "gap.csv"
     _write(path, s)
     with pytest.raises(SensorLogError, match=r"'alpha_rad' has no valid values from t = 5.01 s to 7 s"):

@@ -1,5 +1,6 @@
 """The numba / OpenMP process settings are applied by the entry points, not by importing core, and
 reach the worker processes (spawned: the server's exact-solve worker, Dask's local workers)."""
+
 from __future__ import annotations
 
 import json
@@ -21,8 +22,10 @@ NAMES = ("NUMBA_CPU_FEATURES", "OMP_WAIT_POLICY")
 def test_importing_core_and_the_solver_sets_nothing_process_wide():
     env = {k: v for k, v in os.environ.items() if k not in NAMES}
     env["PYTHONPATH"] = str(REPO)
-    code = ("import json, os, core, core.hj.solver, core.rcam.envelope, server.runtime; "
-            f"print(json.dumps([name in os.environ for name in {list(NAMES)!r}]))")
+    code = (
+        "import json, os, core, core.hj.solver, core.rcam.envelope, server.runtime; "
+        f"print(json.dumps([name in os.environ for name in {list(NAMES)!r}]))"
+    )
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert json.loads(out.stdout) == [False, False]
 

@@ -1,4 +1,5 @@
 """Scenario files: the shipped ones load, bad ones fail with the file, field and allowed values."""
+
 import math
 
 import pytest
@@ -15,7 +16,7 @@ def test_shipped_scenarios_load():
 def test_condition_over_time_follows_events():
     icing = load_scenario("icing")
     assert condition_at(icing, 10.0).lift_scale == 1.0
-    assert condition_at(icing, 25.0).lift_scale == pytest.approx(0.9)     # half-way up the 10 s ramp
+    assert condition_at(icing, 25.0).lift_scale == pytest.approx(0.9)  # half-way up the 10 s ramp
     assert condition_at(icing, 25.0).drag_scale == pytest.approx(1.1)
     assert condition_at(icing).lift_scale == 0.8 and condition_at(icing).drag_scale == 1.2
     stall = condition_at(load_scenario("icing_stall"))
@@ -23,15 +24,18 @@ def test_condition_over_time_follows_events():
     assert math.degrees(condition_at(load_scenario("stab_misalignment_8")).i_h_rad) == pytest.approx(-8.0)
 
 
-@pytest.mark.parametrize("body, expected", [
-    ('name = "x"\n[[events]]\nkind = "aero_scale"\nlift = 5.0\n', ["events.0.aero_scale.lift", "1.5"]),
-    ('name = "x"\n[[events]]\nkind = "melting"\n', ["events.0", "allowed kinds", "aero_scale"]),
-    ('name = "x"\ncolour = "red"\n', ["colour", "Extra inputs"]),
-    ('name = "x"\n[[events]]\nkind = "stabilizer"\ni_h_deg = -8\nwobble = 1\n', ["events.0.stabilizer.wobble"]),
-    ('name = "x"\n[[events]]\nkind = "tail_loss"\npercent = 50\n', ["tail_loss", "does not apply", "rcam"]),
-    ('name = "x"\n[initial]\ntas_mps = 900\n', ["initial.tas_mps", "200"]),
-    ('name = "x"\nduration_s = [\n', ["not valid TOML"]),
-])
+@pytest.mark.parametrize(
+    "body, expected",
+    [
+        ('name = "x"\n[[events]]\nkind = "aero_scale"\nlift = 5.0\n', ["events.0.aero_scale.lift", "1.5"]),
+        ('name = "x"\n[[events]]\nkind = "melting"\n', ["events.0", "allowed kinds", "aero_scale"]),
+        ('name = "x"\ncolour = "red"\n', ["colour", "Extra inputs"]),
+        ('name = "x"\n[[events]]\nkind = "stabilizer"\ni_h_deg = -8\nwobble = 1\n', ["events.0.stabilizer.wobble"]),
+        ('name = "x"\n[[events]]\nkind = "tail_loss"\npercent = 50\n', ["tail_loss", "does not apply", "rcam"]),
+        ('name = "x"\n[initial]\ntas_mps = 900\n', ["initial.tas_mps", "200"]),
+        ('name = "x"\nduration_s = [\n', ["not valid TOML"]),
+    ],
+)
 def test_bad_scenario_files_name_file_field_and_range(tmp_path, body, expected):
     path = tmp_path / "bad.toml"
     path.write_text(body)

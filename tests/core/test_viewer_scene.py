@@ -1,5 +1,6 @@
 """3-D viewer (core/viewer.py, `sfe view`): isosurfaces, the RCAM V-gamma-phi trim volume, and the
 viser scene driven by the envelope database sliders."""
+
 from __future__ import annotations
 
 import socket
@@ -45,7 +46,7 @@ def test_isosurface_of_a_ball_lies_on_the_sphere():
 
 def test_set_cut_by_the_domain_is_drawn_closed_on_the_domain_face():
     grid = Grid((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), (21, 21, 21))
-    mask = grid.states()[0] <= 0.5          # half the box, touching five faces
+    mask = grid.states()[0] <= 0.5  # half the box, touching five faces
     mesh = mask_isosurface(mask, grid)
     assert mesh.vertices[:, 0].min() == pytest.approx(0.0) and mesh.vertices[:, 0].max() == pytest.approx(0.5, abs=0.03)
     assert mesh.vertices[:, 1].min() == pytest.approx(0.0) and mesh.vertices[:, 1].max() == pytest.approx(1.0)
@@ -58,28 +59,40 @@ def test_rcam_trim_volume_is_the_trim_sweep_over_bank():
     assert vol.mask.shape == (35, 21, 25)
     for k in (0, 12, 20):
         np.testing.assert_array_equal(vol.mask[:, :, k], trim_envelope(model, V, gamma, phi=phi[k]).safe_trim.T)
-    np.testing.assert_array_equal(vol.mask, vol.mask[:, :, ::-1])      # lift needs cos(phi): symmetric in phi
+    np.testing.assert_array_equal(vol.mask, vol.mask[:, :, ::-1])  # lift needs cos(phi): symmetric in phi
     # banking needs more lift: the slowest trimmable speed rises with |phi| (seed 000 eq. 19)
     v_min = [V[vol.mask[:, :, k].any(axis=1)].min() for k in (12, 16, 20, 24)]
-    assert all(a <= b for a, b in pairwise(v_min)) and v_min[-1] > v_min[0] + 15.0   # 1/sqrt(cos 60) = 1.41
+    assert all(a <= b for a, b in pairwise(v_min)) and v_min[-1] > v_min[0] + 15.0  # 1/sqrt(cos 60) = 1.41
 
 
 def synthetic_3d(case):
     from core.envdb.store import CaseResult
+
     grid = Grid((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0), (25, 25, 25))
     x, y, z = grid.states()
     c = case.coords
     base = np.sqrt(x**2 + y**2 + z**2) - radius(c["mach"], c["altitude_m"], c["tail_loss_percent"])
     hz = np.array([0.0, 0.5, 1.0, 1.5])
-    return CaseResult(coords={**c}, grid=grid, axes=("alpha", "theta", "q"), units=("rad", "rad", "rad/s"),
-                      horizons_s=hz, target=base + 0.1, forward=np.stack([base - 0.1 * h for h in hz]),
-                      backward=np.stack([base - 0.2 * h for h in hz]))
+    return CaseResult(
+        coords={**c},
+        grid=grid,
+        axes=("alpha", "theta", "q"),
+        units=("rad", "rad", "rad/s"),
+        horizons_s=hz,
+        target=base + 0.1,
+        forward=np.stack([base - 0.1 * h for h in hz]),
+        backward=np.stack([base - 0.2 * h for h in hz]),
+    )
 
 
 class Synthetic3D:
     def __init__(self, mach, altitude_m, loss):
-        self.coords = {"motion": "longitudinal", "mach": float(mach), "altitude_m": float(altitude_m),
-                       "tail_loss_percent": float(loss)}
+        self.coords = {
+            "motion": "longitudinal",
+            "mach": float(mach),
+            "altitude_m": float(altitude_m),
+            "tail_loss_percent": float(loss),
+        }
 
 
 @pytest.fixture(scope="module")
@@ -87,9 +100,14 @@ def viewer(tmp_path_factory):
     store = EnvelopeStore(tmp_path_factory.mktemp("view") / "lon.zarr")
     cases = [Synthetic3D(m, h, d) for (m, h) in ((0.2, 0.0), (0.4, 0.0), (0.4, 10000.0)) for d in (0, 50, 100)]
     build(store, cases, synthetic_3d, scheduler="serial", progress=False)
-    v = EnvelopeViewer(open_database("longitudinal", store), vgamma_model(load_rcam()), port=free_port(),
-                       rcam_V=np.linspace(45, 130, 35), rcam_gamma_deg=np.linspace(-10, 10, 21),
-                       rcam_phi_deg=np.linspace(-60, 60, 25))
+    v = EnvelopeViewer(
+        open_database("longitudinal", store),
+        vgamma_model(load_rcam()),
+        port=free_port(),
+        rcam_V=np.linspace(45, 130, 35),
+        rcam_gamma_deg=np.linspace(-10, 10, 21),
+        rcam_phi_deg=np.linspace(-60, 60, 25),
+    )
     yield v
     v.stop()
 
@@ -114,27 +132,49 @@ def test_sliders_move_the_isosurfaces(viewer):
     viewer.update()
     assert "/citation/forward" not in viewer.meshes
     viewer.show["forward"].value = True
-    viewer.altitude.value, viewer.mach.value = 5000.0, 0.2      # off the L: plane through it, still inside
+    viewer.altitude.value, viewer.mach.value = 5000.0, 0.2  # off the L: plane through it, still inside
     viewer.update()
     assert "outside" not in viewer.status.content
 
 
 def test_sfe_view_runs_and_rejects_a_bad_port(tmp_path):
     port = free_port()
-    proc = subprocess.run([sys.executable, "-m", "server.cli", "view", "--port", str(port), "--duration-s", "1",
-                           "--db", str(tmp_path / "none.zarr")], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "view",
+            "--port",
+            str(port),
+            "--duration-s",
+            "1",
+            "--db",
+            str(tmp_path / "none.zarr"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert f"http://127.0.0.1:{port}/" in proc.stdout
-    bad = subprocess.run([sys.executable, "-m", "server.cli", "view", "--port", "80"], capture_output=True, text=True,
-                         timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "server.cli", "view", "--port", "80"], capture_output=True, text=True, timeout=60
+    )
     assert bad.returncode == 2 and "--port" in bad.stderr
 
 
 def test_viewer_centres_the_trim_volume_when_it_is_alone():
     """Without a Citation database the RCAM volume is the scene: centred where the camera looks,
     not left 3 units to the side where the Citation box would be (and the panel says what is missing)."""
-    v = EnvelopeViewer(None, vgamma_model(load_rcam()), port=free_port(), rcam_V=np.linspace(45, 130, 35),
-                       rcam_gamma_deg=np.linspace(-10, 10, 21), rcam_phi_deg=np.linspace(-60, 60, 25))
+    v = EnvelopeViewer(
+        None,
+        vgamma_model(load_rcam()),
+        port=free_port(),
+        rcam_V=np.linspace(45, 130, 35),
+        rcam_gamma_deg=np.linspace(-10, 10, 21),
+        rcam_phi_deg=np.linspace(-60, 60, 25),
+    )
     try:
         assert set(v.meshes) == {"/rcam/trim"} and v.offsets["/rcam/trim"] == (0.0, 0.0, 0.0)
     finally:

@@ -1,5 +1,6 @@
 """A Citation envelope database built through Dask equals the same database built serially (issue 8),
 both on the default LocalCluster and on an existing cluster reached by its scheduler address."""
+
 from __future__ import annotations
 
 import logging
@@ -13,8 +14,9 @@ from core.envdb.store import FIELDS, EnvelopeStore
 
 pytestmark = pytest.mark.slow
 
-CASES = paper_cases("lateral", losses=(0.0, 50.0), flight_conditions=[(0.3, 0.0), (0.4, 5000.0)], shape=(41, 41),
-                    horizon_s=0.5)
+CASES = paper_cases(
+    "lateral", losses=(0.0, 50.0), flight_conditions=[(0.3, 0.0), (0.4, 5000.0)], shape=(41, 41), horizon_s=0.5
+)
 
 
 def assert_same_database(a: EnvelopeStore, b: EnvelopeStore) -> None:
@@ -23,12 +25,13 @@ def assert_same_database(a: EnvelopeStore, b: EnvelopeStore) -> None:
         x, y = a.read(cid), b.read(cid)
         for name in FIELDS:
             np.testing.assert_array_equal(x.array(name)[...], y.array(name)[...], err_msg=f"{cid} {name}")
-        keep = lambda attrs: {k: v for k, v in attrs.items() if k != "solve_s"}   # noqa: E731
+        keep = lambda attrs: {k: v for k, v in attrs.items() if k != "solve_s"}  # noqa: E731
         assert keep(x.attrs) == keep(y.attrs)
 
 
 def test_local_cluster_and_scheduler_address_equal_serial(tmp_path):
     from dask.distributed import LocalCluster
+
     serial = EnvelopeStore(tmp_path / "serial.zarr")
     report = build(serial, CASES, solve_citation_case, scheduler="serial", progress=False)
     assert len(report.computed) == len(CASES) and not report.failed

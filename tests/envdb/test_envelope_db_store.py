@@ -1,5 +1,6 @@
 """Envelope store (Zarr layout, lazy reads, resumability) and the interpolation weights of the
 envelope database (core/envdb/store.py, core/envdb/build.py, core/envdb/interpolate.py)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,8 +16,12 @@ class SyntheticCase:
     """A case whose value function is known in closed form: v = |x| - r(mach, altitude, loss) - tau."""
 
     def __init__(self, mach, altitude_m, loss):
-        self.coords = {"motion": "synthetic", "mach": float(mach), "altitude_m": float(altitude_m),
-                       "tail_loss_percent": float(loss)}
+        self.coords = {
+            "motion": "synthetic",
+            "mach": float(mach),
+            "altitude_m": float(altitude_m),
+            "tail_loss_percent": float(loss),
+        }
 
 
 def radius(mach, altitude_m, loss):
@@ -30,9 +35,18 @@ def synthetic_case(case) -> CaseResult:
     r = radius(c["mach"], c["altitude_m"], c["tail_loss_percent"])
     base = np.sqrt(x**2 + y**2) - r
     horizons = np.array([0.0, 0.25, 0.5])
-    return CaseResult(coords=c, grid=grid, axes=("x", "y"), units=("m", "m"), horizons_s=horizons, target=base,
-                      forward=np.stack([base - h for h in horizons]), backward=np.stack([base - 2 * h for h in horizons]),
-                      solver={"scheme": "closed form"}, metadata={"r": r})
+    return CaseResult(
+        coords=c,
+        grid=grid,
+        axes=("x", "y"),
+        units=("m", "m"),
+        horizons_s=horizons,
+        target=base,
+        forward=np.stack([base - h for h in horizons]),
+        backward=np.stack([base - 2 * h for h in horizons]),
+        solver={"scheme": "closed form"},
+        metadata={"r": r},
+    )
 
 
 PAPER_LIKE = [(0.2, 0.0), (0.3, 0.0), (0.4, 0.0), (0.4, 5000.0), (0.4, 10000.0)]
@@ -50,6 +64,7 @@ def synthetic_store(tmp_path_factory):
 
 def test_store_layout_and_lazy_arrays(synthetic_store):
     import zarr
+
     root = zarr.open_group(str(synthetic_store.path), mode="r")
     assert root.attrs["schema"] == SCHEMA
     cid = case_id({"motion": "synthetic", "mach": 0.3, "altitude_m": 0.0, "tail_loss_percent": 50.0})
@@ -83,7 +98,7 @@ def test_unfinished_case_is_recomputed_and_finished_ones_are_not(tmp_path):
 
 def test_polynomial_weights_reproduce_polynomials():
     nodes = [0.0, 25.0, 50.0, 75.0, 100.0]
-    quad = lambda x: 3.0 - 0.04 * x + 2e-4 * x**2        # noqa: E731
+    quad = lambda x: 3.0 - 0.04 * x + 2e-4 * x**2  # noqa: E731
     for x in (0.0, 10.0, 40.0, 60.0, 99.0):
         for mode in ("local", "fit"):
             w = polynomial_weights(nodes, x, 2, mode)
@@ -122,8 +137,9 @@ def test_the_corner_of_the_L_is_the_callers(tmp_path):
     w = db.weights(0.3, 5000.0, 0.0, Method(mode="local"))
     assert w == pytest.approx({(0.3, 0.0, 0.0): 1.0, (0.2, 5000.0, 0.0): 1.0, (0.2, 0.0, 0.0): -1.0})
     direct = synthetic_case(SyntheticCase(0.3, 5000.0, 0.0))
-    np.testing.assert_allclose(db.value("forward", 0.3, 5000.0, 0.0, 0.25, source="value"), direct.forward[1],
-                               atol=2e-5)
+    np.testing.assert_allclose(
+        db.value("forward", 0.3, 5000.0, 0.0, 0.25, source="value"), direct.forward[1], atol=2e-5
+    )
     # the paper's corner on this lattice: Mach 0.4 has no altitude line
     with pytest.raises(ValueError, match=r"altitude_m 5000 is outside the database range \[0, 0\]"):
         EnvelopeDatabase(store, "synthetic", corner=PAPER_CORNER).weights(0.4, 5000.0, 0.0)
@@ -144,4 +160,5 @@ def test_interpolation_is_exact_for_the_model_it_assumes(synthetic_store):
         np.testing.assert_allclose(got, want, atol=2e-5)
         point = np.array([[0.31], [-0.2]])
         assert db.value_at("backward", point, mach, alt, loss, hz, source="value")[0] == pytest.approx(
-            direct.grid.interpolate(want, point)[0], abs=2e-5)
+            direct.grid.interpolate(want, point)[0], abs=2e-5
+        )

@@ -1,4 +1,5 @@
 """The sensed state (core/estimator/air_data.py): noise filtered, a bias passed through, a dropout held."""
+
 import math
 from types import SimpleNamespace
 
@@ -8,10 +9,23 @@ from core.estimator.air_data import AirData
 from core.sensors import SAMPLE_FIELDS
 
 RATE_HZ = 100.0
-TRUTH = {"tas_mps": 75.0, "alpha_rad": 0.05, "beta_rad": 0.0, "phi_rad": 0.1, "theta_rad": 0.05,
-         "psi_rad": 1.0, "gamma_rad": 0.02, "altitude_m": 914.4}
-NOISE = {"tas_mps": 0.5, "alpha_rad": math.radians(0.03), "phi_rad": math.radians(0.05),
-         "gamma_rad": math.radians(0.1), "altitude_m": 1.0}
+TRUTH = {
+    "tas_mps": 75.0,
+    "alpha_rad": 0.05,
+    "beta_rad": 0.0,
+    "phi_rad": 0.1,
+    "theta_rad": 0.05,
+    "psi_rad": 1.0,
+    "gamma_rad": 0.02,
+    "altitude_m": 914.4,
+}
+NOISE = {
+    "tas_mps": 0.5,
+    "alpha_rad": math.radians(0.03),
+    "phi_rad": math.radians(0.05),
+    "gamma_rad": math.radians(0.1),
+    "altitude_m": 1.0,
+}
 T_FLIGHT = SimpleNamespace(ground_contact=False, modes=None)
 
 

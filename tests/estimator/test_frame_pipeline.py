@@ -1,6 +1,7 @@
 """The `limits` frame pipeline (core.estimator.pipeline, core.estimator.frame): `sfe limits` and the
 server build the same frame for the same state and estimate; every published frame validates
 against the model; docs/limits.schema.json is the model's schema."""
+
 from __future__ import annotations
 
 import json
@@ -34,8 +35,16 @@ from server.commands.limits import limits_for_state, trimmed_state
 from server.runtime import Runtime, RuntimeConfig
 
 ROOT = Path(__file__).resolve().parents[2]
-FRAME_MODELS: tuple[type[BaseModel], ...] = (LimitsFrame, State, Tape, Bank, CoefficientValues, Coefficients,
-                                             ScenarioSummary, Modes)
+FRAME_MODELS: tuple[type[BaseModel], ...] = (
+    LimitsFrame,
+    State,
+    Tape,
+    Bank,
+    CoefficientValues,
+    Coefficients,
+    ScenarioSummary,
+    Modes,
+)
 
 
 def no_database(tmp_path_factory) -> str:
@@ -47,17 +56,22 @@ def exact_runtime(tmp_path_factory):
     """The server's runtime without a value database: its envelopes come from the exact-solve
     worker process, as `sfe limits`' come from its own exact solve. No threads: the test calls the
     frame step itself."""
-    rt = Runtime(RuntimeConfig(exact_solve=True, build_database=False, value_db_path=no_database(tmp_path_factory)),
-                 publish=lambda frame, text: None)
+    rt = Runtime(
+        RuntimeConfig(exact_solve=True, build_database=False, value_db_path=no_database(tmp_path_factory)),
+        publish=lambda frame, text: None,
+    )
     rt.envelopes.start()
     yield rt
     rt.stop()
 
 
-@pytest.mark.parametrize("scenario, V, gamma_deg, phi_deg, altitude_m", [
-    ("nominal", 75.0, 0.0, 0.0, 0.0),
-    ("icing", 80.0, 3.0, 20.0, 1000.0),
-])
+@pytest.mark.parametrize(
+    "scenario, V, gamma_deg, phi_deg, altitude_m",
+    [
+        ("nominal", 75.0, 0.0, 0.0, 0.0),
+        ("icing", 80.0, 3.0, 20.0, 1000.0),
+    ],
+)
 def test_sfe_limits_and_the_server_build_the_same_frame(exact_runtime, scenario, V, gamma_deg, phi_deg, altitude_m):
     """The full objects must be equal. Excluded is only `envelope_solve_s`: the wall time of the
     command's own solve, which only the command reports. Compared as they are: `t_s` (the server
@@ -71,8 +85,9 @@ def test_sfe_limits_and_the_server_build_the_same_frame(exact_runtime, scenario,
     sc = load_scenario(scenario)
     params = load_rcam()
     condition = condition_at(sc)
-    state = trimmed_state(estimate_model(params, oracle_estimate(params, condition), altitude_m), V, gamma, phi,
-                          altitude_m)
+    state = trimmed_state(
+        estimate_model(params, oracle_estimate(params, condition), altitude_m), V, gamma, phi, altitude_m
+    )
     deadline = time.monotonic() + 240.0
     while True:
         now = time.monotonic()
@@ -95,13 +110,35 @@ def test_a_failed_frame_has_no_bands_and_keeps_its_nulls():
     state stay in the object while the absent server-only and command-only fields are left out."""
     params = load_rcam()
     est = oracle_estimate(params, condition_at(load_scenario("nominal")))
-    state = FlightState(tas_mps=75.0, altitude_m=0.0, gamma_rad=0.0, phi_rad=0.0, beta_rad=0.0, theta_rad=None,
-                        alpha_rad=None, vs_mps=0.0)
-    envelope = EnvelopeView(V=DEFAULT_V, gamma=DEFAULT_GAMMA, horizon_s=5.0, envelope=None, source=None, age_s=None,
-                            problem="safe manoeuvring envelope is empty")
-    wire = limits_frame(t_s=1.23456, state=state, estimate=est, model=estimate_model(params, est, 0.0),
-                        envelope=envelope, bank_amber_rad=params.bank_amber, scenario_name="nominal",
-                        events_applied=[]).to_wire()
+    state = FlightState(
+        tas_mps=75.0,
+        altitude_m=0.0,
+        gamma_rad=0.0,
+        phi_rad=0.0,
+        beta_rad=0.0,
+        theta_rad=None,
+        alpha_rad=None,
+        vs_mps=0.0,
+    )
+    envelope = EnvelopeView(
+        V=DEFAULT_V,
+        gamma=DEFAULT_GAMMA,
+        horizon_s=5.0,
+        envelope=None,
+        source=None,
+        age_s=None,
+        problem="safe manoeuvring envelope is empty",
+    )
+    wire = limits_frame(
+        t_s=1.23456,
+        state=state,
+        estimate=est,
+        model=estimate_model(params, est, 0.0),
+        envelope=envelope,
+        bank_amber_rad=params.bank_amber,
+        scenario_name="nominal",
+        events_applied=[],
+    ).to_wire()
     assert wire["status"] == "failed"
     assert wire["status_reasons"] == ["no manoeuvring envelope computed yet", "safe manoeuvring envelope is empty"]
     assert wire["speed_tape"] == wire["vs_tape"] == {"amber": [], "red": []}
@@ -130,16 +167,22 @@ def test_a_simulated_state_carries_heading_mach_ground_contact_and_modes():
     assert state.heading_deg == pytest.approx(math.degrees(truth.psi_rad) % 360.0, abs=0.006)
     assert state.mach == pytest.approx(truth.tas_mps / isa_speed_of_sound(truth.altitude_m), abs=2e-4)
     assert 0.2 < state.mach < 0.25 and state.ground_contact is False
-    assert modes == Modes(speed="SPD", vertical="ALT", lateral="ROLL",
-                          selected_altitude_ft=round(914.4 * FT_PER_M, 1))
+    assert modes == Modes(speed="SPD", vertical="ALT", lateral="ROLL", selected_altitude_ft=round(914.4 * FT_PER_M, 1))
     assert modes.selected_altitude_ft == pytest.approx(3000.0, abs=0.1)
 
-    cfit = validate_scenario({"name": "cfit", "duration_s": 10.0, "terrain_elevation_m": 300.0,
-                              "initial": {"tas_mps": 75.0, "altitude_m": 303.0, "gamma_deg": -5.0}})
+    cfit = validate_scenario(
+        {
+            "name": "cfit",
+            "duration_s": 10.0,
+            "terrain_elevation_m": 300.0,
+            "initial": {"tas_mps": 75.0, "altitude_m": 303.0, "gamma_deg": -5.0},
+        }
+    )
     sim = Simulator(cfit, seed=0, excitation=False)
-    assert modes_part(FlightState.from_truth(sim.truth()).modes) == Modes(speed="SPD", vertical="FPA",
-                                                                         lateral="ROLL", selected_altitude_ft=None)
-    sim.run_until(3.0)    # 3 m at 75 sin(5 deg) = 6.5 m/s: contact after about 0.5 s
+    assert modes_part(FlightState.from_truth(sim.truth()).modes) == Modes(
+        speed="SPD", vertical="FPA", lateral="ROLL", selected_altitude_ft=None
+    )
+    sim.run_until(3.0)  # 3 m at 75 sin(5 deg) = 6.5 m/s: contact after about 0.5 s
     assert sim.ground_contact and state_part(FlightState.from_truth(sim.truth())).ground_contact is True
 
 
@@ -152,21 +195,29 @@ def test_the_alpha_protection_shows_as_its_speed_mode():
     assert ap.modes(cmd).speed == "SPD PROT"
 
 
-@pytest.mark.parametrize("psi_rad, heading", [(0.0, 0.0), (-0.1, 354.27), (2.0 * math.pi + 0.1, 5.73),
-                                              (-1e-6, 0.0)])
+@pytest.mark.parametrize("psi_rad, heading", [(0.0, 0.0), (-0.1, 354.27), (2.0 * math.pi + 0.1, 5.73), (-1e-6, 0.0)])
 def test_heading_wraps_to_a_compass_heading(psi_rad, heading):
-    state = FlightState(tas_mps=75.0, altitude_m=0.0, gamma_rad=0.0, phi_rad=0.0, beta_rad=0.0, theta_rad=0.0,
-                        alpha_rad=0.0, vs_mps=0.0, psi_rad=psi_rad)
+    state = FlightState(
+        tas_mps=75.0,
+        altitude_m=0.0,
+        gamma_rad=0.0,
+        phi_rad=0.0,
+        beta_rad=0.0,
+        theta_rad=0.0,
+        alpha_rad=0.0,
+        vs_mps=0.0,
+        psi_rad=psi_rad,
+    )
     assert state_part(state).heading_deg == heading
 
 
 def test_the_model_rejects_what_the_wire_must_not_carry():
-    good = {f: 1.0 for f in State.model_fields if f != "sensors_held"}    # the one list field
+    good = {f: 1.0 for f in State.model_fields if f != "sensors_held"}  # the one list field
     State.model_validate(good)
     with pytest.raises(ValidationError):
-        State.model_validate({**good, "tas_mps": float("nan")})       # JSON has no NaN: null instead
+        State.model_validate({**good, "tas_mps": float("nan")})  # JSON has no NaN: null instead
     with pytest.raises(ValidationError):
-        State.model_validate({**good, "qnh_hpa": 1013.0})             # no field outside the contract
+        State.model_validate({**good, "qnh_hpa": 1013.0})  # no field outside the contract
     with pytest.raises(ValidationError):
         Tape.model_validate({"amber": [[1.0, 2.0, 3.0]], "red": []})  # a band is [lo, hi]
     with pytest.raises(ValidationError):
@@ -177,8 +228,9 @@ def test_every_field_has_a_description_and_a_unit():
     for model in FRAME_MODELS:
         for name, info in model.model_fields.items():
             assert info.description, f"{model.__name__}.{name}"
-            assert isinstance(info.json_schema_extra, dict) and info.json_schema_extra.get("unit"), \
+            assert isinstance(info.json_schema_extra, dict) and info.json_schema_extra.get("unit"), (
                 f"{model.__name__}.{name}"
+            )
     assert tuple(CoefficientValues.model_fields) == FORCE_COEFFICIENTS
 
 
@@ -187,5 +239,7 @@ def test_checked_in_schema_is_the_models():
     checked_in = (ROOT / "docs" / "limits.schema.json").read_text()
     assert checked_in == schema_text()
     schema = json.loads(checked_in)
-    assert schema["required"][0] == "schema" and not {"seq", "wall_time_s", "envelope_solve_s"} & set(schema["required"])
+    assert schema["required"][0] == "schema" and not {"seq", "wall_time_s", "envelope_solve_s"} & set(
+        schema["required"]
+    )
     assert schema["properties"]["speed_tape"]["unit"] == "kt (IAS)"

@@ -1,6 +1,7 @@
 """PFD limits for one state (seed 000 Sec. 3, id L15): band edges against the trim envelope and
 against value functions with a known zero set; IAS and vertical-speed conversion; bank limits
 (L6, L7); edges not quantised to the grid."""
+
 from types import SimpleNamespace
 
 import numpy as np
@@ -30,18 +31,17 @@ def fine_trim_edges_V(model, gamma, lo=30.0, hi=200.0, n=170001):
 
 def synthetic_envelope(V, gamma, value):
     """An envelope-like object whose safe set is {value <= 0} (forward = backward)."""
-    return SimpleNamespace(V=V, gamma=gamma, forward_value=value, backward_value=value - 1.0,
-                           safe=value <= 0)
+    return SimpleNamespace(V=V, gamma=gamma, forward_value=value, backward_value=value - 1.0, safe=value <= 0)
 
 
 def test_outside_intervals_locates_zero_crossings_between_samples():
-    x = np.linspace(0.0, 10.0, 11)                    # spacing 1
-    margin = 2.0 - np.abs(x - 4.37)                   # inside on [2.37, 6.37]
+    x = np.linspace(0.0, 10.0, 11)  # spacing 1
+    margin = 2.0 - np.abs(x - 4.37)  # inside on [2.37, 6.37]
     assert outside_intervals(x, margin) == [pytest.approx((0.0, 2.37)), pytest.approx((6.37, 10.0))]
     assert outside_intervals(x, np.ones(11)) == []
     assert outside_intervals(x, -np.ones(11)) == [(0.0, 10.0)]
     nan = margin.copy()
-    nan[9] = np.nan                                   # unknown counts as outside
+    nan[9] = np.nan  # unknown counts as outside
     assert outside_intervals(x, nan)[-1][0] == pytest.approx(6.37)
 
 
@@ -75,7 +75,7 @@ def test_icing_moves_amber_edge_by_the_trim_envelope_shift(nominal, iced_stall):
     shift_kt = a1[0][1] - a0[0][1]
     expected = tas_to_ias_kt(fine_trim_edges_V(iced_stall, 0.0)[0], 0.0) - tas_to_ias_kt(53.3, 0.0)
     assert shift_kt == pytest.approx(expected, abs=0.3)
-    assert shift_kt > 30.0          # about 16 m/s
+    assert shift_kt > 30.0  # about 16 m/s
 
 
 def test_vs_tape_amber_is_the_trim_gamma_range_as_vertical_speed(nominal):
@@ -92,14 +92,16 @@ def test_vs_tape_amber_is_the_trim_gamma_range_as_vertical_speed(nominal):
 def test_red_edges_interpolate_the_value_function_between_rows_and_columns(nominal):
     """Safe set 60 + 100 gamma <= V <= 100 (linear in gamma, so bilinear interpolation is exact):
     at gamma = 0.0123 rad (between rows) the speed-tape edges are at 61.23 and 100 m/s TAS."""
-    V = np.linspace(40, 160, 61)                      # 2 m/s cells
-    gamma = np.linspace(-0.2, 0.2, 21)                # 0.02 rad cells
+    V = np.linspace(40, 160, 61)  # 2 m/s cells
+    gamma = np.linspace(-0.2, 0.2, 21)  # 0.02 rad cells
     VV, GG = np.meshgrid(V, gamma)
     value = np.maximum(60.0 + 100.0 * GG - VV, VV - 100.0)
     env = synthetic_envelope(V, gamma, value)
     _, red = speed_tape(nominal, env, 75.0, 0.0123, 0.0, 0.0, 0.0)
-    assert red == [[0.0, pytest.approx(float(tas_to_ias_kt(61.23, 0.0)), abs=1e-3)],
-                   [pytest.approx(float(tas_to_ias_kt(100.0, 0.0)), abs=1e-3), 400.0]]
+    assert red == [
+        [0.0, pytest.approx(float(tas_to_ias_kt(61.23, 0.0)), abs=1e-3)],
+        [pytest.approx(float(tas_to_ias_kt(100.0, 0.0)), abs=1e-3), 400.0],
+    ]
     # VS tape at V = 75.3 m/s (between columns): safe for gamma <= (75.3 - 60) / 100 = 0.153 rad;
     # below the grid's -0.2 rad nothing is known, so red from the scale's bottom to -0.2 rad.
     _, red_vs = vs_tape(nominal, env, 75.3, 0.0, 0.0, 0.0)
@@ -111,11 +113,13 @@ def test_state_outside_the_grid_is_all_red(nominal):
     V = np.linspace(40, 160, 61)
     gamma = np.linspace(-0.2, 0.2, 21)
     env = synthetic_envelope(V, gamma, -np.ones((21, 61)))
-    _, red = speed_tape(nominal, env, 75.0, 0.3, 0.0, 0.0, 0.0)      # gamma above the grid
+    _, red = speed_tape(nominal, env, 75.0, 0.3, 0.0, 0.0, 0.0)  # gamma above the grid
     assert red == [[0.0, 400.0]]
-    _, red = speed_tape(nominal, env, 75.0, 0.1, 0.0, 0.0, 0.0)      # inside: only beyond the grid
-    assert red == [[0.0, pytest.approx(float(tas_to_ias_kt(40.0, 0.0)), abs=1e-3)],
-                   [pytest.approx(float(tas_to_ias_kt(160.0, 0.0)), abs=1e-3), 400.0]]
+    _, red = speed_tape(nominal, env, 75.0, 0.1, 0.0, 0.0, 0.0)  # inside: only beyond the grid
+    assert red == [
+        [0.0, pytest.approx(float(tas_to_ias_kt(40.0, 0.0)), abs=1e-3)],
+        [pytest.approx(float(tas_to_ias_kt(160.0, 0.0)), abs=1e-3), 400.0],
+    ]
 
 
 def test_L6_L7_bank_limit_at_75_mps_falls_with_ice(nominal, iced):

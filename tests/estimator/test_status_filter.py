@@ -1,5 +1,6 @@
 """Status hysteresis (core/estimator/status.py): the shown status changes only after its condition
 has held for the stated time; failed passes at once both ways; the reasons say which."""
+
 from __future__ import annotations
 
 import pytest
@@ -39,18 +40,17 @@ def test_degraded_after_the_hold_and_ok_after_recovery():
     assert held[0] == [f"{LAG} (held 2.0 s)"]
     recovering = [r for t, s, r in frames if s == "degraded" and t >= 4.0]
     assert recovering[0] == [f"{LAG} (held 3.0 s)", "clear for 0.0 s; ok after 1 s"]
-    assert recovering[-1] == [f"{LAG} (held 3.0 s)", "clear for 1.0 s; ok after 1 s"]    # 0.96 s
+    assert recovering[-1] == [f"{LAG} (held 3.0 s)", "clear for 1.0 s; ok after 1 s"]  # 0.96 s
     assert f.changes == 2
 
 
 def test_failed_at_once_both_ways_and_reset():
     f = StatusFilter()
-    frames = run(f, [("ok", [], 1.0), ("failed", ["no manoeuvring envelope computed yet"], 0.04),
-                     ("ok", [], 1.0)])
+    frames = run(f, [("ok", [], 1.0), ("failed", ["no manoeuvring envelope computed yet"], 0.04), ("ok", [], 1.0)])
     assert [s for _, s, _ in frames[24:27]] == ["ok", "failed", "ok"]
     assert frames[25][2] == ["no manoeuvring envelope computed yet"]
     f.reset()
-    assert f("degraded", [LAG], 100.0) == ("degraded", [LAG])    # a new scenario: shown as it is
+    assert f("degraded", [LAG], 100.0) == ("degraded", [LAG])  # a new scenario: shown as it is
 
 
 def test_identification_adapting_is_shown_in_its_first_frame():

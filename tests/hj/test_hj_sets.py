@@ -1,4 +1,5 @@
 """Implicit target functions and the largest inscribed rectangle (core/hj/sets.py)."""
+
 import numpy as np
 import pytest
 
@@ -28,13 +29,19 @@ def test_from_mask_changes_sign_halfway_between_nodes():
 
 def test_largest_rectangle_finds_the_largest_area():
     mask = np.zeros((8, 10), bool)
-    mask[1:3, 0:10] = True          # 2 x 10 = 20
-    mask[2:7, 3:7] = True           # 5 x 4 = 20, plus the overlap row makes 6 x 4 = 24 from rows 1..6
+    mask[1:3, 0:10] = True  # 2 x 10 = 20
+    mask[2:7, 3:7] = True  # 5 x 4 = 20, plus the overlap row makes 6 x 4 = 24 from rows 1..6
     rows, cols = sets.largest_rectangle(mask)
     assert (rows.stop - rows.start) * (cols.stop - cols.start) == 24
     assert mask[rows, cols].all()
-    brute = max((r1 - r0) * (c1 - c0) for r0 in range(8) for r1 in range(r0 + 1, 9)
-                for c0 in range(10) for c1 in range(c0 + 1, 11) if mask[r0:r1, c0:c1].all())
+    brute = max(
+        (r1 - r0) * (c1 - c0)
+        for r0 in range(8)
+        for r1 in range(r0 + 1, 9)
+        for c0 in range(10)
+        for c1 in range(c0 + 1, 11)
+        if mask[r0:r1, c0:c1].all()
+    )
     assert brute == 24
     with pytest.raises(ValueError):
         sets.largest_rectangle(np.zeros((3, 3), bool))

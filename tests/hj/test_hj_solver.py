@@ -3,6 +3,7 @@
 Observed order of convergence p = log2(e_h / e_{h/2}) under grid refinement, errors measured in
 the max norm on a band around the zero level set (where the sets are decided).
 """
+
 import numpy as np
 import pytest
 
@@ -35,15 +36,21 @@ def _capsule_distance(grid, a, b, radius):
 CENTER, RADIUS = np.array([0.3, -0.2]), 0.5
 
 
-@pytest.mark.parametrize("scheme,order,cfl,min_order", [("weno5", 3, 0.75, 2.5), ("weno5", 3, 1.2, 2.5),
-                                                        ("eno2", 2, 0.75, 1.5)])
+@pytest.mark.parametrize(
+    "scheme,order,cfl,min_order", [("weno5", 3, 0.75, 2.5), ("weno5", 3, 1.2, 2.5), ("eno2", 2, 0.75, 1.5)]
+)
 def test_growing_disk_converges(scheme, order, cfl, min_order):
     """|u| <= 1 reaches: disk of radius r grows to r + T; exact value |x - c| - r - T."""
     errors = []
     for n in (41, 81, 161):
         g = _grid(n)
-        tube = solve(g, examples.speed_ball(grows=True), sets.ball(g, CENTER, RADIUS), 0.5,
-                     settings=SolverSettings(scheme=scheme, order=order, cfl=cfl, dtype="float64", n_outputs=1))
+        tube = solve(
+            g,
+            examples.speed_ball(grows=True),
+            sets.ball(g, CENTER, RADIUS),
+            0.5,
+            settings=SolverSettings(scheme=scheme, order=order, cfl=cfl, dtype="float64", n_outputs=1),
+        )
         errors.append(_band_error(g, tube.final, sets.ball(g, CENTER, RADIUS + 0.5)))
     assert errors[-1] < 1e-3
     assert _orders(errors).min() >= min_order, errors
@@ -55,9 +62,16 @@ def test_growing_ball_in_3d():
     for n in (21, 41):
         g = Grid((-2.0,) * 3, (2.0,) * 3, (n,) * 3)
         center = (0.3, -0.2, 0.1)
-        results = {backend: solve(g, examples.speed_ball(True, ndim=3), sets.ball(g, center, 0.5), 0.5,
-                                  settings=SolverSettings(dtype="float64", n_outputs=1, backend=backend))
-                   for backend in ("numba", "numpy")}
+        results = {
+            backend: solve(
+                g,
+                examples.speed_ball(True, ndim=3),
+                sets.ball(g, center, 0.5),
+                0.5,
+                settings=SolverSettings(dtype="float64", n_outputs=1, backend=backend),
+            )
+            for backend in ("numba", "numpy")
+        }
         np.testing.assert_allclose(results["numba"].final, results["numpy"].final, atol=1e-9)
         errors.append(_band_error(g, results["numba"].final, sets.ball(g, center, 1.0)))
     assert errors[-1] < 5e-3
@@ -69,8 +83,13 @@ def test_shrinking_disk_converges():
     errors = []
     for n in (41, 81, 161):
         g = _grid(n)
-        tube = solve(g, examples.speed_ball(grows=False), sets.ball(g, CENTER, RADIUS), 0.15,
-                     settings=SolverSettings(dtype="float64", n_outputs=1, tube=False))
+        tube = solve(
+            g,
+            examples.speed_ball(grows=False),
+            sets.ball(g, CENTER, RADIUS),
+            0.15,
+            settings=SolverSettings(dtype="float64", n_outputs=1, tube=False),
+        )
         # band kept away from the centre, where the distance function has its kink
         errors.append(_band_error(g, tube.final, sets.ball(g, CENTER, RADIUS - 0.15), width=0.1))
     assert errors[-1] < 1e-3
@@ -84,8 +103,14 @@ def test_advection_tube_converges(direction, sign):
     errors = []
     for n in (41, 81, 161):
         g = _grid(n, half=2.5)
-        tube = solve(g, examples.advection(a), sets.ball(g, CENTER, RADIUS), T, direction,
-                     SolverSettings(dtype="float64", n_outputs=4))
+        tube = solve(
+            g,
+            examples.advection(a),
+            sets.ball(g, CENTER, RADIUS),
+            T,
+            direction,
+            SolverSettings(dtype="float64", n_outputs=4),
+        )
         exact = _capsule_distance(g, CENTER, CENTER + sign * a * T, RADIUS)
         errors.append(_band_error(g, tube.final, exact, width=0.2))
         half_way = _capsule_distance(g, CENTER, CENTER + sign * a * T / 2, RADIUS)
@@ -104,8 +129,7 @@ def test_double_integrator_tube_boundary_converges():
     for n in (41, 81, 161):
         g = Grid((-3.0, -2.0), (3.0, 2.0), (n, n))
         target = np.abs(g.states()[0]) - half_width
-        tube = solve(g, examples.double_integrator(), target, T,
-                     settings=SolverSettings(dtype="float64", n_outputs=1))
+        tube = solve(g, examples.double_integrator(), target, T, settings=SolverSettings(dtype="float64", n_outputs=1))
         x0, x1 = g.axes
         lower, upper = examples.double_integrator_tube_bounds(x1, half_width, T)
         errors = []
@@ -139,11 +163,17 @@ def test_domain_edge_does_not_invent_reachability():
 def test_fused_kernel_equals_numpy_baseline(scheme, order):
     """The fused numba stage and the plain-numpy implementation are the same scheme."""
     g = Grid((-2.0, -1.5), (2.0, 1.5), (61, 57))
-    target = sets.ball(g, (0.2, -0.1), 0.6)     # smooth: no exact ENO ties that round differently
+    target = sets.ball(g, (0.2, -0.1), 0.6)  # smooth: no exact ENO ties that round differently
     out = {}
     for backend in ("numba", "numpy"):
-        out[backend] = solve(g, examples.double_integrator(), target, 1.0, "forward",
-                             SolverSettings(scheme=scheme, order=order, dtype="float64", backend=backend))
+        out[backend] = solve(
+            g,
+            examples.double_integrator(),
+            target,
+            1.0,
+            "forward",
+            SolverSettings(scheme=scheme, order=order, dtype="float64", backend=backend),
+        )
     assert out["numba"].steps == out["numpy"].steps
     np.testing.assert_allclose(out["numba"].values, out["numpy"].values, atol=1e-9)
 
@@ -165,11 +195,17 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     import time
 
     from core.hj.kernels import STALE_KERNEL_AGE_S, prune_stale_kernels
+
     prefix = "sfe_hj_core_reach_vgamma_vgamma_value_2d_ser"
     cache = tmp_path / "__pycache__"
     cache.mkdir()
-    files = {"current": f"{prefix}_aaaaaaaaaaaa", "old": f"{prefix}_bbbbbbbbbbbb", "recent": f"{prefix}_cccccccccccc",
-             "unhashed": prefix, "other": "sfe_hj_core_reach_vgamma_vgamma_value_nominal_2d_ser_dddddddddddd"}
+    files = {
+        "current": f"{prefix}_aaaaaaaaaaaa",
+        "old": f"{prefix}_bbbbbbbbbbbb",
+        "recent": f"{prefix}_cccccccccccc",
+        "unhashed": prefix,
+        "other": "sfe_hj_core_reach_vgamma_vgamma_value_nominal_2d_ser_dddddddddddd",
+    }
     for key, stem in files.items():
         (tmp_path / f"{stem}.py").write_text("# kernel")
         (cache / f"{stem}.stage_weno5-10.py311.nbi").write_text("index")
@@ -182,5 +218,5 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     left = sorted(p.name.split(".")[0] for p in tmp_path.glob("*.py"))
     assert left == sorted([files["current"], files["recent"], files["other"]])
     assert sorted(p.name.split(".")[0] for p in cache.iterdir()) == left
-    os.utime(tmp_path / f"{files['current']}.py", (0, 0))      # the one in use is kept at any age
+    os.utime(tmp_path / f"{files['current']}.py", (0, 0))  # the one in use is kept at any age
     assert prune_stale_kernels(tmp_path, prefix, keep=files["current"]) == []

@@ -1,4 +1,5 @@
 """Maximum bank angle, seed 000 eq. 26-29 (ids L5, L6, L7)."""
+
 import numpy as np
 import pytest
 

@@ -1,4 +1,5 @@
 """`sfe trim` and `sfe bank` through the installed console script (contract: docs/INTERFACES.md)."""
+
 import json
 import resource
 import subprocess
@@ -27,11 +28,11 @@ def test_trim_json_contract():
     assert len(out["V_mps"]) == 41 and len(out["gamma_deg"]) == 21
     trim = np.array(out["trimmable"])
     assert trim.shape == (21, 41)
-    alpha = np.array(out["alpha_deg"], dtype=float)        # null -> nan
+    alpha = np.array(out["alpha_deg"], dtype=float)  # null -> nan
     assert np.isnan(alpha[~trim]).all() and np.isfinite(alpha[trim]).all()
     level = out["gamma_deg"].index(0.0)
     speeds = np.array(out["V_mps"])[trim[level]]
-    assert speeds.min() == pytest.approx(54.0) and speeds.max() == pytest.approx(83.0)   # 53.3..83.3 on a 1 m/s grid
+    assert speeds.min() == pytest.approx(54.0) and speeds.max() == pytest.approx(83.0)  # 53.3..83.3 on a 1 m/s grid
 
 
 def test_trim_plot_and_compare(tmp_path, saved_figures, capsys):
@@ -46,7 +47,7 @@ def test_trim_plot_and_compare(tmp_path, saved_figures, capsys):
     (ax,) = saved.figure.axes
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("V [m/s]", "gamma [deg]")
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["icing_stall", "nominal"]
-    V, gamma = np.linspace(40.0, 160.0, 121), np.linspace(-15.0, 15.0, 61)       # `sfe trim` defaults
+    V, gamma = np.linspace(40.0, 160.0, 121), np.linspace(-15.0, 15.0, 61)  # `sfe trim` defaults
     outlines = [c for c in ax.collections if isinstance(c, ContourSet) and not c.filled]
     left = {}
     for name, colour, outline in zip(("icing_stall", "nominal"), ("tab:blue", "tab:red"), outlines, strict=True):
@@ -54,9 +55,15 @@ def test_trim_plot_and_compare(tmp_path, saved_figures, capsys):
         G, VV = np.meshgrid(gamma, V, indexing="ij")
         assert to_hex(outline.get_edgecolor()[0]) == to_hex(colour)
         drawn = np.concatenate([path.vertices for path in outline.get_paths()])
-        np.testing.assert_allclose([drawn[:, 0].min(), drawn[:, 0].max(), drawn[:, 1].min(), drawn[:, 1].max()],
-                                   [VV[env.trimmable].min() - 0.5, VV[env.trimmable].max() + 0.5,
-                                    G[env.trimmable].min() - 0.25, G[env.trimmable].max() + 0.25])
+        np.testing.assert_allclose(
+            [drawn[:, 0].min(), drawn[:, 0].max(), drawn[:, 1].min(), drawn[:, 1].max()],
+            [
+                VV[env.trimmable].min() - 0.5,
+                VV[env.trimmable].max() + 0.5,
+                G[env.trimmable].min() - 0.25,
+                G[env.trimmable].max() + 0.25,
+            ],
+        )
         np.testing.assert_allclose(saved.drawn_box(ax, colour), saved.data_box(ax, drawn[:, 0], drawn[:, 1]), atol=2.0)
         left[name] = drawn[:, 0].min()
     assert left["icing_stall"] - left["nominal"] == pytest.approx(16.0)
@@ -97,14 +104,17 @@ def test_cheap_commands_start_without_the_numerics(args):
     assert cpu < (1.0 if args[0] == "bank" else 0.5), f"sfe {' '.join(args)}: {cpu:.2f} s CPU"
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["trim", "--V-mps", "90:50:10"], "LO < HI"),
-    (["trim", "--V-mps", "fast"], "LO:HI:N"),
-    (["trim", "--phi-deg", "95"], "[-80, 80]"),
-    (["bank", "--V-mps", "75", "--scenario", "nope"], "unknown scenario"),
-    (["bank"], "--V-mps"),
-    (["trim", "--compare", "icing"], "--compare needs --plot"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["trim", "--V-mps", "90:50:10"], "LO < HI"),
+        (["trim", "--V-mps", "fast"], "LO:HI:N"),
+        (["trim", "--phi-deg", "95"], "[-80, 80]"),
+        (["bank", "--V-mps", "75", "--scenario", "nope"], "unknown scenario"),
+        (["bank"], "--V-mps"),
+        (["trim", "--compare", "icing"], "--compare needs --plot"),
+    ],
+)
 def test_bad_arguments_exit_2_with_a_clear_message(args, needle):
     r = sfe(*args)
     assert r.returncode == 2

@@ -2,6 +2,7 @@
 backend with the Hamiltonian's own source run on arrays (core/rcam/hamiltonian.py `ARRAY_VALUES`),
 31 x 31 nodes. It must compile nothing, give the same values as the compiled Hamiltonian field,
 and a safe set close to the exact 101 x 101 one."""
+
 from __future__ import annotations
 
 import json
@@ -60,8 +61,10 @@ def test_coarse_safe_set_inside_and_close_to_the_exact_one(model, name):
     coarse = coarse_envelope(model, phi=0.3, sigma=sigma)
     exact = maneuvering_envelope(model, phi=0.3, sigma=sigma)
     nodes = np.stack(np.meshgrid(COARSE_GAMMA, COARSE_V, indexing="ij"), axis=-1)
-    at = {k: RegularGridInterpolator((exact.gamma, exact.V), getattr(exact, k))(nodes)
-          for k in ("forward_value", "backward_value")}
+    at = {
+        k: RegularGridInterpolator((exact.gamma, exact.V), getattr(exact, k))(nodes)
+        for k in ("forward_value", "backward_value")
+    }
     exact_safe = (at["forward_value"] <= 0) & (at["backward_value"] <= 0)
     assert coarse.source == "coarse" and coarse.safe.shape == (31, 31)
     assert not (coarse.safe & ~exact_safe).any()
@@ -71,15 +74,20 @@ def test_coarse_safe_set_inside_and_close_to_the_exact_one(model, name):
 def test_coarse_envelope_compiles_nothing(tmp_path):
     """In a process with empty numba and kernel caches the coarse envelope writes no cache file and
     generates no kernel module."""
-    code = ("import json, sys; from core.rcam.envelope import coarse_envelope; "
-            "from core.rcam.parameters import load_rcam; from core.rcam.vgamma import vgamma_model; "
-            "env = coarse_envelope(vgamma_model(load_rcam()), phi=0.2); "
-            "print(json.dumps({'safe': int(env.safe.sum()), "
-            "'kernels': [m for m in sys.modules if m.startswith('sfe_hj')]}))")
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "SFE_KERNEL_DIR": str(tmp_path / "kernels"),
-           "PYTHONPATH": str(REPO)}
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True,
-                         check=True)
+    code = (
+        "import json, sys; from core.rcam.envelope import coarse_envelope; "
+        "from core.rcam.parameters import load_rcam; from core.rcam.vgamma import vgamma_model; "
+        "env = coarse_envelope(vgamma_model(load_rcam()), phi=0.2); "
+        "print(json.dumps({'safe': int(env.safe.sum()), "
+        "'kernels': [m for m in sys.modules if m.startswith('sfe_hj')]}))"
+    )
+    env = {
+        **os.environ,
+        "NUMBA_CACHE_DIR": str(tmp_path / "numba"),
+        "SFE_KERNEL_DIR": str(tmp_path / "kernels"),
+        "PYTHONPATH": str(REPO),
+    }
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True, check=True)
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["safe"] > 100 and result["kernels"] == []
     written = [p for p in tmp_path.rglob("*") if p.is_file()]

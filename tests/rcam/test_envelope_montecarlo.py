@@ -12,6 +12,7 @@ full model the thrust component T sin(alpha) adds up to 9 % of the weight in lif
 drops; the paper reports that its simplifications hold (L11). Measured here: a few states within
 about one cell of the backward-set edge do reach on the full model; from two cells out none does.
 """
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -23,8 +24,12 @@ from core.rcam.vgamma import vgamma_model
 from core.scenario import condition_at, load_scenario
 
 N_STATES, N_RANDOM = 500, 16
-FULL_MODEL_REACH_FROM_ONE_CELL = {("nominal", "backward"): 1, ("nominal", "forward"): 0,
-                                  ("icing_stall", "backward"): 0, ("icing_stall", "forward"): 0}
+FULL_MODEL_REACH_FROM_ONE_CELL = {
+    ("nominal", "backward"): 1,
+    ("nominal", "forward"): 0,
+    ("icing_stall", "backward"): 0,
+    ("icing_stall", "forward"): 0,
+}
 pytestmark = pytest.mark.slow
 
 
@@ -58,8 +63,14 @@ def test_L11_feedback_reaches_target_from_inside(case, direction):
     tube, mask, sign = _tube(env, direction)
     inner = ndimage.binary_erosion(mask, np.ones((3, 3)), border_value=0) & ~env.target
     gamma, V = _sample(env, inner, N_STATES, np.random.default_rng(11))
-    hit = simulate_to_target(model, env.target_box, gamma, V,
-                             lambda t, g, v: min_time_feedback(tube, model, g, v, time_sign=sign), time_sign=sign)
+    hit = simulate_to_target(
+        model,
+        env.target_box,
+        gamma,
+        V,
+        lambda t, g, v: min_time_feedback(tube, model, g, v, time_sign=sign),
+        time_sign=sign,
+    )
     print(f"{name} {direction}: {100 * hit.mean():.1f} % of {N_STATES} inside states reach the target in 5 s")
     assert hit.mean() >= 0.99
 
@@ -68,7 +79,7 @@ def _any_input_reaches(model, env, tube, sign, gamma, V, rng, small_angle):
     """Per state: does any of the sampled input histories reach the target within 5 s?"""
     per = 4 + N_RANDOM + 1
     g, v = np.repeat(gamma, per), np.repeat(V, per)
-    kind = np.tile(np.arange(per), gamma.size)          # 0-3 corners, 4..4+N_RANDOM-1 random, last feedback
+    kind = np.tile(np.arange(per), gamma.size)  # 0-3 corners, 4..4+N_RANDOM-1 random, last feedback
     corner_T = np.array([model.T_min, model.T_max, model.T_min, model.T_max])
     corner_a = np.array([model.alpha_min, model.alpha_min, model.alpha_max, model.alpha_max])
     bang = kind < 4 + N_RANDOM // 2
@@ -77,9 +88,14 @@ def _any_input_reaches(model, env, tube, sign, gamma, V, rng, small_angle):
 
     def controller(t, gg, vv):
         j = min(int(t / 0.5), 10)
-        T = np.where(bang, np.where(u_T[j] < 0.5, model.T_min, model.T_max), model.T_min + u_T[j] * (model.T_max - model.T_min))
-        a = np.where(bang, np.where(u_a[j] < 0.5, model.alpha_min, model.alpha_max),
-                     model.alpha_min + u_a[j] * (model.alpha_max - model.alpha_min))
+        T = np.where(
+            bang, np.where(u_T[j] < 0.5, model.T_min, model.T_max), model.T_min + u_T[j] * (model.T_max - model.T_min)
+        )
+        a = np.where(
+            bang,
+            np.where(u_a[j] < 0.5, model.alpha_min, model.alpha_max),
+            model.alpha_min + u_a[j] * (model.alpha_max - model.alpha_min),
+        )
         corner = kind < 4
         T[corner], a[corner] = corner_T[kind[corner]], corner_a[kind[corner]]
         T[feedback], a[feedback] = min_time_feedback(tube, model, gg[feedback], vv[feedback], time_sign=sign)
@@ -94,15 +110,19 @@ def test_L11_no_input_reaches_target_from_outside(case, direction):
     name, model, env = case
     tube, mask, sign = _tube(env, direction)
     rng = np.random.default_rng(12)
-    outside = {cells: ~ndimage.binary_dilation(mask, np.ones((2 * cells + 1,) * 2)) & _off_domain_edge(mask, cells)
-               for cells in (1, 2)}
+    outside = {
+        cells: ~ndimage.binary_dilation(mask, np.ones((2 * cells + 1,) * 2)) & _off_domain_edge(mask, cells)
+        for cells in (1, 2)
+    }
     g1, v1 = _sample(env, outside[1], N_STATES, rng)
     reduced = _any_input_reaches(model, env, tube, sign, g1, v1, rng, small_angle=True)
     full = _any_input_reaches(model, env, tube, sign, g1, v1, rng, small_angle=False)
     g2, v2 = _sample(env, outside[2], N_STATES, rng)
     full_2 = _any_input_reaches(model, env, tube, sign, g2, v2, rng, small_angle=False)
-    print(f"{name} {direction}: from >= 1 cell outside {100 * reduced.mean():.1f} % reach on the eq. 9 model, "
-          f"{100 * full.mean():.1f} % on the full model; from >= 2 cells outside {100 * full_2.mean():.1f} % (full)")
+    print(
+        f"{name} {direction}: from >= 1 cell outside {100 * reduced.mean():.1f} % reach on the eq. 9 model, "
+        f"{100 * full.mean():.1f} % on the full model; from >= 2 cells outside {100 * full_2.mean():.1f} % (full)"
+    )
     assert not reduced.any()
     assert not full_2.any()
     # README (L11): the full model's extra T sin(alpha) lift lets 1 of the 500 states one cell outside

@@ -1,4 +1,5 @@
 """Manoeuvring envelope of seed 000 Sec. 4.1.2 / Fig. 9 (L10) and the robust sets (issue 3)."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -55,7 +56,7 @@ def test_L10_alpha_max_8deg_shrinks_safe_envelope_most_at_low_speed(envelopes):
 def test_L10_backward_set_extends_beyond_trim_and_safe_contains_target(envelopes, name):
     env = envelopes[name]
     assert np.all(env.safe[env.target])
-    assert np.all(env.target <= env.trim)                     # the rectangle is inscribed
+    assert np.all(env.target <= env.trim)  # the rectangle is inscribed
     assert (env.backward & ~env.trim).sum() > 2 * env.trim.sum()
     assert np.all(env.safe == (env.forward & env.backward))
     # the sets are the 5 s tubes' last snapshots, and the tubes still grew in L10's last output interval
@@ -83,8 +84,9 @@ def test_cfl_1_2_gives_the_masks_of_cfl_0_75(envelopes):
     assert np.abs(careful.backward_value - fast.backward_value).max() < 0.01
 
 
-@pytest.mark.parametrize("name,phi_deg,robust", [("nominal", 0.0, False), ("icing_stall", 0.0, False),
-                                                  ("icing", 30.0, True)])
+@pytest.mark.parametrize(
+    "name,phi_deg,robust", [("nominal", 0.0, False), ("icing_stall", 0.0, False), ("icing", 30.0, True)]
+)
 def test_narrow_band_masks_match_the_full_grid_solve(name, phi_deg, robust):
     """The product's 8-cell band (hj/band.py) against updating every cell: measured 0-3 differing
     cells per set over nominal, icing, alpha_max 8 deg, bank 30/45 deg and robust conditions, with
@@ -136,7 +138,7 @@ def test_robust_sets_shrink_monotonically_with_sigma(envelopes):
             assert np.all(getattr(robust, key) <= getattr(previous, key)), (scale, key)
         sizes.append(robust.safe.sum())
         previous = robust
-    assert sizes[-1] < 0.9 * envelopes["icing"].safe.sum()   # the uncertainty does bite
+    assert sizes[-1] < 0.9 * envelopes["icing"].safe.sum()  # the uncertainty does bite
 
 
 def test_bad_arguments_name_the_field():
@@ -157,6 +159,7 @@ def test_dissipation_bounds_cover_every_input_and_coefficient(robust):
     from core.hj import Grid
     from core.rcam.hamiltonian import dissipation_bounds, hamiltonian_params
     from core.rcam.vgamma import dynamics
+
     model = model_of("icing")
     phi, beta, kappa = 0.4, 0.03, 2.0
     sigma = _coefficient_covariance(0.05) if robust else None
@@ -168,7 +171,7 @@ def test_dissipation_bounds_cover_every_input_and_coefficient(robust):
     directions = rng.normal(size=(64, 5)) if robust else np.zeros((1, 5))
     for d in directions:
         c = model.c.copy()
-        if robust:        # a point on the ellipsoid's surface: c_hat + kappa L d / |d|, Sigma = L L^T
+        if robust:  # a point on the ellipsoid's surface: c_hat + kappa L d / |d|, Sigma = L L^T
             c = c + kappa * np.linalg.cholesky(sigma) @ (d / np.linalg.norm(d))
         for T in (model.T_min, model.T_max):
             for alpha in np.linspace(model.alpha_min, model.alpha_max, 41):

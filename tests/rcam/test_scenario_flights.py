@@ -2,6 +2,7 @@
 terrain, or ended by the ground-contact flag, never below it silently; altitude held within the
 band each scenario states here (measured with seed 0, excitation on); a ground contact ends the
 run with the flag, the time and a sensor log that says so."""
+
 from __future__ import annotations
 
 import math
@@ -20,14 +21,19 @@ from server.cli import main
 # icing -39/+50, stabilizer -6 deg -40/+42, -8 deg -45/+42, icing_stall -359/+50: at 45 s the
 # stall angle drops to 8 deg below the 9-10 deg then flown, and the recovery (alpha protection,
 # speed up to 98 m/s) costs altitude before the hold takes it back.
-ALTITUDE_BAND_FT = {"nominal": 50.0, "icing": 75.0, "stab_misalignment_6": 75.0, "stab_misalignment_8": 75.0,
-                    "icing_stall": 450.0}
-MIN_VS_FPM = -3000.0            # measured worst: -2480 fpm (icing_stall recovery), nominal -799 fpm
+ALTITUDE_BAND_FT = {
+    "nominal": 50.0,
+    "icing": 75.0,
+    "stab_misalignment_6": 75.0,
+    "stab_misalignment_8": 75.0,
+    "icing_stall": 450.0,
+}
+MIN_VS_FPM = -3000.0  # measured worst: -2480 fpm (icing_stall recovery), nominal -799 fpm
 
 
 @dataclass(frozen=True)
 class Flight:
-    altitude_m: np.ndarray       # every 0.1 s
+    altitude_m: np.ndarray  # every 0.1 s
     vs_mps: np.ndarray
     terrain_m: float
     initial_m: float
@@ -43,8 +49,14 @@ def fly(scenario, seed: int = 0) -> Flight:
         t = sim.truth()
         h.append(t.altitude_m)
         vs.append(t.vs_mps)
-    return Flight(np.array(h), np.array(vs), scenario.terrain_elevation_m, scenario.initial.altitude_m,
-                  sim.ground_contact, sim.t_s)
+    return Flight(
+        np.array(h),
+        np.array(vs),
+        scenario.terrain_elevation_m,
+        scenario.initial.altitude_m,
+        sim.ground_contact,
+        sim.t_s,
+    )
 
 
 SHIPPED = [sc for sc in list_scenarios() if sc.aircraft == "rcam"]
@@ -57,16 +69,18 @@ def flights() -> dict[str, Flight]:
 
 def test_every_shipped_scenario_has_a_stated_band():
     assert {sc.name for sc in SHIPPED} == set(ALTITUDE_BAND_FT)
-    assert all(sc.initial.altitude_m - sc.terrain_elevation_m >= 900.0 for sc in SHIPPED)   # 3000 ft and up
+    assert all(sc.initial.altitude_m - sc.terrain_elevation_m >= 900.0 for sc in SHIPPED)  # 3000 ft and up
 
 
 @pytest.mark.parametrize("name", sorted(ALTITUDE_BAND_FT))
 def test_scenario_flies_to_its_end_above_terrain_within_its_band(flights, name):
     f = flights[name]
     dev_ft = (f.altitude_m - f.initial_m) * FT_PER_M
-    print(f"{name}: altitude {dev_ft.min():+.0f}/{dev_ft.max():+.0f} ft about {f.initial_m * FT_PER_M:.0f} ft, "
-          f"lowest {(f.altitude_m.min() - f.terrain_m) * FT_PER_M:.0f} ft above terrain, "
-          f"vertical speed down to {f.vs_mps.min() * FPM_PER_MPS:.0f} fpm")
+    print(
+        f"{name}: altitude {dev_ft.min():+.0f}/{dev_ft.max():+.0f} ft about {f.initial_m * FT_PER_M:.0f} ft, "
+        f"lowest {(f.altitude_m.min() - f.terrain_m) * FT_PER_M:.0f} ft above terrain, "
+        f"vertical speed down to {f.vs_mps.min() * FPM_PER_MPS:.0f} fpm"
+    )
     assert not f.ground_contact and f.end_s == pytest.approx(next(s.duration_s for s in SHIPPED if s.name == name))
     assert f.altitude_m.min() > f.terrain_m
     assert np.abs(dev_ft).max() < ALTITUDE_BAND_FT[name]
@@ -74,10 +88,15 @@ def test_scenario_flies_to_its_end_above_terrain_within_its_band(flights, name):
 
 
 def _descent_into_terrain(**initial):
-    return validate_scenario({
-        "name": "cfit", "duration_s": 60.0, "terrain_elevation_m": 300.0,
-        "initial": {"tas_mps": 75.0, "altitude_m": 400.0, **initial},
-        "events": [{"at_s": 1.0, "kind": "pilot", "gamma_deg": -5.0}]})
+    return validate_scenario(
+        {
+            "name": "cfit",
+            "duration_s": 60.0,
+            "terrain_elevation_m": 300.0,
+            "initial": {"tas_mps": 75.0, "altitude_m": 400.0, **initial},
+            "events": [{"at_s": 1.0, "kind": "pilot", "gamma_deg": -5.0}],
+        }
+    )
 
 
 def test_ground_contact_ends_the_run_with_the_flag_and_the_time():
@@ -101,9 +120,11 @@ def test_ground_contact_ends_the_run_with_the_flag_and_the_time():
 
 def test_sfe_simulate_reports_the_ground_contact(tmp_path, capsys):
     scenario = tmp_path / "cfit.toml"
-    scenario.write_text('name = "cfit"\nduration_s = 60.0\nterrain_elevation_m = 300.0\n'
-                        '[initial]\ntas_mps = 75.0\naltitude_m = 400.0\n'
-                        '[[events]]\nat_s = 1.0\nkind = "pilot"\ngamma_deg = -5.0\n')
+    scenario.write_text(
+        'name = "cfit"\nduration_s = 60.0\nterrain_elevation_m = 300.0\n'
+        "[initial]\ntas_mps = 75.0\naltitude_m = 400.0\n"
+        '[[events]]\nat_s = 1.0\nkind = "pilot"\ngamma_deg = -5.0\n'
+    )
     log = tmp_path / "cfit.csv"
     assert main(["simulate", "--scenario", str(scenario), "--out", str(log), "--no-excitation"]) == 0
     out = capsys.readouterr().out

@@ -1,5 +1,6 @@
 """Truth simulator: the 6-DOF RCAM against known answers (literature section 3), RK4 order, trim hold,
 speed, stall, stabilizer saturation, events."""
+
 import math
 import time
 
@@ -18,8 +19,13 @@ def data():
 
 
 # literature 3.4: straight-and-level trims of RCAM_model.m (V, alpha deg, tailplane deg, throttle rad)
-RCAM_TRIMS = [(70, 5.790, -14.58, 0.07744), (80, 2.212, -11.42, 0.07908), (85, 0.857, -10.20, 0.08208),
-              (100, -2.086, -7.51, 0.09774), (120, -4.445, -5.32, 0.13054)]
+RCAM_TRIMS = [
+    (70, 5.790, -14.58, 0.07744),
+    (80, 2.212, -11.42, 0.07908),
+    (85, 0.857, -10.20, 0.08208),
+    (100, -2.086, -7.51, 0.09774),
+    (120, -4.445, -5.32, 0.13054),
+]
 
 
 @pytest.mark.parametrize("V, alpha_deg, tail_deg, throttle", RCAM_TRIMS)
@@ -35,19 +41,20 @@ def test_truth_polynomial_at_zero_tail_and_pitch_rate_is_table1(data):
     """Seed 000 Table 1 is RCAM expanded at zero tail incidence and zero pitch rate (literature 3.5)."""
     c = data.params.c
     for a in np.radians([-2.0, 0.0, 3.0, 7.0, 12.0]):
-        CL, CD, _, _, Cm, _ = aero_coefficients(data.packed, a, 0.0, 75.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                                                0.0, 1.0, 1.0, data.value("a_sw0"))
+        CL, CD, _, _, Cm, _ = aero_coefficients(
+            data.packed, a, 0.0, 75.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, data.value("a_sw0")
+        )
         assert CL == pytest.approx(c[3] + c[4] * a, abs=2e-4)
         assert CD == pytest.approx(c[0] + c[1] * a + c[2] * a * a, abs=2e-4)
-        assert Cm == pytest.approx(-0.4461 - 2.1505 * a, abs=2e-4)       # about the AC, literature 3.5
+        assert Cm == pytest.approx(-0.4461 - 2.1505 * a, abs=2e-4)  # about the AC, literature 3.5
 
 
 def test_stabilizer_moves_cm_by_cm_ih_and_elevator_by_cmde(data):
     base = aero_coefficients(data.packed, 0.05, 0.0, 75.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.25)
     ih = aero_coefficients(data.packed, 0.05, 0.0, 75.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 1.0, 1.0, 0.25)
     de = aero_coefficients(data.packed, 0.05, 0.0, 75.0, 0.0, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0, 1.0, 1.0, 0.25)
-    assert (ih[4] - base[4]) / 0.01 == pytest.approx(data.params.m[4], rel=1e-9)     # Cm_ih of rcam.toml
-    assert (de[4] - base[4]) / 0.01 == pytest.approx(data.params.m[3], abs=3e-3)     # Table 1 Cmde -2.87
+    assert (ih[4] - base[4]) / 0.01 == pytest.approx(data.params.m[4], rel=1e-9)  # Cm_ih of rcam.toml
+    assert (de[4] - base[4]) / 0.01 == pytest.approx(data.params.m[3], abs=3e-3)  # Table 1 Cmde -2.87
 
 
 def test_icing_scales_every_lift_and_drag_term(data):
@@ -59,15 +66,17 @@ def test_icing_scales_every_lift_and_drag_term(data):
 
 def test_stall_follows_alpha_max(data):
     """Lift is continuous at the switch angle and peaks about 3.5 deg beyond it, nominal or moved."""
+
     def cl(a, a_sw):
         return aero_coefficients(data.packed, a, 0.0, 75.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, a_sw)[0]
+
     for a_sw_deg in (14.5, 8.0):
         a_sw = math.radians(a_sw_deg)
         assert cl(a_sw + 1e-7, a_sw) == pytest.approx(cl(a_sw - 1e-7, a_sw), abs=1e-5)
         grid = np.radians(np.linspace(a_sw_deg - 5, a_sw_deg + 10, 1501))
         peak = math.degrees(grid[np.argmax([cl(a, a_sw) for a in grid])])
         assert peak == pytest.approx(a_sw_deg + 3.5, abs=0.3)
-        assert cl(a_sw + math.radians(8), a_sw) < cl(a_sw, a_sw)        # beyond the peak lift falls
+        assert cl(a_sw + math.radians(8), a_sw) < cl(a_sw, a_sw)  # beyond the peak lift falls
 
 
 def test_rk4_is_fourth_order(data):
@@ -78,6 +87,7 @@ def test_rk4_is_fourth_order(data):
     x0[2] += 3.0
     u = tp.controls + np.array([0.05, -0.05, 0.02, 2e4])
     env = environment(data, AircraftCondition(), 1.225)
+
     def run(dt):
         return rk4_integrate(x0, u, env, data.packed, data.inertia_inv, data.inertia, dt, int(round(4.0 / dt)))
 
@@ -88,8 +98,13 @@ def test_rk4_is_fourth_order(data):
 
 
 def _no_excitation_sim(**initial):
-    sc = validate_scenario({"name": "hold", "duration_s": 60, "initial": {"tas_mps": 75.0, "gamma_deg": 0.0,
-                                                                          "altitude_m": 500.0, **initial}})
+    sc = validate_scenario(
+        {
+            "name": "hold",
+            "duration_s": 60,
+            "initial": {"tas_mps": 75.0, "gamma_deg": 0.0, "altitude_m": 500.0, **initial},
+        }
+    )
     return Simulator(sc, seed=0, excitation=False)
 
 
@@ -134,8 +149,13 @@ def test_pilot_event_changes_speed_and_bank():
     """The soft speed loop (it must not chase the excitation's drag changes) settles the new speed
     within about 80 s while altitude hold pitches for the turn's extra lift (measured: 79.7 m/s at
     60 s, 80.06 at 90 s); the altitude stays within 3 m."""
-    sc = validate_scenario({"name": "pilot", "initial": {"tas_mps": 75.0, "altitude_m": 500.0},
-                            "events": [{"at_s": 1.0, "kind": "pilot", "tas_mps": 80.0, "phi_deg": 20.0}]})
+    sc = validate_scenario(
+        {
+            "name": "pilot",
+            "initial": {"tas_mps": 75.0, "altitude_m": 500.0},
+            "events": [{"at_s": 1.0, "kind": "pilot", "tas_mps": 80.0, "phi_deg": 20.0}],
+        }
+    )
     sim = Simulator(sc, seed=0, excitation=False)
     sim.run_until(90.0)
     t = sim.truth()
@@ -149,9 +169,16 @@ def test_pilot_event_selects_a_new_altitude_or_a_flight_path():
     """`altitude_m` captures and holds a new altitude at the capture's 3 deg of flight path (the
     flight-path loop overshoots it to 3.47 deg); `gamma_deg` leaves altitude hold for a flight
     path; both at once are an error."""
-    sc = validate_scenario({"name": "climb", "initial": {"tas_mps": 75.0, "altitude_m": 500.0},
-                            "events": [{"at_s": 1.0, "kind": "pilot", "altitude_m": 700.0},
-                                       {"at_s": 120.0, "kind": "pilot", "gamma_deg": -2.0}]})
+    sc = validate_scenario(
+        {
+            "name": "climb",
+            "initial": {"tas_mps": 75.0, "altitude_m": 500.0},
+            "events": [
+                {"at_s": 1.0, "kind": "pilot", "altitude_m": 700.0},
+                {"at_s": 120.0, "kind": "pilot", "gamma_deg": -2.0},
+            ],
+        }
+    )
     sim = Simulator(sc, seed=0, excitation=False)
     gammas = []
     while sim.t_s < 110.0:
@@ -170,8 +197,13 @@ def test_stabilizer_misalignment_saturates_the_elevator_honestly():
     """i_h = -15 deg at 85 m/s needs ~21.5 deg of elevator (> +20): the elevator sits on its stop,
     the unbalanced nose-up moment pitches the aircraft up, it climbs and slows down; in the first
     seconds the autopilot cannot hold level flight at the commanded speed (seed 000 Sec. 4.2, cf. L13)."""
-    sc = validate_scenario({"name": "stab15", "initial": {"tas_mps": 85.0, "altitude_m": 2000.0},
-                            "events": [{"at_s": 2.0, "kind": "stabilizer", "i_h_deg": -15.0}]})
+    sc = validate_scenario(
+        {
+            "name": "stab15",
+            "initial": {"tas_mps": 85.0, "altitude_m": 2000.0},
+            "events": [{"at_s": 2.0, "kind": "stabilizer", "i_h_deg": -15.0}],
+        }
+    )
     sim = Simulator(sc, seed=0, excitation=False)
     elevator, gamma, tas = [], [], []
     while sim.t_s < 12.0:

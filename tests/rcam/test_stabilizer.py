@@ -1,4 +1,5 @@
 """Stabilizer misalignment, seed 000 Sec. 4.2, eq. 32 (ids L12, L13, L14)."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -50,11 +51,11 @@ def test_calibrated_cm_ih_cuts_level_flight_at_the_elevator_stop(rcam):
     assert ranges[-6.0][1] == ranges[0.0][1]
     m8 = stab_model(rcam, -8.0, True)
     step = V_FINE[1] - V_FINE[0]
-    V = np.array([ranges[-8.0][1], ranges[-8.0][1] + step])      # last trimmable speed and the next
+    V = np.array([ranges[-8.0][1], ranges[-8.0][1] + step])  # last trimmable speed and the next
     alpha, thrust = trim_inputs(m8, V, 0.0)
     de = np.degrees(elevator_trim(m8, V, alpha, thrust))
     assert de[0] <= 20.0 < de[1] and de[0] == pytest.approx(20.0, abs=0.01)
-    assert np.degrees(alpha[1]) > np.degrees(m8.alpha_min) and thrust[1] < m8.T_max   # only the elevator binds
+    assert np.degrees(alpha[1]) > np.degrees(m8.alpha_min) and thrust[1] < m8.T_max  # only the elevator binds
 
 
 def test_L13_misalignment_saturates_elevator_inside_lift_drag_envelope(rcam):
@@ -68,7 +69,7 @@ def test_L13_misalignment_saturates_elevator_inside_lift_drag_envelope(rcam):
     env8 = trim_envelope(stab_model(rcam, -8.0, True), V_GRID, G_GRID)
     cut = env8.lift_drag_trimmable & ~env8.trimmable
     assert cut.sum() > 0.3 * env8.lift_drag_trimmable.sum()
-    for i in np.flatnonzero(cut.any(axis=1)):   # in every gamma row the cut removes the fast side
+    for i in np.flatnonzero(cut.any(axis=1)):  # in every gamma row the cut removes the fast side
         kept = env8.trimmable[i]
         assert not kept.any() or V_GRID[cut[i]].min() > V_GRID[kept].max()
     assert np.nanmax(np.degrees(env8.elevator)) == pytest.approx(20.0, abs=0.5)
@@ -82,6 +83,7 @@ def test_L14_through_the_shipped_scenario(rcam):
     level-flight V_max 135 m/s before the misalignment, 100 m/s after it. Both figures are the
     calibration's (above); what this checks is that the shipped scenario carries its settings."""
     from core.scenario import condition_at, load_scenario
+
     sc = load_scenario("stab_misalignment_8")
     before, after = (vgamma_model(rcam, condition_at(sc, t)) for t in (10.0, None))
     assert np.degrees(before.alpha_min) == pytest.approx(-6.2)

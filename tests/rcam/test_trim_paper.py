@@ -2,6 +2,7 @@
 
 Ids refer to shared/research/paper_numbers.md.
 """
+
 import numpy as np
 import pytest
 
@@ -9,7 +10,7 @@ from core.rcam.polar import minimum_drag_point, power_required
 from core.rcam.trim import level_flight_speed_range, trim_envelope, trim_inputs
 from core.rcam.vgamma import dynamics
 
-V_FINE = np.linspace(40.0, 160.0, 12001)       # 0.01 m/s
+V_FINE = np.linspace(40.0, 160.0, 12001)  # 0.01 m/s
 V_GRID = np.linspace(40.0, 160.0, 121)
 G_GRID = np.radians(np.linspace(-15.0, 15.0, 121))
 
@@ -35,7 +36,7 @@ def test_L2_boundaries_are_input_saturations(nominal):
     alpha_ok = (alpha >= nominal.alpha_min) & (alpha <= nominal.alpha_max)
     assert not (thrust_ok & alpha_ok & ~ok).any()
     assert not ok[0].any() and not ok[-1].any() and not ok[:, 0].any() and not ok[:, -1].any()
-    for j in np.flatnonzero(ok.any(axis=0)):          # each speed column
+    for j in np.flatnonzero(ok.any(axis=0)):  # each speed column
         rows = np.flatnonzero(ok[:, j])
         top, bottom = rows.max(), rows.min()
         assert rows.size == top - bottom + 1, "each column is one interval"
@@ -88,13 +89,14 @@ def test_L9_icing_shifts_envelope_to_higher_speed_lower_gamma(nominal, iced):
     VV, GG = np.meshgrid(V_GRID, G_GRID)
     assert VV[b.trimmable].mean() > VV[a.trimmable].mean() + 5.0
     assert GG[b.trimmable].mean() < GG[a.trimmable].mean() - np.radians(1.0)
-    assert GG[b.trimmable].max() < GG[a.trimmable].max()     # less excess thrust for climb (eq. 31)
-    assert VV[b.trimmable].min() > VV[a.trimmable].min()     # more speed to carry the weight (eq. 30)
+    assert GG[b.trimmable].max() < GG[a.trimmable].max()  # less excess thrust for climb (eq. 31)
+    assert VV[b.trimmable].min() > VV[a.trimmable].min()  # more speed to carry the weight (eq. 30)
 
 
 def test_stability_check_is_closed_form_eigenvalues(nominal):
     """The closed-form trace/determinant test agrees with numpy eigenvalues."""
     from core.rcam.vgamma import state_jacobian
+
     env = trim_envelope(nominal, V_GRID[::4], G_GRID[::4], phi=0.5)
     VV, GG = np.meshgrid(env.V, env.gamma)
     ok = env.trimmable

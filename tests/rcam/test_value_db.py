@@ -1,4 +1,5 @@
 """Value-function database (issue 3): format round trip, interpolation of values, held-out accuracy."""
+
 import time
 
 import numpy as np
@@ -12,8 +13,12 @@ from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
 
 SMALL_V, SMALL_GAMMA = np.linspace(45.0, 150.0, 41), np.linspace(-0.4, 0.4, 41)
-SMALL_LATTICE = {"lift_scale": (0.8, 1.0), "drag_scale": (1.0, 1.2),
-                 "alpha_max_rad": tuple(np.radians((10.0, 14.5))), "bank_rad": (0.0, np.radians(30.0))}
+SMALL_LATTICE = {
+    "lift_scale": (0.8, 1.0),
+    "drag_scale": (1.0, 1.2),
+    "alpha_max_rad": tuple(np.radians((10.0, 14.5))),
+    "bank_rad": (0.0, np.radians(30.0)),
+}
 
 
 @pytest.fixture(scope="module")
@@ -49,14 +54,17 @@ def test_lattice_node_reproduces_the_exact_solve(small_db):
 def test_interpolation_takes_under_5_ms_on_the_product_grid_with_and_without_sigma():
     shape = tuple(len(v) for v in DEFAULT_LATTICE.values()) + (101, 101)
     rng = np.random.default_rng(0)
-    db = ValueDatabase(lattice=DEFAULT_LATTICE, V=np.linspace(45, 150, 101), gamma=np.linspace(-0.4, 0.4, 101),
-                       values={f: rng.standard_normal(shape).astype(np.float32)
-                               for f in ("forward", "backward", "target", "trim")})
+    db = ValueDatabase(
+        lattice=DEFAULT_LATTICE,
+        V=np.linspace(45, 150, 101),
+        gamma=np.linspace(-0.4, 0.4, 101),
+        values={f: rng.standard_normal(shape).astype(np.float32) for f in ("forward", "backward", "target", "trim")},
+    )
     cond = AircraftCondition(lift_scale=0.83, drag_scale=1.1, alpha_max_rad=np.radians(11.0))
     best = min(_timed(db.interpolate, cond, 0.2) for _ in range(20))
     assert best < 5e-3
     # robust to a posterior (the condition and four scale corners): the display's query
-    sigma = np.diag([0.006, 0.08, 0.25, 0.003, 0.02]) ** 2    # an iced aircraft's 30 s window
+    sigma = np.diag([0.006, 0.08, 0.25, 0.003, 0.02]) ** 2  # an iced aircraft's 30 s window
     best = min(_timed(db.interpolate, cond, 0.2, sigma) for _ in range(20))
     assert best < 5e-3
 
@@ -73,8 +81,7 @@ def test_sea_level_density_is_the_lattice_itself(small_db):
     db, _ = small_db
     cond = AircraftCondition(lift_scale=1.0, drag_scale=1.0)
     at_rho0 = db.interpolate(cond)
-    np.testing.assert_allclose(db.interpolate(cond, rho=density(0.0)).backward_value, at_rho0.backward_value,
-                               atol=1e-5)
+    np.testing.assert_allclose(db.interpolate(cond, rho=density(0.0)).backward_value, at_rho0.backward_value, atol=1e-5)
 
 
 def test_outside_the_lattice_names_the_field(small_db):
@@ -105,12 +112,15 @@ HELD_OUT = [  # cell centres and an off-centre point, none on a lattice node
 def test_held_out_condition_disagrees_in_at_most_2_percent_of_cells(point):
     """Interpolated vs exact: cells that disagree, in % of the exact set (seed 001 Tables 7-8)."""
     db = ValueDatabase.build(_cell_around(point), progress=False)
-    cond = AircraftCondition(lift_scale=point["lift_scale"], drag_scale=point["drag_scale"],
-                             alpha_max_rad=point["alpha_max_rad"])
+    cond = AircraftCondition(
+        lift_scale=point["lift_scale"], drag_scale=point["drag_scale"], alpha_max_rad=point["alpha_max_rad"]
+    )
     env = db.interpolate(cond, phi=point["bank_rad"])
     exact = maneuvering_envelope(vgamma_model(load_rcam(), cond), phi=point["bank_rad"])
-    report = {k: 100.0 * (getattr(env, k) ^ getattr(exact, k)).sum() / getattr(exact, k).sum()
-              for k in ("forward", "backward", "safe", "trim", "target")}
+    report = {
+        k: 100.0 * (getattr(env, k) ^ getattr(exact, k)).sum() / getattr(exact, k).sum()
+        for k in ("forward", "backward", "safe", "trim", "target")
+    }
     print("held-out disagreement [% of exact set]:", {k: round(v, 2) for k, v in report.items()})
     for key in ("forward", "backward", "safe"):
         assert report[key] <= 2.0, (key, report)

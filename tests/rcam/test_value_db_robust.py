@@ -1,6 +1,7 @@
 """One question, two sources (issue 15): the value database's envelope for an identified estimate is
 robust to the same posterior as the exact solve (core/rcam/database.py, `robust_scale_margins`), on
 the product grid, solver settings and lattice spacing, with sigma from the product identifier."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -37,10 +38,10 @@ def _estimate(scenario: str, duration_s: float, condition: AircraftCondition, st
     ident = OnlineIdentifier(load_rcam(), window_s=CONFIG.identification_window_s, rate_hz=CONFIG.sim_rate_hz)
     per = int(round(CONFIG.identification_period_s * CONFIG.sim_rate_hz))
     for k in range(0, rows.shape[0], per):
-        ident.add_many(rows[k:k + per])
+        ident.add_many(rows[k : k + per])
         try:
             result = ident.update()
-        except ValueError:                  # the first blocks: too few samples yet
+        except ValueError:  # the first blocks: too few samples yet
             pass
     return identified_estimate(load_rcam(), condition, result), float(rec.truth[-1, COL["altitude_m"]])
 
@@ -48,16 +49,19 @@ def _estimate(scenario: str, duration_s: float, condition: AircraftCondition, st
 def _spanning(condition: AircraftCondition, phi: float, margins, rho: float) -> dict:
     """The default lattice's nodes that bracket the condition and all its robust corners at density rho."""
     r = rho / load_rcam().rho0
-    point = {"lift_scale": np.multiply(r * condition.lift_scale, (1 - margins[0], 1 + margins[0])),
-             "drag_scale": np.multiply(r * condition.drag_scale, (1 - margins[1], 1 + margins[1])),
-             "alpha_max_rad": (load_rcam().alpha_max,) * 2, "bank_rad": (phi, phi)}
+    point = {
+        "lift_scale": np.multiply(r * condition.lift_scale, (1 - margins[0], 1 + margins[0])),
+        "drag_scale": np.multiply(r * condition.drag_scale, (1 - margins[1], 1 + margins[1])),
+        "alpha_max_rad": (load_rcam().alpha_max,) * 2,
+        "bank_rad": (phi, phi),
+    }
     lattice = {}
     for name, nodes in DEFAULT_LATTICE.items():
         nodes = np.asarray(nodes)
         lo, hi = np.clip(point[name], nodes[0], nodes[-1])
         i = int(np.clip(np.searchsorted(nodes, lo, side="right") - 1, 0, nodes.size - 2))
         j = int(np.clip(np.searchsorted(nodes, hi, side="left"), i + 1, nodes.size - 1))
-        lattice[name] = tuple(nodes[i:j + 1])
+        lattice[name] = tuple(nodes[i : j + 1])
     return lattice
 
 
@@ -67,8 +71,7 @@ def test_density_is_both_scales_times_the_density_ratio():
     params, rho = load_rcam(), density(914.4)
     cond, r = AircraftCondition(lift_scale=0.8, drag_scale=1.2), rho / load_rcam().rho0
     at_altitude = maneuvering_envelope(vgamma_model(params, cond, rho=rho), phi=0.3)
-    scaled = maneuvering_envelope(vgamma_model(params, replace(cond, lift_scale=0.8 * r, drag_scale=1.2 * r)),
-                                  phi=0.3)
+    scaled = maneuvering_envelope(vgamma_model(params, replace(cond, lift_scale=0.8 * r, drag_scale=1.2 * r)), phi=0.3)
     sea_level = maneuvering_envelope(vgamma_model(params, cond), phi=0.3)
     for k in ("trim", "target", *SETS):
         assert np.array_equal(getattr(at_altitude, k), getattr(scaled, k)), k
@@ -78,10 +81,10 @@ def test_density_is_both_scales_times_the_density_ratio():
 
 CASES = [  # (scenario, seconds flown, bank, the sigma-free database escapes the exact robust sets,
     #         envelope altitude: None = the flown 3000 ft; sea level puts the nominal lift box past 1.0)
-    ("nominal", 40.0, np.radians(15.0), False, None),     # settled, banks between lattice nodes
+    ("nominal", 40.0, np.radians(15.0), False, None),  # settled, banks between lattice nodes
     ("nominal", 40.0, np.radians(45.0), False, 0.0),
-    ("icing", 60.0, np.radians(25.0), False, None),       # settled on the iced aircraft (ramp ends at 30 s)
-    ("icing", 50.0, np.radians(35.0), True, None),        # 20 s after the ramp: a wider posterior
+    ("icing", 60.0, np.radians(25.0), False, None),  # settled on the iced aircraft (ramp ends at 30 s)
+    ("icing", 50.0, np.radians(35.0), True, None),  # 20 s after the ramp: a wider posterior
 ]
 
 
@@ -97,17 +100,27 @@ def test_database_envelope_is_inside_the_exact_robust_one(case):
     robust = db.interpolate(est.condition, phi=phi, sigma=est.sigma, rho=rho)
     plain = db.interpolate(est.condition, phi=phi, rho=rho)
     # what the server's exact worker solves (core.estimator.estimate.estimate_model)
-    exact = maneuvering_envelope(vgamma_model(load_rcam(), est.condition, rho=rho, c=est.c), phi=phi,
-                                 sigma=est.sigma)
+    exact = maneuvering_envelope(vgamma_model(load_rcam(), est.condition, rho=rho, c=est.c), phi=phi, sigma=est.sigma)
     one_cell = np.ones((3, 3), dtype=bool)
     beyond = {k: int((getattr(robust, k) & ~binary_dilation(getattr(exact, k), one_cell)).sum()) for k in SETS}
-    beyond_plain = {k: int((getattr(plain, k) & ~binary_dilation(getattr(exact, k), one_cell)).sum())
-                    for k in SETS}
-    print(scenario, "margins", np.round(margins, 4), "cells beyond one cell: robust", beyond,
-          "without sigma", beyond_plain, "cells: exact", {k: int(getattr(exact, k).sum()) for k in SETS},
-          "database", {k: int(getattr(robust, k).sum()) for k in SETS}, "sigma", np.sqrt(np.diag(est.sigma)))
+    beyond_plain = {k: int((getattr(plain, k) & ~binary_dilation(getattr(exact, k), one_cell)).sum()) for k in SETS}
+    print(
+        scenario,
+        "margins",
+        np.round(margins, 4),
+        "cells beyond one cell: robust",
+        beyond,
+        "without sigma",
+        beyond_plain,
+        "cells: exact",
+        {k: int(getattr(exact, k).sum()) for k in SETS},
+        "database",
+        {k: int(getattr(robust, k).sum()) for k in SETS},
+        "sigma",
+        np.sqrt(np.diag(est.sigma)),
+    )
     assert beyond == {k: 0 for k in SETS}
-    if plain_escapes:    # without sigma the database answers a different question
+    if plain_escapes:  # without sigma the database answers a different question
         assert sum(beyond_plain.values()) > 0, beyond_plain
     # conservative, not empty: measured 82-96 % of the exact robust sets' area, the loss growing
     # with the drag margin (the box applies the widest alpha's sigma_CD / CD at every state)
@@ -121,6 +134,6 @@ def test_a_posterior_wider_than_the_lattice_is_left_to_the_exact_solve():
     lattice, so the database refuses (the envelope manager then waits for the exact solve)."""
     est, _ = _estimate("icing", 22.0, AircraftCondition(), step=True)
     db = ValueDatabase.build(_spanning(est.condition, 0.0, (0.0, 0.0), load_rcam().rho0), progress=False)
-    db.interpolate(est.condition)                   # the estimate itself is covered...
+    db.interpolate(est.condition)  # the estimate itself is covered...
     with pytest.raises(ValueError, match="drag_scale: the robust box of sigma"):
-        db.interpolate(est.condition, sigma=est.sigma)    # ...its posterior is not
+        db.interpolate(est.condition, sigma=est.sigma)  # ...its posterior is not

@@ -1,4 +1,5 @@
 """The reduced model of seed 000 eq. 9 in its affine form f = f0 + G c."""
+
 import numpy as np
 
 from core.rcam.vgamma import dynamics, state_jacobian
@@ -9,8 +10,7 @@ def eq9_direct(m, V, gamma, T, alpha, phi, beta):
     CD0, CDa, CDa2, CL0, CLa = m.c
     k = m.rho * m.S / (2 * m.mass)
     Vdot = -k * V**2 * CD0 - m.g * np.sin(gamma) + T / m.mass - k * V**2 * (CDa * alpha + CDa2 * alpha**2)
-    gdot = (-(m.g / V) * np.cos(gamma) + k * V * (CL0 + CLa * alpha) * np.cos(phi)
-            - k * V * m.CYb * beta * np.sin(phi))
+    gdot = -(m.g / V) * np.cos(gamma) + k * V * (CL0 + CLa * alpha) * np.cos(phi) - k * V * m.CYb * beta * np.sin(phi)
     return np.array([Vdot, gdot])
 
 
@@ -26,8 +26,18 @@ def test_jacobian_matches_finite_differences(nominal):
     V, gamma, T, alpha, phi, beta = 70.0, 0.05, 2e5, 0.08, 0.4, 0.03
     J = np.array(state_jacobian(nominal, V, gamma, alpha, phi, beta)).reshape(2, 2)
     h = 1e-6
-    fd = np.column_stack([
-        (dynamics(nominal, V + h, gamma, T, alpha, phi, beta) - dynamics(nominal, V - h, gamma, T, alpha, phi, beta)) / (2 * h),
-        (dynamics(nominal, V, gamma + h, T, alpha, phi, beta) - dynamics(nominal, V, gamma - h, T, alpha, phi, beta)) / (2 * h),
-    ])
+    fd = np.column_stack(
+        [
+            (
+                dynamics(nominal, V + h, gamma, T, alpha, phi, beta)
+                - dynamics(nominal, V - h, gamma, T, alpha, phi, beta)
+            )
+            / (2 * h),
+            (
+                dynamics(nominal, V, gamma + h, T, alpha, phi, beta)
+                - dynamics(nominal, V, gamma - h, T, alpha, phi, beta)
+            )
+            / (2 * h),
+        ]
+    )
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-9)

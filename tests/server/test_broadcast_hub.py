@@ -5,6 +5,7 @@ The end-to-end test in test_server_api.py shows a never-reading TCP client does 
 others, but the kernel's socket buffers absorb its frames for minutes, so it cannot show the drop
 itself. Here a socket whose send never completes stands in for a client whose buffers are full.
 """
+
 from __future__ import annotations
 
 import asyncio
@@ -75,7 +76,7 @@ def test_stuck_client_is_dropped_after_the_send_timeout_and_the_other_gets_every
     assert stuck.received == []
     assert good.received == [f'{{"seq": {k}}}' for k in range(40)]
     stats = hub.stats()
-    assert stats.pop("skipped") > 0        # the stuck client's full queue, until it was dropped
+    assert stats.pop("skipped") > 0  # the stuck client's full queue, until it was dropped
     assert stats == {"clients": 0, "dropped": 1, "rejected": 0}
 
 

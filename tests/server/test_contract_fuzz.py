@@ -10,6 +10,7 @@ schema forbids; and a rejected request must change nothing.
 scenario (no events, a day long), so that a reset, a scenario start or an injection that got
 through would show in `scenario.name` / `scenario.events_applied`.
 """
+
 from __future__ import annotations
 
 import httpx
@@ -29,10 +30,16 @@ from test_server_api import running_server
 
 pytestmark = pytest.mark.slow
 
-EXAMPLES_PER_OPERATION = 10       # per generation mode, beside the schema's examples and its edge cases (coverage)
+EXAMPLES_PER_OPERATION = 10  # per generation mode, beside the schema's examples and its edge cases (coverage)
 QUIET = {"scenario": {"name": "fuzz_quiet", "duration_s": 86400.0}}
-CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance,
-          response_headers_conformance, negative_data_rejection]
+CHECKS = [
+    not_a_server_error,
+    status_code_conformance,
+    content_type_conformance,
+    response_schema_conformance,
+    response_headers_conformance,
+    negative_data_rejection,
+]
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +54,9 @@ def api_schema(server):
     quiet(server.http)
     schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
     schema.config.update(base_url=server.url)
-    schema.config.generation.update(modes=[GenerationMode.POSITIVE, GenerationMode.NEGATIVE],
-                                    max_examples=EXAMPLES_PER_OPERATION)
+    schema.config.generation.update(
+        modes=[GenerationMode.POSITIVE, GenerationMode.NEGATIVE], max_examples=EXAMPLES_PER_OPERATION
+    )
     return schema
 
 
@@ -67,12 +75,13 @@ schema = schemathesis.pytest.from_fixture("api_schema")
 
 @schema.parametrize()
 def test_every_answer_follows_the_contract_and_rejections_change_nothing(case, server):
-    if case.method != "POST":                   # GETs change nothing whatever they answer
+    if case.method != "POST":  # GETs change nothing whatever they answer
         case.call_and_validate(checks=CHECKS)
         return
     response = case.call_and_validate(checks=CHECKS)
     if response.status_code < 400:
-        quiet(server.http)                       # what it started, undone for the next request
+        quiet(server.http)  # what it started, undone for the next request
     else:
-        assert scenario_state(server.http) == QUIET_STATE, \
+        assert scenario_state(server.http) == QUIET_STATE, (
             f"{case.method} {case.path} {case.body!r} -> {response.status_code} changed the state"
+        )

@@ -1,5 +1,6 @@
 """Every frame `sfe serve` publishes, on the stream and on `GET /api/limits`, validates against the
 frame model (core/estimator/frame.py, docs/limits.schema.json) and comes back unchanged from it."""
+
 from __future__ import annotations
 
 import json
@@ -13,6 +14,7 @@ def test_every_frame_the_server_publishes_validates(tmp_path):
     model carries every field the server writes, and nothing it does not allow."""
     texts: list[str] = []
     with running_server(wait_ok=False, env={"SFE_DB": str(tmp_path / "none.npz")}) as s, s.stream() as ws:
+
         def until(predicate, timeout_s: float) -> None:
             while True:
                 texts.append(ws.recv(timeout=timeout_s))

@@ -3,6 +3,7 @@ level-set kernels (~/.cache/sfe/hj_kernels) and no value database. The first ok 
 10 s; while the database is built in the background (from the first exact envelope on, when the
 kernels are compiled) the stream keeps >= 20 Hz; the start-up
 output names the PFD first and holds no access lines."""
+
 from __future__ import annotations
 
 import os
@@ -45,8 +46,10 @@ def simulator_kernels():
     """numba keeps the truth simulator's compiled kernels beside its sources (its in-tree cache),
     part of the checkout, not of HOME: compiled by the checkout's first run (at install). A start
     with that cache empty as well is bounded by that compile (README, Display server and PFD)."""
-    code = ("from core.rcam.truth.simulator import Simulator; from core.scenario import load_scenario; "
-            "Simulator(load_scenario('nominal')).step(1)")
+    code = (
+        "from core.rcam.truth.simulator import Simulator; from core.scenario import load_scenario; "
+        "Simulator(load_scenario('nominal')).step(1)"
+    )
     subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True, env={**os.environ, "PYTHONPATH": str(REPO)})
 
 
@@ -63,15 +66,21 @@ def test_fresh_machine_first_ok_within_10_s_and_20_hz_during_database_build(tmp_
     with out.open("w") as o, err.open("w") as e:
         # oracle mode: in identified mode ok waits besides for the identification to converge, which
         # takes flight time, not start-up (about 8 s of it in nominal flight)
-        proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--no-viewer",
-                                 "--mode", "oracle"], cwd=REPO, env=env, stdout=o, stderr=e, text=True,
-                                start_new_session=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--no-viewer", "--mode", "oracle"],
+            cwd=REPO,
+            env=env,
+            stdout=o,
+            stderr=e,
+            text=True,
+            start_new_session=True,
+        )
     http = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=5.0)
     try:
         first_ok = poll_first_ok(http, proc, started, 60.0)
         limits = http.get("/api/limits").json()
         health = http.get("/api/health").json()
-        deadline = time.monotonic() + 180.0      # the build starts at the first exact envelope
+        deadline = time.monotonic() + 180.0  # the build starts at the first exact envelope
         while health["database_build"] != "running" and time.monotonic() < deadline:
             time.sleep(1.0)
             health = http.get("/api/health").json()
@@ -87,5 +96,5 @@ def test_fresh_machine_first_ok_within_10_s_and_20_hz_during_database_build(tmp_
     assert building == "running", health
     assert rate >= MIN_RATE_HZ, (rate, stderr[-3000:])
     assert stdout.splitlines()[0] == f"sfe serve: PFD at http://localhost:{port}/", stdout
-    assert "GET /api/limits" not in stderr                    # access log off by default
+    assert "GET /api/limits" not in stderr  # access log off by default
     assert "first envelope from the coarse solve" in stderr, stderr[-3000:]

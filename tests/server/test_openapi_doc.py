@@ -1,5 +1,6 @@
 """Issue 16 (API documentation) and issue 17 item 6: what `/openapi.json` says, read in-process
 from `create_app()` (the document does not depend on the running loop)."""
+
 from __future__ import annotations
 
 import pytest
@@ -10,9 +11,14 @@ from server.app import ServerConfig, create_app
 
 ERROR_REF = "#/components/schemas/ErrorBody"
 CONTROL = {"200", "400", "401", "403", "413", "415", "422"}
-EXPECTED_STATUSES = {("/api/health", "get"): {"200", "400"}, ("/api/limits", "get"): {"200", "400", "503"},
-                     ("/api/scenarios", "get"): {"200", "400"}, ("/api/scenario", "post"): CONTROL,
-                     ("/api/inject", "post"): CONTROL | {"409"}, ("/api/reset", "post"): CONTROL}
+EXPECTED_STATUSES = {
+    ("/api/health", "get"): {"200", "400"},
+    ("/api/limits", "get"): {"200", "400", "503"},
+    ("/api/scenarios", "get"): {"200", "400"},
+    ("/api/scenario", "post"): CONTROL,
+    ("/api/inject", "post"): CONTROL | {"409"},
+    ("/api/reset", "post"): CONTROL,
+}
 
 
 @pytest.fixture(scope="module")
@@ -21,8 +27,9 @@ def doc() -> dict:
 
 
 def test_every_route_documents_each_status_with_the_one_error_body(doc):
-    documented = {(path, method): set(op["responses"]) for path, ops in doc["paths"].items()
-                  for method, op in ops.items()}
+    documented = {
+        (path, method): set(op["responses"]) for path, ops in doc["paths"].items() for method, op in ops.items()
+    }
     assert documented == EXPECTED_STATUSES
     for path, ops in doc["paths"].items():
         for method, op in ops.items():
@@ -37,8 +44,12 @@ def test_every_route_documents_each_status_with_the_one_error_body(doc):
 
 
 def test_every_field_is_described(doc):
-    undescribed = [f"{name}.{prop}" for name, schema in doc["components"]["schemas"].items()
-                   for prop, spec in schema.get("properties", {}).items() if not spec.get("description")]
+    undescribed = [
+        f"{name}.{prop}"
+        for name, schema in doc["components"]["schemas"].items()
+        for prop, spec in schema.get("properties", {}).items()
+        if not spec.get("description")
+    ]
     assert undescribed == []
 
 

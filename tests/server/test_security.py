@@ -5,6 +5,7 @@ gate, the stream's admission and the error bodies, not the limits) on a free loo
 check first shows the request of the issue's report being refused, then that the server's own
 page and plain clients still get through, and that a refused request changed nothing.
 """
+
 from __future__ import annotations
 
 import selectors
@@ -21,14 +22,17 @@ from websockets.sync.client import connect
 from server.http_timeouts import HEAD_TIMEOUT_S
 from server.security import SameOrigin
 
-FRAMING = {"content-security-policy": "frame-ancestors 'none'", "x-frame-options": "DENY",
-           "x-content-type-options": "nosniff"}
+FRAMING = {
+    "content-security-policy": "frame-ancestors 'none'",
+    "x-frame-options": "DENY",
+    "x-content-type-options": "nosniff",
+}
 SILENT_CLIENTS = 256
-PER_ADDRESS = 32                 # ServerConfig.max_clients_per_address
-PING_DROP_S = 10.0               # sfe serve: ws_ping_interval 5 s + ws_ping_timeout 5 s
-KEEP_ALIVE_S = 5.0               # sfe serve: timeout_keep_alive
+PER_ADDRESS = 32  # ServerConfig.max_clients_per_address
+PING_DROP_S = 10.0  # sfe serve: ws_ping_interval 5 s + ws_ping_timeout 5 s
+KEEP_ALIVE_S = 5.0  # sfe serve: timeout_keep_alive
 SILENT_TCP, PARTIAL_TCP = 300, 100
-HEALTH_MEDIAN_S = 0.050          # loopback answer while the connections wait
+HEALTH_MEDIAN_S = 0.050  # loopback answer while the connections wait
 ICING = {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}
 
 
@@ -76,8 +80,11 @@ def error_of(r: httpx.Response, status: int, field: str) -> dict:
 def test_rebinding_host_and_foreign_origin_are_refused_and_change_nothing(server):
     before = iced(server)
     port = server.port
-    for path, body in (("/api/reset", None), ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0}),
-                       ("/api/scenario", {"name": "icing_stall"})):
+    for path, body in (
+        ("/api/reset", None),
+        ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0}),
+        ("/api/scenario", {"name": "icing_stall"}),
+    ):
         # DNS rebinding: the page at evil.example:PORT now resolves to 127.0.0.1
         r = server.post(path, body, headers={"Host": f"evil.example:{port}", "Origin": f"http://evil.example:{port}"})
         detail = error_of(r, 400, "Host")
@@ -85,12 +92,12 @@ def test_rebinding_host_and_foreign_origin_are_refused_and_change_nothing(server
         # a page of another site posting to the right Host
         r = server.post(path, body, headers={"Origin": "http://evil.example"})
         assert error_of(r, 403, "Origin")["allowed"] == "absent, or this server's own origin"
-        r = server.post(path, body, headers={"Origin": "null"})              # sandboxed frame, file://
+        r = server.post(path, body, headers={"Origin": "null"})  # sandboxed frame, file://
         error_of(r, 403, "Origin")
-        r = server.post(path, body, headers={"Origin": f"http://127.0.0.1:{port + 1}"})   # another local port
+        r = server.post(path, body, headers={"Origin": f"http://127.0.0.1:{port + 1}"})  # another local port
         error_of(r, 403, "Origin")
     assert error_of(server.http.get("/api/limits", headers={"Host": f"evil.example:{port}"}), 400, "Host")
-    assert error_of(server.http.get("/", headers={"Host": "127.0.0.1"}), 400, "Host")    # port 80 is not ours
+    assert error_of(server.http.get("/", headers={"Host": "127.0.0.1"}), 400, "Host")  # port 80 is not ours
     assert control_state(server) == before
 
     for origin in (f"http://127.0.0.1:{port}", f"http://localhost:{port}"):
@@ -102,12 +109,17 @@ def test_rebinding_host_and_foreign_origin_are_refused_and_change_nothing(server
 
 def test_control_posts_need_a_json_content_type(server):
     before = iced(server)
-    for content_type in ("text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x",
-                         "", None):
+    for content_type in (
+        "text/plain",
+        "application/x-www-form-urlencoded",
+        "multipart/form-data; boundary=x",
+        "",
+        None,
+    ):
         headers = {} if content_type is None else {"Content-Type": content_type}
         for body in (b"", b"{}"):
             if content_type is None and not body:
-                continue                           # neither body nor type: nothing to interpret (below)
+                continue  # neither body nor type: nothing to interpret (below)
             detail = error_of(server.http.post("/api/reset", content=body, headers=headers), 415, "Content-Type")
             assert detail["allowed"] == "application/json"
         r = server.http.post("/api/inject", content=b'{"kind":"alpha_max","alpha_max_deg":8}', headers=headers)
@@ -115,7 +127,7 @@ def test_control_posts_need_a_json_content_type(server):
     assert control_state(server) == before
     r = server.http.post("/api/reset", content=b"{}", headers={"Content-Type": "application/json; charset=utf-8"})
     assert r.status_code == 200, r.text
-    assert server.http.post("/api/reset").status_code == 200          # curl -X POST: no body, no type
+    assert server.http.post("/api/reset").status_code == 200  # curl -X POST: no body, no type
 
 
 def test_foreign_origin_websocket_is_closed_with_a_reason(server):
@@ -134,14 +146,22 @@ def test_foreign_origin_websocket_is_closed_with_a_reason(server):
 
 def test_framing_and_sniffing_headers_on_every_response(server):
     port = server.port
-    responses = [server.http.get("/"), server.http.get("/pfd.js"), server.http.get("/api/health"),
-                 server.http.get("/api/limits"), server.http.get("/openapi.json"), server.http.get("/no-such-file"),
-                 server.http.get("/api/reset"), server.http.get("/api/health", headers={"Host": "evil.example"}),
-                 server.post("/api/inject", {"kind": "weather"}),
-                 server.post("/api/reset", headers={"Origin": "http://evil.example"}),
-                 server.http.post("/api/reset", content=b"x", headers={"Content-Type": "text/plain"}),
-                 server.http.post("/api/inject", content=b"{" + b" " * 70_000 + b"}",
-                                  headers={"Content-Type": "application/json"})]
+    responses = [
+        server.http.get("/"),
+        server.http.get("/pfd.js"),
+        server.http.get("/api/health"),
+        server.http.get("/api/limits"),
+        server.http.get("/openapi.json"),
+        server.http.get("/no-such-file"),
+        server.http.get("/api/reset"),
+        server.http.get("/api/health", headers={"Host": "evil.example"}),
+        server.post("/api/inject", {"kind": "weather"}),
+        server.post("/api/reset", headers={"Origin": "http://evil.example"}),
+        server.http.post("/api/reset", content=b"x", headers={"Content-Type": "text/plain"}),
+        server.http.post(
+            "/api/inject", content=b"{" + b" " * 70_000 + b"}", headers={"Content-Type": "application/json"}
+        ),
+    ]
     assert [r.status_code for r in responses] == [200, 200, 200, 200, 200, 404, 405, 400, 422, 403, 415, 413]
     for r in responses:
         missing = {k: v for k, v in FRAMING.items() if r.headers.get(k) != v}
@@ -150,16 +170,22 @@ def test_framing_and_sniffing_headers_on_every_response(server):
 
 
 # ------------------------------------------------------------------ item 5: stream admission
-def handshake(port: int, source: str = "127.0.0.1", host: str | None = None, origin: str | None = None,
-              rcvbuf: int | None = None) -> socket.socket:
+def handshake(
+    port: int, source: str = "127.0.0.1", host: str | None = None, origin: str | None = None, rcvbuf: int | None = None
+) -> socket.socket:
     """A raw socket that sends a WebSocket handshake (any Host and Origin) and nothing else."""
     s = socket.socket()
     if rcvbuf is not None:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
     s.bind((source, 0))
     s.connect(("127.0.0.1", port))
-    lines = [f"Host: {host or f'127.0.0.1:{port}'}", "Upgrade: websocket", "Connection: Upgrade",
-             "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==", "Sec-WebSocket-Version: 13"]
+    lines = [
+        f"Host: {host or f'127.0.0.1:{port}'}",
+        "Upgrade: websocket",
+        "Connection: Upgrade",
+        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==",
+        "Sec-WebSocket-Version: 13",
+    ]
     if origin is not None:
         lines.append(f"Origin: {origin}")
     s.sendall(("GET /ws/pfd HTTP/1.1\r\n" + "\r\n".join(lines) + "\r\n\r\n").encode())
@@ -176,11 +202,11 @@ def close_frame(s: socket.socket) -> tuple[int, str]:
         data += chunk
     head, frame = data.split(b"\r\n\r\n", 1)
     assert head.startswith(b"HTTP/1.1 101"), head
-    assert frame[0] == 0x88, frame            # FIN + close opcode, unmasked from the server
+    assert frame[0] == 0x88, frame  # FIN + close opcode, unmasked from the server
     length = frame[1] & 0x7F
     while len(frame) < 2 + length:
         frame += s.recv(4096)
-    return int.from_bytes(frame[2:4], "big"), frame[4:2 + length].decode()
+    return int.from_bytes(frame[2:4], "big"), frame[4 : 2 + length].decode()
 
 
 def stream_from(server, source: str):
@@ -288,21 +314,24 @@ def test_connections_without_a_complete_request_head_are_closed(server):
 
 
 # ------------------------------------------------------------------ item 6: strict types, 405
-@pytest.mark.parametrize("path, body, field", [
-    ("/api/inject", {"kind": "aero_scale", "lift": "0.9"}, "lift"),
-    ("/api/inject", {"kind": "aero_scale", "lift": True}, "lift"),
-    ("/api/inject", {"kind": "aero_scale", "lift": 0.9, "ramp_s": True}, "ramp_s"),
-    ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": "8"}, "alpha_max_deg"),
-    ("/api/inject", {"kind": "pilot", "excitation": 1}, "excitation"),
-    ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": False}, "at_s"),
-    ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": 0.5}, "at_s"),
-    ("/api/scenario", {"name": "icing", "scenario": {"name": "x"}}, "(body)"),
-    ("/api/scenario", {"name": None}, "name"),
-    ("/api/scenario", {"scenario": {"name": "x", "duration_s": "60"}}, "scenario.duration_s"),
-    ("/api/scenario", {"scenario": {"name": "x", "initial": {"tas_mps": True}}}, "scenario.initial.tas_mps"),
-    ("/api/scenario", {"scenario": {"name": "x", "aircraft": "citation"}}, "scenario.aircraft"),
-    ("/api/reset", {"scenario": "nominal"}, "scenario"),
-])
+@pytest.mark.parametrize(
+    "path, body, field",
+    [
+        ("/api/inject", {"kind": "aero_scale", "lift": "0.9"}, "lift"),
+        ("/api/inject", {"kind": "aero_scale", "lift": True}, "lift"),
+        ("/api/inject", {"kind": "aero_scale", "lift": 0.9, "ramp_s": True}, "ramp_s"),
+        ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": "8"}, "alpha_max_deg"),
+        ("/api/inject", {"kind": "pilot", "excitation": 1}, "excitation"),
+        ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": False}, "at_s"),
+        ("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": 0.5}, "at_s"),
+        ("/api/scenario", {"name": "icing", "scenario": {"name": "x"}}, "(body)"),
+        ("/api/scenario", {"name": None}, "name"),
+        ("/api/scenario", {"scenario": {"name": "x", "duration_s": "60"}}, "scenario.duration_s"),
+        ("/api/scenario", {"scenario": {"name": "x", "initial": {"tas_mps": True}}}, "scenario.initial.tas_mps"),
+        ("/api/scenario", {"scenario": {"name": "x", "aircraft": "citation"}}, "scenario.aircraft"),
+        ("/api/reset", {"scenario": "nominal"}, "scenario"),
+    ],
+)
 def test_strict_types_are_rejected_and_change_nothing(server, path, body, field):
     before = iced(server)
     r = server.post(path, body)
@@ -312,9 +341,13 @@ def test_strict_types_are_rejected_and_change_nothing(server, path, body, field)
 
 
 def test_wrong_methods_on_api_paths_are_405_with_allow(server):
-    for method, path, allow in (("GET", "/api/reset", "POST"), ("PUT", "/api/inject", "POST"),
-                                ("DELETE", "/api/scenario", "POST"), ("POST", "/api/health", "GET"),
-                                ("POST", "/api/limits", "GET")):
+    for method, path, allow in (
+        ("GET", "/api/reset", "POST"),
+        ("PUT", "/api/inject", "POST"),
+        ("DELETE", "/api/scenario", "POST"),
+        ("POST", "/api/health", "GET"),
+        ("POST", "/api/limits", "GET"),
+    ):
         r = server.http.request(method, path, headers={"Content-Type": "application/json"})
         assert r.status_code == 405 and r.headers["allow"] == allow, (method, path, r.status_code, r.text)
         assert r.json()["schema"] == "sfe/error/v1" and allow in r.json()["error"]
@@ -323,20 +356,23 @@ def test_wrong_methods_on_api_paths_are_405_with_allow(server):
 
 
 # ------------------------------------------------------------------ the bound names, unit level
-@pytest.mark.parametrize("bind, local, host, ok", [
-    ("127.0.0.1", "127.0.0.1", "127.0.0.1:8000", True),
-    ("127.0.0.1", "127.0.0.1", "LOCALHOST:8000", True),
-    ("127.0.0.1", "127.0.0.1", "[::1]:8000", True),
-    ("127.0.0.1", "127.0.0.1", "127.0.0.1", False),              # port 80
-    ("127.0.0.1", "127.0.0.1", "127.0.0.1:8001", False),
-    ("127.0.0.1", "127.0.0.1", "evil.example:8000", False),
-    ("127.0.0.1", "127.0.0.1", None, False),
-    ("::1", "::1", "[::1]:8000", True),
-    ("pfd.example", "192.168.1.5", "pfd.example:8000", True),
-    ("pfd.example", "192.168.1.5", "192.168.1.5:8000", False),   # bound by name: the name only
-    ("0.0.0.0", "192.168.1.5", "192.168.1.5:8000", True),        # wildcard: the address it arrived on
-    ("0.0.0.0", "192.168.1.5", "10.0.0.7:8000", False),
-])
+@pytest.mark.parametrize(
+    "bind, local, host, ok",
+    [
+        ("127.0.0.1", "127.0.0.1", "127.0.0.1:8000", True),
+        ("127.0.0.1", "127.0.0.1", "LOCALHOST:8000", True),
+        ("127.0.0.1", "127.0.0.1", "[::1]:8000", True),
+        ("127.0.0.1", "127.0.0.1", "127.0.0.1", False),  # port 80
+        ("127.0.0.1", "127.0.0.1", "127.0.0.1:8001", False),
+        ("127.0.0.1", "127.0.0.1", "evil.example:8000", False),
+        ("127.0.0.1", "127.0.0.1", None, False),
+        ("::1", "::1", "[::1]:8000", True),
+        ("pfd.example", "192.168.1.5", "pfd.example:8000", True),
+        ("pfd.example", "192.168.1.5", "192.168.1.5:8000", False),  # bound by name: the name only
+        ("0.0.0.0", "192.168.1.5", "192.168.1.5:8000", True),  # wildcard: the address it arrived on
+        ("0.0.0.0", "192.168.1.5", "10.0.0.7:8000", False),
+    ],
+)
 def test_host_rule(bind, local, host, ok):
     scope = {"server": (local, 8000)}
     headers = {} if host is None else {"host": host}
@@ -347,9 +383,9 @@ def test_origin_rule_uses_the_bound_names_not_the_request_host():
     policy = SameOrigin(extra_origins=("http://viewer.example:8081",))
     scope = {"server": ("127.0.0.1", 8000)}
     good = {"host": "127.0.0.1:8000"}
-    assert policy.refusal(scope, good) is None                                      # no Origin: not a browser
+    assert policy.refusal(scope, good) is None  # no Origin: not a browser
     assert policy.refusal(scope, {**good, "origin": "http://localhost:8000"}) is None
     assert policy.refusal(scope, {**good, "origin": "http://viewer.example:8081"}) is None
-    assert "Origin" in policy.refusal(scope, {**good, "origin": "https://127.0.0.1:8000"})   # other scheme
+    assert "Origin" in policy.refusal(scope, {**good, "origin": "https://127.0.0.1:8000"})  # other scheme
     rebound = {"host": "evil.example:8000", "origin": "http://evil.example:8000"}
     assert "Host" in policy.refusal(scope, rebound)

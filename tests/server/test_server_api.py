@@ -2,6 +2,7 @@
 driven by httpx and `websockets` clients: the `limits` stream, icing injection moving the
 speed-tape limits (L8) and the bank limit (L6, L7) within 1 s in oracle mode, bad input, clients
 that misbehave, and scenario restarts that keep every connection."""
+
 from __future__ import annotations
 
 import json
@@ -30,12 +31,33 @@ from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
 
 REPO = Path(__file__).resolve().parents[2]
-START_S = 60.0            # start-up, first envelope included (worker spawn and JIT warm-up)
-LIVENESS_S = 10.0         # a frame that never comes fails here; how fast it comes is judged on the stream's t_s
-LIMITS_KEYS = {"schema", "t_s", "status", "source", "envelope_age_s", "state", "speed_tape", "vs_tape",
-               "bank", "coefficients", "scenario", "seq"}
-STATE_KEYS = {"tas_mps", "ias_kt", "altitude_ft", "vs_fpm", "gamma_deg", "phi_deg", "theta_deg", "beta_deg",
-              "alpha_deg"}
+START_S = 60.0  # start-up, first envelope included (worker spawn and JIT warm-up)
+LIVENESS_S = 10.0  # a frame that never comes fails here; how fast it comes is judged on the stream's t_s
+LIMITS_KEYS = {
+    "schema",
+    "t_s",
+    "status",
+    "source",
+    "envelope_age_s",
+    "state",
+    "speed_tape",
+    "vs_tape",
+    "bank",
+    "coefficients",
+    "scenario",
+    "seq",
+}
+STATE_KEYS = {
+    "tas_mps",
+    "ias_kt",
+    "altitude_ft",
+    "vs_fpm",
+    "gamma_deg",
+    "phi_deg",
+    "theta_deg",
+    "beta_deg",
+    "alpha_deg",
+}
 
 
 def free_port() -> int:
@@ -88,9 +110,27 @@ def running_server(*args: str, host: str = "127.0.0.1", env: dict | None = None,
     port = free_port()
     out = tempfile.TemporaryFile("w+")
     err = tempfile.TemporaryFile("w+")
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--host", host, "--port", str(port),
-                             "--no-db-build", *args, *(() if "--viewer-port" in args else ("--no-viewer",))], cwd=REPO, env={**os.environ, **(env or {})}, start_new_session=True,
-                            stdout=out, stderr=err, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "serve",
+            "--host",
+            host,
+            "--port",
+            str(port),
+            "--no-db-build",
+            *args,
+            *(() if "--viewer-port" in args else ("--no-viewer",)),
+        ],
+        cwd=REPO,
+        env={**os.environ, **(env or {})},
+        start_new_session=True,
+        stdout=out,
+        stderr=err,
+        text=True,
+    )
     token = None
     if "--token" in args:
         token = args[args.index("--token") + 1]
@@ -131,6 +171,7 @@ def product_database(tmp_path_factory) -> Path:
     so every iced frame from the database is a blend of value functions, not a stored node.
     The build took 21 s of solves (32 s CPU) on the shared 2-core machine under load 2-3."""
     from core.rcam.database import DEFAULT_LATTICE, ValueDatabase
+
     assert 1.2 not in DEFAULT_LATTICE["drag_scale"], "icing's drag must fall between nodes"
     return ValueDatabase.build(progress=False).save(tmp_path_factory.mktemp("db") / "vgamma_db.npz")
 
@@ -144,8 +185,10 @@ SEA_LEVEL = "nominal_sea_level"
 @pytest.fixture(scope="module")
 def server(product_database, tmp_path_factory):
     scenario = tmp_path_factory.mktemp("scenario") / f"{SEA_LEVEL}.toml"
-    scenario.write_text(f'name = "{SEA_LEVEL}"\nterrain_elevation_m = -100.0\n'
-                        '[initial]\ntas_mps = 75.0\ngamma_deg = 0.0\naltitude_m = 0.0\n')
+    scenario.write_text(
+        f'name = "{SEA_LEVEL}"\nterrain_elevation_m = -100.0\n'
+        "[initial]\ntas_mps = 75.0\ngamma_deg = 0.0\naltitude_m = 0.0\n"
+    )
     with running_server("--mode", "oracle", "--scenario", str(scenario), env={"SFE_DB": str(product_database)}) as s:
         yield s
 
@@ -175,8 +218,9 @@ def trim_low_edge_kt(condition: AircraftCondition, frame: dict) -> float:
     alt = s["altitude_ft"] * 0.3048
     model = vgamma_model(load_rcam(), condition, rho=density(alt))
     V = np.linspace(40.0, 120.0, 16001)
-    ok = trim_envelope(model, V, np.array([math.radians(s["gamma_deg"])]), math.radians(s["phi_deg"]),
-                       math.radians(s["beta_deg"])).trimmable[0]
+    ok = trim_envelope(
+        model, V, np.array([math.radians(s["gamma_deg"])]), math.radians(s["phi_deg"]), math.radians(s["beta_deg"])
+    ).trimmable[0]
     return float(tas_to_ias_kt(V[ok].min(), alt))
 
 
@@ -184,11 +228,11 @@ def trim_low_edge_kt(condition: AircraftCondition, frame: dict) -> float:
 
 
 def test_rest_endpoints_follow_the_contract(server):
-    time.sleep(1.5)                                # a rate needs a few frames
+    time.sleep(1.5)  # a rate needs a few frames
     h = server.http.get("/api/health").json()
     assert h["schema"] == "sfe/health/v1" and h["status"] in ("ok", "degraded") and h["version"]
     assert h["frame_rate_hz"] >= 20.0 and h["mode"] == "oracle"
-    assert h["viewer_url"] is None                 # started with --no-viewer
+    assert h["viewer_url"] is None  # started with --no-viewer
     lim = server.limits()
     assert LIMITS_KEYS <= lim.keys() and STATE_KEYS <= lim["state"].keys()
     assert lim["schema"] == "sfe/limits/v1" and lim["source"] == "oracle"
@@ -202,7 +246,7 @@ def test_rest_endpoints_follow_the_contract(server):
 
 def test_stream_snapshot_sequence_and_rate(server):
     with server.stream() as ws:
-        first = json.loads(ws.recv(timeout=1.0))              # snapshot at once
+        first = json.loads(ws.recv(timeout=1.0))  # snapshot at once
         t0 = time.monotonic()
         seqs = [first["seq"]]
         while time.monotonic() - t0 < 2.0:
@@ -230,20 +274,23 @@ def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
 
         r = server.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
         assert r.status_code == 200, r.text
-        iced, _ = next_frame(ws, lambda f: f["bank"]["phi_max_deg"] is not None and f["bank"]["phi_max_deg"] < 56,
-                             LIVENESS_S)
+        iced, _ = next_frame(
+            ws, lambda f: f["bank"]["phi_max_deg"] is not None and f["bank"]["phi_max_deg"] < 56, LIVENESS_S
+        )
         assert iced["t_s"] - r.json()["t_s"] < 1.0
         V = iced["state"]["tas_mps"]
         iced_model = vgamma_model(params, AircraftCondition(lift_scale=0.8, drag_scale=1.2))
         assert iced["bank"]["phi_max_deg"] == pytest.approx(
-            math.degrees(max_bank_angle(iced_model, V, math.radians(iced["state"]["gamma_deg"]))[0]), abs=0.5)
+            math.degrees(max_bank_angle(iced_model, V, math.radians(iced["state"]["gamma_deg"]))[0]), abs=0.5
+        )
         assert iced["bank"]["phi_max_deg"] == pytest.approx(51.0, abs=1.5)
 
         r = server.post("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0})
         assert r.status_code == 200
         ice8 = AircraftCondition(lift_scale=0.8, drag_scale=1.2, alpha_max_rad=math.radians(8.0))
-        frame, _ = next_frame(ws, lambda f: f["status"] == "ok" and low_edge(f["speed_tape"]["amber"]) > a0 + 20,
-                              LIVENESS_S)
+        frame, _ = next_frame(
+            ws, lambda f: f["status"] == "ok" and low_edge(f["speed_tape"]["amber"]) > a0 + 20, LIVENESS_S
+        )
         a1 = low_edge(frame["speed_tape"]["amber"])
         assert a1 == pytest.approx(trim_low_edge_kt(ice8, frame), abs=0.3)
         assert a1 == pytest.approx(float(tas_to_ias_kt(69.5, frame["state"]["altitude_ft"] * 0.3048)), abs=1.0)
@@ -253,8 +300,13 @@ def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
         assert r1 - r0 == pytest.approx(a1 - a0, rel=0.35)
 
         assert server.post("/api/reset").status_code == 200
-        frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "nominal" and not f["scenario"]["events_applied"]
-                              and f["status"] == "ok", 2.0)
+        frame, _ = next_frame(
+            ws,
+            lambda f: (
+                f["scenario"]["name"] == "nominal" and not f["scenario"]["events_applied"] and f["status"] == "ok"
+            ),
+            2.0,
+        )
         assert low_edge(frame["speed_tape"]["amber"]) == pytest.approx(a0, abs=0.5)
 
 
@@ -272,14 +324,17 @@ def test_thrust_limit_without_equilibrium_reports_failed_with_no_bands(server):
         assert frame["speed_tape"]["amber"] and frame["speed_tape"]["red"]
 
 
-@pytest.mark.parametrize("body, field, allowed", [
-    ({"kind": "aero_scale", "lift": 5.0}, "lift", "0.3 <= lift <= 1.5"),
-    ({"kind": "aero_scale", "lift": 0.8, "colour": "red"}, "colour", "fields: at_s, drag, kind, lift, ramp_s"),
-    ({"kind": "pilot", "phi_deg": -90}, "phi_deg", "-67 <= phi_deg <= 67"),
-    ({"kind": "weather"}, "kind", "one of: aero_scale"),
-    ({"kind": "tail_loss", "percent": 20}, "kind", "one of: aero_scale"),     # Citation event on the RCAM
-    ({"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": 3.0}, "at_s", "0 (or omit at_s)"),
-])
+@pytest.mark.parametrize(
+    "body, field, allowed",
+    [
+        ({"kind": "aero_scale", "lift": 5.0}, "lift", "0.3 <= lift <= 1.5"),
+        ({"kind": "aero_scale", "lift": 0.8, "colour": "red"}, "colour", "fields: at_s, drag, kind, lift, ramp_s"),
+        ({"kind": "pilot", "phi_deg": -90}, "phi_deg", "-67 <= phi_deg <= 67"),
+        ({"kind": "weather"}, "kind", "one of: aero_scale"),
+        ({"kind": "tail_loss", "percent": 20}, "kind", "one of: aero_scale"),  # Citation event on the RCAM
+        ({"kind": "alpha_max", "alpha_max_deg": 8.0, "at_s": 3.0}, "at_s", "0 (or omit at_s)"),
+    ],
+)
 def test_bad_injections_get_422_naming_field_and_range_and_change_nothing(server, body, field, allowed):
     before = server.limits()
     r = server.post("/api/inject", body)
@@ -292,11 +347,17 @@ def test_bad_injections_get_422_naming_field_and_range_and_change_nothing(server
 
 def test_malformed_json_oversized_body_and_unknown_scenario(server):
     before = server.limits()["scenario"]
-    r = server.http.post("/api/inject", content=b'{"kind": "aero_scale", "lift": ', headers={
-        "content-type": "application/json", **server.auth()})
+    r = server.http.post(
+        "/api/inject",
+        content=b'{"kind": "aero_scale", "lift": ',
+        headers={"content-type": "application/json", **server.auth()},
+    )
     assert r.status_code == 422 and "malformed JSON" in r.json()["detail"][0]["message"]
-    r = server.http.post("/api/inject", content=b'{"kind":"aero_scale","lift":0.8' + b" " * 100_000 + b"}",
-                         headers={"content-type": "application/json", **server.auth()})
+    r = server.http.post(
+        "/api/inject",
+        content=b'{"kind":"aero_scale","lift":0.8' + b" " * 100_000 + b"}",
+        headers={"content-type": "application/json", **server.auth()},
+    )
     assert r.status_code == 413 and "bytes" in r.json()["detail"][0]["allowed"]
     r = server.post("/api/scenario", {"name": "no_such_scenario"})
     assert r.status_code == 422
@@ -326,11 +387,13 @@ def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
         stuck = socket.socket()
         stuck.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
         stuck.connect(("127.0.0.1", server.port))
-        stuck.sendall(f"GET /ws/pfd HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n".encode()
-                      + b"Upgrade: websocket\r\nConnection: Upgrade\r\n"
-                      b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n")
+        stuck.sendall(
+            f"GET /ws/pfd HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n".encode()
+            + b"Upgrade: websocket\r\nConnection: Upgrade\r\n"
+            b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n"
+        )
         try:
-            while True:                          # drain what queued up while the test was busy above
+            while True:  # drain what queued up while the test was busy above
                 try:
                     good.recv(timeout=0.0)
                 except TimeoutError:
@@ -357,7 +420,7 @@ def test_origin_is_checked_on_the_stream(server):
     with server.stream(origin="http://evil.example") as ws, pytest.raises(ConnectionClosed) as closed:
         ws.recv(timeout=2.0)
     assert closed.value.rcvd.code == 1008 and "evil.example" in closed.value.rcvd.reason
-    with server.stream(origin=f"http://127.0.0.1:{server.port}") as ws:   # same origin: the PFD page
+    with server.stream(origin=f"http://127.0.0.1:{server.port}") as ws:  # same origin: the PFD page
         assert json.loads(ws.recv(timeout=1.0))["schema"] == "sfe/limits/v1"
 
 
@@ -366,7 +429,7 @@ def test_scenario_restart_and_reset_keep_every_connection(server):
         assert server.post("/api/scenario", {"name": "icing"}).status_code == 200
         for ws in (a, b):
             frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "icing", 2.0)
-            assert frame["t_s"] < 2.0                         # sim time restarted
+            assert frame["t_s"] < 2.0  # sim time restarted
         inline = {"name": "inline_climb", "initial": {"tas_mps": 80.0, "gamma_deg": 2.0, "altitude_m": 500.0}}
         assert server.post("/api/scenario", {"scenario": inline}).status_code == 200
         next_frame(a, lambda f: f["scenario"]["name"] == "inline_climb", 2.0)
@@ -375,8 +438,8 @@ def test_scenario_restart_and_reset_keep_every_connection(server):
             frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "nominal", 2.0)
         s1 = frame["seq"]
         frame = json.loads(b.recv(timeout=1.0))
-        assert frame["seq"] == s1 + 1                          # one sequence across restarts
-    deadline = time.monotonic() + 3.0                          # closed clients are forgotten
+        assert frame["seq"] == s1 + 1  # one sequence across restarts
+    deadline = time.monotonic() + 3.0  # closed clients are forgotten
     while server.http.get("/api/health").json()["clients"] and time.monotonic() < deadline:
         time.sleep(0.1)
     assert server.http.get("/api/health").json()["clients"] == 0

@@ -1,6 +1,7 @@
 """Display server (issue 5): identified mode, the exact re-solve without a database, the control
 token off loopback, graceful shutdown, and the rule that a failing computation never replaces a
 good envelope."""
+
 from __future__ import annotations
 
 import math
@@ -24,15 +25,24 @@ from server.security import resolve_token
 def test_token_required_off_loopback_and_graceful_sigterm(tmp_path):
     """Bound to 0.0.0.0 without a token: one is generated and printed; control endpoints answer
     401 without it or with a wrong one, read-only endpoints stay open. SIGTERM stops cleanly."""
-    with running_server("--mode", "oracle", "--no-exact", host="0.0.0.0", wait_ok=False,
-                        env={"SFE_DB": str(tmp_path / "none.npz"), "SFE_TOKEN": ""}) as s:
+    with running_server(
+        "--mode",
+        "oracle",
+        "--no-exact",
+        host="0.0.0.0",
+        wait_ok=False,
+        env={"SFE_DB": str(tmp_path / "none.npz"), "SFE_TOKEN": ""},
+    ) as s:
         line = [ln for ln in s.stdout.splitlines() if "control token" in ln]
         assert line, s.stdout
         token = line[0].rsplit(" ", 1)[-1]
         assert len(token) >= 24
         assert s.http.post("/api/reset").status_code == 401
-        r = s.http.post("/api/inject", json={"kind": "alpha_max", "alpha_max_deg": 8.0},
-                        headers={"Authorization": "Bearer " + "x" * len(token)})
+        r = s.http.post(
+            "/api/inject",
+            json={"kind": "alpha_max", "alpha_max_deg": 8.0},
+            headers={"Authorization": "Bearer " + "x" * len(token)},
+        )
         assert r.status_code == 401
         assert s.http.get("/api/limits").status_code == 200 and s.http.get("/api/health").status_code == 200
         r = s.http.post("/api/reset", headers={"Authorization": f"Bearer {token}"})
@@ -83,8 +93,9 @@ def test_failing_computations_never_replace_a_good_envelope():
 
     def request(lift):
         cond = AircraftCondition(lift_scale=lift)
-        return EnvelopeRequest(model=vgamma_model(params, cond), condition=cond, phi=0.0, beta=0.0, sigma=None,
-                               altitude_m=0.0)
+        return EnvelopeRequest(
+            model=vgamma_model(params, cond), condition=cond, phi=0.0, beta=0.0, sigma=None, altitude_m=0.0
+        )
 
     mgr.update(request(1.0), now=0.0)
     assert mgr.shown.envelope is good and mgr.shown.source == "database"
@@ -95,7 +106,7 @@ def test_failing_computations_never_replace_a_good_envelope():
         mgr.update(request(lift), now=1.0)
         assert mgr.shown.envelope is good
         assert reason in mgr.problems["database"]
-        assert mgr.shown.matched_wall == 0.0          # and its age keeps growing
+        assert mgr.shown.matched_wall == 0.0  # and its age keeps growing
 
 
 @pytest.mark.slow
@@ -105,15 +116,20 @@ def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path)
     must hold is the move: after icing + alpha_max 8 deg, once the 30 s window holds only iced data
     (5x real time: 6 s wall), the identified CL0 and CLa are about 0.8 of their earlier values and the
     low-speed amber edge has risen by the ratio the trim envelope predicts (L8: 53.3 -> 69.5 m/s)."""
-    nominal_edge = trim_low_edge_kt(AircraftCondition(), {"state": {"altitude_ft": 0, "gamma_deg": 0, "phi_deg": 0,
-                                                                    "beta_deg": 0}})
+    nominal_edge = trim_low_edge_kt(
+        AircraftCondition(), {"state": {"altitude_ft": 0, "gamma_deg": 0, "phi_deg": 0, "beta_deg": 0}}
+    )
     ice8 = AircraftCondition(lift_scale=0.8, drag_scale=1.2, alpha_max_rad=math.radians(8.0))
     iced_edge = trim_low_edge_kt(ice8, {"state": {"altitude_ft": 0, "gamma_deg": 0, "phi_deg": 0, "beta_deg": 0}})
-    with running_server("--mode", "identified", "--speed", "5", wait_ok=False,
-                        env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+    with running_server(
+        "--mode", "identified", "--speed", "5", wait_ok=False, env={"SFE_DB": str(tmp_path / "none.npz")}
+    ) as s:
         with s.stream() as ws:
-            frame, _ = next_frame(ws, lambda f: f["source"] == "identified" and f["status"] == "ok"
-                                  and abs(f["state"]["gamma_deg"]) < 1.0, 60.0)
+            frame, _ = next_frame(
+                ws,
+                lambda f: f["source"] == "identified" and f["status"] == "ok" and abs(f["state"]["gamma_deg"]) < 1.0,
+                60.0,
+            )
             assert frame["envelope_source"] == "exact" and frame["status_reasons"] == []
             a0 = low_edge(frame["speed_tape"]["amber"])
             c0 = frame["coefficients"]
@@ -121,16 +137,26 @@ def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path)
             assert s.post("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0}).status_code == 200
             t_inject = r.json()["t_s"]
             t0 = time.monotonic()
-            frame, _ = next_frame(ws, lambda f: f["t_s"] > t_inject + 32.0 and f["status"] == "ok"
-                                  and f["envelope_source"] == "exact" and abs(f["state"]["gamma_deg"]) < 1.0, 40.0)
+            frame, _ = next_frame(
+                ws,
+                lambda f: (
+                    f["t_s"] > t_inject + 32.0
+                    and f["status"] == "ok"
+                    and f["envelope_source"] == "exact"
+                    and abs(f["state"]["gamma_deg"]) < 1.0
+                ),
+                40.0,
+            )
             c1 = frame["coefficients"]
             assert c1["CL0"] / c0["CL0"] == pytest.approx(0.8, abs=0.05)
             assert c1["CLa"] / c0["CLa"] == pytest.approx(0.8, abs=0.08)
             a1 = low_edge(frame["speed_tape"]["amber"])
             assert a1 / a0 == pytest.approx(iced_edge / nominal_edge, rel=0.03)
             assert frame["speed_tape"]["red"] and frame["vs_tape"]["amber"]
-            print(f"identified: amber low edge {a0:.1f} -> {a1:.1f} kt (ratio {a1 / a0:.3f}, trim envelope "
-                  f"predicts {iced_edge / nominal_edge:.3f}), {time.monotonic() - t0:.1f} s wall after the POST")
+            print(
+                f"identified: amber low edge {a0:.1f} -> {a1:.1f} kt (ratio {a1 / a0:.3f}, trim envelope "
+                f"predicts {iced_edge / nominal_edge:.3f}), {time.monotonic() - t0:.1f} s wall after the POST"
+            )
 
 
 @pytest.mark.slow
@@ -151,10 +177,13 @@ def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
             assert flagged["status"] == "degraded"
             assert flagged["t_s"] - t_inject <= 1.0, f"adapting shown {flagged['t_s'] - t_inject:.2f} s after the step"
             frames = []
-            settled, _ = next_frame(ws, lambda f: frames.append(f) or "identification adapting" not in f["status_reasons"],
-                                    30.0)
+            settled, _ = next_frame(
+                ws, lambda f: frames.append(f) or "identification adapting" not in f["status_reasons"], 30.0
+            )
             assert all(f["status"] != "ok" for f in frames[:-1])
-            print(f"adapting from {flagged['t_s'] - t_inject:.2f} s to {settled['t_s'] - t_inject:.2f} s after the step")
+            print(
+                f"adapting from {flagged['t_s'] - t_inject:.2f} s to {settled['t_s'] - t_inject:.2f} s after the step"
+            )
             # the estimate after the change: CL0 scaled by the step (within the tail-term's share)
             final, _ = next_frame(ws, lambda f: f["t_s"] > settled["t_s"] + 2.0, 10.0)
             assert final["coefficients"]["CL0"] / c0 == pytest.approx(0.8, abs=0.06)
@@ -174,8 +203,16 @@ def test_identified_mode_shows_the_sensed_state_with_the_airspeed_bias(tmp_path)
     (`truth_state`) to within the filtered sensor noise; 1 s after it (5 time constants of the
     airspeed filter) the shown IAS is the truth's plus the bias. In oracle mode `state` is the truth and
     `truth_state` null."""
-    with running_server("--mode", "identified", "--scenario", "airspeed_bias", "--speed", "4", wait_ok=False,
-                        env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+    with running_server(
+        "--mode",
+        "identified",
+        "--scenario",
+        "airspeed_bias",
+        "--speed",
+        "4",
+        wait_ok=False,
+        env={"SFE_DB": str(tmp_path / "none.npz")},
+    ) as s:
         with s.stream() as ws:
             before, _ = next_frame(ws, lambda f: f["truth_state"] is not None and 15.0 < f["t_s"] < 19.5, 60.0)
             after, _ = next_frame(ws, lambda f: f["t_s"] > 21.0, 60.0)
@@ -186,8 +223,17 @@ def test_identified_mode_shows_the_sensed_state_with_the_airspeed_bias(tmp_path)
     assert expected > 9.0 and diff1 == pytest.approx(expected, abs=0.5)
     assert after["state"]["altitude_ft"] == pytest.approx(after["truth_state"]["altitude_ft"], abs=5.0)
     assert after["state"]["sensors_held"] == []
-    with running_server("--mode", "oracle", "--scenario", "airspeed_bias", "--speed", "4", "--no-exact",
-                        wait_ok=False, env={"SFE_DB": str(tmp_path / "none.npz")}) as s:
+    with running_server(
+        "--mode",
+        "oracle",
+        "--scenario",
+        "airspeed_bias",
+        "--speed",
+        "4",
+        "--no-exact",
+        wait_ok=False,
+        env={"SFE_DB": str(tmp_path / "none.npz")},
+    ) as s:
         with s.stream() as ws:
             oracle, _ = next_frame(ws, lambda f: f["t_s"] > 21.0, 60.0)
     assert oracle["truth_state"] is None and oracle["source"] == "oracle"

@@ -1,6 +1,7 @@
 """Clean shutdown (issue 17, item 4): SIGTERM / SIGINT to `sfe serve` ends every process it
 started (exact-solve worker, its resource tracker, the background database build) within 5 s.
 Before: in 7 of 14 stops the worker and the tracker were left behind (reparented to PID 1)."""
+
 from __future__ import annotations
 
 import os
@@ -20,11 +21,27 @@ STOP_S = 5.0
 
 def start_server(tmp_path, db_build: bool) -> tuple[subprocess.Popen, str]:
     port = free_port()
-    args = [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle", "--no-viewer",
-            *(() if db_build else ("--no-db-build",))]
+    args = [
+        sys.executable,
+        "-m",
+        "server.cli",
+        "serve",
+        "--port",
+        str(port),
+        "--mode",
+        "oracle",
+        "--no-viewer",
+        *(() if db_build else ("--no-db-build",)),
+    ]
     env = {**os.environ, "SFE_DB": str(tmp_path / "vgamma_db.npz")}
-    proc = subprocess.Popen(args, cwd=REPO, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=open(tmp_path / "stderr.txt", "w"))
+    proc = subprocess.Popen(
+        args,
+        cwd=REPO,
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=open(tmp_path / "stderr.txt", "w"),
+    )
     return proc, f"http://127.0.0.1:{port}"
 
 
@@ -57,12 +74,15 @@ def alive(procs: list[psutil.Process]) -> list[psutil.Process]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig, busy, db_build", [
-    (signal.SIGTERM, False, False),
-    (signal.SIGTERM, True, True),
-    (signal.SIGINT, False, True),
-    (signal.SIGTERM, True, False),
-])
+@pytest.mark.parametrize(
+    "sig, busy, db_build",
+    [
+        (signal.SIGTERM, False, False),
+        (signal.SIGTERM, True, True),
+        (signal.SIGINT, False, True),
+        (signal.SIGTERM, True, False),
+    ],
+)
 def test_signal_stops_every_child_within_5s(tmp_path, sig, busy, db_build):
     proc, url = start_server(tmp_path, db_build)
     try:
@@ -70,13 +90,18 @@ def test_signal_stops_every_child_within_5s(tmp_path, sig, busy, db_build):
         tree = psutil.Process(proc.pid).children(recursive=True)
         pids = {p.pid for p in tree}
         assert health["worker_pid"] in pids
-        assert len(tree) >= 2 + db_build                   # worker, resource tracker (, database build)
+        assert len(tree) >= 2 + db_build  # worker, resource tracker (, database build)
         from websockets.sync.client import connect
+
         ws = connect(url.replace("http", "ws") + "/ws/pfd", proxy=None, open_timeout=10)
         ws.recv(timeout=5.0)
-        if busy:                                          # a solve in flight when the signal comes
-            httpx.post(url + "/api/inject", json={"kind": "aero_scale", "lift": 0.85, "drag": 1.15},
-                       timeout=5.0, trust_env=False).raise_for_status()
+        if busy:  # a solve in flight when the signal comes
+            httpx.post(
+                url + "/api/inject",
+                json={"kind": "aero_scale", "lift": 0.85, "drag": 1.15},
+                timeout=5.0,
+                trust_env=False,
+            ).raise_for_status()
             time.sleep(0.1)
         t0 = time.monotonic()
         proc.send_signal(sig)

@@ -2,6 +2,7 @@
 (identified mode, exact re-solves; no database, so every envelope is an exact solve) the PFD shows
 ok in >= 99 % of frames. Before the status hysteresis (core/estimator/status.py) ENV DEGRADED
 flickered: 57 changes in 344 s, mostly "envelope lags the estimate by 1.0-1.7 s (limit 1 s)"."""
+
 from __future__ import annotations
 
 import json
@@ -16,7 +17,7 @@ WINDOW_S = 60.0
 
 @pytest.mark.slow
 def test_nominal_flight_ok_in_99_percent_of_frames(tmp_path):
-    with running_server(env={"SFE_DB": str(tmp_path / "none.npz")}) as s:   # waits for the first ok
+    with running_server(env={"SFE_DB": str(tmp_path / "none.npz")}) as s:  # waits for the first ok
         statuses: Counter = Counter()
         reasons: Counter = Counter()
         with s.stream() as ws:
@@ -27,8 +28,10 @@ def test_nominal_flight_ok_in_99_percent_of_frames(tmp_path):
                 reasons.update(frame["status_reasons"])
         health = s.http.get("/api/health").json()
     frames = sum(statuses.values())
-    print(f"{frames} frames in {WINDOW_S:g} s: {dict(statuses)}; {health['status_changes']} status changes; "
-          f"reasons {reasons.most_common(3)}")
-    assert frames >= 20 * WINDOW_S                      # the stream kept >= 20 Hz
+    print(
+        f"{frames} frames in {WINDOW_S:g} s: {dict(statuses)}; {health['status_changes']} status changes; "
+        f"reasons {reasons.most_common(3)}"
+    )
+    assert frames >= 20 * WINDOW_S  # the stream kept >= 20 Hz
     assert statuses["ok"] >= 0.99 * frames, (statuses, reasons.most_common(5))
     assert health["status_changes"] <= 2, health

@@ -1,6 +1,7 @@
 """Supervised runtime (issue 17, item 1): a worker killed while idle, a frame computation that
 fails, a frame loop that stalls, and the back-off between restarts. In-process runtimes with their
 threads, frames collected from `publish`."""
+
 from __future__ import annotations
 
 import logging
@@ -54,8 +55,9 @@ def runtime_of(tmp_path):
 
     def make(**kw):
         rec = Recorder()
-        cfg = RuntimeConfig(**{"mode": "oracle", "build_database": False,
-                               "value_db_path": str(tmp_path / "none.npz"), **kw})
+        cfg = RuntimeConfig(
+            **{"mode": "oracle", "build_database": False, "value_db_path": str(tmp_path / "none.npz"), **kw}
+        )
         rt = Runtime(cfg, publish=rec)
         rt.start()
         made.append(rt)
@@ -93,13 +95,16 @@ def test_worker_killed_while_idle_shows_within_1s_and_the_stream_recovers(runtim
     injected = time.monotonic()
     time.sleep(1.0)
     after = rec.since(injected)
-    assert len(after) >= 15                                   # the stream goes on (25 Hz, loaded machine)
+    assert len(after) >= 15  # the stream goes on (25 Hz, loaded machine)
     assert after[-1]["scenario"]["events_count"] == 1
     assert rt.health()["faults"].get("exact-solve worker", "").startswith("exact-solve worker died")
 
     # a new worker, then the exact envelope for the iced estimate, and status ok again
-    rec.wait(lambda f: f["status"] == "ok" and f["envelope_source"] == "exact" and f["envelope_age_s"] == 0.0,
-             120.0, since=injected)
+    rec.wait(
+        lambda f: f["status"] == "ok" and f["envelope_source"] == "exact" and f["envelope_age_s"] == 0.0,
+        120.0,
+        since=injected,
+    )
     h = rt.health()
     assert h["worker_pid"] not in (None, old_pid) and h["worker_restarts"] == 1
     assert h["status"] == "ok" and h["faults"] == {} and h["frame_rate_hz"] >= 20.0
@@ -121,7 +126,7 @@ def test_a_failing_frame_computation_is_published_as_failed_and_logged_once(runt
     assert at - t0 <= 1.0 and frame["status"] == "failed"
     assert frame["speed_tape"] == frame["vs_tape"] == {"amber": [], "red": []} and frame["bank"]["phi_max_deg"] is None
     time.sleep(1.0)
-    assert len(rec.since(at)) >= 15                           # still at the frame rate
+    assert len(rec.since(at)) >= 15  # still at the frame rate
     assert sum("frame computation failed" in r.getMessage() for r in caplog.records) == 1
     rt.compute_frame = real
     t1 = time.monotonic()
@@ -176,17 +181,18 @@ def test_a_failed_database_build_shows_and_is_retried_after_the_back_off(runtime
 
     monkeypatch.setattr(server.runtime, "DatabaseBuild", FailingBuild)
     rt, rec = runtime_of(exact_solve=False, build_database=True, database_retry_s=1.0)
-    deadline = time.monotonic() + 5.0           # without exact solves the build starts at the first frame
+    deadline = time.monotonic() + 5.0  # without exact solves the build starts at the first frame
     while not starts and time.monotonic() < deadline:
         time.sleep(0.02)
     assert len(starts) == 1
     rt._db_build.proc.wait()
     exited = time.monotonic()
-    at, frame = rec.wait(lambda f: any("value database build failed (exit 3)" in r for r in f["status_reasons"]),
-                         5.0, since=starts[0])
+    at, frame = rec.wait(
+        lambda f: any("value database build failed (exit 3)" in r for r in f["status_reasons"]), 5.0, since=starts[0]
+    )
     assert at - exited <= 1.0 and any("retrying in 1 s" in r for r in frame["status_reasons"])
     rec.wait(lambda f: any("retrying in 2 s" in r for r in f["status_reasons"]), 10.0, since=at)
-    assert len(starts) == 2 and starts[1] - at >= 0.9            # retried after the 1 s back-off, not at once
+    assert len(starts) == 2 and starts[1] - at >= 0.9  # retried after the 1 s back-off, not at once
 
 
 def test_a_failing_identification_shows_and_restarts_with_a_fresh_identifier(runtime_of, monkeypatch):
@@ -206,8 +212,9 @@ def test_a_failing_identification_shows_and_restarts_with_a_fresh_identifier(run
     monkeypatch.setattr(OnlineIdentifier, "update", broken)
     t0 = time.monotonic()
     rt, rec = runtime_of(exact_solve=False, mode="identified", identification_period_s=0.2)
-    at, frame = rec.wait(lambda f: any("identification failed (singular)" in r for r in f["status_reasons"]),
-                         5.0, since=t0)
-    assert at - t0 <= 1.5                       # start-up included
+    at, frame = rec.wait(
+        lambda f: any("identification failed (singular)" in r for r in f["status_reasons"]), 5.0, since=t0
+    )
+    assert at - t0 <= 1.5  # start-up included
     assert len(created) >= 2 and rt.identifier is created[-1]
     assert rt.health()["faults"]["identification"].startswith("identification failed (singular)")

@@ -2,6 +2,7 @@
 in the `limits` object (docs/INTERFACES.md) as `sfe limits --json` writes it, and in
 docs/limits.schema.json where that file exists; readFrame copies exactly those paths; and no other
 module reads the raw message or a frame field outside the list."""
+
 from __future__ import annotations
 
 import json
@@ -17,8 +18,12 @@ WEB = REPO / "web"
 FRAME_JS = WEB / "frame.js"
 SCHEMA = REPO / "docs" / "limits.schema.json"
 # The modules that get the typed frame, and the names they give it.
-FRAME_READERS = {**{p: ("frame",) for p in sorted((WEB / "instruments").glob("*.js"))},
-                 FRAME_JS: ("frame",), WEB / "pfd.js": ("frame", "f"), WEB / "panel.js": ("f",)}
+FRAME_READERS = {
+    **{p: ("frame",) for p in sorted((WEB / "instruments").glob("*.js"))},
+    FRAME_JS: ("frame",),
+    WEB / "pfd.js": ("frame", "f"),
+    WEB / "panel.js": ("f",),
+}
 
 
 def frame_fields() -> list[str]:
@@ -39,6 +44,7 @@ def value_at(obj: dict, path: str):
 def schema_has_path(schema: dict, path: str) -> bool:
     """Whether a JSON schema (pydantic's layout: `$defs`, `$ref`, optional fields as anyOf with null)
     declares the dotted property path."""
+
     def resolve(node: dict) -> dict:
         while "$ref" in node:
             ref = node["$ref"]
@@ -63,16 +69,29 @@ def schema_has_path(schema: dict, path: str) -> bool:
 
 @pytest.fixture(scope="module")
 def limits_frame() -> dict:
-    out = subprocess.run([sys.executable, "-m", "server.cli", "limits", "--V-mps", "75", "--gamma-deg", "0",
-                          "--json"], cwd=REPO, capture_output=True, text=True, timeout=300, check=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "server.cli", "limits", "--V-mps", "75", "--gamma-deg", "0", "--json"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     return json.loads(out.stdout)
 
 
 def test_frame_fields_exist_in_the_limits_object(limits_frame):
     fields = frame_fields()
     # the fields the tapes, the bank scale and the panel draw from are all listed
-    assert {"state.ias_kt", "state.vs_fpm", "speed_tape.red", "vs_tape.amber", "bank.phi_max_deg",
-            "status", "coefficients"} <= set(fields)
+    assert {
+        "state.ias_kt",
+        "state.vs_fpm",
+        "speed_tape.red",
+        "vs_tape.amber",
+        "bank.phi_max_deg",
+        "status",
+        "coefficients",
+    } <= set(fields)
     assert limits_frame["schema"] == "sfe/limits/v1"
     for path in fields:
         value_at(limits_frame, path)
@@ -89,10 +108,15 @@ def test_schema_path_resolution_follows_refs_and_optionals():
     """The resolver on a schema in pydantic's layout: nested models by $ref, an optional model as
     anyOf [$ref, null]."""
     schema = {
-        "properties": {"status": {"type": "string"}, "state": {"$ref": "#/$defs/State"},
-                       "bank": {"anyOf": [{"$ref": "#/$defs/Bank"}, {"type": "null"}]}},
-        "$defs": {"State": {"properties": {"ias_kt": {"type": "number"}}},
-                  "Bank": {"properties": {"phi_max_deg": {"anyOf": [{"type": "number"}, {"type": "null"}]}}}},
+        "properties": {
+            "status": {"type": "string"},
+            "state": {"$ref": "#/$defs/State"},
+            "bank": {"anyOf": [{"$ref": "#/$defs/Bank"}, {"type": "null"}]},
+        },
+        "$defs": {
+            "State": {"properties": {"ias_kt": {"type": "number"}}},
+            "Bank": {"properties": {"phi_max_deg": {"anyOf": [{"type": "number"}, {"type": "null"}]}}},
+        },
     }
     for path in ("status", "state", "state.ias_kt", "bank.phi_max_deg"):
         assert schema_has_path(schema, path), path
@@ -141,8 +165,9 @@ def test_read_frame_copies_exactly_the_listed_fields(limits_frame):
         # frame.js imports nothing, so it runs as an inline module.
         page.add_script_tag(content=FRAME_JS.read_text() + "\nwindow.__readFrame = readFrame;", type="module")
         page.wait_for_function("window.__readFrame !== undefined")
-        typed, again = page.evaluate("(m) => { const f = window.__readFrame(m); return [f, window.__readFrame(f)]; }",
-                                     limits_frame)
+        typed, again = page.evaluate(
+            "(m) => { const f = window.__readFrame(m); return [f, window.__readFrame(f)]; }", limits_frame
+        )
         browser.close()
     expected: dict = {}
     for path in fields:
@@ -152,5 +177,5 @@ def test_read_frame_copies_exactly_the_listed_fields(limits_frame):
             node = node.setdefault(key, {})
         node[last] = value_at(limits_frame, path)
     assert typed == expected
-    assert again == typed   # a typed frame reads back unchanged (window.__pfd.render takes either)
+    assert again == typed  # a typed frame reads back unchanged (window.__pfd.render takes either)
     assert "horizon_s" in limits_frame and "horizon_s" not in typed

@@ -10,6 +10,7 @@ applied in Python to the frame's own numbers.
 One module on purpose: every check shares one `sfe serve` and one chromium (module-scoped
 fixtures); a module per instrument would start each of them once per module.
 """
+
 from __future__ import annotations
 
 import json
@@ -33,13 +34,20 @@ REPO = Path(__file__).resolve().parents[2]
 WEB = REPO / "web"
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"]
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
 VIEWPORT = {"width": 1180, "height": 1000}
 PIXEL_TOL = 2.0
-STALE_S = 1.0             # the page's staleness limit (issue 6)
-ENVELOPE_WAIT_S = 30.0    # time allowed for the server to recompute an envelope after an event
-FIRST_ENVELOPE_S = 90.0   # first envelope after start-up (cold numba caches on a loaded machine)
+STALE_S = 1.0  # the page's staleness limit (issue 6)
+ENVELOPE_WAIT_S = 30.0  # time allowed for the server to recompute an envelope after an event
+FIRST_ENVELOPE_S = 90.0  # first envelope after start-up (cold numba caches on a loaded machine)
 SERVER_START_S = 90.0
 
 
@@ -58,22 +66,41 @@ class SfeServer:
 
     def __init__(self, port: int, *extra_args: str):
         self.port, self.extra_args = port, extra_args
-        self.viewer_port = free_port()      # the 3-D viewer started beside it (linked from the panel)
+        self.viewer_port = free_port()  # the 3-D viewer started beside it (linked from the panel)
         self.url = f"http://127.0.0.1:{port}"
         self.proc: subprocess.Popen | None = None
-        self.log = tempfile.TemporaryFile()   # a file, not a pipe: a full pipe would block the server
+        self.log = tempfile.TemporaryFile()  # a file, not a pipe: a full pipe would block the server
 
     def start(self) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--mode", "oracle", "--no-db-build", "--viewer-port", str(self.viewer_port), *self.extra_args],
-            cwd=REPO, start_new_session=True, stdout=self.log, stderr=subprocess.STDOUT)
+            [
+                sys.executable,
+                "-m",
+                "server.cli",
+                "serve",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(self.port),
+                "--mode",
+                "oracle",
+                "--no-db-build",
+                "--viewer-port",
+                str(self.viewer_port),
+                *self.extra_args,
+            ],
+            cwd=REPO,
+            start_new_session=True,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+        )
         deadline = time.monotonic() + SERVER_START_S
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
                 self.log.seek(0)
-                raise RuntimeError(f"sfe serve exited with {self.proc.returncode}: "
-                                   f"{self.log.read().decode(errors='replace')[-2000:]}")
+                raise RuntimeError(
+                    f"sfe serve exited with {self.proc.returncode}: {self.log.read().decode(errors='replace')[-2000:]}"
+                )
             try:
                 if httpx.get(f"{self.url}/api/health", timeout=1.0).status_code == 200:
                     return
@@ -122,8 +149,11 @@ def page(browser, server):
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.goto(server.url + "/")
     pg.wait_for_function("window.__pfd && window.__pfd.connected && window.__pfd.frames > 5", timeout=15000)
-    wait_frame(pg, "f.status !== 'failed' && f.envelope_age_s === 0 && f.scenario.events_applied.length === 0",
-               timeout_s=FIRST_ENVELOPE_S)
+    wait_frame(
+        pg,
+        "f.status !== 'failed' && f.envelope_age_s === 0 && f.scenario.events_applied.length === 0",
+        timeout_s=FIRST_ENVELOPE_S,
+    )
     yield pg
     pg.close()
     assert not errors, f"page errors: {errors}"
@@ -168,8 +198,7 @@ def vs_y(snap: dict, vs_fpm: float) -> float:
     vs = snap["vs"]
     f, p = vs["breaksFpm"], vs["breaksPx"]
     a = min(abs(vs_fpm), f[-1])
-    off = next(p[i - 1] + (a - f[i - 1]) / (f[i] - f[i - 1]) * (p[i] - p[i - 1])
-               for i in range(1, len(f)) if a <= f[i])
+    off = next(p[i - 1] + (a - f[i - 1]) / (f[i] - f[i - 1]) * (p[i] - p[i - 1]) for i in range(1, len(f)) if a <= f[i])
     return vs["yCenter"] - math.copysign(off, vs_fpm)
 
 
@@ -193,8 +222,9 @@ def check_bands(snap: dict, bands: list, elements: list, to_y, window) -> int:
         if c is None:
             continue
         top, bottom = ctm["d"] * to_y(snap, c[1]) + ctm["f"], ctm["d"] * to_y(snap, c[0]) + ctm["f"]
-        assert abs(e["top"] - top) <= PIXEL_TOL and abs(e["bottom"] - bottom) <= PIXEL_TOL, \
+        assert abs(e["top"] - top) <= PIXEL_TOL and abs(e["bottom"] - bottom) <= PIXEL_TOL, (
             f"band {i} {bands[i]}: drawn {e['top']:.1f}..{e['bottom']:.1f} px, expected {top:.1f}..{bottom:.1f}"
+        )
         drawn += 1
     return drawn
 
@@ -225,16 +255,23 @@ def check_frame_rendering(snap: dict) -> int:
 
 def wait_frame(pg, predicate_js: str, arg=None, timeout_s: float = ENVELOPE_WAIT_S) -> None:
     """Wait until the frame the page last rendered, `f`, satisfies the predicate (`arg` is `a`)."""
-    pg.wait_for_function(f"(a) => {{ const f = window.__pfd.lastFrame; return f !== null && ({predicate_js}); }}",
-        arg=arg, timeout=timeout_s * 1000, polling=100)
+    pg.wait_for_function(
+        f"(a) => {{ const f = window.__pfd.lastFrame; return f !== null && ({predicate_js}); }}",
+        arg=arg,
+        timeout=timeout_s * 1000,
+        polling=100,
+    )
 
 
 def inject_and_wait(pg, server, event: dict) -> None:
     """Inject one event and wait for a frame whose envelope was computed for it (the event listed
     as applied, the envelope current: envelope_age_s == 0, sim time past the injection)."""
     t_inject = server.post("/api/inject", event)["t_s"]
-    wait_frame(pg, "f.scenario.events_applied.some((e) => e.kind === a.kind) && f.envelope_age_s === 0"
-                   " && f.t_s > a.t + 0.2", arg={"kind": event["kind"], "t": t_inject})
+    wait_frame(
+        pg,
+        "f.scenario.events_applied.some((e) => e.kind === a.kind) && f.envelope_age_s === 0 && f.t_s > a.t + 0.2",
+        arg={"kind": event["kind"], "t": t_inject},
+    )
 
 
 def min_speed_kt(frame: dict) -> float:
@@ -270,7 +307,7 @@ def test_web_scales_match_tape_specifications(browser):
     assert off[500] == pytest.approx(p1 / 2) and off[1500] == pytest.approx((p1 + p2) / 2)
     assert off[4000] == pytest.approx((p2 + p6) / 2)
     assert off[9000] == p6 and off[-9000] == -p6 and off[-1000] == -p1 and off[-2000] == -p2
-    assert p1 / 1000 > (p2 - p1) / 1000 > (p6 - p2) / 4000 > 0   # finer near zero
+    assert p1 / 1000 > (p2 - p1) / 1000 > (p6 - p2) / 4000 > 0  # finer near zero
     for _v, o, y in r["vs"]:
         assert y == pytest.approx(g["yCenter"] - o)
     # Bank arc: 0 deg at the top, a right bank left of it (sky pointer), radius kept.
@@ -292,7 +329,7 @@ def test_web_page_connects_and_bands_match_frame(page):
     assert not any(snap["flags"][k] for k in ("flag-env", "flag-spd", "flag-vs"))
     drawn = check_frame_rendering(snap)
     assert drawn >= 2, f"nominal frame draws almost nothing: {f['speed_tape']} {f['vs_tape']} {f['bank']}"
-    assert int(snap["ias"]) == math.floor(f["state"]["ias_kt"] + 0.5)   # JS Math.round
+    assert int(snap["ias"]) == math.floor(f["state"]["ias_kt"] + 0.5)  # JS Math.round
 
 
 def test_web_icing_moves_bands(page, server):
@@ -310,8 +347,11 @@ def test_web_icing_moves_bands(page, server):
     # Less lift, less load factor: the red bank arcs start at a smaller bank angle.
     assert f1["bank"]["phi_max_deg"] < f0["bank"]["phi_max_deg"] - 2.0
     # And on screen: the bank arcs' start points moved by more than the pixel tolerance.
-    moved = [math.hypot(a["start"]["x"] - b["start"]["x"], a["start"]["y"] - b["start"]["y"])
-             for a, b in zip(before["arcs"], after["arcs"]) if a["shown"] and b["shown"]]
+    moved = [
+        math.hypot(a["start"]["x"] - b["start"]["x"], a["start"]["y"] - b["start"]["y"])
+        for a, b in zip(before["arcs"], after["arcs"])
+        if a["shown"] and b["shown"]
+    ]
     assert moved and min(moved) > PIXEL_TOL, moved
 
 
@@ -328,7 +368,7 @@ def test_web_panel_lists_scenarios_and_drives_the_server(page, server):
     wait_frame(page, "f.scenario.events_applied.some((e) => e.kind === 'stabilizer' && e.i_h_deg === -6)")
     page.click("#reset")
     wait_frame(page, "f.scenario.name === 'nominal' && f.scenario.events_applied.length === 0")
-    page.wait_for_timeout(400)   # the panel refreshes at 5 Hz
+    page.wait_for_timeout(400)  # the panel refreshes at 5 Hz
     panel = page.evaluate("""() => ({frame: window.__pfd.lastFrame,
         rows: Array.from(document.querySelectorAll('#coef-table tbody tr')).map((r) => Array.from(r.cells).map((c) => c.textContent)),
         source: document.getElementById('env-source-panel').textContent})""")
@@ -381,6 +421,7 @@ def test_web_degraded_status_shows_amber_caution_and_keeps_bands(browser, server
             if frame["status"] == "ok":
                 frame["status"] = "degraded"
             ws.send(json.dumps(frame))
+
         upstream.on_message(degrade)
 
     pg.route_web_socket("**/ws/pfd", relay)
@@ -399,8 +440,7 @@ def test_web_ias_readout_shows_the_sensed_biased_airspeed(browser):
     The page keeps only the fields it reads (web/frame.js), so the stream is relayed through
     Playwright's WebSocket route and the truth read from the relayed frame of the same `t_s`. Its
     own server, since the module's flies oracle mode."""
-    srv = SfeServer(free_port(), "--mode", "identified", "--scenario", "airspeed_bias", "--speed", "4",
-                    "--no-viewer")
+    srv = SfeServer(free_port(), "--mode", "identified", "--scenario", "airspeed_bias", "--speed", "4", "--no-viewer")
     srv.start()
     relayed: dict[float, dict] = {}
 
@@ -411,6 +451,7 @@ def test_web_ias_readout_shows_the_sensed_biased_airspeed(browser):
             frame = json.loads(message)
             relayed[frame["t_s"]] = frame
             ws.send(message)
+
         upstream.on_message(record)
 
     try:
@@ -428,7 +469,7 @@ def test_web_ias_readout_shows_the_sensed_biased_airspeed(browser):
     assert not errors, f"page errors: {errors}"
     frame = relayed[snap["frame"]["t_s"]]
     state, truth = frame["state"], frame["truth_state"]
-    assert int(snap["ias"]) == math.floor(state["ias_kt"] + 0.5)      # the sensed IAS is shown
+    assert int(snap["ias"]) == math.floor(state["ias_kt"] + 0.5)  # the sensed IAS is shown
     assert state["ias_kt"] - truth["ias_kt"] == pytest.approx(9.3, abs=0.6)
     assert int(snap["ias"]) != math.floor(truth["ias_kt"] + 0.5)
 
@@ -505,8 +546,12 @@ def overlap(a: dict, b: dict) -> bool:
 
 
 def inside(a: dict, w: dict, tol: float = 0.5) -> bool:
-    return (a["left"] >= w["left"] - tol and a["right"] <= w["right"] + tol and a["top"] >= w["top"] - tol
-            and a["bottom"] <= w["bottom"] + tol)
+    return (
+        a["left"] >= w["left"] - tol
+        and a["right"] <= w["right"] + tol
+        and a["top"] >= w["top"] - tol
+        and a["bottom"] <= w["bottom"] + tol
+    )
 
 
 @pytest.fixture
@@ -551,7 +596,13 @@ def test_web_bank_pointer_stays_on_the_bank_scale_whatever_the_pitch(frozen_page
         x = ctm["a"] * (bank["cx"] - (bank["radius"] - 2) * math.sin(a)) + ctm["e"]
         y = ctm["d"] * (bank["cy"] - (bank["radius"] - 2) * math.cos(a)) + ctm["f"]
         tip = res["pointer"]
-        assert math.hypot(tip["x"] - x, tip["y"] - y) <= PIXEL_TOL, (f["state"]["phi_deg"], f["state"]["theta_deg"], tip, x, y)
+        assert math.hypot(tip["x"] - x, tip["y"] - y) <= PIXEL_TOL, (
+            f["state"]["phi_deg"],
+            f["state"]["theta_deg"],
+            tip,
+            x,
+            y,
+        )
     level = [res["pointer"]["y"] for f, res in zip(frames, r["results"], strict=True) if f["state"]["phi_deg"] == 0.0]
     assert max(level) - min(level) <= PIXEL_TOL
 
@@ -583,7 +634,9 @@ def test_web_altitude_labels_at_every_altitude_the_flight_reaches(frozen_page):
         assert {lb["text"] for lb in labels} == expected_alt_labels(h, geo), h
         assert len(labels) >= 2, h
         for lb in labels:
-            want = ctm["d"] * (geo["yCenter"] - (int(lb["text"]) - h) * geo["halfHeight"] / geo["halfRangeFt"]) + ctm["f"]
+            want = (
+                ctm["d"] * (geo["yCenter"] - (int(lb["text"]) - h) * geo["halfHeight"] / geo["halfRangeFt"]) + ctm["f"]
+            )
             assert abs(lb["y"] - want) <= PIXEL_TOL, (h, lb)
             assert inside(lb["box"], res["windows"]["alt-tape"]), (h, lb)
             assert not overlap(lb["box"], res["readouts"]["alt-readout"]), (h, lb)
@@ -598,17 +651,23 @@ def test_web_flags_never_hide_labels_and_nothing_is_clipped(frozen_page):
     wholly inside their windows and clear of the readout boxes, ladder labels inside the attitude
     display."""
     pg, base = frozen_page
-    frames = [with_state(base, ias_kt=ias, altitude_ft=alt, vs_fpm=vs, heading_deg=hdg, phi_deg=phi, theta_deg=th)
-              for ias, alt, vs, hdg, phi, th in [
-                  (60.0, -480.0, -6500.0, 0.0, 0.0, 20.0), (143.0, 3000.0, 2500.0, 359.0, 60.0, -20.0),
-                  (251.0, 9990.0, 900.0, 181.5, -45.0, 12.5), (99.0, 20.0, -1200.0, 92.0, 30.0, -7.0),
-                  (180.0, 35000.0, 6000.0, 5.0, -60.0, 21.0), (140.0, -3000.0, -400.0, 270.0, 10.0, -21.0)]]
+    frames = [
+        with_state(base, ias_kt=ias, altitude_ft=alt, vs_fpm=vs, heading_deg=hdg, phi_deg=phi, theta_deg=th)
+        for ias, alt, vs, hdg, phi, th in [
+            (60.0, -480.0, -6500.0, 0.0, 0.0, 20.0),
+            (143.0, 3000.0, 2500.0, 359.0, 60.0, -20.0),
+            (251.0, 9990.0, 900.0, 181.5, -45.0, 12.5),
+            (99.0, 20.0, -1200.0, 92.0, 30.0, -7.0),
+            (180.0, 35000.0, 6000.0, 5.0, -60.0, 21.0),
+            (140.0, -3000.0, -400.0, 270.0, 10.0, -21.0),
+        ]
+    ]
     r = layout(pg, frames)
     flag_ids = {"flag-env", "flag-spd", "flag-vs", "flag-att", "flag-ground", "caution-env"}
     for f, res in zip(frames, r["results"], strict=True):
         assert {fl["id"] for fl in res["flags"]} == flag_ids
         others = [t for t in res["labels"] if not t["inFlag"]]
-        assert len(others) >= 30        # the labels measured: tapes, heading, readouts, mode row, ladder
+        assert len(others) >= 30  # the labels measured: tapes, heading, readouts, mode row, ladder
         for t in others:
             for fl in res["flags"]:
                 assert not overlap(t["box"], fl["box"]), (f["state"], fl["id"], t["text"], t["box"])
@@ -629,11 +688,22 @@ def test_web_heading_tape_mode_row_and_readouts_follow_the_frame(frozen_page):
     the vertical-speed readout (above the tape climbing, below descending) follow it; GROUND
     CONTACT shows exactly while the frame says so."""
     pg, base = frozen_page
-    frames = [with_state(base, heading_deg=358.0, vs_fpm=1500.0, mach=0.2264),
-              with_state(base, heading_deg=93.3, vs_fpm=-2250.0, ground_contact=True,
-                         modes={"speed": "SPD PROT", "vertical": "FPA", "selected_altitude_ft": None}),
-              with_state(base, heading_deg=None, vs_fpm=100.0,
-                         modes={"speed": None, "vertical": None, "lateral": None, "selected_altitude_ft": None})]
+    frames = [
+        with_state(base, heading_deg=358.0, vs_fpm=1500.0, mach=0.2264),
+        with_state(
+            base,
+            heading_deg=93.3,
+            vs_fpm=-2250.0,
+            ground_contact=True,
+            modes={"speed": "SPD PROT", "vertical": "FPA", "selected_altitude_ft": None},
+        ),
+        with_state(
+            base,
+            heading_deg=None,
+            vs_fpm=100.0,
+            modes={"speed": None, "vertical": None, "lateral": None, "selected_altitude_ft": None},
+        ),
+    ]
     frames[1]["status"], frames[1]["envelope_source"] = "degraded", "database"
     r = layout(pg, frames)
     hdg, ctm = r["hdg"], r["ctm"]
@@ -648,7 +718,7 @@ def test_web_heading_tape_mode_row_and_readouts_follow_the_frame(frozen_page):
     assert {"35", "0", "1"} <= {lb["text"] for lb in r["results"][0]["heading"]}
     assert "36" not in {lb["text"] for lb in r["results"][0]["heading"]}
     assert {"8", "9", "10"} <= {lb["text"] for lb in r["results"][1]["heading"]}
-    assert r["results"][2]["heading"] == []                        # no heading known: no scale
+    assert r["results"][2]["heading"] == []  # no heading known: no scale
     t0, t1, t2 = (res["text"] for res in r["results"])
     m = base["modes"]
     assert (t0["fma-speed"], t0["fma-vertical"], t0["fma-lateral"]) == (m["speed"], m["vertical"], m["lateral"])
@@ -689,10 +759,18 @@ def test_web_mode_row_and_heading_from_the_live_stream(page, server):
         d = (10 * tens - f["state"]["heading_deg"] + 540) % 360 - 180
         assert abs(x - (live["ctm"] + live["hdg"]["xCenter"] + d * live["hdg"]["pxPerDeg"])) <= PIXEL_TOL
     assert not page.evaluate("getComputedStyle(document.getElementById('flag-ground')).display !== 'none'")
-    server.post("/api/scenario", {"scenario": {
-        "name": "cfit", "duration_s": 60.0, "terrain_elevation_m": 900.0,
-        "initial": {"tas_mps": 75.0, "altitude_m": 914.4},
-        "events": [{"at_s": 0.5, "kind": "pilot", "gamma_deg": -5.0}]}})
+    server.post(
+        "/api/scenario",
+        {
+            "scenario": {
+                "name": "cfit",
+                "duration_s": 60.0,
+                "terrain_elevation_m": 900.0,
+                "initial": {"tas_mps": 75.0, "altitude_m": 914.4},
+                "events": [{"at_s": 0.5, "kind": "pilot", "gamma_deg": -5.0}],
+            }
+        },
+    )
     wait_frame(page, "f.scenario.name === 'cfit' && f.state.ground_contact", timeout_s=30.0)
     page.wait_for_timeout(200)
     assert page.evaluate("getComputedStyle(document.getElementById('flag-ground')).display !== 'none'")
@@ -704,13 +782,17 @@ def test_web_screenshots_nominal_icing_stabilizer(page, server):
     """Screenshots of the nominal, icing (seed 000 Sec. 4.1) and stabilizer-misalignment
     (Sec. 4.2, i_h = -8 deg) states for the closing note, saved in tests/artifacts/."""
     ARTIFACTS.mkdir(exist_ok=True)
-    states = [("nominal", None),
-              ("icing", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}),
-              ("stabilizer", {"kind": "stabilizer", "i_h_deg": -8.0})]
+    states = [
+        ("nominal", None),
+        ("icing", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2}),
+        ("stabilizer", {"kind": "stabilizer", "i_h_deg": -8.0}),
+    ]
     for name, event in states:
         if event is not None:
             server.post("/api/reset")
-            wait_frame(page, "f.status !== 'failed' && f.envelope_age_s === 0 && f.scenario.events_applied.length === 0")
+            wait_frame(
+                page, "f.status !== 'failed' && f.envelope_age_s === 0 && f.scenario.events_applied.length === 0"
+            )
             inject_and_wait(page, server, event)
         page.wait_for_timeout(1000)
         check_frame_rendering(snapshot(page))
@@ -734,27 +816,35 @@ def test_web_render_time_per_frame_under_4ms(page, browser):
         m = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
         return m, page.evaluate("window.__pfd.frames")
 
-    page.wait_for_timeout(1000)                  # frames past the JIT warm-up before the window
+    page.wait_for_timeout(1000)  # frames past the JIT warm-up before the window
     browser.start_tracing(page=page, categories=["devtools.timeline"])
     m0, f0 = metrics()
     page.wait_for_timeout(5000)
     m1, f1 = metrics()
     trace = json.loads(browser.stop_tracing())
-    handler_cpu_ms = sorted(e["tdur"] / 1e3 for e in trace["traceEvents"] if e.get("name") == "FunctionCall"
-                            and e["args"]["data"].get("functionName") == "ws.onmessage"
-                            and e["args"]["data"].get("url", "").endswith("/pfd.js"))
+    handler_cpu_ms = sorted(
+        e["tdur"] / 1e3
+        for e in trace["traceEvents"]
+        if e.get("name") == "FunctionCall"
+        and e["args"]["data"].get("functionName") == "ws.onmessage"
+        and e["args"]["data"].get("url", "").endswith("/pfd.js")
+    )
     assert len(handler_cpu_ms) >= 0.9 * (f1 - f0), f"{len(handler_cpu_ms)} traced handler calls, {f1 - f0} frames"
     cpu_p50, cpu_p95 = (handler_cpu_ms[int(q * (len(handler_cpu_ms) - 1))] for q in (0.5, 0.95))
-    ring = page.evaluate("window.__pfd.renderTimesMs()")     # frame k's time at k % its length
+    ring = page.evaluate("window.__pfd.renderTimesMs()")  # frame k's time at k % its length
     streamed = sorted(ring[k % len(ring)] for k in range(f0, f1))
     p50, p95, p99 = (streamed[int(q * (len(streamed) - 1))] for q in (0.5, 0.95, 0.99))
-    per_frame = {k: (m1[k] - m0[k]) / (f1 - f0) * 1e3
-                 for k in ("ScriptDuration", "RecalcStyleDuration", "LayoutDuration", "TaskDuration")}
+    per_frame = {
+        k: (m1[k] - m0[k]) / (f1 - f0) * 1e3
+        for k in ("ScriptDuration", "RecalcStyleDuration", "LayoutDuration", "TaskDuration")
+    }
     render_cpu = per_frame["ScriptDuration"] + per_frame["RecalcStyleDuration"] + per_frame["LayoutDuration"]
-    print(f"streamed handling: n={len(streamed)} median {p50:.2f} ms, p95 {p95:.2f} ms, p99 {p99:.2f} ms, "
-          f"max {streamed[-1]:.2f} ms wall; handler thread time median {cpu_p50:.2f} ms, p95 {cpu_p95:.2f} ms, "
-          f"max {handler_cpu_ms[-1]:.2f} ms; CPU per frame over {f1 - f0} frames: "
-          + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items()))
+    print(
+        f"streamed handling: n={len(streamed)} median {p50:.2f} ms, p95 {p95:.2f} ms, p99 {p99:.2f} ms, "
+        f"max {streamed[-1]:.2f} ms wall; handler thread time median {cpu_p50:.2f} ms, p95 {cpu_p95:.2f} ms, "
+        f"max {handler_cpu_ms[-1]:.2f} ms; CPU per frame over {f1 - f0} frames: "
+        + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items())
+    )
     assert len(streamed) > 50, f"only {len(streamed)} frames handled in 5 s"
     assert cpu_p95 < 4.0, f"per-frame handler thread time p95 {cpu_p95:.2f} ms"
     assert render_cpu < 4.0, f"script + style + layout {render_cpu:.2f} ms per frame"
@@ -783,8 +873,10 @@ def test_web_no_heap_or_dom_growth_over_60s(page):
     page.wait_for_timeout(60000)
     h1, n1, l1, f1 = measure()
     frames = f1 - f0
-    print(f"heap {h0 / 1e6:.3f} -> {h1 / 1e6:.3f} MB ({(h1 - h0) / max(frames, 1):.1f} B/frame), "
-          f"DOM nodes {n0} -> {n1}, listeners {l0} -> {l1}, frames {frames}")
+    print(
+        f"heap {h0 / 1e6:.3f} -> {h1 / 1e6:.3f} MB ({(h1 - h0) / max(frames, 1):.1f} B/frame), "
+        f"DOM nodes {n0} -> {n1}, listeners {l0} -> {l1}, frames {frames}"
+    )
     assert frames >= 20 * 60 * 0.9, "stream slower than 20 frames/s"
     assert n1 <= n0 and l1 <= l0
     assert h1 - h0 < 100_000, f"heap grew {h0} -> {h1} bytes over {frames} frames"
@@ -812,9 +904,10 @@ def test_web_flag_when_stream_stops_and_reconnect_after_restart(page, server):
     assert snap["link"] == "NO LINK" and snap["flags"]["flag-env"] and not snap["bandsShown"]
     frames_before = page.evaluate("window.__pfd.frames")
     server.start()
-    page.wait_for_function(f"window.__pfd.connected && window.__pfd.frames > {frames_before} + 5",
-                           timeout=SERVER_START_S * 1000)
+    page.wait_for_function(
+        f"window.__pfd.connected && window.__pfd.frames > {frames_before} + 5", timeout=SERVER_START_S * 1000
+    )
     snap = snapshot(page)
-    assert snap["link"] == "LINK"   # and the frames counted since the kill come from the new server
+    assert snap["link"] == "LINK"  # and the frames counted since the kill come from the new server
     # Until the new server's first envelope the frames say `failed` and the flag stays up.
     assert snap["bandsShown"] == (snap["frame"]["status"] != "failed") != snap["flags"]["flag-env"]

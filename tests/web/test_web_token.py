@@ -4,6 +4,7 @@
 the token is entered a button gets 401 and says so; entered once, it is kept in sessionStorage,
 sent as `Authorization: Bearer`, survives a reload, and never appears in a URL.
 """
+
 from __future__ import annotations
 
 import pytest
@@ -25,8 +26,9 @@ def server_url():
 
 
 def command_status(pg, prefix: str) -> str:
-    pg.wait_for_function("(p) => document.getElementById('cmd-status').textContent.startsWith(p)", arg=prefix,
-                         timeout=10000)
+    pg.wait_for_function(
+        "(p) => document.getElementById('cmd-status').textContent.startsWith(p)", arg=prefix, timeout=10000
+    )
     return pg.text_content("#cmd-status")
 
 
@@ -37,8 +39,10 @@ def test_token_mode_buttons(server_url):
             pg = browser.new_page(viewport=VIEWPORT)
             posts: list[dict] = []
             urls: list[str] = []
-            pg.on("request", lambda r: (urls.append(r.url),
-                                        r.method == "POST" and posts.append({"url": r.url, **r.headers})))
+            pg.on(
+                "request",
+                lambda r: (urls.append(r.url), r.method == "POST" and posts.append({"url": r.url, **r.headers})),
+            )
             pg.goto(server_url + "/")
             pg.wait_for_function("window.__pfd && window.__pfd.frames > 3", timeout=15000)
             pg.wait_for_selector("#token-row:not([hidden])", timeout=10000)
@@ -53,11 +57,12 @@ def test_token_mode_buttons(server_url):
             pg.click("#inject-alpha")
             assert command_status(pg, "/api/inject: ").startswith("/api/inject: 200 ok")
             assert posts[-1]["authorization"] == f"Bearer {TOKEN}"
-            pg.wait_for_function("window.__pfd.lastFrame.scenario.events_applied.some(e => e.kind === 'alpha_max')",
-                                 timeout=5000)
+            pg.wait_for_function(
+                "window.__pfd.lastFrame.scenario.events_applied.some(e => e.kind === 'alpha_max')", timeout=5000
+            )
             assert pg.evaluate("sessionStorage.getItem('sfe.token')") == TOKEN
 
-            pg.reload()                                   # entered once: kept for the tab
+            pg.reload()  # entered once: kept for the tab
             pg.wait_for_function("window.__pfd && window.__pfd.frames > 3", timeout=15000)
             assert pg.input_value("#token") == TOKEN
             pg.click("#reset")

@@ -8,6 +8,7 @@ templates: numba's cache checks only the timestamp of the file it compiled, so a
 them must rewrite the file for numba to recompile. Otherwise a new process loads machine code from
 the cache and never waits for a compile.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -51,14 +52,14 @@ def prune_stale_kernels(directory: Path, prefix: str, keep: str, max_age_s: floa
             for cached in (directory / "__pycache__").glob(f"{path.stem}.*"):
                 cached.unlink(missing_ok=True)
             path.unlink(missing_ok=True)
-        except OSError:              # a concurrent prune or a read-only directory: nothing to undo
+        except OSError:  # a concurrent prune or a read-only directory: nothing to undo
             continue
         removed.append(path.stem)
     return removed
 
 
 _LOADED: dict[tuple[str, str, int, bool], ModuleType] = {}
-_LOADING = threading.Lock()      # threads of solve_concurrently may ask for the same kernel at once
+_LOADING = threading.Lock()  # threads of solve_concurrently may ask for the same kernel at once
 
 
 def compiled_kernels(value: Callable, ndim: int, parallel: bool = True) -> ModuleType:
@@ -80,8 +81,10 @@ def kernel_source_of(py: Callable, ndim: int, parallel: bool) -> str:
     digest = hashlib.sha256()
     for path in (inspect.getsourcefile(py), derivatives.__file__, band.__file__, templates.__file__):
         digest.update(Path(str(path)).read_bytes())
-    return (templates.kernel_source(py.__module__, py.__qualname__, ndim, parallel, templates.value_extras(py, ndim))
-            + f"# inputs sha256 {digest.hexdigest()}\n")
+    return (
+        templates.kernel_source(py.__module__, py.__qualname__, ndim, parallel, templates.value_extras(py, ndim))
+        + f"# inputs sha256 {digest.hexdigest()}\n"
+    )
 
 
 def _load_kernels(py: Callable, ndim: int, parallel: bool) -> ModuleType:
@@ -94,11 +97,11 @@ def _load_kernels(py: Callable, ndim: int, parallel: bool) -> ModuleType:
     name = f"{prefix}_{hashlib.sha256(source.encode()).hexdigest()[:12]}"
     path = kernel_dir() / f"{name}.py"
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not path.exists():           # the name carries the source's hash: an existing file is this source
+    if not path.exists():  # the name carries the source's hash: an existing file is this source
         tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         tmp.write_text(source)
-        os.replace(tmp, path)        # atomic: a concurrent process never imports half a file
-    os.utime(path)                   # last use, for `prune_stale_kernels` in other checkouts
+        os.replace(tmp, path)  # atomic: a concurrent process never imports half a file
+    os.utime(path)  # last use, for `prune_stale_kernels` in other checkouts
     prune_stale_kernels(path.parent, prefix, keep=name)
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:

@@ -8,6 +8,7 @@ Hamiltonian, the tube clamp and the Shu-Osher combination in one loop nest) and 
 `string.Template`s below; the functions here only spell out what depends on the dimension (loop
 nests, stencils, argument lists), so every generated line can be read in its template.
 """
+
 from __future__ import annotations
 
 import inspect
@@ -76,16 +77,16 @@ $field_loops
 ${field_indent}out[$at] = $field_call
 ''')
 
-STAGE = Template('''\
+STAGE = Template("""\
 @nb.njit(parallel=PARALLEL, fastmath=FASTMATH, cache=True, nogil=True, error_model="numpy")
 def stage_$scheme(src, base, dst, wa, wb, dt, $coords, inv_dx, node, prm, time_sign, cap, spans, nspans):
     T = src.dtype.type
     half = T(0.5)
 $sizes
 $body
-''')
+""")
 
-MARCH = Template('''\
+MARCH = Template("""\
 @nb.njit(cache=True, nogil=True)
 def march_$scheme(v, $coords, inv_dx, node, prm, time_sign, rate, cfl, interval, order, tube, width, every, out):
     # every stage writes a buffer it does not read: a stage whose output aliases an input
@@ -147,15 +148,17 @@ def march_$scheme(v, $coords, inv_dx, node, prm, time_sign, rate, cfl, interval,
             left = 0.0 if m == n else left - m * dt
         out[k + 1] = w[$interior]
     return steps
-''')
+""")
 
 
 def value_extras(value: Callable, ndim: int) -> int:
     """Number of per-node field arguments of a value function (those after `params`)."""
     names = list(inspect.signature(getattr(value, "py_func", value)).parameters)
     if len(names) < 2 * ndim + 2:
-        raise ValueError(f"Hamiltonian.value: takes {len(names)} arguments; a {ndim}-D one takes at least "
-                         f"{2 * ndim + 2} (x.., p.., time_sign, params)")
+        raise ValueError(
+            f"Hamiltonian.value: takes {len(names)} arguments; a {ndim}-D one takes at least "
+            f"{2 * ndim + 2} (x.., p.., time_sign, params)"
+        )
     return len(names) - (2 * ndim + 2)
 
 
@@ -218,9 +221,11 @@ def stage_body(scheme: str, ndim: int, parallel: bool, n_fields: int) -> str:
     ps = ", ".join(f"half * (m{k} + q{k})" for k in range(ndim))
     fields = "".join(f", node[{ndim + j}, {at}]" for j in range(n_fields))
     dissipation = " + ".join(f"node[{k}, {at}] * (q{k} - m{k})" for k in range(ndim))
-    tail = [f"{indent}h = hamiltonian({names('x', ndim)}, {ps}, time_sign, prm{fields}) + half * ({dissipation})",
-            f"{indent}h = h if h < cap else cap",
-            f"{indent}dst[{padded_at}] = wa * base[{padded_at}] + wb * (src[{padded_at}] + dt * h)"]
+    tail = [
+        f"{indent}h = hamiltonian({names('x', ndim)}, {ps}, time_sign, prm{fields}) + half * ({dissipation})",
+        f"{indent}h = h if h < cap else cap",
+        f"{indent}dst[{padded_at}] = wa * base[{padded_at}] + wb * (src[{padded_at}] + dt * h)",
+    ]
     return "\n".join(strides + loops + derivs + tail)
 
 
@@ -240,9 +245,13 @@ def field_function(ndim: int, n_fields: int) -> dict[str, str]:
     xs = ", ".join(f"c{k}[i{k}]" for k in range(ndim))
     ps = ", ".join(f"p{k}[{at}]" for k in range(ndim))
     extra = "".join(f", fields[{j}, {at}]" for j in range(n_fields))
-    return {"field_args": ", ".join(args), "field_loops": "\n".join(loops),
-            "field_indent": INDENT * (ndim + 1), "at": at,
-            "field_call": f"hamiltonian({xs}, {ps}, time_sign, prm{extra})"}
+    return {
+        "field_args": ", ".join(args),
+        "field_loops": "\n".join(loops),
+        "field_indent": INDENT * (ndim + 1),
+        "at": at,
+        "field_call": f"hamiltonian({xs}, {ps}, time_sign, prm{extra})",
+    }
 
 
 def kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: int) -> str:
@@ -252,16 +261,42 @@ def kernel_source(module: str, name: str, ndim: int, parallel: bool, n_fields: i
     coords = names("c", ndim)
     lines = "*".join(["1"] + [f"v.shape[{j}]" for j in range(ndim - 1)])
     sizes = "\n".join(f"{INDENT}n{k} = src.shape[{k}] - {2 * G}" for k in range(ndim))
-    stages = "\n\n".join(STAGE.substitute(scheme=sc, coords=coords, sizes=sizes,
-                                          body=stage_body(sc, ndim, parallel, n_fields)) for sc in SCHEMES)
-    marches = "\n\n".join(MARCH.substitute(scheme=sc, coords=coords, lines=lines, last=ndim - 1, two_g=2 * G,
-                                           interior=", ".join(f"{G}:-{G}" for _ in range(ndim)))
-                          for sc in SCHEMES)
+    stages = "\n\n".join(
+        STAGE.substitute(scheme=sc, coords=coords, sizes=sizes, body=stage_body(sc, ndim, parallel, n_fields))
+        for sc in SCHEMES
+    )
+    marches = "\n\n".join(
+        MARCH.substitute(
+            scheme=sc,
+            coords=coords,
+            lines=lines,
+            last=ndim - 1,
+            two_g=2 * G,
+            interior=", ".join(f"{G}:-{G}" for _ in range(ndim)),
+        )
+        for sc in SCHEMES
+    )
     fill = "\n".join(f"{INDENT}_fill_axis({view3('v', k, ndim)})" for k in range(ndim))
-    band = "\n".join([f"{INDENT}mark_sign_changes({view3('v', k, ndim)}, {view3('mask', k, ndim)})"
-                      for k in range(ndim)]
-                     + [f"{INDENT}dilate_axis({view3('mask', k, ndim)}, width, {view3('scratch', k, ndim)})"
-                        for k in range(ndim - 1)])
-    return MODULE.substitute(module=module, name=name, ndim=ndim, parallel=parallel, stages=stages,
-                             marches=marches, fill=fill, band=band, lines=lines, last=ndim - 1,
-                             g=G, g_inner=G + 1, g_end=G + 1, **field_function(ndim, n_fields))
+    band = "\n".join(
+        [f"{INDENT}mark_sign_changes({view3('v', k, ndim)}, {view3('mask', k, ndim)})" for k in range(ndim)]
+        + [
+            f"{INDENT}dilate_axis({view3('mask', k, ndim)}, width, {view3('scratch', k, ndim)})"
+            for k in range(ndim - 1)
+        ]
+    )
+    return MODULE.substitute(
+        module=module,
+        name=name,
+        ndim=ndim,
+        parallel=parallel,
+        stages=stages,
+        marches=marches,
+        fill=fill,
+        band=band,
+        lines=lines,
+        last=ndim - 1,
+        g=G,
+        g_inner=G + 1,
+        g_end=G + 1,
+        **field_function(ndim, n_fields),
+    )

@@ -21,6 +21,7 @@ aircraft does what the physics says. Feedback uses the true state (the flight-co
 own state estimate is not modelled); feed-forward terms use the nominal database (rcam.toml,
 Table 1), not the truth, so the integrators carry the difference.
 """
+
 from __future__ import annotations
 
 import math
@@ -40,7 +41,7 @@ def schroeder_phases(k: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Multisine:
-    amplitude: float                  # per component
+    amplitude: float  # per component
     frequencies_hz: tuple[float, ...]
 
     def __post_init__(self):
@@ -70,9 +71,11 @@ class Excitation:
 
     @classmethod
     def from_config(cls, cfg: dict) -> Excitation:
-        return cls(alpha=Multisine(math.radians(cfg["alpha_amplitude_deg"]), tuple(cfg["alpha_frequencies_hz"])),
-                   elevator=Multisine(math.radians(cfg["elevator_amplitude_deg"]), tuple(cfg["elevator_frequencies_hz"])),
-                   thrust=Multisine(cfg["thrust_amplitude_N"], tuple(cfg["thrust_frequencies_hz"])))
+        return cls(
+            alpha=Multisine(math.radians(cfg["alpha_amplitude_deg"]), tuple(cfg["alpha_frequencies_hz"])),
+            elevator=Multisine(math.radians(cfg["elevator_amplitude_deg"]), tuple(cfg["elevator_frequencies_hz"])),
+            thrust=Multisine(cfg["thrust_amplitude_N"], tuple(cfg["thrust_frequencies_hz"])),
+        )
 
 
 # The flight-mode annunciator's vocabulary (AutopilotModes; the `modes` of the limits frame).
@@ -88,7 +91,7 @@ class PilotCommands:
     phi_rad: float = 0.0
     beta_rad: float = 0.0
     excitation: bool = True
-    altitude_m: float | None = None     # selected altitude, held while set (ALT); None: fly gamma_rad (FPA)
+    altitude_m: float | None = None  # selected altitude, held while set (ALT); None: fly gamma_rad (FPA)
 
     @property
     def vertical_mode(self) -> VerticalMode:
@@ -113,6 +116,7 @@ class AutopilotModes:
     the selected speed; `SPD PROT`: the alpha protection has raised the speed target above it), the
     vertical mode (`ALT`/`FPA`), the lateral mode (`ROLL`: the commanded bank is held; no heading
     hold is modelled) and the selected altitude (None in FPA)."""
+
     speed: SpeedMode
     vertical: VerticalMode
     lateral: LateralMode
@@ -125,13 +129,14 @@ class ControlLimits:
     elevator: tuple[float, float]
     rudder: tuple[float, float]
     thrust_min: float
-    thrust_max: float          # already scaled by the available fraction
-    alpha_max: float           # stall angle the crew knows (stall-warning setting) [rad]
+    thrust_max: float  # already scaled by the available fraction
+    alpha_max: float  # stall angle the crew knows (stall-warning setting) [rad]
 
 
 @dataclass(slots=True)
 class FlightState:
     """What the flight-control computer reads (SI)."""
+
     tas_mps: float
     alpha_rad: float
     beta_rad: float
@@ -159,11 +164,11 @@ class Autopilot:
         self.alpha_margin = math.radians(gains["alpha_protection_margin_deg"])
         self.gamma_capture = math.radians(gains["altitude_gamma_max_deg"])
         self.alpha_excitation_peak = excitation.alpha.peak()
-        self.protected_tas = 0.0                    # speed floor latched by the alpha protection [m/s]
+        self.protected_tas = 0.0  # speed floor latched by the alpha protection [m/s]
         Cma, Cmde = params.m[1], params.m[3]
-        self.elevator_per_alpha = -Cma / Cmde       # nominal-database feed-forward (Table 1)
+        self.elevator_per_alpha = -Cma / Cmde  # nominal-database feed-forward (Table 1)
         self.i_elevator = self.i_gamma = self.i_thrust = self.i_aileron = self.i_rudder = 0.0
-        self.lift_offset = 0.0                      # learned alpha above Table 1's lift curve [rad]
+        self.lift_offset = 0.0  # learned alpha above Table 1's lift curve [rad]
         self._gamma_prev = self._thrust_prev = 0.0
 
     def gamma_command(self, s: FlightState, cmd: PilotCommands) -> float:
@@ -182,8 +187,9 @@ class Autopilot:
     def _lift_offset_now(self, s: FlightState, gamma_dot: float, thrust: float) -> float:
         """alpha minus the Table 1 angle for the lift flown now (flight-path dynamics, wind axes)."""
         qS = 0.5 * s.rho * s.tas_mps**2 * self.p.S
-        lift = ((self.p.mass * s.tas_mps * gamma_dot + self.p.weight * math.cos(s.gamma_rad)) / math.cos(s.phi_rad)
-                - thrust * math.sin(s.alpha_rad))
+        lift = (self.p.mass * s.tas_mps * gamma_dot + self.p.weight * math.cos(s.gamma_rad)) / math.cos(
+            s.phi_rad
+        ) - thrust * math.sin(s.alpha_rad)
         return s.alpha_rad - (lift / qS - self.p.c[3]) / self.p.c[4]
 
     def _thrust_ff(self, s: FlightState, gamma: float, alpha: float) -> float:
@@ -201,8 +207,9 @@ class Autopilot:
 
     def modes(self, cmd: PilotCommands) -> AutopilotModes:
         speed: SpeedMode = "SPD PROT" if self.protected_tas > cmd.tas_mps else "SPD"
-        return AutopilotModes(speed=speed, vertical=cmd.vertical_mode, lateral="ROLL",
-                              selected_altitude_m=cmd.altitude_m)
+        return AutopilotModes(
+            speed=speed, vertical=cmd.vertical_mode, lateral="ROLL", selected_altitude_m=cmd.altitude_m
+        )
 
     def initialise(self, s: FlightState, cmd: PilotCommands, controls: np.ndarray) -> None:
         """Set the integrators so that the trimmed state (controls = [aileron, elevator, rudder,
@@ -215,8 +222,7 @@ class Autopilot:
         self.i_thrust = controls[3] - self._thrust_ff(s, gamma, s.alpha_rad)
         self.i_aileron, self.i_rudder = controls[0], controls[2]
 
-    def control(self, t_s: float, dt: float, s: FlightState, cmd: PilotCommands,
-                lim: ControlLimits) -> np.ndarray:
+    def control(self, t_s: float, dt: float, s: FlightState, cmd: PilotCommands, lim: ControlLimits) -> np.ndarray:
         """[aileron, elevator, rudder, thrust_N] for this step."""
         k = self.k
         exc = cmd.excitation
@@ -227,39 +233,51 @@ class Autopilot:
         gamma_cmd = self.gamma_command(s, cmd)
         e_gamma = gamma_cmd - s.gamma_rad
         # the excitation rides on the command, so the command leaves room for its peak below the cap
-        alpha_cap = (min(self.alpha_limits[1], lim.alpha_max - self.alpha_margin)
-                     - (self.alpha_excitation_peak if exc else 0.0))
+        alpha_cap = min(self.alpha_limits[1], lim.alpha_max - self.alpha_margin) - (
+            self.alpha_excitation_peak if exc else 0.0
+        )
         alpha_cmd = self._alpha_ff(s, gamma_cmd, cmd.phi_rad) + k["gamma_gain"] * e_gamma + self.i_gamma
         alpha_cmd, alpha_sat = _clip(alpha_cmd, self.alpha_limits[0], alpha_cap)
         if not alpha_sat:
             self.i_gamma += k["gamma_integral"] * e_gamma * dt
-        if alpha_cmd >= alpha_cap:      # latched: a crew keeps the higher speed rather than chase it
+        if alpha_cmd >= alpha_cap:  # latched: a crew keeps the higher speed rather than chase it
             self.protected_tas = max(self.protected_tas, self.protected_speed(s, gamma_cmd, cmd.phi_rad, alpha_cap))
         if exc:
             alpha_cmd += self.excitation.alpha(t_s)
         e_v = max(cmd.tas_mps, self.protected_tas) - s.tas_mps
-        thrust = (self._thrust_ff(s, gamma_cmd, alpha_cmd) + k["speed_gain"] * self.p.mass * e_v + self.i_thrust
-                  + (self.excitation.thrust(t_s) if exc else 0.0))
+        thrust = (
+            self._thrust_ff(s, gamma_cmd, alpha_cmd)
+            + k["speed_gain"] * self.p.mass * e_v
+            + self.i_thrust
+            + (self.excitation.thrust(t_s) if exc else 0.0)
+        )
         thrust, thrust_sat = _clip(thrust, lim.thrust_min, lim.thrust_max)
         if not thrust_sat:
             self.i_thrust += k["speed_integral"] * self.p.mass * e_v * dt
         # inner loop: alpha by elevator (positive = nose down), with pitch-rate damping
         e_alpha = alpha_cmd - s.alpha_rad
-        elevator = (self.i_elevator + self.elevator_per_alpha * alpha_cmd - k["alpha_gain"] * e_alpha
-                    + k["pitch_rate_gain"] * s.q_radps + (self.excitation.elevator(t_s) if exc else 0.0))
+        elevator = (
+            self.i_elevator
+            + self.elevator_per_alpha * alpha_cmd
+            - k["alpha_gain"] * e_alpha
+            + k["pitch_rate_gain"] * s.q_radps
+            + (self.excitation.elevator(t_s) if exc else 0.0)
+        )
         elevator, elev_sat = _clip(elevator, *lim.elevator)
         if not elev_sat:
             self.i_elevator -= k["alpha_integral"] * e_alpha * dt
         # bank by aileron (positive aileron rolls left, Cl_da < 0), sideslip and yaw damping by rudder
         e_phi = s.phi_rad - cmd.phi_rad
-        aileron, ail_sat = _clip(self.i_aileron + k["bank_gain"] * e_phi + k["roll_rate_gain"] * s.p_radps,
-                                 *lim.aileron)
+        aileron, ail_sat = _clip(
+            self.i_aileron + k["bank_gain"] * e_phi + k["roll_rate_gain"] * s.p_radps, *lim.aileron
+        )
         if not ail_sat:
             self.i_aileron += k["bank_integral"] * e_phi * dt
         r_turn = self.p.g * math.sin(s.phi_rad) * math.cos(s.theta_rad) / s.tas_mps
         e_beta = cmd.beta_rad - s.beta_rad
-        rudder, rud_sat = _clip(self.i_rudder + k["sideslip_gain"] * e_beta
-                                + k["yaw_rate_gain"] * (s.r_radps - r_turn), *lim.rudder)
+        rudder, rud_sat = _clip(
+            self.i_rudder + k["sideslip_gain"] * e_beta + k["yaw_rate_gain"] * (s.r_radps - r_turn), *lim.rudder
+        )
         if not rud_sat:
             self.i_rudder += k["sideslip_integral"] * e_beta * dt
         self._thrust_prev = thrust

@@ -20,6 +20,7 @@ Controls u = [aileron, elevator, rudder, thrust_N]; environment e = [i_h, lift_s
 alpha_switch, rho, gust_u, gust_v, gust_w] (gusts: air velocity in body axes).
 The derivative and the fixed-step RK4 are numba-compiled (no Python per stage).
 """
+
 from __future__ import annotations
 
 import math
@@ -38,11 +39,50 @@ STATE_NAMES = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "north", "ea
 N_STATE = 12
 # Packed constants for the compiled functions; the order is the contract between pack() and _unpack.
 _PARAM_NAMES = (
-    "mass", "g", "S", "cbar", "lt", "St", "xcg", "ycg", "zcg", "xac", "yac", "zac",
-    "eng_x", "eng_y", "eng_z", "n", "aL0", "a_sw0", "a3", "a2", "a1", "a0", "deps", "tail_slope",
-    "tail_rate", "cd_min", "cd_k", "cd_slope", "cd_off", "CYb", "CYdr", "Cl_beta", "Cm_ac0",
-    "Cn_b0", "Cn_b_adeg", "Cl_p", "Cl_r", "Cn_p", "Cn_r", "tail_rate_pitch", "Cl_da", "Cl_dr",
-    "Cn_dr", "k_ih",
+    "mass",
+    "g",
+    "S",
+    "cbar",
+    "lt",
+    "St",
+    "xcg",
+    "ycg",
+    "zcg",
+    "xac",
+    "yac",
+    "zac",
+    "eng_x",
+    "eng_y",
+    "eng_z",
+    "n",
+    "aL0",
+    "a_sw0",
+    "a3",
+    "a2",
+    "a1",
+    "a0",
+    "deps",
+    "tail_slope",
+    "tail_rate",
+    "cd_min",
+    "cd_k",
+    "cd_slope",
+    "cd_off",
+    "CYb",
+    "CYdr",
+    "Cl_beta",
+    "Cm_ac0",
+    "Cn_b0",
+    "Cn_b_adeg",
+    "Cl_p",
+    "Cl_r",
+    "Cn_p",
+    "Cn_r",
+    "tail_rate_pitch",
+    "Cl_da",
+    "Cl_dr",
+    "Cn_dr",
+    "k_ih",
 )
 PARAM_INDEX = {name: i for i, name in enumerate(_PARAM_NAMES)}
 # Indices into the packed constant vector (compile-time constants for numba).
@@ -95,13 +135,14 @@ _K_IH = 43
 @dataclass(frozen=True)
 class Rcam6dofData:
     """Everything the truth model needs: rcam.toml (shared with the estimator) + rcam_6dof.toml."""
+
     params: RcamParameters
-    packed: np.ndarray          # constants in _PARAM_NAMES order
-    inertia: np.ndarray         # 3x3 tensor
+    packed: np.ndarray  # constants in _PARAM_NAMES order
+    inertia: np.ndarray  # 3x3 tensor
     inertia_inv: np.ndarray
     aileron_limits: tuple[float, float]
     rudder_limits: tuple[float, float]
-    raw: dict                   # the parsed rcam_6dof.toml (sensors, autopilot, excitation, turbulence)
+    raw: dict  # the parsed rcam_6dof.toml (sensors, autopilot, excitation, turbulence)
 
     def value(self, name: str) -> float:
         return float(self.packed[PARAM_INDEX[name]])
@@ -118,25 +159,60 @@ def load_rcam6dof(path: str | None = None) -> Rcam6dofData:
     p = load_rcam()
     geo, lift, drag, side, mom, ctl = (raw[k] for k in ("geometry", "lift", "drag", "side_force", "moment", "controls"))
     values = dict(
-        mass=p.mass, g=p.g, S=p.S, cbar=p.chord, lt=geo["tail_arm_m"], St=geo["tail_area_m2"],
-        xcg=geo["x_cg_m"], ycg=geo["y_cg_m"], zcg=geo["z_cg_m"], xac=geo["x_ac_m"], yac=geo["y_ac_m"],
-        zac=geo["z_ac_m"], eng_x=geo["engine_x_m"], eng_y=geo["engine_y_m"], eng_z=geo["engine_z_m"],
-        n=lift["wing_slope"], aL0=math.radians(lift["alpha_zero_lift_deg"]),
-        a_sw0=math.radians(lift["alpha_switch_deg"]), a3=lift["stall_a3"], a2=lift["stall_a2"],
-        a1=lift["stall_a1"], a0=lift["stall_a0"], deps=lift["downwash_slope"],
-        tail_slope=lift["tail_slope"], tail_rate=lift["tail_rate_factor"],
-        cd_min=drag["cd_min"], cd_k=drag["cd_k"], cd_slope=drag["cd_slope"], cd_off=drag["cd_offset"],
-        CYb=side["CYb"], CYdr=side["CYdr"], Cl_beta=mom["Cl_beta"], Cm_ac0=mom["Cm_ac0"],
-        Cn_b0=mom["Cn_beta0"], Cn_b_adeg=mom["Cn_beta_alpha_deg"], Cl_p=mom["Cl_p"], Cl_r=mom["Cl_r"],
-        Cn_p=mom["Cn_p"], Cn_r=mom["Cn_r"], tail_rate_pitch=mom["tail_rate_pitch"],
-        Cl_da=mom["Cl_da"], Cl_dr=mom["Cl_dr"], Cn_dr=mom["Cn_dr"], k_ih=0.0,
+        mass=p.mass,
+        g=p.g,
+        S=p.S,
+        cbar=p.chord,
+        lt=geo["tail_arm_m"],
+        St=geo["tail_area_m2"],
+        xcg=geo["x_cg_m"],
+        ycg=geo["y_cg_m"],
+        zcg=geo["z_cg_m"],
+        xac=geo["x_ac_m"],
+        yac=geo["y_ac_m"],
+        zac=geo["z_ac_m"],
+        eng_x=geo["engine_x_m"],
+        eng_y=geo["engine_y_m"],
+        eng_z=geo["engine_z_m"],
+        n=lift["wing_slope"],
+        aL0=math.radians(lift["alpha_zero_lift_deg"]),
+        a_sw0=math.radians(lift["alpha_switch_deg"]),
+        a3=lift["stall_a3"],
+        a2=lift["stall_a2"],
+        a1=lift["stall_a1"],
+        a0=lift["stall_a0"],
+        deps=lift["downwash_slope"],
+        tail_slope=lift["tail_slope"],
+        tail_rate=lift["tail_rate_factor"],
+        cd_min=drag["cd_min"],
+        cd_k=drag["cd_k"],
+        cd_slope=drag["cd_slope"],
+        cd_off=drag["cd_offset"],
+        CYb=side["CYb"],
+        CYdr=side["CYdr"],
+        Cl_beta=mom["Cl_beta"],
+        Cm_ac0=mom["Cm_ac0"],
+        Cn_b0=mom["Cn_beta0"],
+        Cn_b_adeg=mom["Cn_beta_alpha_deg"],
+        Cl_p=mom["Cl_p"],
+        Cl_r=mom["Cl_r"],
+        Cn_p=mom["Cn_p"],
+        Cn_r=mom["Cn_r"],
+        tail_rate_pitch=mom["tail_rate_pitch"],
+        Cl_da=mom["Cl_da"],
+        Cl_dr=mom["Cl_dr"],
+        Cn_dr=mom["Cn_dr"],
+        k_ih=0.0,
     )
     cm_tail = -values["tail_slope"] * values["St"] * values["lt"] / (values["S"] * values["cbar"])
-    values["k_ih"] = p.m[4] / cm_tail          # stabilizer tail-angle gain from Cm_ih of rcam.toml
+    values["k_ih"] = p.m[4] / cm_tail  # stabilizer tail-angle gain from Cm_ih of rcam.toml
     packed = np.array([values[n] for n in _PARAM_NAMES], dtype=float)
     inertia = np.array(p.inertia, dtype=float)
     return Rcam6dofData(
-        params=p, packed=packed, inertia=inertia, inertia_inv=np.linalg.inv(inertia),
+        params=p,
+        packed=packed,
+        inertia=inertia,
+        inertia_inv=np.linalg.inv(inertia),
         aileron_limits=(math.radians(ctl["aileron_min_deg"]), math.radians(ctl["aileron_max_deg"])),
         rudder_limits=(math.radians(ctl["rudder_min_deg"]), math.radians(ctl["rudder_max_deg"])),
         raw=raw,
@@ -168,9 +244,17 @@ def aero_coefficients(P, alpha, beta, Va, p, q, r, da, de, dr, i_h, lift_scale, 
     k_tail = P[_TAIL_SLOPE] * St * lt / (S * cbar)
     rate = cbar / Va
     Cl = P[_CL_BETA] * beta + rate * (P[_CL_P] * p + P[_CL_R] * r) + P[_CL_DA] * da + P[_CL_DR] * dr
-    Cm = (P[_CM_AC0] - k_tail * (alpha - eps) - rate * P[_TAIL_RATE_PITCH] * St * lt * lt / (S * cbar * cbar) * q
-          - k_tail * tail)
-    Cn = (P[_CN_B0] - alpha * 180.0 / (P[_CN_B_ADEG] * math.pi)) * beta + rate * (P[_CN_P] * p + P[_CN_R] * r) + P[_CN_DR] * dr
+    Cm = (
+        P[_CM_AC0]
+        - k_tail * (alpha - eps)
+        - rate * P[_TAIL_RATE_PITCH] * St * lt * lt / (S * cbar * cbar) * q
+        - k_tail * tail
+    )
+    Cn = (
+        (P[_CN_B0] - alpha * 180.0 / (P[_CN_B_ADEG] * math.pi)) * beta
+        + rate * (P[_CN_P] * p + P[_CN_R] * r)
+        + P[_CN_DR] * dr
+    )
     return CL, CD, CY, Cl, Cm, Cn
 
 
@@ -188,8 +272,9 @@ def forces_moments(x, u, env, P):
     Va, alpha, beta = air_data(x, env)
     qbar = 0.5 * env[4] * Va * Va
     S, cbar = P[_S], P[_CBAR]
-    CL, CD, CY, Cl, Cm, Cn = aero_coefficients(P, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2],
-                                               env[0], env[1], env[2], env[3])
+    CL, CD, CY, Cl, Cm, Cn = aero_coefficients(
+        P, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2], env[0], env[1], env[2], env[3]
+    )
     ca, sa = math.cos(alpha), math.sin(alpha)
     # stability -> body axes (C_bs of RCAM_model.m)
     Fx = qbar * S * (-CD * ca + CL * sa)
@@ -238,8 +323,8 @@ def derivative(x, u, env, P, Iinv, I):
     dx[7] = q * cphi - r * sphi
     dx[8] = (q * sphi + r * cphi) / cth
     # C_nb [u v w]
-    dx[9] = (cth * cpsi * uu + (sphi * sth * cpsi - cphi * spsi) * vv + (cphi * sth * cpsi + sphi * spsi) * ww)
-    dx[10] = (cth * spsi * uu + (sphi * sth * spsi + cphi * cpsi) * vv + (cphi * sth * spsi - sphi * cpsi) * ww)
+    dx[9] = cth * cpsi * uu + (sphi * sth * cpsi - cphi * spsi) * vv + (cphi * sth * cpsi + sphi * spsi) * ww
+    dx[10] = cth * spsi * uu + (sphi * sth * spsi + cphi * cpsi) * vv + (cphi * sth * spsi - sphi * cpsi) * ww
     dx[11] = sth * uu - sphi * cth * vv - cphi * cth * ww
     return dx
 
@@ -265,8 +350,19 @@ def rk4_integrate(x, u, env, P, Iinv, I, dt, n):
 def environment(data: Rcam6dofData, condition, rho: float, gust_body=(0.0, 0.0, 0.0)) -> np.ndarray:
     """The environment vector e of the compiled functions for an AircraftCondition."""
     a_sw = data.value("a_sw0") if condition.alpha_max_rad is None else condition.alpha_max_rad
-    return np.array([condition.i_h_rad, condition.lift_scale, condition.drag_scale, a_sw, rho,
-                     gust_body[0], gust_body[1], gust_body[2]], dtype=float)
+    return np.array(
+        [
+            condition.i_h_rad,
+            condition.lift_scale,
+            condition.drag_scale,
+            a_sw,
+            rho,
+            gust_body[0],
+            gust_body[1],
+            gust_body[2],
+        ],
+        dtype=float,
+    )
 
 
 @njit(cache=True)
@@ -285,14 +381,15 @@ def derivative_h(x) -> float:
 
 @dataclass(frozen=True)
 class TrimPoint:
-    state: np.ndarray           # (12,)
-    controls: np.ndarray        # [aileron, elevator, rudder, thrust_N]
+    state: np.ndarray  # (12,)
+    controls: np.ndarray  # [aileron, elevator, rudder, thrust_N]
     alpha: float
-    residual: float             # max |accelerations| left by the solver [m/s^2, rad/s^2]
+    residual: float  # max |accelerations| left by the solver [m/s^2, rad/s^2]
 
 
-def trim(data: Rcam6dofData, tas_mps: float, gamma_rad: float, altitude_m: float, rho: float,
-         condition, phi_rad: float = 0.0) -> TrimPoint:
+def trim(
+    data: Rcam6dofData, tas_mps: float, gamma_rad: float, altitude_m: float, rho: float, condition, phi_rad: float = 0.0
+) -> TrimPoint:
     """Steady (coordinated-turn if phi != 0) flight at the given TAS and flight-path angle.
 
     Unknowns alpha, beta, theta, elevator, aileron, rudder, thrust; residuals the six body
@@ -306,18 +403,35 @@ def trim(data: Rcam6dofData, tas_mps: float, gamma_rad: float, altitude_m: float
     def state_of(z):
         a, b, th = z[0], z[1], z[2]
         omega = psidot * np.array([-math.sin(th), math.sin(phi_rad) * math.cos(th), math.cos(phi_rad) * math.cos(th)])
-        return np.array([V * math.cos(a) * math.cos(b), V * math.sin(b), V * math.sin(a) * math.cos(b),
-                         *omega, phi_rad, th, 0.0, 0.0, 0.0, altitude_m])
+        return np.array(
+            [
+                V * math.cos(a) * math.cos(b),
+                V * math.sin(b),
+                V * math.sin(a) * math.cos(b),
+                *omega,
+                phi_rad,
+                th,
+                0.0,
+                0.0,
+                0.0,
+                altitude_m,
+            ]
+        )
 
     def residual(z):
         x = state_of(z)
         u = np.array([z[4], z[3], z[5], z[6] * 1e5])
         d = derivative(x, u, env, P, Iinv, I)
-        return np.concatenate([d[:6] * np.array([1, 1, 1, 10, 10, 10]),
-                               [10.0 * (derivative_h(x) / V - math.sin(gamma_rad))]])
+        return np.concatenate(
+            [d[:6] * np.array([1, 1, 1, 10, 10, 10]), [10.0 * (derivative_h(x) / V - math.sin(gamma_rad))]]
+        )
 
     z0 = np.array([0.05, 0.0, 0.05 + gamma_rad, -0.2, 0.0, 0.0, 2.0])
     sol = least_squares(residual, z0, xtol=1e-14, ftol=1e-14, gtol=1e-14)
     z = sol.x
-    return TrimPoint(state=state_of(z), controls=np.array([z[4], z[3], z[5], z[6] * 1e5]),
-                     alpha=float(z[0]), residual=float(np.max(np.abs(residual(z)))))
+    return TrimPoint(
+        state=state_of(z),
+        controls=np.array([z[4], z[3], z[5], z[6] * 1e5]),
+        alpha=float(z[0]),
+        residual=float(np.max(np.abs(residual(z)))),
+    )

@@ -10,6 +10,7 @@ is a ground contact, which ends the flight: `ground_contact_t_s` records its tim
 where it touched (no ground dynamics are modelled, so nothing flies on underground) and later steps
 advance only the clock, so that a caller pacing the simulator to wall time does not fall behind.
 """
+
 from __future__ import annotations
 
 import math
@@ -58,23 +59,29 @@ class TruthState:
     aileron_rad: float
     rudder_rad: float
     rho_kgpm3: float
-    CL: float               # truth's aerodynamic coefficients now (oracle)
+    CL: float  # truth's aerodynamic coefficients now (oracle)
     CD: float
-    ground_contact: bool    # the flight has ended on the terrain (Simulator.ground_contact_t_s)
-    modes: AutopilotModes   # the autopilot's modes and selected altitude (flight-mode annunciator)
+    ground_contact: bool  # the flight has ended on the terrain (Simulator.ground_contact_t_s)
+    modes: AutopilotModes  # the autopilot's modes and selected altitude (flight-mode annunciator)
 
 
 @dataclass(frozen=True)
 class Recording:
-    sensors: np.ndarray     # (n, len(SAMPLE_FIELDS)) measured, NaN where dropped out
-    truth: np.ndarray       # (n, len(SAMPLE_FIELDS)) the same samples without noise, bias or dropout
-    CL: np.ndarray          # truth's aerodynamic coefficients at the samples
+    sensors: np.ndarray  # (n, len(SAMPLE_FIELDS)) measured, NaN where dropped out
+    truth: np.ndarray  # (n, len(SAMPLE_FIELDS)) the same samples without noise, bias or dropout
+    CL: np.ndarray  # truth's aerodynamic coefficients at the samples
     CD: np.ndarray
 
 
 class Simulator:
-    def __init__(self, scenario: Scenario, seed: int = 0, rate_hz: float = 100.0, excitation: bool = True,
-                 sensor_rate_hz: float | None = None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int = 0,
+        rate_hz: float = 100.0,
+        excitation: bool = True,
+        sensor_rate_hz: float | None = None,
+    ):
         """rate_hz: the fixed RK4 step rate (>= 100 Hz); sensor_rate_hz: the sample rate (default
         rate_hz), rate_hz / sensor_rate_hz must be a whole number."""
         if scenario.aircraft != "rcam":
@@ -84,8 +91,9 @@ class Simulator:
         sensor_rate_hz = rate_hz if sensor_rate_hz is None else sensor_rate_hz
         ratio = rate_hz / sensor_rate_hz
         if not (20.0 <= sensor_rate_hz <= rate_hz and abs(ratio - round(ratio)) < 1e-9):
-            raise ValueError(f"sensor_rate_hz = {sensor_rate_hz:g} must lie in [20, rate_hz] Hz and divide "
-                             f"rate_hz = {rate_hz:g} Hz")
+            raise ValueError(
+                f"sensor_rate_hz = {sensor_rate_hz:g} must lie in [20, rate_hz] Hz and divide rate_hz = {rate_hz:g} Hz"
+            )
         self.steps_per_sample = int(round(ratio))
         self._steps = 0
         self.scenario = scenario
@@ -108,12 +116,23 @@ class Simulator:
         self._gust = np.zeros(3)
         ini = scenario.initial
         # a level start holds its altitude (ALT), a climbing or descending one its flight path (FPA)
-        self.pilot = PilotCommands(tas_mps=ini.tas_mps, gamma_rad=math.radians(ini.gamma_deg),
-                                   phi_rad=math.radians(ini.phi_deg), excitation=excitation,
-                                   altitude_m=ini.altitude_m if ini.gamma_deg == 0.0 else None)
-        self._apply_due_events()                 # events at t = 0 act on the trimmed start
-        tp = trim(self.data, ini.tas_mps, self.pilot.gamma_rad, ini.altitude_m,
-                  self._rho(ini.altitude_m), self.condition(), self.pilot.phi_rad)
+        self.pilot = PilotCommands(
+            tas_mps=ini.tas_mps,
+            gamma_rad=math.radians(ini.gamma_deg),
+            phi_rad=math.radians(ini.phi_deg),
+            excitation=excitation,
+            altitude_m=ini.altitude_m if ini.gamma_deg == 0.0 else None,
+        )
+        self._apply_due_events()  # events at t = 0 act on the trimmed start
+        tp = trim(
+            self.data,
+            ini.tas_mps,
+            self.pilot.gamma_rad,
+            ini.altitude_m,
+            self._rho(ini.altitude_m),
+            self.condition(),
+            self.pilot.phi_rad,
+        )
         self.x = tp.state.copy()
         self.controls = tp.controls.copy()
         self.autopilot = Autopilot(self.params, raw["autopilot"], Excitation.from_config(raw["excitation"]))
@@ -154,10 +173,14 @@ class Simulator:
 
     def _limits(self, cond: AircraftCondition) -> ControlLimits:
         p = self.params
-        return ControlLimits(aileron=self.data.aileron_limits, elevator=(p.elevator_min, p.elevator_max),
-                             rudder=self.data.rudder_limits, thrust_min=p.T_min,
-                             thrust_max=p.T_max * cond.thrust_max_fraction,
-                             alpha_max=p.alpha_max if cond.alpha_max_rad is None else cond.alpha_max_rad)
+        return ControlLimits(
+            aileron=self.data.aileron_limits,
+            elevator=(p.elevator_min, p.elevator_max),
+            rudder=self.data.rudder_limits,
+            thrust_min=p.T_min,
+            thrust_max=p.T_max * cond.thrust_max_fraction,
+            alpha_max=p.alpha_max if cond.alpha_max_rad is None else cond.alpha_max_rad,
+        )
 
     def _step_inputs(self, cond: AircraftCondition) -> tuple[np.ndarray, ControlLimits]:
         """(environment vector without density and gust, control limits) of a condition, rebuilt only
@@ -169,10 +192,20 @@ class Simulator:
 
     def _flight_state(self, env: np.ndarray) -> FlightState:
         Va, alpha, beta = air_data(self.x, env)
-        _, _, _, p, q, r, phi, theta, *_ = self.x.tolist()   # Python floats: the loops' arithmetic is scalar
-        return FlightState(tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=phi, theta_rad=theta,
-                           gamma_rad=flight_path_angle(self.x), p_radps=p, q_radps=q, r_radps=r,
-                           rho=float(env[4]), altitude_m=self.x[11].item())
+        _, _, _, p, q, r, phi, theta, *_ = self.x.tolist()  # Python floats: the loops' arithmetic is scalar
+        return FlightState(
+            tas_mps=Va,
+            alpha_rad=alpha,
+            beta_rad=beta,
+            phi_rad=phi,
+            theta_rad=theta,
+            gamma_rad=flight_path_angle(self.x),
+            p_radps=p,
+            q_radps=q,
+            r_radps=r,
+            rho=float(env[4]),
+            altitude_m=self.x[11].item(),
+        )
 
     def step(self, n: int = 1) -> None:
         """Advance n fixed RK4 steps; events whose at_s has passed are applied first."""
@@ -209,8 +242,28 @@ class Simulator:
         Fx, Fy, Fz, _, _, _, Va, alpha, beta = forces_moments(self.x, self.controls, env, self.data.packed)
         m = self.params.mass
         x, u = self.x.tolist(), self.controls.tolist()
-        return np.array([self.t_s, Va, alpha, beta, Fx / m, Fy / m, Fz / m, x[3], x[4], x[5], x[6], x[7],
-                         x[8], flight_path_angle(self.x), x[11], u[3], u[1], float(env[0])])
+        return np.array(
+            [
+                self.t_s,
+                Va,
+                alpha,
+                beta,
+                Fx / m,
+                Fy / m,
+                Fz / m,
+                x[3],
+                x[4],
+                x[5],
+                x[6],
+                x[7],
+                x[8],
+                flight_path_angle(self.x),
+                x[11],
+                u[3],
+                u[1],
+                float(env[0]),
+            ]
+        )
 
     def _measure(self, env: np.ndarray) -> np.ndarray:
         self._truth_row = self._truth_vector(env)
@@ -245,14 +298,34 @@ class Simulator:
         env = self._env()
         x, u = self.x, self.controls
         Va, alpha, beta = air_data(x, env)
-        CL, CD, *_ = aero_coefficients(self.data.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2],
-                                       env[0], env[1], env[2], env[3])
-        return TruthState(t_s=self.t_s, tas_mps=Va, alpha_rad=alpha, beta_rad=beta, phi_rad=x[6], theta_rad=x[7],
-                          psi_rad=x[8], gamma_rad=flight_path_angle(x), altitude_m=x[11], p_radps=x[3],
-                          q_radps=x[4], r_radps=x[5], thrust_N=u[3], elevator_rad=u[1], i_h_rad=env[0],
-                          vs_mps=derivative_h(x),
-                          aileron_rad=u[0], rudder_rad=u[2], rho_kgpm3=env[4], CL=CL, CD=CD,
-                          ground_contact=self.ground_contact, modes=self.autopilot.modes(self.pilot))
+        CL, CD, *_ = aero_coefficients(
+            self.data.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2], env[0], env[1], env[2], env[3]
+        )
+        return TruthState(
+            t_s=self.t_s,
+            tas_mps=Va,
+            alpha_rad=alpha,
+            beta_rad=beta,
+            phi_rad=x[6],
+            theta_rad=x[7],
+            psi_rad=x[8],
+            gamma_rad=flight_path_angle(x),
+            altitude_m=x[11],
+            p_radps=x[3],
+            q_radps=x[4],
+            r_radps=x[5],
+            thrust_N=u[3],
+            elevator_rad=u[1],
+            i_h_rad=env[0],
+            vs_mps=derivative_h(x),
+            aileron_rad=u[0],
+            rudder_rad=u[2],
+            rho_kgpm3=env[4],
+            CL=CL,
+            CD=CD,
+            ground_contact=self.ground_contact,
+            modes=self.autopilot.modes(self.pilot),
+        )
 
     def oracle_coefficients(self) -> np.ndarray:
         """Oracle mode: the truth's own polynomial as c = [CD0, CDa, CDa2, CL0, CLa], expanded at the
@@ -263,10 +336,15 @@ class Simulator:
         Va, alpha, beta = air_data(x, env)
         v = d.value
         ds, ls = env[2], env[1]
-        cd = ds * np.array([v("cd_min") + v("cd_k") * v("cd_off") ** 2,
-                            2 * v("cd_k") * v("cd_slope") * v("cd_off"), v("cd_k") * v("cd_slope") ** 2])
+        cd = ds * np.array(
+            [
+                v("cd_min") + v("cd_k") * v("cd_off") ** 2,
+                2 * v("cd_k") * v("cd_slope") * v("cd_off"),
+                v("cd_k") * v("cd_slope") ** 2,
+            ]
+        )
         cla = ls * (v("n") + v("tail_slope") * v("St") / v("S") * (1.0 - v("deps")))
-        CL, *_ = aero_coefficients(d.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2],
-                                   env[0], env[1], env[2], env[3])
+        CL, *_ = aero_coefficients(
+            d.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2], env[0], env[1], env[2], env[3]
+        )
         return np.array([*cd, CL - cla * alpha, cla])
-
