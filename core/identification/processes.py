@@ -14,29 +14,8 @@ from core.sensors import SAMPLE_FIELDS
 # column of each SAMPLE_FIELDS name in a sample row
 FIELD_INDEX = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 # fields each process reads (a NaN in any of them drops the block)
-_NEEDED = np.array(
-    [
-        FIELD_INDEX[f]
-        for f in (
-            "t_s",
-            "tas_mps",
-            "alpha_rad",
-            "beta_rad",
-            "ax_mps2",
-            "ay_mps2",
-            "az_mps2",
-            "p_radps",
-            "q_radps",
-            "r_radps",
-            "phi_rad",
-            "gamma_rad",
-            "altitude_m",
-            "thrust_N",
-            "elevator_rad",
-            "i_h_rad",
-        )
-    ]
-)
+# attitude (theta, psi) is optional in a log (README "Sensor logs") and enters no process
+_NEEDED = np.array([FIELD_INDEX[f] for f in SAMPLE_FIELDS if f not in ("theta_rad", "psi_rad")])
 
 
 @dataclass(frozen=True)

@@ -61,31 +61,7 @@ def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
     phase = np.concatenate(
         [np.sort(rng.uniform(2.0, 50.0, 3)) + [0.0, 1.0, 2.0], rng.uniform(5.0, 20.0, 1), rng.uniform(30.0, 42.0, 1)]
     )
-    out: dict[str, list] = {
-        k: []
-        for k in (
-            "t_s",
-            "tas_mps",
-            "alpha_rad",
-            "beta_rad",
-            "ax_mps2",
-            "ay_mps2",
-            "az_mps2",
-            "p_radps",
-            "q_radps",
-            "r_radps",
-            "phi_rad",
-            "theta_rad",
-            "psi_rad",
-            "gamma_rad",
-            "altitude_m",
-            "thrust_N",
-            "elevator_rad",
-            "i_h_rad",
-            "CL",
-            "CD",
-        )
-    }
+    out: dict[str, list] = {k: [] for k in (*SAMPLE_FIELDS, "CL", "CD")}
     for k in range(int(duration_s * RATE_HZ) + 1):
         elevator, throttle = _manoeuvre(k / RATE_HZ, phase)
         fdm["fcs/elevator-cmd-norm"] = de0 + elevator
