@@ -20,9 +20,13 @@ from server.cli import main
 # Altitude band [ft] about the initial altitude over the whole flight. Measured: nominal -23/+36,
 # icing -39/+50, stabilizer -6 deg -40/+42, -8 deg -45/+42, icing_stall -359/+50: at 45 s the
 # stall angle drops to 8 deg below the 9-10 deg then flown, and the recovery (alpha protection,
-# speed up to 98 m/s) costs altitude before the hold takes it back.
+# speed up to 98 m/s) costs altitude before the hold takes it back. airspeed_bias (a sensor
+# fault: the autopilot flies on the truth) and thrust_limit_50 (level flight at 75 m/s needs less
+# than half the thrust) fly as nominal: -23/+36 ft.
 ALTITUDE_BAND_FT = {
     "nominal": 50.0,
+    "airspeed_bias": 50.0,
+    "thrust_limit_50": 50.0,
     "icing": 75.0,
     "stab_misalignment_6": 75.0,
     "stab_misalignment_8": 75.0,
