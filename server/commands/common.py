@@ -72,6 +72,25 @@ def add_aircraft_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_grid_arguments(p: argparse.ArgumentParser, V_default: tuple, gamma_default: tuple, gamma_help: str) -> None:
+    """`--V-mps LO:HI:N` and `--gamma-deg LO:HI:N` (grids of `grid`), with the command's defaults."""
+    lo, hi, n = V_default
+    p.add_argument(
+        "--V-mps",
+        type=grid,
+        default=V_default,
+        metavar="LO:HI:N",
+        help=f"airspeed grid [m/s] (default {lo:g}:{hi:g}:{n})",
+    )
+    p.add_argument(
+        "--gamma-deg",
+        type=grid,
+        default=gamma_default,
+        metavar="LO:HI:N",
+        help=f"flight-path angle grid [deg] (default {gamma_help})",
+    )
+
+
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     add_aircraft_argument(p)
     p.add_argument(

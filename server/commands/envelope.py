@@ -12,9 +12,9 @@ import numpy as np
 
 from core.rcam.envelope import TARGETS, ManeuveringEnvelope, maneuvering_envelope
 from server.commands.common import (
+    add_grid_arguments,
     add_scenario_arguments,
     bounded,
-    grid,
     json_array,
     linspace,
     print_json,
@@ -26,19 +26,8 @@ def register(sub) -> None:
     p = sub.add_parser("envelope", help="5 s forward/backward reachable sets and the safe envelope")
     add_scenario_arguments(p)
     p.add_argument("--horizon-s", type=bounded(0.1, 60.0, "s"), default=5.0, help="time horizon (default 5)")
-    p.add_argument(
-        "--V-mps",
-        type=grid,
-        default=(45.0, 150.0, 101),
-        metavar="LO:HI:N",
-        help="airspeed grid [m/s] (default 45:150:101)",
-    )
-    p.add_argument(
-        "--gamma-deg",
-        type=grid,
-        default=(-22.918311805232928, 22.918311805232928, 101),
-        metavar="LO:HI:N",
-        help="flight-path angle grid [deg] (default -0.4:0.4 rad, 101 points)",
+    add_grid_arguments(
+        p, (45.0, 150.0, 101), (-22.918311805232928, 22.918311805232928, 101), "-0.4:0.4 rad, 101 points"
     )
     p.add_argument("--phi-deg", type=bounded(-80.0, 80.0, "deg"), default=0.0, help="bank angle (default 0)")
     p.add_argument(

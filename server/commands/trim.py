@@ -6,9 +6,9 @@ import numpy as np
 
 from core.rcam.trim import TrimEnvelope, trim_envelope
 from server.commands.common import (
+    add_grid_arguments,
     add_scenario_arguments,
     bounded,
-    grid,
     json_array,
     linspace,
     print_json,
@@ -21,20 +21,7 @@ def register(sub) -> None:
     add_scenario_arguments(p)
     p.add_argument("--phi-deg", type=bounded(-80.0, 80.0, "deg"), default=0.0, help="bank angle (default 0)")
     p.add_argument("--beta-deg", type=bounded(-30.0, 30.0, "deg"), default=0.0, help="sideslip (default 0)")
-    p.add_argument(
-        "--V-mps",
-        type=grid,
-        default=(40.0, 160.0, 121),
-        metavar="LO:HI:N",
-        help="airspeed grid [m/s] (default 40:160:121)",
-    )
-    p.add_argument(
-        "--gamma-deg",
-        type=grid,
-        default=(-15.0, 15.0, 61),
-        metavar="LO:HI:N",
-        help="flight-path angle grid [deg] (default -15:15:61)",
-    )
+    add_grid_arguments(p, (40.0, 160.0, 121), (-15.0, 15.0, 61), "-15:15:61")
     p.add_argument("--json", action="store_true", help="print the sfe/trim/v1 JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="draw the envelope shaded by thrust and by alpha (Fig. 3)")
     p.add_argument(
