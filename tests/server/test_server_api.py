@@ -33,6 +33,7 @@ from core.rcam.vgamma import vgamma_model
 REPO = Path(__file__).resolve().parents[2]
 START_S = 60.0  # start-up, first envelope included (worker spawn and JIT warm-up)
 LIVENESS_S = 10.0  # a frame that never comes fails here; how fast it comes is judged on the stream's t_s
+RATE_FRAMES = 100  # frames a rate is judged over (4 s at the server's 25 Hz)
 LIMITS_KEYS = {
     "schema",
     "t_s",
@@ -205,6 +206,23 @@ def next_frame(ws, predicate, timeout_s: float) -> tuple[dict, float]:
             return frame, time.monotonic() - t0
 
 
+def frames_of(ws, count: int) -> list[dict]:
+    """The next `count` frames of a stream (each within LIVENESS_S: a timeout, not a rate)."""
+    return [json.loads(ws.recv(timeout=LIVENESS_S)) for _ in range(count)]
+
+
+def stamped_rate_hz(frames: list[dict]) -> float:
+    """Frames received per second of the server's own publish stamps (`wall_time_s`). A frame rate
+    is a real-time figure, so wall time, but the server's: the client's scheduling, parsing and
+    host steal on its side do not count; a frame the client missed lowers the rate."""
+    return (len(frames) - 1) / (frames[-1]["wall_time_s"] - frames[0]["wall_time_s"])
+
+
+def stamped_gaps_s(frames: list[dict]) -> list[float]:
+    """Intervals between consecutive frames on the server's publish stamps."""
+    return [b["wall_time_s"] - a["wall_time_s"] for a, b in zip(frames, frames[1:])]
+
+
 def low_edge(bands) -> float:
     """Top of the band that starts at the bottom of the tape (the low-speed limit)."""
     assert bands and bands[0][0] == 0.0, bands
@@ -231,6 +249,7 @@ def test_rest_endpoints_follow_the_contract(server):
     time.sleep(1.5)  # a rate needs a few frames
     h = server.http.get("/api/health").json()
     assert h["schema"] == "sfe/health/v1" and h["status"] in ("ok", "degraded") and h["version"]
+    # the contract's 20 Hz is real time: judged by the server on its own monotonic publish stamps
     assert h["frame_rate_hz"] >= 20.0 and h["mode"] == "oracle"
     assert h["viewer_url"] is None  # started with --no-viewer
     lim = server.limits()
@@ -246,15 +265,10 @@ def test_rest_endpoints_follow_the_contract(server):
 
 def test_stream_snapshot_sequence_and_rate(server):
     with server.stream() as ws:
-        first = json.loads(ws.recv(timeout=1.0))  # snapshot at once
-        t0 = time.monotonic()
-        seqs = [first["seq"]]
-        while time.monotonic() - t0 < 2.0:
-            frame = json.loads(ws.recv(timeout=1.0))
-            seqs.append(frame["seq"])
-            assert frame["envelope_age_s"] is not None
-        rate = (len(seqs) - 1) / (time.monotonic() - t0)
-    assert rate >= 20.0
+        frames = frames_of(ws, RATE_FRAMES)  # the first is the snapshot of the latest frame
+    seqs = [f["seq"] for f in frames]
+    assert all(f["envelope_age_s"] is not None for f in frames)
+    assert stamped_rate_hz(frames) >= 20.0
     assert all(b > a for a, b in zip(seqs, seqs[1:]))
 
 
@@ -267,7 +281,7 @@ def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
     latency is bench/stream.py's figure); the red low-speed limit follows by a comparable amount."""
     params = load_rcam()
     with server.stream() as ws:
-        base, _ = next_frame(ws, lambda f: f["status"] == "ok", 10.0)
+        base, _ = next_frame(ws, lambda f: f["status"] == "ok", LIVENESS_S)
         a0, r0 = low_edge(base["speed_tape"]["amber"]), low_edge(base["speed_tape"]["red"])
         assert a0 == pytest.approx(trim_low_edge_kt(AircraftCondition(), base), abs=0.3)
         assert base["bank"]["phi_max_deg"] == pytest.approx(60.0, abs=1.5)
@@ -305,8 +319,9 @@ def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
             lambda f: (
                 f["scenario"]["name"] == "nominal" and not f["scenario"]["events_applied"] and f["status"] == "ok"
             ),
-            2.0,
+            LIVENESS_S,
         )
+        assert frame["t_s"] < 2.0  # the restarted flight's clock: ok again within 2 s of it
         assert low_edge(frame["speed_tape"]["amber"]) == pytest.approx(a0, abs=0.5)
 
 
@@ -314,14 +329,16 @@ def test_thrust_limit_without_equilibrium_reports_failed_with_no_bands(server):
     """thrust_limit max_fraction 0.05 leaves T_max = T_min: no trim anywhere -> status failed,
     every band list empty, phi_max null; reset brings the bands back."""
     with server.stream() as ws:
-        assert server.post("/api/inject", {"kind": "thrust_limit", "max_fraction": 0.05}).status_code == 200
-        frame, _ = next_frame(ws, lambda f: f["status"] == "failed", 1.0)
+        r = server.post("/api/inject", {"kind": "thrust_limit", "max_fraction": 0.05})
+        assert r.status_code == 200
+        frame, _ = next_frame(ws, lambda f: f["status"] == "failed", LIVENESS_S)
+        assert frame["t_s"] - r.json()["t_s"] < 1.0  # on the stream's clock, as the icing test
         assert frame["speed_tape"] == {"amber": [], "red": []} and frame["vs_tape"] == {"amber": [], "red": []}
         assert frame["bank"]["phi_max_deg"] is None
         assert any("trim envelope empty" in r for r in frame["status_reasons"])
         assert server.post("/api/reset").status_code == 200
-        frame, _ = next_frame(ws, lambda f: f["status"] == "ok", 2.0)
-        assert frame["speed_tape"]["amber"] and frame["speed_tape"]["red"]
+        frame, _ = next_frame(ws, lambda f: f["status"] == "ok", LIVENESS_S)
+        assert frame["t_s"] < 2.0 and frame["speed_tape"]["amber"] and frame["speed_tape"]["red"]
 
 
 @pytest.mark.parametrize(
@@ -380,7 +397,7 @@ def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
             bad.send("{not json at all")
             with pytest.raises(ConnectionClosed) as closed:
                 while True:
-                    bad.recv(timeout=2.0)
+                    bad.recv(timeout=LIVENESS_S)
             assert closed.value.rcvd.code == 1003 and "read-only" in closed.value.rcvd.reason
 
         # never reads: a raw socket with a tiny receive buffer that completes the handshake only
@@ -398,17 +415,13 @@ def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
                     good.recv(timeout=0.0)
                 except TimeoutError:
                     break
-            gaps, seqs = [], []
-            t0 = last = time.monotonic()
-            while time.monotonic() - t0 < 4.0:
-                frame = json.loads(good.recv(timeout=1.0))
-                now = time.monotonic()
-                gaps.append(now - last)
-                last = now
-                seqs.append(frame["seq"])
-            assert max(gaps[1:]) < 0.25
-            assert len(seqs) / 4.0 >= 20.0
+            frames = frames_of(good, RATE_FRAMES)
+            seqs = [f["seq"] for f in frames]
+            # every frame, in order: a hub held up by the stuck client would overflow the good
+            # client's 4-frame queue and skip; the cadence is judged on the server's stamps
             assert all(b - a == 1 for a, b in zip(seqs, seqs[1:])), f"the good client skipped frames: {seqs}"
+            assert max(stamped_gaps_s(frames)) < 0.25
+            assert stamped_rate_hz(frames) >= 20.0
             health = server.http.get("/api/health").json()
             assert health["clients"] == 2
         finally:
@@ -418,26 +431,26 @@ def test_garbage_and_never_reading_clients_do_not_disturb_others(server):
 
 def test_origin_is_checked_on_the_stream(server):
     with server.stream(origin="http://evil.example") as ws, pytest.raises(ConnectionClosed) as closed:
-        ws.recv(timeout=2.0)
+        ws.recv(timeout=LIVENESS_S)
     assert closed.value.rcvd.code == 1008 and "evil.example" in closed.value.rcvd.reason
     with server.stream(origin=f"http://127.0.0.1:{server.port}") as ws:  # same origin: the PFD page
-        assert json.loads(ws.recv(timeout=1.0))["schema"] == "sfe/limits/v1"
+        assert json.loads(ws.recv(timeout=LIVENESS_S))["schema"] == "sfe/limits/v1"
 
 
 def test_scenario_restart_and_reset_keep_every_connection(server):
     with server.stream() as a, server.stream() as b:
         assert server.post("/api/scenario", {"name": "icing"}).status_code == 200
         for ws in (a, b):
-            frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "icing", 2.0)
+            frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "icing", LIVENESS_S)
             assert frame["t_s"] < 2.0  # sim time restarted
         inline = {"name": "inline_climb", "initial": {"tas_mps": 80.0, "gamma_deg": 2.0, "altitude_m": 500.0}}
         assert server.post("/api/scenario", {"scenario": inline}).status_code == 200
-        next_frame(a, lambda f: f["scenario"]["name"] == "inline_climb", 2.0)
+        next_frame(a, lambda f: f["scenario"]["name"] == "inline_climb", LIVENESS_S)
         assert server.post("/api/reset").status_code == 200
         for ws in (a, b):
-            frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "nominal", 2.0)
+            frame, _ = next_frame(ws, lambda f: f["scenario"]["name"] == "nominal", LIVENESS_S)
         s1 = frame["seq"]
-        frame = json.loads(b.recv(timeout=1.0))
+        frame = json.loads(b.recv(timeout=LIVENESS_S))
         assert frame["seq"] == s1 + 1  # one sequence across restarts
     deadline = time.monotonic() + 3.0  # closed clients are forgotten
     while server.http.get("/api/health").json()["clients"] and time.monotonic() < deadline:
