@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import signal
 import threading
 import time
@@ -17,10 +18,15 @@ from core.scenario import validate_event
 from server.runtime import Runtime, RuntimeConfig
 
 ICE = {"kind": "aero_scale", "lift": 0.9, "drag": 1.1}
+# Issue 17: a fault shows on the stream within 1 s. That is a real-time requirement, so it is
+# judged in wall time, on the server's publish instants (Recorder), not on this test's waits.
+SHOWN_WITHIN_S = 1.0
+LIVENESS_S = 10.0  # how long a wait for frames that keep coming may take; a timeout, not a verdict
 
 
 class Recorder:
-    """publish(): (monotonic time, frame) of every frame."""
+    """publish(): (monotonic time, frame) of every frame. The runtime calls publish from its
+    publishing thread under its publish lock, so the time is the server's own publish instant."""
 
     def __init__(self):
         self.frames: list[tuple[float, dict]] = []
@@ -46,6 +52,13 @@ class Recorder:
                     return at, f
             assert time.monotonic() < deadline, f"no matching frame within {timeout_s} s; last {self.frames[-1:]}"
             time.sleep(0.02)
+
+    def published_within(self, t: float, span_s: float) -> list[dict]:
+        """The frames published in [t, t + span_s), once one has been published after that span:
+        a frame count over the server's publish instants, whatever this test's own waits took."""
+        self.wait(lambda f: True, LIVENESS_S, since=t + span_s)
+        with self._lock:
+            return [f for at, f in self.frames if t <= at < t + span_s]
 
 
 @pytest.fixture
@@ -88,13 +101,12 @@ def test_worker_killed_while_idle_shows_within_1s_and_the_stream_recovers(runtim
     killed = time.monotonic()
     os.kill(old_pid, signal.SIGKILL)
     at, degraded = rec.wait(lambda f: f["status"] == "degraded", 5.0, since=killed)
-    assert at - killed <= 1.0
+    assert at - killed <= SHOWN_WITHIN_S
     assert any("exact-solve worker died" in r for r in degraded["status_reasons"])
     time.sleep(0.3)
     rt.inject(validate_event(ICE))
     injected = time.monotonic()
-    time.sleep(1.0)
-    after = rec.since(injected)
+    after = rec.published_within(injected, 1.0)
     assert len(after) >= 15  # the stream goes on (25 Hz, loaded machine)
     assert after[-1]["scenario"]["events_count"] == 1
     assert rt.health()["faults"].get("exact-solve worker", "").startswith("exact-solve worker died")
@@ -123,10 +135,9 @@ def test_a_failing_frame_computation_is_published_as_failed_and_logged_once(runt
     rt.compute_frame = broken
     t0 = time.monotonic()
     at, frame = rec.wait(lambda f: "frame computation failed (boom)" in f["status_reasons"], 5.0, since=t0)
-    assert at - t0 <= 1.0 and frame["status"] == "failed"
+    assert at - t0 <= SHOWN_WITHIN_S and frame["status"] == "failed"
     assert frame["speed_tape"] == frame["vs_tape"] == {"amber": [], "red": []} and frame["bank"]["phi_max_deg"] is None
-    time.sleep(1.0)
-    assert len(rec.since(at)) >= 15  # still at the frame rate
+    assert len(rec.published_within(at, 1.0)) >= 15  # still at the frame rate
     assert sum("frame computation failed" in r.getMessage() for r in caplog.records) == 1
     rt.compute_frame = real
     t1 = time.monotonic()
@@ -149,7 +160,9 @@ def test_watchdog_turns_a_stalled_frame_loop_into_failed_everywhere(runtime_of):
     rt.compute_frame = stuck
     t0 = time.monotonic()
     at, frame = rec.wait(lambda f: any("frame loop stalled" in r for r in f["status_reasons"]), 5.0, since=t0)
-    assert at - t0 <= 1.0 + rt.config.stale_after_s and frame["status"] == "failed"
+    # the server's own measure: the watchdog's age of the last loop frame, on its monotonic clock
+    (age_s,) = (float(m[1]) for r in frame["status_reasons"] if (m := re.search(r"no new frame for ([\d.]+) s", r)))
+    assert rt.config.stale_after_s <= age_s <= rt.config.stale_after_s + SHOWN_WITHIN_S and frame["status"] == "failed"
     time.sleep(1.0)
     h = rt.health()
     assert h["status"] == "failed" and h["frame_age_s"] > 1.5 and h["frame_rate_hz"] < 20.0
@@ -190,7 +203,7 @@ def test_a_failed_database_build_shows_and_is_retried_after_the_back_off(runtime
     at, frame = rec.wait(
         lambda f: any("value database build failed (exit 3)" in r for r in f["status_reasons"]), 5.0, since=starts[0]
     )
-    assert at - exited <= 1.0 and any("retrying in 1 s" in r for r in frame["status_reasons"])
+    assert at - exited <= SHOWN_WITHIN_S and any("retrying in 1 s" in r for r in frame["status_reasons"])
     rec.wait(lambda f: any("retrying in 2 s" in r for r in f["status_reasons"]), 10.0, since=at)
     assert len(starts) == 2 and starts[1] - at >= 0.9  # retried after the 1 s back-off, not at once
 
@@ -198,7 +211,7 @@ def test_a_failed_database_build_shows_and_is_retried_after_the_back_off(runtime
 def test_a_failing_identification_shows_and_restarts_with_a_fresh_identifier(runtime_of, monkeypatch):
     from core.identification import OnlineIdentifier
 
-    created = []
+    created, raised = [], []
     real_init = OnlineIdentifier.__init__
 
     def init(self, *args, **kw):
@@ -206,15 +219,13 @@ def test_a_failing_identification_shows_and_restarts_with_a_fresh_identifier(run
         created.append(self)
 
     def broken(self):
+        raised.append(time.monotonic())
         raise RuntimeError("singular")
 
     monkeypatch.setattr(OnlineIdentifier, "__init__", init)
     monkeypatch.setattr(OnlineIdentifier, "update", broken)
-    t0 = time.monotonic()
     rt, rec = runtime_of(exact_solve=False, mode="identified", identification_period_s=0.2)
-    at, frame = rec.wait(
-        lambda f: any("identification failed (singular)" in r for r in f["status_reasons"]), 5.0, since=t0
-    )
-    assert at - t0 <= 1.5  # start-up included
+    at, frame = rec.wait(lambda f: any("identification failed (singular)" in r for r in f["status_reasons"]), 5.0)
+    assert at - raised[0] <= SHOWN_WITHIN_S  # from the failure itself: the runtime's start-up is not its latency
     assert len(created) >= 2 and rt.identifier is created[-1]
     assert rt.health()["faults"]["identification"].startswith("identification failed (singular)")
