@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import pytest
 from fastapi.testclient import TestClient
@@ -15,7 +14,7 @@ from core.scenario import RECENT_EVENTS, ConditionTrack, condition_at, validate_
 from server.api_models import MAX_SCENARIO_EVENTS
 from server.app import ServerConfig, create_app
 from server.runtime import RuntimeConfig
-from tests.server.test_server_api import running_server
+from tests.server.test_server_api import LIVENESS_S, RATE_FRAMES, running_server, stamped_rate_hz
 
 FRAME_BYTES = 4096
 
@@ -117,14 +116,10 @@ def test_1800_ramping_events_and_1000_injections_keep_frames_small_and_the_rate(
         for i in range(1000):
             assert s.post("/api/inject", {"kind": "pilot", "gamma_deg": (i % 5) * 0.5}).status_code == 200
         with s.stream() as ws:
-            sizes, t0, first = [], time.monotonic(), None
-            while time.monotonic() - t0 < 3.0:
-                text = ws.recv(timeout=2.0)
-                frame = json.loads(text)
-                first = first or frame
-                sizes.append(len(text.encode()))
-            rate = (frame["seq"] - first["seq"]) / (time.monotonic() - t0)
+            texts = [ws.recv(timeout=LIVENESS_S) for _ in range(RATE_FRAMES)]
+        frames = [json.loads(text) for text in texts]
+        frame, sizes = frames[-1], [len(text.encode()) for text in texts]
         assert frame["scenario"]["events_count"] == 2800 and len(frame["scenario"]["events_applied"]) == RECENT_EVENTS
         assert max(sizes) < FRAME_BYTES, max(sizes)
-        assert rate >= 20.0, rate
+        assert stamped_rate_hz(frames) >= 20.0, stamped_rate_hz(frames)
         assert len(s.http.get("/api/limits").content) < FRAME_BYTES
