@@ -154,13 +154,13 @@ def test_evidence_closed_form_equals_the_gaussian_marginal():
 def test_online_identifier_equals_batch_and_is_cheap(rcam, nominal_60s):
     samples = nominal_60s.sensors[:3000]
     online = OnlineIdentifier(rcam, window_s=30.0)
-    t = time.thread_time()  # CPU time of this thread: host steal does not inflate it
+    t = time.process_time()  # CPU time of every thread (BLAS's too): host steal does not inflate it
     for row in samples:
         online.add(row)
-    per_sample = (time.thread_time() - t) / samples.shape[0]
-    t = time.thread_time()
+    per_sample = (time.process_time() - t) / samples.shape[0]
+    t = time.process_time()
     r = online.update()
-    update_s = time.thread_time() - t
+    update_s = time.process_time() - t
     batch = identify_samples(rcam, samples)
     np.testing.assert_allclose(r.c, batch.c, rtol=1e-9)
     np.testing.assert_allclose(r.c_cov, batch.c_cov, rtol=1e-7)
