@@ -6,11 +6,10 @@ flickered: 57 changes in 344 s, mostly "envelope lags the estimate by 1.0-1.7 s 
 from __future__ import annotations
 
 import json
-import time
 from collections import Counter
 
 import pytest
-from test_server_api import running_server
+from test_server_api import LIVENESS_S, running_server, stamped_rate_hz
 
 WINDOW_S = 60.0
 
@@ -21,17 +20,19 @@ def test_nominal_flight_ok_in_99_percent_of_frames(tmp_path):
         statuses: Counter = Counter()
         reasons: Counter = Counter()
         with s.stream() as ws:
-            t0 = time.monotonic()
-            while time.monotonic() - t0 < WINDOW_S:
-                frame = json.loads(ws.recv(timeout=5.0))
-                statuses[frame["status"]] += 1
-                reasons.update(frame["status_reasons"])
+            window = [json.loads(ws.recv(timeout=LIVENESS_S))]
+            # a minute of the server's publish stamps, not of this client's clock
+            while window[-1]["wall_time_s"] - window[0]["wall_time_s"] < WINDOW_S:
+                window.append(json.loads(ws.recv(timeout=LIVENESS_S)))
         health = s.http.get("/api/health").json()
-    frames = sum(statuses.values())
+    for frame in window:
+        statuses[frame["status"]] += 1
+        reasons.update(frame["status_reasons"])
+    frames, rate = len(window), stamped_rate_hz(window)
     print(
-        f"{frames} frames in {WINDOW_S:g} s: {dict(statuses)}; {health['status_changes']} status changes; "
-        f"reasons {reasons.most_common(3)}"
+        f"{frames} frames in {WINDOW_S:g} s ({rate:.1f} Hz on the server's stamps): {dict(statuses)}; "
+        f"{health['status_changes']} status changes; reasons {reasons.most_common(3)}"
     )
-    assert frames >= 20 * WINDOW_S  # the stream kept >= 20 Hz
+    assert rate >= 20.0  # the stream kept >= 20 Hz
     assert statuses["ok"] >= 0.99 * frames, (statuses, reasons.most_common(5))
     assert health["status_changes"] <= 2, health
