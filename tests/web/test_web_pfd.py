@@ -49,6 +49,7 @@ STALE_S = 1.0  # the page's staleness limit (issue 6)
 ENVELOPE_WAIT_S = 30.0  # time allowed for the server to recompute an envelope after an event
 FIRST_ENVELOPE_S = 90.0  # first envelope after start-up (cold numba caches on a loaded machine)
 SERVER_START_S = 90.0
+RENDER_WINDOW_FRAMES = 125  # streamed frames the per-frame handling cost is measured over
 
 
 def free_port() -> int:
@@ -803,7 +804,8 @@ def test_web_screenshots_nominal_icing_stabilizer(page, server):
 
 def test_web_render_time_per_frame_under_4ms(page, browser):
     """What one streamed frame costs the page's main thread, judged on CPU time (thread time,
-    which pre-emption and host steal do not inflate), over a 5 s window:
+    which pre-emption and host steal do not inflate), over a window of 125 streamed frames (5 s at
+    the server's 25 Hz; a count, so a slow host lengthens the window instead of thinning it):
     * per frame: the thread time of each `onmessage` call (JSON parse + DOM update) from a Chromium
       trace, 95th percentile < 4 ms;
     * on average: script + style recalculation + layout per frame (CDP Performance metrics in
@@ -819,7 +821,7 @@ def test_web_render_time_per_frame_under_4ms(page, browser):
     page.wait_for_timeout(1000)  # frames past the JIT warm-up before the window
     browser.start_tracing(page=page, categories=["devtools.timeline"])
     m0, f0 = metrics()
-    page.wait_for_timeout(5000)
+    page.wait_for_function(f"window.__pfd.frames >= {f0 + RENDER_WINDOW_FRAMES}", timeout=60000)
     m1, f1 = metrics()
     trace = json.loads(browser.stop_tracing())
     handler_cpu_ms = sorted(
@@ -845,53 +847,70 @@ def test_web_render_time_per_frame_under_4ms(page, browser):
         f"max {handler_cpu_ms[-1]:.2f} ms; CPU per frame over {f1 - f0} frames: "
         + ", ".join(f"{k} {v:.2f} ms" for k, v in per_frame.items())
     )
-    assert len(streamed) > 50, f"only {len(streamed)} frames handled in 5 s"
     assert cpu_p95 < 4.0, f"per-frame handler thread time p95 {cpu_p95:.2f} ms"
     assert render_cpu < 4.0, f"script + style + layout {render_cpu:.2f} ms per frame"
 
 
 @pytest.mark.slow
-def test_web_no_heap_or_dom_growth_over_60s(page):
+def test_web_no_heap_or_dom_growth_over_60s(page, server):
     """JS heap (after forced GC, CDP Runtime.getHeapUsage) and DOM node / listener counts (CDP
     Memory.getDOMCounters) before and after 60 s of streaming. The page's functions are first run
     5000 times on the current frame, so that V8's tier-up (without this warm-up the heap rises by
     100-170 kB over the first minute, then stays flat) happens before the baseline. The limit of
     100 kB over about 1200 frames is < 100 bytes per frame: less than retaining one frame object
-    or one string per frame would take."""
+    or one string per frame would take. The window's frames are counted on the server's stamps
+    (seq and wall_time_s of GET /api/limits at both ends), not on this client's clock."""
     cdp = page.context.new_cdp_session(page)
 
     def measure():
         cdp.send("HeapProfiler.collectGarbage")
         heap = cdp.send("Runtime.getHeapUsage")["usedSize"]
         dom = cdp.send("Memory.getDOMCounters")
-        return heap, dom["nodes"], dom["jsEventListeners"], page.evaluate("window.__pfd.frames")
+        published = httpx.get(f"{server.url}/api/limits", timeout=5.0).json()
+        return heap, dom["nodes"], dom["jsEventListeners"], page.evaluate("window.__pfd.frames"), published
 
     page.wait_for_timeout(3000)
     page.evaluate("""() => { const text = JSON.stringify(window.__pfd.lastFrame);
         for (let i = 0; i < 5000; i++) { const f = JSON.parse(text); window.__pfd.render(f); window.PFDPanel.update(f); } }""")
-    h0, n0, l0, f0 = measure()
+    h0, n0, l0, f0, p0 = measure()
     page.wait_for_timeout(60000)
-    h1, n1, l1, f1 = measure()
-    frames = f1 - f0
+    h1, n1, l1, f1, p1 = measure()
+    frames, published = f1 - f0, p1["seq"] - p0["seq"]
+    rate_hz = published / (p1["wall_time_s"] - p0["wall_time_s"])  # real time, on the server's own stamps
     print(
         f"heap {h0 / 1e6:.3f} -> {h1 / 1e6:.3f} MB ({(h1 - h0) / max(frames, 1):.1f} B/frame), "
-        f"DOM nodes {n0} -> {n1}, listeners {l0} -> {l1}, frames {frames}"
+        f"DOM nodes {n0} -> {n1}, listeners {l0} -> {l1}, frames {frames} of {published} published ({rate_hz:.1f} Hz)"
     )
-    assert frames >= 20 * 60 * 0.9, "stream slower than 20 frames/s"
+    assert rate_hz >= 20.0, "stream slower than 20 frames/s"
+    assert frames >= 0.9 * published, "the page handled too few of the frames published"
     assert n1 <= n0 and l1 <= l0
     assert h1 - h0 < 100_000, f"heap grew {h0} -> {h1} bytes over {frames} frames"
+
+
+# In the page, on its own clock (the one its staleness limit runs on): the time from the last frame
+# the page handled to the first moment it hides the bands, sampled every 10 ms.
+STALE_PROBE = """() => { const probe = window.__staleProbe = {framesAt: performance.now(), flaggedAfterMs: null};
+    let frames = window.__pfd.frames;
+    const poll = setInterval(() => {
+        const now = performance.now();
+        if (window.__pfd.frames !== frames) { frames = window.__pfd.frames; probe.framesAt = now; }
+        else if (!window.__pfd.bandsShown) { probe.flaggedAfterMs = now - probe.framesAt; clearInterval(poll); }
+    }, 10); }"""
 
 
 def test_web_flag_when_stream_stops_and_reconnect_after_restart(page, server):
     """Last in the file: the restarted server starts without an envelope."""
     # Frozen server: the socket stays open but no frame arrives -> flags after 1 s.
+    page.wait_for_function("window.__pfd.bandsShown === true", timeout=10000)
+    page.evaluate(STALE_PROBE)
     server.signal(signal.SIGSTOP)
     try:
-        t0 = time.monotonic()
-        page.wait_for_function("window.__pfd.bandsShown === false", timeout=5000, polling=50)
-        flagged_after = time.monotonic() - t0
+        page.wait_for_function("window.__staleProbe.flaggedAfterMs !== null", timeout=5000)
+        flagged_after = page.evaluate("window.__staleProbe.flaggedAfterMs") / 1e3
+        print(f"bands hidden {flagged_after:.3f} s after the page's last frame (its own clock)")
         snap = snapshot(page)
         assert snap["flags"]["flag-env"] and snap["flags"]["flag-spd"] and snap["link"] == "NO DATA"
+        # the 1 s limit is a real-time requirement, so wall time: the page's, from its last frame
         assert STALE_S - 0.2 <= flagged_after <= STALE_S + 0.6, flagged_after
     finally:
         server.signal(signal.SIGCONT)
