@@ -16,7 +16,7 @@ import pytest
 
 from tests.server.test_server_api import REPO, free_port
 
-STOP_S = 5.0
+STOP_S = 5.0  # issue 17: stopped within 5 s, a real-time requirement, so wall time: no server clock outlives the stop
 
 
 def start_server(tmp_path, db_build: bool) -> tuple[subprocess.Popen, str]:
