@@ -70,10 +70,11 @@ def test_interpolation_takes_under_5_ms_on_the_product_grid_with_and_without_sig
 
 
 def _timed(f, *args):
-    """CPU seconds of this thread for one call (host steal does not inflate them)."""
-    t = time.thread_time()
+    """CPU seconds of every thread of the process for one call (BLAS threads included; host steal
+    does not inflate them)."""
+    t = time.process_time()
     f(*args)
-    return time.thread_time() - t
+    return time.process_time() - t
 
 
 def test_sea_level_density_is_the_lattice_itself(small_db):
