@@ -127,6 +127,8 @@ EVENT_ADAPTER = TypeAdapter(Event)
 AIRCRAFT_EVENTS = {
     "rcam": {"aero_scale", "alpha_max", "alpha_min", "stabilizer", "thrust_limit", "pilot", "turbulence", "sensor"},
     "citation": {"tail_loss", "pilot", "turbulence", "sensor", "thrust_limit"},
+    # JSBSim's 737 (sfe serve --truth jsbsim:737): the RCAM's kinds but the stabilizer (core/jsbsim/truth.py)
+    "737": {"aero_scale", "alpha_max", "alpha_min", "thrust_limit", "pilot", "turbulence", "sensor"},
 }
 
 
@@ -140,7 +142,7 @@ class InitialState(_Strict):
 class Scenario(_Strict):
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = ""
-    aircraft: Literal["rcam", "citation"] = "rcam"
+    aircraft: Literal["rcam", "citation", "737"] = "rcam"
     duration_s: float = Field(120.0, gt=0.0, le=86400.0)
     terrain_elevation_m: float = Field(
         0.0, ge=-500.0, le=9000.0, description="flat terrain under the flight; reaching it ends the run"
