@@ -64,7 +64,8 @@ from core.estimator.estimate import (
 from core.estimator.frame import LimitsFrame, rounded
 from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
 from core.estimator.status import StatusFilter, StatusHold
-from core.rcam.parameters import load_rcam
+from core.jsbsim.spec import nominal_scenario, truth_aircraft
+from core.rcam.parameters import RcamParameters, load_aircraft
 from core.scenario import Scenario, load_scenario
 from server.database_build import DatabaseBuild
 from server.supervision import Faults, failed_frame, stale_reason, with_faults
@@ -100,6 +101,8 @@ class RuntimeConfig:
     database_retry_s: float = 30.0  # first retry of a failed database build (doubling, <= 10 min)
     status_hold: StatusHold = StatusHold()  # how long a status condition holds before it is shown
     database_build_delay_s: float = 120.0  # start the build then at the latest (module docstring)
+    truth: str = "rcam"  # the truth simulator: "rcam" or "jsbsim:NAME" (core/jsbsim/spec.py)
+    aircraft: str | None = None  # aircraft file the estimator uses (None: the truth's own)
 
 
 class Runtime:
@@ -109,7 +112,7 @@ class Runtime:
     def __init__(self, config: RuntimeConfig, publish: Callable[[dict, str], None]):
         self.config = config
         self.publish = publish
-        self.params = load_rcam()
+        self.params = load_aircraft(config.aircraft or truth_aircraft(config.truth))
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._wake = threading.Event()
@@ -150,6 +153,11 @@ class Runtime:
         from core.rcam import database as value_db
         from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V
 
+        if self.params.name != "rcam":  # the value database and the default grid are the RCAM's
+            log.info("aircraft %s: envelopes from exact solves (no value database)", self.params.name)
+            return EnvelopeManager(
+                None, speed_axis(self.params), DEFAULT_GAMMA, 5.0, self.config.exact_solve, on_solved=self._wake.set
+            )
         path = self.config.value_db_path or value_db.default_path()
         db: value_db.ValueDatabase | None
         try:
@@ -221,9 +229,10 @@ class Runtime:
         )
 
     def _new_simulator(self, scenario: Scenario) -> None:
-        from core.rcam.truth.simulator import Simulator
+        from core.jsbsim.truth import truth_simulator
 
-        sim = Simulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz)
+        cfg = self.config
+        sim = truth_simulator(cfg.truth, scenario, aircraft=cfg.aircraft, seed=cfg.seed, rate_hz=cfg.sim_rate_hz)
         identifier, air_data = None, None
         if self.config.mode == "identified":
             from core.identification import OnlineIdentifier
@@ -288,7 +297,7 @@ class Runtime:
         self._wake.set()
 
     def reset(self) -> None:
-        self.start_scenario(load_scenario("nominal"))
+        self.start_scenario(load_scenario(nominal_scenario(self.config.truth)))
 
     def inject(self, event) -> None:
         """Apply the event now; InjectionLimit beyond `max_injections` in this run of the scenario."""
@@ -588,6 +597,19 @@ class Runtime:
                 "pending" if self._db_build_pending is not None else "running" if self._db_build is not None else None
             ),
         }
+
+
+def speed_axis(params: RcamParameters, n: int = 101) -> np.ndarray:
+    """The exact solves' airspeed grid for an aircraft other than the RCAM: from 0.7 x its sea-level
+    stall speed (eq. 9's lift at alpha_max carrying the weight) to 1.3 x the sea-level speed at
+    alpha_min, so that the trim envelope lies inside it at any altitude up to about 3000 m (its
+    speeds grow with 1 / sqrt(rho): 16 % at 3000 m) with room for the reachable sets beside it."""
+    c = params.c
+
+    def speed(alpha: float) -> float:
+        return math.sqrt(2.0 * params.weight / (params.rho0 * params.S * (c[3] + c[4] * alpha)))
+
+    return np.linspace(0.7 * speed(params.alpha_max), 1.3 * speed(params.alpha_min), n)
 
 
 def _rate(now: float, times: list[float], counts: list[int]) -> float:

@@ -9,7 +9,8 @@ What flies:
   (core.jsbsim.trim; wings level);
 * the autopilot: core.rcam.truth.autopilot.Autopilot, whose loops are aircraft-independent (their
   feed-forward is eq. 9 trimmed with the aircraft file's priors, the integrators carry the rest),
-  with the gains and the multisine excitation of rcam_6dof.toml. Its surface commands go to JSBSim's
+  with the gains and the multisine excitation of rcam_6dof.toml, the alpha multisine at half its
+  amplitude (ALPHA_EXCITATION_SCALE). Its surface commands go to JSBSim's
   normalised inputs (elevator over the file's elevator travel; aileron with JSBSim's sign, positive
   rolling right); the rudder is left to the model's own yaw damper. Its thrust command is tracked by
   a throttle integrator (JSBSim's engines have spool-up dynamics: the flown thrust lags it and is
@@ -37,6 +38,7 @@ import numpy as np
 from core.condition import AircraftCondition
 from core.jsbsim.definition import DRAG_SCALE, LIFT_SCALE, new_fdm
 from core.jsbsim.forces import FT, aero_coefficients, engine_count, sample_row
+from core.jsbsim.spec import truth_model
 from core.jsbsim.trim import trim
 from core.rcam.parameters import DATA_DIR, RcamParameters, load_aircraft
 from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
@@ -45,26 +47,16 @@ from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
 from core.sensors import SAMPLE_FIELDS, SensorSample, SensorSuite
 from core.turbulence import DrydenTurbulence
 
-TRUTH_PREFIX = "jsbsim:"
 UNSUPPORTED_EVENTS = {"stabilizer": "the JSBSim aircraft have no separate stabilizer"}
 THROTTLE_GAIN = 1.0  # throttle per second per unit of (thrust error / maximum thrust): ~1 s loop
 AILERON_TRAVEL_RAD = 0.35  # the autopilot's aileron range (the 737's aileron travel)
+# The 737's polar is not eq. 6-7 (elevator lift, a tabulated CD0): at the RCAM's 0.8 deg per
+# component the slow alpha multisine moves that misfit enough for the change detector (its threshold
+# is the RCAM's) to flag a change every 4 s of a nominal flight (7 in 60 s); at 0.4 deg it flags none
+# there and still finds the icing ramp (tests/jsbsim/test_truth.py).
+ALPHA_EXCITATION_SCALE = 0.5
 RHO_SLUG_FT3 = 515.3788  # kg/m^3 per slug/ft^3
 _IX = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
-
-
-def truth_model(spec: str) -> str | None:
-    """The JSBSim model of a `--truth` spec ('jsbsim:737' -> '737'), None for 'rcam'."""
-    if spec == "rcam":
-        return None
-    if spec.startswith(TRUTH_PREFIX) and len(spec) > len(TRUTH_PREFIX):
-        return spec[len(TRUTH_PREFIX) :]
-    raise ValueError(f"--truth {spec!r}: allowed are 'rcam' and 'jsbsim:NAME' (a JSBSim aircraft)")
-
-
-def truth_aircraft(spec: str) -> str:
-    """The aircraft file that describes a truth: 'rcam', or the JSBSim model's name."""
-    return truth_model(spec) or "rcam"
 
 
 def truth_simulator(spec: str, scenario: Scenario, aircraft: str | None = None, **kwargs):
@@ -179,7 +171,9 @@ class JSBSimTruth:
         self._row = sample_row(self.fdm, self.engines)
         self._row[_IX["elevator_rad"]] = tp.elevator_rad
         self.controls = np.array([0.0, tp.elevator_rad, 0.0, tp.thrust_N])
-        self.autopilot = Autopilot(params, raw["autopilot"], Excitation.from_config(raw["excitation"]))
+        exc = dict(raw["excitation"])
+        exc["alpha_amplitude_deg"] *= ALPHA_EXCITATION_SCALE
+        self.autopilot = Autopilot(params, raw["autopilot"], Excitation.from_config(exc))
         self.autopilot.initialise(self._flight_state(), self.pilot, self.controls)
         self._sample = self.sensor_suite.measure(self._row)
 

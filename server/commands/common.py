@@ -72,6 +72,23 @@ def add_aircraft_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_truth_arguments(p: argparse.ArgumentParser) -> None:
+    """`--truth` and `--aircraft` of the commands that fly a truth simulator (simulate, serve)."""
+    p.add_argument(
+        "--truth",
+        default="rcam",
+        metavar="rcam|jsbsim:NAME",
+        help="the truth simulator: the RCAM 6-DOF (default) or the JSBSim aircraft NAME (needs jsbsim)",
+    )
+    p.add_argument(
+        "--aircraft",
+        default=None,
+        metavar="NAME|FILE",
+        help="aircraft file of the flown aircraft, which the estimator identifies and the envelope uses "
+        "(default: the truth's: rcam, or NAME of jsbsim:NAME; README: How to add an aircraft)",
+    )
+
+
 def add_grid_arguments(p: argparse.ArgumentParser, V_default: tuple, gamma_default: tuple, gamma_help: str) -> None:
     """`--V-mps LO:HI:N` and `--gamma-deg LO:HI:N` (grids of `grid`), with the command's defaults."""
     lo, hi, n = V_default

@@ -8,7 +8,7 @@ import threading
 from pathlib import Path
 
 from core.scenario import load_scenario
-from server.commands.common import bounded, bounded_int
+from server.commands.common import add_truth_arguments, bounded, bounded_int, check_scenario_aircraft
 from server.log_setup import configure_logging
 
 log = logging.getLogger("sfe.serve")
@@ -49,7 +49,13 @@ def register(sub) -> None:
     p.add_argument(
         "--port", type=bounded_int(0, 65535), default=8000, help="TCP port (default 8000; 0 picks a free one)"
     )
-    p.add_argument("--scenario", default="nominal", metavar="NAME|FILE", help="starting scenario (default nominal)")
+    p.add_argument(
+        "--scenario",
+        default=None,
+        metavar="NAME|FILE",
+        help="starting scenario (default: nominal; with --truth jsbsim:NAME, NAME_nominal where it is shipped)",
+    )
+    add_truth_arguments(p)
     p.add_argument(
         "--speed",
         type=bounded(0.1, 50.0, "x"),
@@ -120,7 +126,7 @@ def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     shown = "localhost" if host in ("127.0.0.1", "::1") else host
     return [
         f"sfe serve: PFD at http://{shown}:{port}/",
-        f"  mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
+        f"  truth {args.truth}, aircraft {args.aircraft or 'of the truth'}, mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
         f"{'off' if args.no_exact else 'on'}; 3-D viewer {viewer}; value database {db_state}",
     ]
 
@@ -128,14 +134,14 @@ def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
 def run(args) -> int:
     import uvicorn
 
+    from core.jsbsim.spec import nominal_scenario, truth_aircraft
     from server.app import ServerConfig, create_app
     from server.http_timeouts import HeadTimeoutProtocol
     from server.runtime import RuntimeConfig
     from server.security import resolve_token
 
-    scenario = load_scenario(args.scenario)
-    if scenario.aircraft != "rcam":
-        raise ValueError(f"--scenario {scenario.name!r} is for aircraft {scenario.aircraft!r}; the server flies 'rcam'")
+    scenario = load_scenario(args.scenario or nominal_scenario(args.truth))
+    check_scenario_aircraft(scenario, truth_aircraft(args.truth))
     configure_logging(args.log_level, args.log_format)
     port = args.port or free_port(args.host)
     print("\n".join(startup_lines(args.host, port, args, scenario.name)), flush=True)
@@ -150,6 +156,8 @@ def run(args) -> int:
             speed=args.speed,
             exact_solve=not args.no_exact,
             build_database=not args.no_db_build,
+            truth=args.truth,
+            aircraft=args.aircraft,
         ),
         token=token,
         bind_host=args.host,

@@ -1,5 +1,6 @@
-"""`sfe simulate`: fly a scenario with the 6-DOF truth simulator and write its sensor log (CSV,
-columns in README.md, section Sensor logs). A ground contact ends the flight: the log stops at the
+"""`sfe simulate`: fly a scenario with a truth simulator (the RCAM 6-DOF, or a JSBSim aircraft with
+`--truth jsbsim:NAME`, core/jsbsim/truth.py) and write its sensor log (CSV, columns in README.md,
+section Sensor logs). A ground contact ends the flight: the log stops at the
 contact, its metadata say `ground_contact: True` and the time, and so does the closing message."""
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ from __future__ import annotations
 import math
 import time
 
-from server.commands.common import bounded
+from server.commands.common import add_truth_arguments, bounded
 
 
 def register(sub) -> None:
@@ -18,6 +19,7 @@ def register(sub) -> None:
         metavar="NAME|FILE",
         help="scenario name from scenarios/ or a path to a scenario file (default: nominal)",
     )
+    add_truth_arguments(p)
     p.add_argument("--out", required=True, metavar="LOG.csv", help="sensor log to write")
     p.add_argument(
         "--duration-s",
@@ -40,14 +42,16 @@ def register(sub) -> None:
 def run(args) -> int:
     import numpy as np
 
-    from core.rcam.truth.simulator import Simulator
+    from core.jsbsim.truth import truth_simulator
     from core.scenario import load_scenario
     from core.sensor_log import write_sensor_log
 
     scenario = load_scenario(args.scenario)
     duration = scenario.duration_s if args.duration_s is None else args.duration_s
-    sim = Simulator(
+    sim = truth_simulator(
+        args.truth,
         scenario,
+        aircraft=args.aircraft,
         seed=args.seed,
         rate_hz=args.rate_hz * math.ceil(100.0 / args.rate_hz - 1e-9),
         excitation=not args.no_excitation,
@@ -70,7 +74,7 @@ def run(args) -> int:
             "seed": args.seed,
             "rate_hz": args.rate_hz,
             "excitation": not args.no_excitation,
-            "source": "sfe simulate (RCAM 6-DOF truth)",
+            "source": f"sfe simulate ({'RCAM 6-DOF' if args.truth == 'rcam' else args.truth} truth)",
             "terrain_elevation_m": scenario.terrain_elevation_m,
             "ground_contact": sim.ground_contact,
             "ground_contact_t_s": sim.ground_contact_t_s,
