@@ -107,22 +107,11 @@ def _point(fdm, engines: int, tas_mps: float, gamma_rad: float, altitude_m: floa
     )
 
 
-def trim(fdm, tas_mps: float, gamma_rad: float, altitude_m: float) -> TrimPoint:
-    """Trim the loaded model at (V, gamma, h), engines running: JSBSim's full trim, else Newton from
-    a mid-envelope guess. The model is left at the trimmed state (or at the last Newton iterate)."""
-    jsbsim = jsbsim_module()
+def newton_trim(fdm, tas_mps: float, gamma_rad: float, altitude_m: float) -> TrimPoint:
+    """Newton's method on udot = wdot = qdot = 0 over (alpha, throttle, pitch trim) from a
+    mid-envelope guess (module docstring); engines running."""
     engines = engine_count(fdm)
     fdm["propulsion/set-running"] = -1
-    set_condition(fdm, tas_mps, gamma_rad, altitude_m)
-    fdm["fcs/elevator-cmd-norm"] = 0.0
-    fdm.run_ic()
-    try:
-        fdm.do_trim(1)
-        point = _point(fdm, engines, tas_mps, gamma_rad, altitude_m, "jsbsim")
-        if np.isfinite([point.alpha_rad, point.throttle, point.pitch_trim]).all():
-            return point
-    except jsbsim.TrimFailureError:
-        pass
     z, _, ier, _ = fsolve(
         lambda z: _residual(fdm, engines, tas_mps, gamma_rad, altitude_m, z), [0.05, 0.5, -0.2], full_output=True
     )
@@ -130,3 +119,21 @@ def trim(fdm, tas_mps: float, gamma_rad: float, altitude_m: float) -> TrimPoint:
     if ier == 1 and max(map(abs, residual)) < RESIDUAL_TOL and 0.0 <= z[1] <= 1.0:
         return _point(fdm, engines, tas_mps, gamma_rad, altitude_m, "newton")
     return TrimPoint(tas_mps=tas_mps, gamma_rad=gamma_rad, altitude_m=altitude_m, method=None)
+
+
+def trim(fdm, tas_mps: float, gamma_rad: float, altitude_m: float) -> TrimPoint:
+    """Trim the loaded model at (V, gamma, h), engines running: JSBSim's full trim, else
+    `newton_trim`. The model is left at the trimmed state (or at the last Newton iterate)."""
+    jsbsim = jsbsim_module()
+    fdm["propulsion/set-running"] = -1
+    set_condition(fdm, tas_mps, gamma_rad, altitude_m)
+    fdm["fcs/elevator-cmd-norm"] = 0.0
+    fdm.run_ic()
+    try:
+        fdm.do_trim(1)
+        point = _point(fdm, engine_count(fdm), tas_mps, gamma_rad, altitude_m, "jsbsim")
+        if np.isfinite([point.alpha_rad, point.throttle, point.pitch_trim]).all():
+            return point
+    except jsbsim.TrimFailureError:
+        pass
+    return newton_trim(fdm, tas_mps, gamma_rad, altitude_m)

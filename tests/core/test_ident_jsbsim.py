@@ -19,7 +19,10 @@ from core.sensors import SAMPLE_FIELDS, SensorSuite
 
 jsbsim = pytest.importorskip("jsbsim")
 
-FT, LBF, SLUG = 0.3048, 4.4482216152605, 14.593902937
+from core.jsbsim.definition import new_fdm  # noqa: E402
+from core.jsbsim.forces import FT, LBF, SLUG, aero_coefficients, engine_count, mass_kg, sample_row  # noqa: E402
+from core.jsbsim.trim import trim  # noqa: E402
+
 RATE_HZ = 100.0
 
 
@@ -40,60 +43,28 @@ def _manoeuvre(t: float, rng_phase: np.ndarray) -> tuple[float, float]:
 def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
     """JSBSim 737 trimmed at 140 m/s, 3000 m, clean, fuel frozen (the aircraft file's mass), then
     the seed's manoeuvre; every step's sensor values (SI) and JSBSim's own aerodynamic forces."""
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.load_model("737")
-    fdm.set_dt(1.0 / RATE_HZ)
-    for key, value in (
-        ("ic/h-sl-ft", 3000.0 / FT),
-        ("ic/vt-fps", 140.0 / FT),
-        ("ic/gamma-deg", 0.0),
-        ("propulsion/set-running", -1),
-        ("gear/gear-cmd-norm", 0.0),
-        ("fcs/flap-cmd-norm", 0.0),
-    ):
-        fdm[key] = value
-    fdm.run_ic()
+    fdm = new_fdm("737", 1.0 / RATE_HZ)
+    engines = engine_count(fdm)
+    assert trim(fdm, 140.0, 0.0, 3000.0).method == "jsbsim"
     fdm["propulsion/fuel_freeze"] = 1
-    fdm["simulation/do_simple_trim"] = 1
     de0, th0 = fdm["fcs/elevator-cmd-norm"], fdm["fcs/throttle-cmd-norm[0]"]
     rng = np.random.default_rng(seed)
     phase = np.concatenate(
         [np.sort(rng.uniform(2.0, 50.0, 3)) + [0.0, 1.0, 2.0], rng.uniform(5.0, 20.0, 1), rng.uniform(30.0, 42.0, 1)]
     )
-    out: dict[str, list] = {k: [] for k in (*SAMPLE_FIELDS, "CL", "CD")}
+    rows, coefficients = [], []
     for k in range(int(duration_s * RATE_HZ) + 1):
         elevator, throttle = _manoeuvre(k / RATE_HZ, phase)
         fdm["fcs/elevator-cmd-norm"] = de0 + elevator
-        for e in (0, 1):
+        for e in range(engines):
             fdm[f"fcs/throttle-cmd-norm[{e}]"] = float(np.clip(th0 + throttle, 0.0, 1.0))
         fdm.run()
-        mass = fdm["inertia/mass-slugs"]
-        alpha, beta = fdm["aero/alpha-rad"], fdm["aero/beta-rad"]
-        X, Y, Z = (fdm[f"forces/fb{a}-aero-lbs"] for a in "xyz")
-        qS = fdm["aero/qbar-psf"] * fdm["metrics/Sw-sqft"]
-        ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-        row = {
-            "t_s": fdm["simulation/sim-time-sec"],
-            "tas_mps": fdm["velocities/vt-fps"] * FT,
-            "alpha_rad": alpha,
-            "beta_rad": beta,
-            # specific force: every force but gravity (aerodynamic + thrust) over the mass
-            **{f"a{a}_mps2": fdm[f"forces/fb{a}-total-lbs"] / mass * FT for a in "xyz"},
-            **{f"{a}_radps": fdm[f"velocities/{a}-rad_sec"] for a in "pqr"},
-            **{f"{a}_rad": fdm[f"attitude/{a}-rad"] for a in ("phi", "theta", "psi")},
-            "gamma_rad": fdm["flight-path/gamma-rad"],
-            "altitude_m": fdm["position/h-sl-meters"],
-            "thrust_N": sum(fdm[f"propulsion/engine[{e}]/thrust-lbs"] for e in (0, 1)) * LBF,
-            "elevator_rad": fdm["fcs/elevator-pos-rad"],
-            "i_h_rad": 0.0,
-            "CL": (sa * X - ca * Z) / qS,
-            "CD": -(ca * cb * X + sb * Y + sa * cb * Z) / qS,
-        }
-        for key, value in row.items():
-            out[key].append(value)
-    assert mass * SLUG == pytest.approx(load_aircraft("737").mass, rel=1e-4)  # the file's mass is the flown one
-    return {k: np.array(v) for k, v in out.items()}
+        rows.append(sample_row(fdm, engines))
+        coefficients.append(aero_coefficients(fdm))
+    assert mass_kg(fdm) == pytest.approx(load_aircraft("737").mass, rel=1e-4)  # the file's mass is the flown one
+    out = dict(zip(SAMPLE_FIELDS, np.array(rows).T))
+    out["CL"], out["CD"] = np.array(coefficients).T
+    return out
 
 
 def measured(flight: dict[str, np.ndarray], seed: int) -> np.ndarray:
