@@ -1,6 +1,7 @@
 """Benchmark of issue 4: (1) one identification update on a 30 s window at 100 Hz, closed-form block
-coordinate MAP against the same MAP by a general-purpose optimiser (scipy BFGS over c and the Cholesky
-factors of S, S_a); (2) simulator speed in simulated seconds per wall second, fixed-step RK4 (numba)
+coordinate MAP against the same MAP by a general-purpose optimiser (scipy BFGS over c and the log
+diagonals of S, S_a: the product's diagonal precisions); the same update on JSBSim's 737 (issue 18,
+`--truth jsbsim:737`; skipped without the jsbsim package); (2) simulator speed in simulated seconds per wall second, fixed-step RK4 (numba)
 against scipy.integrate.solve_ivp of the same 6-DOF model. Absolute times and ratios, same process.
 
 Every row is timed the same way: one warm-up call, then the best of --repeat calls. BFGS gets
@@ -15,7 +16,6 @@ Run: python bench/ident.py [--repeat 3] [--quick]
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numpy as np
@@ -31,7 +31,7 @@ from core.identification import (
     map_estimate,
     process_stats,
 )
-from core.rcam.parameters import load_rcam
+from core.rcam.parameters import load_aircraft, load_rcam
 from core.rcam.truth.rcam6dof import derivative, environment, load_rcam6dof, rk4_integrate, trim
 from core.rcam.truth.simulator import Simulator
 from core.runtime_env import configure_process
@@ -51,31 +51,49 @@ def best_of(fn):
     return min(times), out
 
 
+def update_time(params, sensors: np.ndarray) -> tuple[float, object]:
+    """(best time of one OnlineIdentifier.update on a 30 s window, its result)."""
+    online = OnlineIdentifier(params, window_s=30.0)
+    online.add_many(sensors)
+    return best_of(online.update)
+
+
+def jsbsim_737_sensors(duration_s: float = 30.0) -> np.ndarray | None:
+    """Sensor samples of JSBSim's 737 flying 737_nominal (None without the jsbsim package)."""
+    try:
+        from core.jsbsim.truth import truth_simulator
+    except ImportError:
+        return None
+    sim = truth_simulator("jsbsim:737", load_scenario("737_nominal"), seed=0)
+    rows = []
+    for _ in range(int(round(duration_s / sim.dt))):
+        sim.step(1)
+        rows.append(sim.sensor_row())
+    return np.array(rows)
+
+
 def bench_identification() -> None:
     rcam = load_rcam()
     rec = Simulator(load_scenario("nominal"), seed=0).record(30.0)
+    t_update, result = update_time(rcam, rec.sensors)
     online = OnlineIdentifier(rcam, window_s=30.0)
-    online.add_many(rec.sensors)
-    t_update, result = best_of(online.update)
 
     b = block_stats(rcam, rec.sensors, online.per_block)
     procs = [process_stats(b.state), process_stats(b.accel)]
     c0, L0 = IdentificationPrior().gaussian(rcam.c)
-    t_map, sol = best_of(lambda: map_estimate(procs, c0, L0, diagonal=[False, True]))
+    t_map, sol = best_of(lambda: map_estimate(procs, c0, L0, diagonal=[True, True]))
     sigma = np.sqrt(np.diag(sol.cov))
 
-    # the same posterior (state S full 2x2, accelerometer S_a diagonal) for a general optimiser
+    # the same posterior (state S and accelerometer S_a diagonal, as the product) for a general optimiser
     def unpack(z):
-        L = np.array([[math.exp(z[5]), 0.0], [z[6], math.exp(z[7])]])
-        return z[:5] * sigma, [L @ L.T, np.diag(np.exp(z[8:10]))]
+        return z[:5] * sigma, [np.diag(np.exp(z[5:7])), np.diag(np.exp(z[7:9]))]
 
     def objective(z):
         c, S = unpack(z)
         return -log_posterior(procs, c, S, c0, L0)
 
-    L = np.linalg.cholesky(np.diag(procs[0].n / np.diag(procs[0].yy)))
     z0 = np.concatenate(
-        [rcam.c / sigma, [math.log(L[0, 0]), 0.0, math.log(L[1, 1])], np.log(procs[1].n / np.diag(procs[1].yy))]
+        [rcam.c / sigma, np.log(procs[0].n / np.diag(procs[0].yy)), np.log(procs[1].n / np.diag(procs[1].yy))]
     )
     t_opt, res = best_of(lambda: minimize(objective, z0, method="BFGS", options={"gtol": 1e-8, "maxiter": 20000}))
     t_eval, _ = best_of(lambda: objective(res.x))
@@ -85,8 +103,14 @@ def bench_identification() -> None:
     lp_ours, lp_opt = log_posterior(procs, sol.theta, sol.precisions, c0, L0), -res.fun
     print(f"identification, 30 s window at 100 Hz ({result.n_samples} samples, {b.t_end.size} blocks)")
     print(f"  OnlineIdentifier.update (force + moment MAP, covariance, evidence): {t_update * 1e3:8.2f} ms")
+    samples_737 = jsbsim_737_sensors()
+    if samples_737 is None:
+        print("  JSBSim 737: skipped (pip install jsbsim)")
+    else:
+        t_737, result_737 = update_time(load_aircraft("737"), samples_737)
+        print(f"  the same on JSBSim's 737 ({result_737.n_samples} samples, 737 aircraft file):  {t_737 * 1e3:8.2f} ms")
     print(
-        f"  block-coordinate MAP of c, S, S_a (closed-form steps, {sol.iterations} iterations): {t_map * 1e3:8.2f} ms"
+        f"  block-coordinate MAP of c, diagonal S, S_a (closed-form steps, {sol.iterations} iterations): {t_map * 1e3:8.2f} ms"
     )
     print(
         f"  scipy.optimize BFGS, finite-difference gradient ({res.nit} iterations, {res.nfev} objective calls): "
