@@ -208,7 +208,9 @@ class Health(BaseModel):
 class ScenarioSummary(BaseModel):
     name: str = Field(description="the name POST /api/scenario takes")
     description: str = Field(description="one line on what the scenario flies")
-    aircraft: Literal["rcam", "citation"] = Field(description="the server flies rcam scenarios only")
+    aircraft: Literal["rcam", "citation", "737"] = Field(
+        description="the server flies rcam scenarios, and 737 ones with --truth jsbsim:737"
+    )
     duration_s: float = Field(description="simulated length [s]")
 
 

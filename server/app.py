@@ -31,6 +31,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from core.estimator.frame import LimitsFrame
+from core.jsbsim.spec import truth_aircraft
 from core.scenario import ScenarioError, list_scenarios, load_scenario, scenario_dir
 from server.api_models import (
     INJECT_UNION,
@@ -256,16 +257,20 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
             if scenario is None:
                 names = ", ".join(p.stem for p in sorted(scenario_dir().glob("*.toml")))
                 return _unprocessable("name", f"unknown scenario {body.name!r}", f"one of: {names}")
-            if scenario.aircraft != "rcam":
+            flown = truth_aircraft(request.app.state.runtime.config.truth)
+            if scenario.aircraft not in ("rcam", flown):
                 return _unprocessable(
                     "name",
-                    f"the server flies the RCAM; {scenario.aircraft!r} scenarios run offline only",
-                    "an rcam scenario",
+                    f"the server flies {flown!r}; {scenario.aircraft!r} scenarios run offline only",
+                    f"an rcam or {flown} scenario",
                 )
         else:
             scenario = body.scenario
         runtime = request.app.state.runtime
-        await asyncio.to_thread(runtime.start_scenario, scenario)
+        try:
+            await asyncio.to_thread(runtime.start_scenario, scenario)
+        except ValueError as err:  # a JSBSim truth that cannot trim the scenario's initial state
+            return _unprocessable("name" if body.name is not None else "scenario", str(err), None)
         log.info("scenario %s started", scenario.name)
         return {"schema": "sfe/scenario/v1", "started": scenario.name, "duration_s": scenario.duration_s}
 
@@ -275,6 +280,8 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         runtime = request.app.state.runtime
         try:
             await asyncio.to_thread(runtime.inject, event)
+        except ValueError as err:  # an event kind the truth does not model (JSBSim: stabilizer)
+            return _unprocessable("kind", str(err), None)
         except InjectionLimit as err:
             return JSONResponse(
                 status_code=409,

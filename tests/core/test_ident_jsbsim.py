@@ -20,8 +20,8 @@ from core.sensors import SAMPLE_FIELDS, SensorSuite
 jsbsim = pytest.importorskip("jsbsim")
 
 from core.jsbsim.definition import new_fdm  # noqa: E402
-from core.jsbsim.forces import FT, LBF, SLUG, aero_coefficients, engine_count, mass_kg, sample_row  # noqa: E402
-from core.jsbsim.trim import trim  # noqa: E402
+from core.jsbsim.forces import FT, LBF, SLUG, aero_coefficients, engine_count, mass_kg, sample_row, thrust_N  # noqa: E402
+from core.jsbsim.trim import set_condition, trim  # noqa: E402
 
 RATE_HZ = 100.0
 
@@ -98,8 +98,18 @@ def test_737_file_values_are_the_xml_ones():
     np.testing.assert_allclose(
         np.diag(p.inertia), [num(f"mass_balance/i{a}{a}") * SLUG * FT**2 for a in "xyz"], rtol=1e-5
     )
+    # thrust: the engines' full-throttle steady state at the 737 scenarios' 130 m/s, 3000 ft
     milthrust = float(ET.parse(root / "engine/CFM56.xml").getroot().find("milthrust").text)
-    assert p.T_max == pytest.approx(len(xml.findall("propulsion/engine")) * milthrust * LBF, rel=1e-5)
+    fdm = new_fdm("737", 0.01)
+    fdm["propulsion/set-running"] = -1
+    set_condition(fdm, 130.0, 0.0, 914.4)
+    fdm["ic/alpha-rad"] = 0.05
+    for e in range(engine_count(fdm)):
+        fdm[f"fcs/throttle-cmd-norm[{e}]"] = 1.0
+    fdm.set_trim_status(True)
+    fdm.run_ic()
+    assert p.T_max == pytest.approx(thrust_N(fdm, engine_count(fdm)), rel=2e-3)
+    assert p.T_max / (len(xml.findall("propulsion/engine")) * milthrust * LBF) == pytest.approx(0.82, abs=0.005)
 
 
 def _curves(c: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,9 @@ on-line with the 737's aircraft file and shows its envelope. Through an icing st
 time to publish 20 frames per second (flying at 5x real time: its CPU time, not the wall clock of
 a shared machine; the stream's own rate is printed), says `degraded` with `identification adapting` until the estimate has
 settled, and then shows the identified lift scaled by the step and the low-speed limit risen by
-the ratio the trim envelope predicts (sqrt(1 / 0.8): the stall speed at the same alpha_max)."""
+the ratio the trim envelope predicts (sqrt(1 / 0.8): the stall speed at the same alpha_max). A
+stabilizer event, which the JSBSim truth does not model, and an RCAM scenario it cannot trim are
+refused with 422; the 737's own scenarios start."""
 
 from __future__ import annotations
 
@@ -85,6 +87,10 @@ def test_serve_jsbsim_737_through_icing(tmp_path):
                 60.0,
             )
             cpu_per_frame = (cpu_s(s.proc.pid) - cpu0) / (final["seq"] - seq0)
+        refused = s.post("/api/inject", {"kind": "stabilizer", "i_h_deg": -6.0})
+        assert refused.status_code == 422 and "stabilizer" in refused.json()["detail"][0]["message"]
+        assert s.post("/api/scenario", {"name": "737_icing"}).status_code == 200
+        assert s.post("/api/scenario", {"name": "icing"}).status_code == 422  # 75 m/s: no 737 trim
         c1, a1 = final["coefficients"], low_edge(final["speed_tape"]["amber"])
         rates = [frame_rate_hz(fs) for fs in (before, during, after) if len(fs) > 20]
         print(

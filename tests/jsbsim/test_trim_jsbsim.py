@@ -2,8 +2,9 @@
 own trim (core.jsbsim.trim: JSBSim's full trim, Newton where it fails) on a (V, gamma) grid across
 every edge of the envelope: stall (alpha_max), alpha_min, idle and maximum thrust (issue 18).
 
-The altitude is 60 m, above the 737's ground-effect height (h / b = 1.1, 32 m) and near the sea
-level the aircraft file's thrust is given for; the reduced model gets that altitude's ISA density.
+The altitude is 3000 ft, where the aircraft file's maximum thrust is given (JSBSim's full-throttle
+thrust there; it varies by -1/+6 % over the grid's speeds); the reduced model gets that
+altitude's ISA density.
 A JSBSim point counts as trimmable where the throttle, the elevator and the file's alpha range
 hold it (what `trimmable` asks of the reduced model)."""
 
@@ -24,7 +25,7 @@ pytest.importorskip("jsbsim")
 from core.jsbsim.definition import new_fdm  # noqa: E402
 from core.jsbsim.trim import newton_trim, trim  # noqa: E402
 
-ALTITUDE_M = 60.0
+ALTITUDE_M = 914.4
 V_MPS = np.linspace(60.0, 230.0, 18)
 GAMMA_RAD = np.radians(np.linspace(-8.0, 14.0, 12))
 

@@ -84,7 +84,8 @@ def test_thrust_limit_bank_and_sensor_events_on_jsbsim():
     assert np.degrees(truth[late, IX["phi_rad"]]) == pytest.approx(25.0, abs=2.0)
     assert np.mean(rows[late, IX["tas_mps"]] - truth[late, IX["tas_mps"]]) == pytest.approx(5.0, abs=0.1)
     assert sim._throttle.position <= np.sqrt(0.3) + 1e-12
-    assert truth[late, IX["thrust_N"]].max() <= 0.3 * load_aircraft("737").T_max
+    # the flown thrust follows the capped command (0.3 of the file's maximum) to 0.1 %
+    assert truth[late, IX["thrust_N"]].max() <= 1.001 * 0.3 * load_aircraft("737").T_max
     with pytest.raises(ValueError, match="stabilizer"):
         sim.apply_event(validate_event({"kind": "stabilizer", "i_h_deg": -6.0}))
 
