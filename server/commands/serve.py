@@ -113,10 +113,14 @@ def free_port(host: str) -> int:
 
 def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     """What `sfe serve` prints first: where the PFD is, then what runs where."""
+    from core.jsbsim.spec import truth_aircraft
     from core.rcam import database as value_db
 
     db = Path(value_db.default_path())
-    if db.exists():
+    aircraft = args.aircraft or truth_aircraft(args.truth)
+    if aircraft != "rcam":
+        db_state = f"none for aircraft {aircraft} (the database is the RCAM's: exact solves only)"
+    elif db.exists():
         db_state = f"{db}"
     elif args.no_db_build:
         db_state = f"none at {db} (not built: --no-db-build)"
@@ -126,7 +130,7 @@ def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     shown = "localhost" if host in ("127.0.0.1", "::1") else host
     return [
         f"sfe serve: PFD at http://{shown}:{port}/",
-        f"  truth {args.truth}, aircraft {args.aircraft or 'of the truth'}, mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
+        f"  truth {args.truth}, aircraft {aircraft}, mode {args.mode}, scenario {scenario_name}, speed {args.speed:g}x; exact solves "
         f"{'off' if args.no_exact else 'on'}; 3-D viewer {viewer}; value database {db_state}",
     ]
 
