@@ -42,9 +42,9 @@ from core.jsbsim.spec import truth_model
 from core.jsbsim.trim import trim
 from core.rcam.parameters import DATA_DIR, RcamParameters, load_aircraft
 from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
-from core.rcam.truth.simulator import TruthState
+from core.rcam.truth.simulator import Simulator, TruthState
 from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
-from core.sensors import SAMPLE_FIELDS, SensorSample, SensorSuite
+from core.sensors import SAMPLE_FIELDS, SensorSuite
 from core.turbulence import DrydenTurbulence
 
 UNSUPPORTED_EVENTS = {"stabilizer": "the JSBSim aircraft have no separate stabilizer"}
@@ -183,26 +183,15 @@ class JSBSimTruth:
         if ev.kind in UNSUPPORTED_EVENTS:
             raise ValueError(f"{ev.kind!r} events are not modelled on the JSBSim truth: {UNSUPPORTED_EVENTS[ev.kind]}")
 
-    def _apply_due_events(self) -> None:
-        while self._pending and self._pending[0].at_s <= self.t_s + 1e-9:
-            self._apply(self._pending.pop(0))
-
-    def _apply(self, ev) -> None:
-        match ev.kind:
-            case "pilot":
-                self.pilot.apply_event(ev)
-            case "turbulence":
-                self.turbulence.set(ev.intensity_mps, ev.scale_length_m)
-            case "sensor":
-                self.sensor_suite.apply_event(ev, self.t_s)
-        self._track.apply(ev, ev.at_s)
-        self.events_applied.append(ev)
-        self.events_count += 1
+    # The scenario-event logic is the RCAM simulator's, over the same attributes (_pending, _track,
+    # pilot, turbulence, sensor_suite, events_applied/count): one implementation for both truths.
+    _apply_due_events = Simulator._apply_due_events
+    _apply = Simulator._apply
 
     def apply_event(self, event) -> None:
         """Apply a validated event now (ValueError for a kind the JSBSim truth does not model)."""
         self._check_supported(event)
-        self._apply(event.model_copy(update={"at_s": self.t_s}))
+        Simulator.apply_event(self, event)
 
     def condition(self) -> AircraftCondition:
         return self._track.at(self.t_s)
@@ -279,23 +268,12 @@ class JSBSimTruth:
             if self._row[_IX["altitude_m"]] <= self.terrain_m:
                 self.ground_contact_t_s = self.t_s
 
-    @property
-    def ground_contact(self) -> bool:
-        return self.ground_contact_t_s is not None
-
-    def run_until(self, t_end_s: float) -> None:
-        self.step(max(0, int(round((t_end_s - self.t_s) / self.dt))))
+    ground_contact = Simulator.ground_contact
+    run_until = Simulator.run_until
 
     # -- outputs
-    def sensors(self) -> SensorSample | None:
-        """The latest sensor sample, or None while any channel is dropped out."""
-        if np.isnan(self._sample).any():
-            return None
-        return SensorSample.from_array(self._sample)
-
-    def sensor_row(self) -> np.ndarray:
-        """The latest sample in SAMPLE_FIELDS order, NaN in dropped-out channels (for logs)."""
-        return self._sample.copy()
+    sensors = Simulator.sensors  # the latest sample (None while a channel is dropped out)
+    sensor_row = Simulator.sensor_row  # the latest sample, NaN in dropped-out channels
 
     def truth_row(self) -> np.ndarray:
         """The truth's values now in SAMPLE_FIELDS order (no noise, bias or dropout)."""
