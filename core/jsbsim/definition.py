@@ -77,7 +77,10 @@ def model_root(model: str) -> Path:
         target.parent.mkdir(parents=True, exist_ok=True)
         for other in source.parent.iterdir():  # init files, systems of the aircraft's own folder
             if other.name != source.name and not (target.parent / other.name).exists():
-                (shutil.copytree if other.is_dir() else shutil.copy)(other, target.parent / other.name)
+                try:
+                    (shutil.copytree if other.is_dir() else shutil.copy)(other, target.parent / other.name)
+                except FileExistsError:  # another process copied it meanwhile
+                    pass
         tmp = target.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
         tmp.replace(target)

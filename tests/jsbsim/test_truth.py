@@ -18,6 +18,7 @@ pytest.importorskip("jsbsim")
 
 from core.jsbsim.definition import DRAG_SCALE, LIFT_SCALE, new_fdm  # noqa: E402
 from core.jsbsim.forces import aero_coefficients  # noqa: E402
+from core.jsbsim.spec import nominal_scenario, truth_aircraft, truth_model  # noqa: E402
 from core.jsbsim.trim import trim  # noqa: E402
 from core.jsbsim.truth import truth_simulator  # noqa: E402
 
@@ -121,3 +122,17 @@ def test_sfe_simulate_jsbsim_writes_the_documented_log(tmp_path):
         timeout=120,
     )
     assert bad.returncode != 0 and "no trim at 75 m/s" in bad.stderr
+
+
+def test_truth_specs():
+    assert truth_model("rcam") is None and truth_model("jsbsim:737") == "737"
+    assert truth_aircraft("jsbsim:c172p") == "c172p" and truth_aircraft("rcam") == "rcam"
+    assert nominal_scenario("jsbsim:737") == "737_nominal" and nominal_scenario("rcam") == "nominal"
+    assert nominal_scenario("jsbsim:c172p") == "nominal"  # no c172p_nominal shipped
+    for bad in ("jsbsim:", "xplane:737", "RCAM"):
+        with pytest.raises(ValueError, match="allowed are 'rcam' and 'jsbsim:NAME'"):
+            truth_model(bad)
+    with pytest.raises(ValueError, match="the RCAM truth flies the 'rcam' aircraft file"):
+        truth_simulator("rcam", load_scenario("nominal"), aircraft="737")
+    with pytest.raises(ValueError, match="JSBSim has no aircraft 'nosuch'"):
+        truth_simulator("jsbsim:nosuch", load_scenario("737_nominal"), aircraft="737")
