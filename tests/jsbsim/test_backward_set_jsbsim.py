@@ -14,8 +14,6 @@ All states fly in lockstep (one JSBSim model each, one vectorised feedback evalu
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -38,7 +36,7 @@ pytestmark = pytest.mark.slow
 ALTITUDE_M = 914.4  # 3000 ft, where the file's thrust is given (core/data/aircraft/737.toml)
 HORIZON_S, DT = 5.0, 0.01
 FEEDBACK_EVERY = 5  # steps: the feedback law runs at 20 Hz (a flight-control computer's rate), held between
-N_INSIDE, N_OUTSIDE = int(os.environ.get("SFE_BS_N", 200)), int(os.environ.get("SFE_BS_N", 200))
+N_INSIDE, N_OUTSIDE = 200, 200
 # alpha loop on the elevator (rad per rad, rad per rad/s, rad per rad s): eq. 9 takes alpha as an
 # input, so the tighter the loop tracks the feedback's alpha the closer the flight is to the law the
 # set was solved for; twice the truth autopilot's alpha gain and integral (rcam_6dof.toml
