@@ -233,7 +233,9 @@ class Injected(BaseModel):
 
 class ResetDone(BaseModel):
     schema_: Literal["sfe/reset/v1"] = _schema_tag()
-    started: Literal["nominal"] = Field(description="the scenario now flying")
+    started: Literal["nominal", "737_nominal"] = Field(
+        description="the scenario now flying: nominal, or 737_nominal with --truth jsbsim:737"
+    )
 
 
 # ----------------------------------------------------------------------------------------------

@@ -304,7 +304,7 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         """Back to the nominal scenario and aircraft (no parameters: no body, or `{}`)."""
         await asyncio.to_thread(request.app.state.runtime.reset)
         log.info("reset to the nominal aircraft")
-        return {"schema": "sfe/reset/v1", "started": "nominal"}
+        return {"schema": "sfe/reset/v1", "started": request.app.state.runtime.scenario.name}
 
     @app.websocket("/ws/pfd")
     async def pfd_stream(ws: WebSocket):

@@ -91,6 +91,7 @@ def test_serve_jsbsim_737_through_icing(tmp_path):
         assert refused.status_code == 422 and "stabilizer" in refused.json()["detail"][0]["message"]
         assert s.post("/api/scenario", {"name": "737_icing"}).status_code == 200
         assert s.post("/api/scenario", {"name": "icing"}).status_code == 422  # 75 m/s: no 737 trim
+        assert s.post("/api/reset").json()["started"] == "737_nominal"
         c1, a1 = final["coefficients"], low_edge(final["speed_tape"]["amber"])
         rates = [frame_rate_hz(fs) for fs in (before, during, after) if len(fs) > 20]
         print(
