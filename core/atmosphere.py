@@ -7,6 +7,8 @@ exposes it. IAS is taken equal to CAS (no position error model).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from ambiance import Atmosphere
 
@@ -21,25 +23,37 @@ FT_PER_M = 1.0 / 0.3048
 FPM_PER_MPS = FT_PER_M * 60.0
 
 
-def _atmosphere(altitude_m):
-    h = np.clip(np.asarray(altitude_m, dtype=float), -5000.0, 80000.0)
-    return Atmosphere(np.atleast_1d(h)), np.shape(h)
+def _clipped(altitude_m) -> np.ndarray:
+    return np.clip(np.asarray(altitude_m, dtype=float), -5000.0, 80000.0)
+
+
+@lru_cache(maxsize=8)
+def _at(altitude_m: float) -> tuple[float, float, float]:
+    """(density, pressure, speed of sound) at one altitude. A display frame asks for them at its one
+    altitude up to 8 times (IAS of the state and of the tape's edges, Mach); one ambiance
+    `Atmosphere` costs ~0.4 ms, most of a frame's atmosphere time without the cache."""
+    atm = Atmosphere(np.atleast_1d(_clipped(altitude_m)))
+    return float(atm.density[0]), float(atm.pressure[0]), float(atm.speed_of_sound[0])
+
+
+def _property(altitude_m, name: str, index: int):
+    if np.ndim(altitude_m) == 0:
+        return _at(float(altitude_m))[index]
+    h = _clipped(altitude_m)
+    return getattr(Atmosphere(np.atleast_1d(h)), name).reshape(np.shape(h))
 
 
 def density(altitude_m):
     """ISA density [kg/m^3] at geometric altitude [m]."""
-    atm, shape = _atmosphere(altitude_m)
-    return atm.density.reshape(shape) if shape else float(atm.density[0])
+    return _property(altitude_m, "density", 0)
 
 
 def pressure(altitude_m):
-    atm, shape = _atmosphere(altitude_m)
-    return atm.pressure.reshape(shape) if shape else float(atm.pressure[0])
+    return _property(altitude_m, "pressure", 1)
 
 
 def speed_of_sound(altitude_m):
-    atm, shape = _atmosphere(altitude_m)
-    return atm.speed_of_sound.reshape(shape) if shape else float(atm.speed_of_sound[0])
+    return _property(altitude_m, "speed_of_sound", 2)
 
 
 def tas_to_cas(tas_mps, altitude_m):
