@@ -38,6 +38,7 @@ status is the per-frame status through core.estimator.status.StatusFilter (hyste
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
@@ -241,6 +242,12 @@ class Runtime:
             self.status_filter.reset()
 
     def start(self) -> None:
+        # A full collection walks every object alive; after start-up (numba, pydantic, scipy, the
+        # simulator's kernels) one took 255 ms on the loaded 2-core machine, a stream gap of that much
+        # whichever thread it falls on (the GIL is held throughout). Collected once here, before any
+        # frame, and frozen, later collections walk only what the running server allocates.
+        gc.collect()
+        gc.freeze()
         self._started = time.monotonic()
         self.envelopes.start()
         targets = [self._sim_loop, self._frame_loop, self._watchdog_loop]
