@@ -1,7 +1,7 @@
 """Soak benchmark of the display server (issue 17): a long run with clients, injections and worker kills.
 
     python bench/soak.py [--minutes 10] [--clients 20] [--inject-every-s 10] [--kill-every-s 120]
-                         [--recovery-s 5] [--warmup-s 60]
+                         [--startup-s 6] [--recovery-s 8] [--warmup-s 60]
 
 Starts `sfe serve --mode oracle --no-viewer --no-db-build` on a free loopback port (value database:
 $SFE_DB if set, else exact solves only), connects `--clients` WebSocket clients, POSTs an injection
@@ -10,10 +10,13 @@ every `--inject-every-s` (alternating icing on and off) and SIGKILLs the exact-s
 
 * frame delivery: frames each client received / frames published while it was connected (by `seq`);
 * frames the hub skipped (a client's frame queue full; /api/health `skipped`);
-* max gap between two frames at a client, outside the recovery windows (`--recovery-s` after each
-  worker kill), over all, and outside the recovery windows after the warm-up (start-up is not
-  steady state); each with when it happened and how far apart the server published those two
-  frames (close to the gap: the frame loop was late; much less: delivery was);
+* max gap between two frames at a client outside the recovery windows (the goal) and inside them,
+  each with when it happened and how far apart the server published those two frames (close to the
+  gap: the frame loop was late; much less: delivery was). The recovery windows are the first
+  `--startup-s` of the stream (from its first frame: the exact and coarse workers start up beside
+  it) and `--recovery-s` after each worker kill (the replacement's start: spawn, imports, kernel
+  load). docs/INTERFACES.md states them; the gap profile printed after the figures (max gap by time
+  since the start and since the last kill) is what they are read from;
 * RSS growth of the server process from the end of the warm-up to the end (its children's RSS
   is printed too; the worker is replaced at every kill, so its RSS starts over);
 * orphans: processes of the server's tree still alive 5 s after the SIGTERM.
@@ -79,34 +82,46 @@ def worker_pid(proc: psutil.Process) -> int | None:
     return None
 
 
-async def client(url: str, stop: asyncio.Event, log: ClientLog) -> None:
+async def client(url: str, log: ClientLog) -> None:
+    """Receive until cancelled. One task per client, no timeout wrapper per message: this process
+    runs 20 of them, and every cost it adds per frame is starvation that its own timestamps count."""
     async with connect(url, proxy=None, compression=None, max_queue=None) as ws:
-        while not stop.is_set():
-            try:
-                text = await asyncio.wait_for(ws.recv(), timeout=0.5)
-            except TimeoutError:
-                continue
+        async for text in ws:
             log.times.append(time.monotonic())
             frame = json.loads(text)
             log.seqs.append(frame["seq"])
             log.published.append(frame["wall_time_s"])
 
 
+def recovered(health: dict, killed_pid: int | None) -> bool:
+    """The start-up or a worker's replacement is over: an exact envelope solved, a worker running
+    that is not the killed one, no worker fault."""
+    pid = health["worker_pid"]
+    return health["exact_solves"] > 0 and pid is not None and pid != killed_pid and not health["faults"]
+
+
 async def drive(args, base: str, server: psutil.Process) -> dict:
-    stop = asyncio.Event()
-    logs = [ClientLog() for _ in range(args.clients)]
-    tasks = [asyncio.create_task(client(base.replace("http", "ws") + "/ws/pfd", stop, log)) for log in logs]
     kills: list[float] = []
     injected: list[float] = []
-    t0 = time.monotonic()
-    end = t0 + args.minutes * 60.0
-    next_inject, next_kill = t0 + args.inject_every_s, t0 + args.kill_every_s
-    rss_warm = None
-    injections = failures = 0
+    ready_s: list[float] = []  # first: start-up to the first exact envelope; then each kill to its replacement
     async with httpx.AsyncClient(base_url=base, timeout=5.0, trust_env=False) as http:
+        await http.get(
+            "/api/health"
+        )  # this process's first request (connection, lazy imports) before any frame is timed
+        logs = [ClientLog() for _ in range(args.clients)]
+        tasks = [asyncio.create_task(client(base.replace("http", "ws") + "/ws/pfd", log)) for log in logs]
+        t0 = time.monotonic()
+        end = t0 + args.minutes * 60.0
+        next_inject, next_kill = t0 + args.inject_every_s, t0 + args.kill_every_s
+        rss_warm = None
+        injections = failures = 0
+        waiting: tuple[float, int | None] | None = (t0, None)  # (since, killed pid) until recovered
         while time.monotonic() < end:
             await asyncio.sleep(0.2)
             now = time.monotonic()
+            if waiting is not None and recovered((await http.get("/api/health")).json(), waiting[1]):
+                ready_s.append(time.monotonic() - waiting[0])
+                waiting = None
             if rss_warm is None and now - t0 >= args.warmup_s:
                 rss_warm = rss(server)
             if now >= next_inject:
@@ -117,19 +132,22 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
                 next_inject += args.inject_every_s
             if now >= next_kill:
                 pid = worker_pid(server)
-                if pid is not None:
+                if pid is not None and waiting is None:
                     os.kill(pid, signal.SIGKILL)
                     kills.append(time.monotonic())
+                    waiting = (kills[-1], pid)
                 next_kill += args.kill_every_s
         health = (await http.get("/api/health")).json()
     rss_end = rss(server)
-    stop.set()
+    for task in tasks:
+        task.cancel()
     await asyncio.gather(*tasks, return_exceptions=True)
     return {
         "t0": t0,
         "logs": logs,
         "kills": kills,
         "injected": injected,
+        "ready_s": ready_s,
         "rss_warm": rss_warm,
         "rss_end": rss_end,
         "injections": injections,
@@ -138,41 +156,87 @@ async def drive(args, base: str, server: psutil.Process) -> dict:
     }
 
 
-def missed(log: ClientLog, injected: list[float], kills: list[float], recovery_s: float) -> tuple[int, int, int]:
-    """(frames missed, of them just after an injection (1 s), in a recovery window after a kill),
-    a missed frame placed at the receive time of the frame after it."""
-    total = after_inject = after_kill = 0
+@dataclass(frozen=True)
+class Windows:
+    """The recovery windows: [start, start + startup_s] and [kill, kill + recovery_s] (monotonic s)."""
+
+    start: float
+    startup_s: float
+    kills: tuple[float, ...]
+    recovery_s: float
+
+    def spans(self) -> list[tuple[float, float]]:
+        return [(self.start, self.start + self.startup_s)] + [(k, k + self.recovery_s) for k in self.kills]
+
+    def overlaps(self, a: float, b: float) -> bool:
+        """Whether [a, b] meets a window."""
+        return any(a <= hi and lo <= b for lo, hi in self.spans())
+
+    def since_kill(self, t: float) -> float | None:
+        """Seconds since the last kill at or before t (None before the first)."""
+        return min((t - k for k in self.kills if k <= t), default=None)
+
+
+def missed(log: ClientLog, injected: list[float], windows: Windows) -> tuple[int, int, int]:
+    """(frames missed, of them just after an injection (1 s), in a recovery window), a missed frame
+    placed at the receive time of the frame after it."""
+    total = after_inject = in_window = 0
     for (s0, s1), t in zip(zip(log.seqs, log.seqs[1:], strict=False), log.times[1:], strict=False):
         n = s1 - s0 - 1
         if n <= 0:
             continue
         total += n
         after_inject += n * any(i <= t <= i + 1.0 for i in injected)
-        after_kill += n * any(k <= t <= k + recovery_s for k in kills)
-    return total, after_inject, after_kill
+        in_window += n * windows.overlaps(t, t)
+    return total, after_inject, in_window
 
 
 @dataclass(frozen=True, order=True)
 class Gap:
     received_s: float = 0.0  # between two frames' arrivals at a client
     published_s: float = 0.0  # between the same two frames' publication by the server
-    at_s: float = 0.0  # arrival of the later one, since the soak began
+    at_s: float = 0.0  # arrival of the later one, since the stream's first frame
 
 
-def gaps(log: ClientLog, kills: list[float], recovery_s: float, t0: float, warmup_s: float) -> tuple[Gap, Gap, Gap]:
-    """(largest gap outside the recovery windows after the warm-up, outside them, overall). A gap
-    the server's publication times share was the frame loop's; one they do not was delivery's
+def client_gaps(log: ClientLog, start: float) -> list[tuple[float, float, Gap]]:
+    """(arrival of the earlier frame, of the later one, the gap) for each pair of frames in a row. A
+    gap the server's publication times share was the frame loop's; one they do not was delivery's
     (event loop, sockets, this client process)."""
-    inside = outside = warm = Gap()
-    for k in range(1, len(log.times)):
-        a, b = log.times[k - 1], log.times[k]
-        gap = Gap(b - a, log.published[k] - log.published[k - 1], b - t0)
-        inside = max(inside, gap)
-        if not any(t <= b and a <= t + recovery_s for t in kills):
+    return [
+        (a, b, Gap(b - a, log.published[k] - log.published[k - 1], b - start))
+        for k, (a, b) in enumerate(zip(log.times, log.times[1:], strict=False), start=1)
+    ]
+
+
+def split_gaps(gaps: list[tuple[float, float, Gap]], windows: Windows) -> tuple[Gap, Gap]:
+    """(largest gap outside the recovery windows, largest inside them); a gap that reaches into a
+    window counts as inside."""
+    outside = inside = Gap()
+    for a, b, gap in gaps:
+        if windows.overlaps(a, b):
+            inside = max(inside, gap)
+        else:
             outside = max(outside, gap)
-            if a - t0 >= warmup_s:
-                warm = max(warm, gap)
-    return warm, outside, inside
+    return outside, inside
+
+
+PROFILE_BINS_S = (0, 1, 2, 3, 4, 5, 6, 8, 10, 15, 20, 30)
+
+
+def gap_profile(gaps: list[tuple[float, float, Gap]], since) -> list[float]:
+    """Max gap (s) per PROFILE_BINS_S bin of `since(arrival)` (None: not counted); 0 where none."""
+    worst = [0.0] * (len(PROFILE_BINS_S) - 1)
+    for _, b, gap in gaps:
+        t = since(b)
+        for i, (lo, hi) in enumerate(zip(PROFILE_BINS_S, PROFILE_BINS_S[1:], strict=False)):
+            if t is not None and lo <= t < hi:
+                worst[i] = max(worst[i], gap.received_s)
+    return worst
+
+
+def print_profile(label: str, worst: list[float]) -> None:
+    bins = zip(PROFILE_BINS_S, PROFILE_BINS_S[1:], strict=False)
+    print(f"  {label}: " + ", ".join(f"{lo}-{hi} s {1000 * w:.0f}" for (lo, hi), w in zip(bins, worst, strict=True)))
 
 
 def stop_server(proc: subprocess.Popen, timeout_s: float = 5.0) -> list[str]:
@@ -203,7 +267,13 @@ def main() -> int:
     ap.add_argument("--clients", type=int, default=20)
     ap.add_argument("--inject-every-s", type=float, default=10.0)
     ap.add_argument("--kill-every-s", type=float, default=120.0)
-    ap.add_argument("--recovery-s", type=float, default=5.0, help="window after a worker kill left out of the max gap")
+    ap.add_argument(
+        "--startup-s",
+        type=float,
+        default=6.0,
+        help="recovery window from the stream's first frame (docs/INTERFACES.md)",
+    )
+    ap.add_argument("--recovery-s", type=float, default=8.0, help="recovery window after each worker kill")
     ap.add_argument("--warmup-s", type=float, default=60.0, help="RSS growth is measured from here")
     args = ap.parse_args()
 
@@ -246,11 +316,10 @@ def main() -> int:
     finally:
         orphans = stop_server(proc)
     logs, kills = result["logs"], result["kills"]
+    windows = Windows(result["t0"], args.startup_s, tuple(kills), args.recovery_s)
     delivered = [len(set(log.seqs)) / (max(log.seqs) - min(log.seqs) + 1) for log in logs if log.seqs]
-    gap_warm, gap_out, gap_all = (
-        max(g)
-        for g in zip(*(gaps(log, kills, args.recovery_s, result["t0"], args.warmup_s) for log in logs), strict=True)
-    )
+    gaps = [client_gaps(log, result["t0"]) for log in logs]
+    gap_out, gap_in = (max(g) for g in zip(*(split_gaps(g, windows) for g in gaps), strict=True))
     h = result["health"]
     mb = 2.0**20
     (warm, warm_children), (end, end_children) = result["rss_warm"] or (float("nan"),) * 2, result["rss_end"]
@@ -262,18 +331,26 @@ def main() -> int:
         f"frame delivery: min {100 * min(delivered):.3f} %, mean {100 * sum(delivered) / len(delivered):.3f} % "
         f"(goal >= 99.9 %)"
     )
-    miss = [missed(log, result["injected"], kills, args.recovery_s) for log in logs]
+    miss = [missed(log, result["injected"], windows) for log in logs]
     print(
         f"frames missed per client: max {max(m[0] for m in miss)}, of them within 1 s after an injection "
         f"{max(m[1] for m in miss)}, in a recovery window {max(m[2] for m in miss)}"
     )
     print(f"frames the hub skipped (a client's queue full, oldest dropped): {h['skipped']} over all clients")
     print(
-        f"max gap: {1000 * gap_out.received_s:.0f} ms outside {args.recovery_s:g} s recovery windows after the "
-        f"kills (goal <= 200 ms; at {gap_out.at_s:.0f} s, the two frames published "
-        f"{1000 * gap_out.published_s:.0f} ms apart), {1000 * gap_all.received_s:.0f} ms overall; after the "
-        f"{args.warmup_s:g} s warm-up, outside the recovery windows: {1000 * gap_warm.received_s:.0f} ms "
-        f"(at {gap_warm.at_s:.0f} s, published {1000 * gap_warm.published_s:.0f} ms apart)"
+        f"max gap outside the recovery windows (the first {args.startup_s:g} s, {args.recovery_s:g} s after each "
+        f"kill): {1000 * gap_out.received_s:.0f} ms (goal <= 200 ms; at {gap_out.at_s:.1f} s, the two frames "
+        f"published {1000 * gap_out.published_s:.0f} ms apart); inside them: {1000 * gap_in.received_s:.0f} ms "
+        f"(at {gap_in.at_s:.1f} s, published {1000 * gap_in.published_s:.0f} ms apart)"
+    )
+    ready = result["ready_s"]
+    print(
+        f"recovered (exact envelope, worker up, no fault): {ready[0]:.1f} s after the first frame (window "
+        f"{args.startup_s:g} s); after the kills "
+        + (", ".join(f"{r:.1f}" for r in ready[1:]) or "-")
+        + f" s (window {args.recovery_s:g} s)"
+        if ready
+        else "never recovered from the start-up"
     )
     print(f"server rate at the end: {h['frame_rate_hz']} Hz, status {h['status']}")
     print(
@@ -282,6 +359,11 @@ def main() -> int:
         f"{end_children / mb:.1f} MB"
     )
     print(f"orphans 5 s after SIGTERM: {len(orphans)} {orphans or ''}")
+    all_gaps = [g for per_client in gaps for g in per_client]
+    print("gap profile, max gap in ms at a client by seconds since:")
+    print_profile("the first frame", gap_profile(all_gaps, lambda t: t - result["t0"]))
+    after_start = [g for g in all_gaps if g[0] > result["t0"] + args.startup_s]
+    print_profile("the last kill (after the start-up window)", gap_profile(after_start, windows.since_kill))
     print(f"server log: {err.name}")
     return 0
 
