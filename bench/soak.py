@@ -1,7 +1,7 @@
 """Soak benchmark of the display server (issue 17): a long run with clients, injections and worker kills.
 
     python bench/soak.py [--minutes 10] [--clients 20] [--inject-every-s 10] [--kill-every-s 120]
-                         [--startup-s 6] [--recovery-s 8] [--warmup-s 60]
+                         [--startup-s 10] [--recovery-s 10] [--warmup-s 60]
 
 Starts `sfe serve --mode oracle --no-viewer --no-db-build` on a free loopback port (value database:
 $SFE_DB if set, else exact solves only), connects `--clients` WebSocket clients, POSTs an injection
@@ -15,8 +15,10 @@ every `--inject-every-s` (alternating icing on and off) and SIGKILLs the exact-s
   gap: the frame loop was late; much less: delivery was). The recovery windows are the first
   `--startup-s` of the stream (from its first frame: the exact and coarse workers start up beside
   it) and `--recovery-s` after each worker kill (the replacement's start: spawn, imports, kernel
-  load). docs/INTERFACES.md states them; the gap profile printed after the figures (max gap by time
-  since the start and since the last kill) is what they are read from;
+  load). docs/INTERFACES.md states them (10 s and 10 s: the recovery measured 6.0-6.2 s after the
+  first frame and 5.1-9.6 s after a kill on the loaded 2-core VM, load average 12); each run prints
+  its own recovery times and a gap profile (max gap by time since the start and since the last
+  kill) to check them against;
 * RSS growth of the server process from the end of the warm-up to the end (its children's RSS
   is printed too; the worker is replaced at every kill, so its RSS starts over);
 * orphans: processes of the server's tree still alive 5 s after the SIGTERM.
@@ -45,6 +47,7 @@ import psutil
 from websockets.asyncio.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
+GAP_LIMIT_S = 0.2  # the issue's max gap outside the recovery windows
 INJECTIONS = ({"kind": "aero_scale", "lift": 0.85, "drag": 1.15}, {"kind": "aero_scale", "lift": 1.0, "drag": 1.0})
 
 
@@ -220,6 +223,12 @@ def split_gaps(gaps: list[tuple[float, float, Gap]], windows: Windows) -> tuple[
     return outside, inside
 
 
+def over_limit(gaps: list[tuple[float, float, Gap]], windows: Windows, limit_s: float) -> tuple[int, int]:
+    """(gaps over limit_s outside the windows, of them the frame loop's: published as far apart)."""
+    late = [g for a, b, g in gaps if g.received_s > limit_s and not windows.overlaps(a, b)]
+    return len(late), sum(g.published_s > limit_s for g in late)
+
+
 PROFILE_BINS_S = (0, 1, 2, 3, 4, 5, 6, 8, 10, 15, 20, 30)
 
 
@@ -270,10 +279,10 @@ def main() -> int:
     ap.add_argument(
         "--startup-s",
         type=float,
-        default=6.0,
+        default=10.0,
         help="recovery window from the stream's first frame (docs/INTERFACES.md)",
     )
-    ap.add_argument("--recovery-s", type=float, default=8.0, help="recovery window after each worker kill")
+    ap.add_argument("--recovery-s", type=float, default=10.0, help="recovery window after each worker kill")
     ap.add_argument("--warmup-s", type=float, default=60.0, help="RSS growth is measured from here")
     args = ap.parse_args()
 
@@ -339,9 +348,15 @@ def main() -> int:
     print(f"frames the hub skipped (a client's queue full, oldest dropped): {h['skipped']} over all clients")
     print(
         f"max gap outside the recovery windows (the first {args.startup_s:g} s, {args.recovery_s:g} s after each "
-        f"kill): {1000 * gap_out.received_s:.0f} ms (goal <= 200 ms; at {gap_out.at_s:.1f} s, the two frames "
-        f"published {1000 * gap_out.published_s:.0f} ms apart); inside them: {1000 * gap_in.received_s:.0f} ms "
+        f"kill): {1000 * gap_out.received_s:.0f} ms (goal <= {1000 * GAP_LIMIT_S:.0f} ms; at {gap_out.at_s:.1f} s, "
+        f"the two frames published {1000 * gap_out.published_s:.0f} ms apart); "
+        f"inside them: {1000 * gap_in.received_s:.0f} ms "
         f"(at {gap_in.at_s:.1f} s, published {1000 * gap_in.published_s:.0f} ms apart)"
+    )
+    n_over, n_loop = (sum(x) for x in zip(*(over_limit(g, windows, GAP_LIMIT_S) for g in gaps), strict=True))
+    print(
+        f"gaps over {1000 * GAP_LIMIT_S:.0f} ms outside the windows, all clients: {n_over} (published as far apart, "
+        f"the frame loop's: {n_loop}; the others: delivery)"
     )
     ready = result["ready_s"]
     print(
