@@ -15,8 +15,8 @@ every `--inject-every-s` (alternating icing on and off) and SIGKILLs the exact-s
   gap: the frame loop was late; much less: delivery was). The recovery windows are the first
   `--startup-s` of the stream (from its first frame: the exact and coarse workers start up beside
   it) and `--recovery-s` after each worker kill (the replacement's start: spawn, imports, kernel
-  load). docs/INTERFACES.md states them (10 s and 10 s: the recovery measured 6.0-6.2 s after the
-  first frame and 5.1-9.6 s after a kill on the loaded 2-core VM, load average 12); each run prints
+  load). docs/INTERFACES.md states them (10 s and 10 s: the recovery measured 4.9-7.7 s after the
+  first frame and 2.9-9.6 s after a kill on the loaded 2-core VM, load average 7-14); each run prints
   its own recovery times and a gap profile (max gap by time since the start and since the last
   kill) to check them against;
 * RSS growth of the server process from the end of the warm-up to the end (its children's RSS
