@@ -77,6 +77,21 @@ log = logging.getLogger("sfe.runtime")
 RATE_WINDOW_S = 2.0  # health's frame and step rates count the last this many seconds
 
 
+def truth_kernels(speed: float, interpreted_max_speed: float):
+    """The truth simulator's dynamics for a flight at `speed` x real time. Up to `interpreted_max_speed`
+    interpreted (core.rcam.truth.rcam6dof.interpreted_kernels): nothing to compile, so a checkout that
+    never ran the compiled ones flies at once, for ~220 us of CPU per 100 Hz step (2 % of a core at
+    real time, 9 % at 4x); faster flights take the compiled ones (~55 us), which a fresh checkout
+    compiles before its first step."""
+    from core.rcam.truth.rcam6dof import COMPILED, interpreted_kernels
+
+    if speed <= interpreted_max_speed:
+        log.info("truth simulator: interpreted dynamics (nothing to compile at %g x real time)", speed)
+        return interpreted_kernels()
+    log.info("truth simulator: compiled dynamics for %g x real time (compiled the first time on a checkout)", speed)
+    return COMPILED
+
+
 class InjectionLimit(RuntimeError):
     """More injections in one run of a scenario than `RuntimeConfig.max_injections`."""
 
@@ -100,6 +115,7 @@ class RuntimeConfig:
     database_retry_s: float = 30.0  # first retry of a failed database build (doubling, <= 10 min)
     status_hold: StatusHold = StatusHold()  # how long a status condition holds before it is shown
     database_build_delay_s: float = 120.0  # start the build then at the latest (module docstring)
+    interpreted_truth_max_speed: float = 4.0  # up to this speed the truth flies interpreted (`truth_kernels`)
 
 
 class Runtime:
@@ -135,8 +151,8 @@ class Runtime:
         self._started = time.monotonic()
         self.status_filter = StatusFilter(config.status_hold)
         self.envelopes = self._envelope_manager()
-        self.envelopes.start_coarse()  # its worker starts up while the simulator's kernels load or compile
-        log.info("truth simulator: loading its kernels (compiled the first time on a machine)")
+        self.envelopes.start_coarse()  # its worker starts up while the simulator is built
+        self._truth_kernels = truth_kernels(config.speed, config.interpreted_truth_max_speed)
         t0 = time.perf_counter()
         self._new_simulator(config.scenario)
         log.info("truth simulator ready in %.1f s", time.perf_counter() - t0)
@@ -223,7 +239,7 @@ class Runtime:
     def _new_simulator(self, scenario: Scenario) -> None:
         from core.rcam.truth.simulator import Simulator
 
-        sim = Simulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz)
+        sim = Simulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz, kernels=self._truth_kernels)
         identifier, air_data = None, None
         if self.config.mode == "identified":
             from core.identification import OnlineIdentifier

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from core.condition import AircraftCondition
-from core.rcam.truth.rcam6dof import aero_coefficients, environment, load_rcam6dof, rk4_integrate, trim
+from core.rcam.truth.rcam6dof import (
+    aero_coefficients,
+    environment,
+    interpreted_kernels,
+    load_rcam6dof,
+    rk4_integrate,
+    trim,
+)
 from core.rcam.truth.simulator import Simulator
 from core.scenario import ScenarioError, condition_at, load_scenario, validate_event, validate_scenario
 
@@ -143,6 +150,25 @@ def test_simulator_at_least_50x_faster_than_real_time():
     cpu = time.thread_time() - cpu
     print(f"simulator: {30.0 / cpu:.0f}x real time per CPU second at 100 Hz")
     assert 30.0 / cpu >= 50.0
+
+
+def test_interpreted_kernels_fly_the_compiled_flight_in_real_time():
+    """The display server's truth (server/runtime.py truth_kernels): the compiled functions' own
+    Python flies the same icing flight (state within 1e-9 of its magnitude after 60 s, the event at
+    30 s included) at >= 10x real time per CPU second, so it keeps 100 Hz at the server's speeds."""
+    interpreted = Simulator(load_scenario("icing"), seed=3, kernels=interpreted_kernels())
+    compiled = Simulator(load_scenario("icing"), seed=3)
+    np.testing.assert_array_equal(interpreted.x, compiled.x)  # the trim too
+    cpu = time.thread_time()
+    interpreted.step(1000)
+    cpu = time.thread_time() - cpu
+    compiled.step(1000)
+    interpreted.run_until(60.0)
+    compiled.run_until(60.0)
+    print(f"interpreted truth: {10.0 / cpu:.0f}x real time per CPU second at 100 Hz")
+    assert np.abs(interpreted.x - compiled.x).max() <= 1e-9 * np.abs(compiled.x).max()
+    assert interpreted.truth().CL == pytest.approx(compiled.truth().CL, rel=1e-9)
+    assert 10.0 / cpu >= 10.0
 
 
 def test_pilot_event_changes_speed_and_bank():

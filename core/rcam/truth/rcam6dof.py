@@ -18,14 +18,21 @@ continuous at the switch: moving alpha_max moves the stall.
 State x = [u, v, w, p, q, r, phi, theta, psi, north, east, h] (SI, rad).
 Controls u = [aileron, elevator, rudder, thrust_N]; environment e = [i_h, lift_scale, drag_scale,
 alpha_switch, rho, gust_u, gust_v, gust_w] (gusts: air velocity in body axes).
-The derivative and the fixed-step RK4 are numba-compiled (no Python per stage).
+The derivative and the fixed-step RK4 are numba-compiled (no Python per stage) for the offline
+flights, which run far faster than real time. numba compiles them at their first call and caches the
+machine code beside these sources: a checkout that never ran them pays 3-40 s (by the load) before
+its first step. `interpreted_kernels` runs the same functions in the interpreter instead (their own
+Python, nothing compiled, ~4x the CPU per step): what the display server flies one aircraft in real
+time with (server/runtime.py), so that a fresh checkout shows its first frame within seconds.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+import types
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
@@ -380,6 +387,39 @@ def derivative_h(x) -> float:
 
 
 @dataclass(frozen=True)
+class TruthKernels:
+    """The functions of the truth's dynamics a simulator calls, compiled (`COMPILED`) or
+    interpreted (`interpreted_kernels`): the same arithmetic either way."""
+
+    aero_coefficients: Callable
+    air_data: Callable
+    forces_moments: Callable
+    derivative: Callable
+    derivative_h: Callable
+    flight_path_angle: Callable
+    rk4_step: Callable
+
+
+def _kernels_of(namespace: dict) -> TruthKernels:
+    return TruthKernels(**{f.name: namespace[f.name] for f in fields(TruthKernels)})
+
+
+COMPILED = _kernels_of(globals())
+
+
+@lru_cache(maxsize=1)
+def interpreted_kernels() -> TruthKernels:
+    """The compiled functions' own Python (numba keeps it as `py_func`), each rebound to a namespace
+    in which the kernels it calls are interpreted too: calling them compiles nothing."""
+    namespace = dict(globals())
+    for name, value in globals().items():
+        if hasattr(value, "py_func"):  # a numba dispatcher
+            f = value.py_func
+            namespace[name] = types.FunctionType(f.__code__, namespace, name, f.__defaults__, f.__closure__)
+    return _kernels_of(namespace)
+
+
+@dataclass(frozen=True)
 class TrimPoint:
     state: np.ndarray  # (12,)
     controls: np.ndarray  # [aileron, elevator, rudder, thrust_N]
@@ -388,13 +428,21 @@ class TrimPoint:
 
 
 def trim(
-    data: Rcam6dofData, tas_mps: float, gamma_rad: float, altitude_m: float, rho: float, condition, phi_rad: float = 0.0
+    data: Rcam6dofData,
+    tas_mps: float,
+    gamma_rad: float,
+    altitude_m: float,
+    rho: float,
+    condition,
+    phi_rad: float = 0.0,
+    kernels: TruthKernels = COMPILED,
 ) -> TrimPoint:
     """Steady (coordinated-turn if phi != 0) flight at the given TAS and flight-path angle.
 
     Unknowns alpha, beta, theta, elevator, aileron, rudder, thrust; residuals the six body
     accelerations (with the turn rate psi' = g tan(phi) / V) and the flight-path equation.
     """
+    derivative, derivative_h = kernels.derivative, kernels.derivative_h
     P, I, Iinv = data.packed, data.inertia, data.inertia_inv
     env = environment(data, condition, rho)
     V, g = tas_mps, data.params.g

@@ -22,17 +22,7 @@ import numpy as np
 from core.atmosphere import density_fast
 from core.condition import AircraftCondition
 from core.rcam.truth.autopilot import Autopilot, AutopilotModes, ControlLimits, Excitation, FlightState, PilotCommands
-from core.rcam.truth.rcam6dof import (
-    aero_coefficients,
-    air_data,
-    derivative_h,
-    environment,
-    flight_path_angle,
-    forces_moments,
-    load_rcam6dof,
-    rk4_step,
-    trim,
-)
+from core.rcam.truth.rcam6dof import COMPILED, TruthKernels, environment, load_rcam6dof, trim
 from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
 from core.sensors import SensorSample, SensorSuite
 from core.turbulence import DrydenTurbulence
@@ -81,9 +71,11 @@ class Simulator:
         rate_hz: float = 100.0,
         excitation: bool = True,
         sensor_rate_hz: float | None = None,
+        kernels: TruthKernels = COMPILED,
     ):
         """rate_hz: the fixed RK4 step rate (>= 100 Hz); sensor_rate_hz: the sample rate (default
-        rate_hz), rate_hz / sensor_rate_hz must be a whole number."""
+        rate_hz), rate_hz / sensor_rate_hz must be a whole number; kernels: the dynamics compiled
+        (default) or interpreted (rcam6dof.interpreted_kernels: nothing to compile, for real time)."""
         if scenario.aircraft != "rcam":
             raise ValueError(f"scenario {scenario.name!r}: the truth simulator flies 'rcam', not {scenario.aircraft!r}")
         if not 100.0 <= rate_hz <= 2000.0:
@@ -100,6 +92,7 @@ class Simulator:
         self.terrain_m = scenario.terrain_elevation_m
         self.ground_contact_t_s: float | None = None
         self.data = load_rcam6dof()
+        self.kernels = kernels
         self.params = self.data.params
         self.dt = 1.0 / rate_hz
         self.t_s = 0.0
@@ -132,6 +125,7 @@ class Simulator:
             self._rho(ini.altitude_m),
             self.condition(),
             self.pilot.phi_rad,
+            kernels,
         )
         self.x = tp.state.copy()
         self.controls = tp.controls.copy()
@@ -191,7 +185,7 @@ class Simulator:
         return self._inputs
 
     def _flight_state(self, env: np.ndarray) -> FlightState:
-        Va, alpha, beta = air_data(self.x, env)
+        Va, alpha, beta = self.kernels.air_data(self.x, env)
         _, _, _, p, q, r, phi, theta, *_ = self.x.tolist()  # Python floats: the loops' arithmetic is scalar
         return FlightState(
             tas_mps=Va,
@@ -199,7 +193,7 @@ class Simulator:
             beta_rad=beta,
             phi_rad=phi,
             theta_rad=theta,
-            gamma_rad=flight_path_angle(self.x),
+            gamma_rad=self.kernels.flight_path_angle(self.x),
             p_radps=p,
             q_radps=q,
             r_radps=r,
@@ -221,7 +215,7 @@ class Simulator:
             env = env_base.copy()
             env[4], env[5:8] = self._rho(h), self._gust
             self.controls = self.autopilot.control(self.t_s, self.dt, self._flight_state(env), self.pilot, limits)
-            self.x = rk4_step(self.x, self.controls, env, d.packed, d.inertia_inv, d.inertia, self.dt)
+            self.x = self.kernels.rk4_step(self.x, self.controls, env, d.packed, d.inertia_inv, d.inertia, self.dt)
             self.t_s += self.dt
             self._steps += 1
             if self._steps % self.steps_per_sample == 0:
@@ -239,7 +233,7 @@ class Simulator:
     # -- outputs ------------------------------------------------------------------------------
     def _truth_vector(self, env: np.ndarray) -> np.ndarray:
         """Truth values in SAMPLE_FIELDS order (specific force from the current forces)."""
-        Fx, Fy, Fz, _, _, _, Va, alpha, beta = forces_moments(self.x, self.controls, env, self.data.packed)
+        Fx, Fy, Fz, _, _, _, Va, alpha, beta = self.kernels.forces_moments(self.x, self.controls, env, self.data.packed)
         m = self.params.mass
         x, u = self.x.tolist(), self.controls.tolist()
         return np.array(
@@ -257,7 +251,7 @@ class Simulator:
                 x[6],
                 x[7],
                 x[8],
-                flight_path_angle(self.x),
+                self.kernels.flight_path_angle(self.x),
                 x[11],
                 u[3],
                 u[1],
@@ -297,8 +291,8 @@ class Simulator:
     def truth(self) -> TruthState:
         env = self._env()
         x, u = self.x, self.controls
-        Va, alpha, beta = air_data(x, env)
-        CL, CD, *_ = aero_coefficients(
+        Va, alpha, beta = self.kernels.air_data(x, env)
+        CL, CD, *_ = self.kernels.aero_coefficients(
             self.data.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2], env[0], env[1], env[2], env[3]
         )
         return TruthState(
@@ -309,7 +303,7 @@ class Simulator:
             phi_rad=x[6],
             theta_rad=x[7],
             psi_rad=x[8],
-            gamma_rad=flight_path_angle(x),
+            gamma_rad=self.kernels.flight_path_angle(x),
             altitude_m=x[11],
             p_radps=x[3],
             q_radps=x[4],
@@ -317,7 +311,7 @@ class Simulator:
             thrust_N=u[3],
             elevator_rad=u[1],
             i_h_rad=env[0],
-            vs_mps=derivative_h(x),
+            vs_mps=self.kernels.derivative_h(x),
             aileron_rad=u[0],
             rudder_rad=u[2],
             rho_kgpm3=env[4],
@@ -333,7 +327,7 @@ class Simulator:
         vgamma_model(params, condition), which scales Table 1, this includes the tail term."""
         d, env = self.data, self._env()
         x, u = self.x, self.controls
-        Va, alpha, beta = air_data(x, env)
+        Va, alpha, beta = self.kernels.air_data(x, env)
         v = d.value
         ds, ls = env[2], env[1]
         cd = ds * np.array(
@@ -344,7 +338,7 @@ class Simulator:
             ]
         )
         cla = ls * (v("n") + v("tail_slope") * v("St") / v("S") * (1.0 - v("deps")))
-        CL, *_ = aero_coefficients(
+        CL, *_ = self.kernels.aero_coefficients(
             d.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2], env[0], env[1], env[2], env[3]
         )
         return np.array([*cd, CL - cla * alpha, cla])
