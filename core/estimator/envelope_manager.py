@@ -19,7 +19,14 @@ Without a database, until the first exact solve ends (a fresh machine compiles t
 for 25-50 s), a second worker solves coarse envelopes (core.rcam.envelope.coarse_envelope: 31 x 31,
 plain numpy, nothing to compile; `"envelope_source": "coarse"`), one at a time for the current
 estimate at the coarse grid's own resolution (`EnvelopeRequest.coarse_key`); the first exact
-envelope replaces them and stops that worker.
+envelope replaces them and stops that worker. A coarse solve takes 0.5-2 s on a loaded machine,
+longer than the identification's 0.5 s between estimates, so a coarse envelope for an identified
+estimate is solved robust to its posterior ellipsoid widened by `COARSE_WIDENING` and stays the
+current one for every later estimate whose own ellipsoid lies inside (`CoarseFor.covers`): the
+robust term of seed 000 eq. 25 is a max over the ellipsoid, so a larger one gives a larger
+Hamiltonian and smaller forward, backward and safe sets, and the envelope holds for every aircraft
+the current posterior admits. The lift and drag scales of the key are then not compared: they are
+functions of the coefficients that the ellipsoid test already covers.
 
 `EnvelopeView` is what a frame needs to know about the shown envelope (core.estimator.pipeline);
 `envelope_age_s` is the time since the shown envelope last matched the current estimate (0 while it
@@ -48,6 +55,13 @@ from core.rcam.vgamma import VGammaModel
 # The manager works for the display loop: its records go to the runtime's logger.
 log = logging.getLogger("sfe.runtime")
 
+# Coarse solves for a posterior are robust to its ellipsoid widened this much (module docstring): the
+# estimates of the next seconds then mostly fall inside it, for a safe set a few percent smaller.
+COARSE_WIDENING = 2.0
+# kappa of the robust solves (core.rcam.envelope.maneuvering_envelope's default): the ellipsoid is
+# (c - c_hat)^T Sigma^-1 (c - c_hat) <= kappa^2
+ROBUST_KAPPA = 2.0
+
 
 @dataclass(frozen=True)
 class EnvelopeRequest:
@@ -74,14 +88,62 @@ class EnvelopeRequest:
 
     def _key(self, scale: float) -> tuple:
         c = self.condition
+        scales = (round(c.lift_scale / (0.005 * scale)), round(c.drag_scale / (0.005 * scale)))
+        return scales + self._configuration(scale)
+
+    @property
+    def coarse_configuration(self) -> tuple:
+        """The coarse key without the lift and drag scales (what `CoarseFor.covers` compares)."""
+        return self._configuration(4.0)
+
+    def _configuration(self, scale: float) -> tuple:
+        c = self.condition
         return (
-            round(c.lift_scale / (0.005 * scale)),
-            round(c.drag_scale / (0.005 * scale)),
             None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
             round(math.degrees(c.i_h_rad) / (0.1 * scale)),
             round(c.thrust_max_fraction / (0.005 * scale)),
             round(math.degrees(self.phi) / (2.0 * scale)),
             round(self.altitude_m / (100.0 * scale)),
+        )
+
+
+def ellipsoid_within(c_in, cov_in, c_out, cov_out, kappa: float) -> bool:
+    """Whether {c: (c - c_in)^T cov_in^-1 (c - c_in) <= kappa^2} lies inside the same set of (c_out,
+    cov_out). Sufficient test, by the triangle inequality in cov_out's metric (L L^T = cov_out): every
+    c of the inner set is within |L^-1 (c_in - c_out)| + kappa sqrt(lambda_max(L^-1 cov_in L^-T)) of
+    c_out. A singular cov_out is said to contain nothing."""
+    try:
+        L = np.linalg.cholesky(np.asarray(cov_out, dtype=float))
+    except np.linalg.LinAlgError:
+        return False
+    shift = np.linalg.solve(L, np.asarray(c_in, dtype=float) - np.asarray(c_out, dtype=float))
+    inner = np.linalg.solve(L, np.linalg.solve(L, np.asarray(cov_in, dtype=float)).T)  # L^-1 cov_in L^-T
+    spread = float(np.linalg.eigvalsh(0.5 * (inner + inner.T))[-1])
+    return float(np.linalg.norm(shift)) + kappa * math.sqrt(max(spread, 0.0)) <= kappa
+
+
+@dataclass(frozen=True, eq=False)
+class CoarseFor:
+    """What a coarse envelope was solved for: the request's `coarse_key`, or, with a posterior, its
+    `coarse_configuration` and the widened ellipsoid (c, cov) the solve is robust to (module
+    docstring)."""
+
+    key: tuple
+    c: np.ndarray | None = None
+    cov: np.ndarray | None = None  # what the solve is given as sigma: the posterior's, widened
+
+    @classmethod
+    def of(cls, req: EnvelopeRequest) -> CoarseFor:
+        if req.sigma is None:
+            return cls(req.coarse_key)
+        sigma = np.asarray(req.sigma, dtype=float)
+        return cls(req.coarse_configuration, np.asarray(req.model.c, dtype=float), COARSE_WIDENING**2 * sigma)
+
+    def covers(self, req: EnvelopeRequest) -> bool:
+        if self.cov is None or req.sigma is None:
+            return self.cov is None and req.sigma is None and self.key == req.coarse_key
+        return self.key == req.coarse_configuration and ellipsoid_within(
+            req.model.c, req.sigma, self.c, self.cov, ROBUST_KAPPA
         )
 
 
@@ -167,9 +229,12 @@ def end_pool(pool: ProcessPoolExecutor, timeout_s: float = 2.0) -> None:
 @dataclass
 class Shown:
     envelope: object
-    key: tuple
+    key: tuple | CoarseFor  # CoarseFor for a coarse envelope
     source: EnvelopeSource
-    matched_wall: float  # last time its key equalled the estimate's
+    matched_wall: float  # last time it applied to the estimate
+
+    def applies(self, req: EnvelopeRequest) -> bool:
+        return self.key.covers(req) if isinstance(self.key, CoarseFor) else self.key == req.key
 
 
 class EnvelopeManager:
@@ -210,8 +275,8 @@ class EnvelopeManager:
         self._restart_at: float | None = None
         self._probe: Future | None = None
         self._coarse_pool: ProcessPoolExecutor | None = None
-        self._coarse: tuple[Future, tuple, float] | None = None  # (future, key, submitted)
-        self._coarse_key_done: tuple | None = None
+        self._coarse: tuple[Future, CoarseFor, float] | None = None  # (future, solved for, submitted)
+        self._coarse_done: CoarseFor | None = None
         self._started = time.monotonic()
 
     # -- worker process
@@ -285,7 +350,7 @@ class EnvelopeManager:
     def update(self, req: EnvelopeRequest, now: float) -> None:
         key = req.key
         shown = self.shown
-        if shown is not None and shown.key == (req.coarse_key if shown.source == "coarse" else key):
+        if shown is not None and shown.applies(req):
             shown.matched_wall = now
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)
@@ -390,10 +455,9 @@ class EnvelopeManager:
         unless an exact or database envelope is up."""
         if self._coarse_pool is None:
             return
-        key = req.coarse_key
         if self._coarse is not None and self._coarse[0].done():
-            fut, fkey, submitted = self._coarse
-            self._coarse, self._coarse_key_done = None, fkey
+            fut, solved_for, submitted = self._coarse
+            self._coarse, self._coarse_done = None, solved_for
             try:
                 env = fut.result()
                 problem = envelope_problem(env)
@@ -410,11 +474,12 @@ class EnvelopeManager:
                         env.solve_s,
                     )
                 self.problems.pop("coarse", None)
-                self._show(env, fkey, "coarse", now if fkey == key else submitted)
-        stale = self.shown is None or (self.shown.source == "coarse" and self.shown.key != key)
-        if self._coarse is None and stale and self._coarse_key_done != key:
-            fut = self._coarse_pool.submit(_coarse_solve, req.model, req.phi, req.beta, req.sigma, self.horizon_s)
+                self._show(env, solved_for, "coarse", now if solved_for.covers(req) else submitted)
+        stale = self.shown is None or (self.shown.source == "coarse" and not self.shown.applies(req))
+        if self._coarse is None and stale and not (self._coarse_done is not None and self._coarse_done.covers(req)):
+            solve_for = CoarseFor.of(req)
+            fut = self._coarse_pool.submit(_coarse_solve, req.model, req.phi, req.beta, solve_for.cov, self.horizon_s)
             if self.on_solved is not None:
                 on_solved = self.on_solved
                 fut.add_done_callback(lambda _: on_solved())
-            self._coarse = (fut, key, now)
+            self._coarse = (fut, solve_for, now)
