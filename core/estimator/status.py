@@ -13,7 +13,11 @@ judgement into the shown status:
   envelope yet), so the status must say so in the same frame, and bands that exist are shown;
 * degraded at once when a reason is one that no timing glitch produces (`StatusHold.immediate`:
   the identification adapting to a detected change, or not converged): the envelope may be
-  optimistic from that frame on, and the crew must not see `ok` over it.
+  optimistic from that frame on, and the crew must not see `ok` over it;
+* ok at once after a degraded frame whose every reason clears at once (`StatusHold.clear_at_once`:
+  the identification not converged yet, as in the first seconds of a flight): convergence is the
+  identifier's own decision at its 0.5 s updates (the window spans MIN_WINDOW_S and the MAP
+  iterations converge), reached once per window, not a timing that could flicker.
 
 While a condition is pending the shown status stays and its reasons are those of the shown status:
 an ok frame has no reasons; a degraded frame that is recovering says so and since when.
@@ -32,6 +36,8 @@ class StatusHold:
     recover_hold_s: float = 1.0  # ok must hold this long before degraded -> ok
     # degraded reasons shown at once (prefixes): the estimate itself is in doubt, not its timing
     immediate: tuple[str, ...] = ("identification adapting", "identification not converged")
+    # degraded reasons after which an ok frame is shown at once (prefixes; module docstring)
+    clear_at_once: tuple[str, ...] = ("identification not converged",)
 
 
 class StatusFilter:
@@ -44,15 +50,21 @@ class StatusFilter:
         self._raw: Status | None = None
         self._raw_since = 0.0
         self._held_reasons: list[str] = []
+        self._degraded_reasons: list[str] = []  # the last degraded frame's own reasons
 
     def reset(self) -> None:
         """A new scenario: the next frame's status is shown as it is."""
-        self.shown, self._raw = None, None
+        self.shown, self._raw, self._degraded_reasons = None, None, []
 
     def __call__(self, status: Status, reasons: list[str], now: float) -> tuple[Status, list[str]]:
         if status != self._raw:
             self._raw, self._raw_since = status, now
         held = now - self._raw_since
+        clears_at_once = bool(self._degraded_reasons) and all(
+            r.startswith(self.hold.clear_at_once) for r in self._degraded_reasons
+        )
+        if status == "degraded":
+            self._degraded_reasons = list(reasons)
         if self.shown is None or status == "failed" or self.shown == "failed":
             new = status
         elif (
@@ -61,7 +73,7 @@ class StatusFilter:
             and (held >= self.hold.degrade_hold_s or any(r.startswith(self.hold.immediate) for r in reasons))
         ):
             new = status
-        elif status == "ok" and self.shown == "degraded" and held >= self.hold.recover_hold_s:
+        elif status == "ok" and self.shown == "degraded" and (held >= self.hold.recover_hold_s or clears_at_once):
             new = status
         else:
             new = self.shown

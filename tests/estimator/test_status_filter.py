@@ -65,3 +65,21 @@ def test_identification_adapting_is_shown_in_its_first_frame():
     assert all(s == "degraded" for t, s in shown if 2.0 - 1e-9 <= t < 5.0 + 1.0 - 0.04)
     assert all(s == "ok" for t, s in shown if t >= 6.0 + 1e-9)
     assert f.changes == 2
+
+
+def test_ok_at_once_when_the_identification_converges():
+    """The first seconds of a flight: no envelope (failed), then degraded while the identification
+    has not converged; its first converged frame is ok at once (no recovery hold: convergence is the
+    identifier's own rule, it does not flicker). With a timing reason in the last degraded frame the
+    1 s recovery hold applies as usual."""
+    converging = ["identification not converged"]
+    f = StatusFilter()
+    frames = run(f, [("failed", ["no manoeuvring envelope computed yet"], 1.0), ("degraded", converging, 5.0)])
+    frames += [(6.0, *f("ok", [], 6.0))]
+    assert [s for _, s, _ in frames[:25]] == ["failed"] * 25
+    assert {s for _, s, _ in frames[25:-1]} == {"degraded"}
+    assert frames[-1][1:] == ("ok", [])
+    g = StatusFilter()
+    shown = run(g, [("degraded", converging, 1.0), ("degraded", [LAG, *converging], 0.04), ("ok", [], 2.0)])
+    back_ok = next(t for t, s, _ in shown if s == "ok")
+    assert back_ok == pytest.approx(1.04 + 1.0, abs=0.041)
