@@ -1,7 +1,8 @@
 """`sfe view [--port P] [--db PATH]`: the 3-D envelope viewer (viser) on loopback.
 
-Shows the RCAM V-gamma-phi trim volume of the nominal scenario and, when a Citation envelope store
-exists, the interpolated alpha-theta-q sets with sliders (core/viewer.py)."""
+Shows the RCAM V-gamma-phi trim volume of the nominal scenario and the Citation alpha-theta-q sets:
+interpolated from the Citation envelope store with sliders when it exists, else one paper case solved
+at start-up on a coarse grid in a background process (core/viewer.py)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ def register(sub) -> None:
         "--db",
         default=DEFAULT_STORE,
         metavar="PATH",
-        help=f"Citation envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE}); skipped if absent",
+        help=f"Citation envelope store (default: $SFE_CITATION_DB or {DEFAULT_STORE}); without one, a coarse "
+        "paper case solved at start-up",
     )
     p.add_argument(
         "--duration-s",
@@ -36,10 +38,17 @@ def register(sub) -> None:
 
 def start_viewer(port: int = 8081, db_path: str | None = DEFAULT_STORE):
     """Start the viewer and return it (also what `sfe serve` can call to run it beside the PFD)."""
-    from core.viewer import EnvelopeViewer
+    from core.viewer import EnvelopeViewer, start_case_solve
 
-    database = open_database("longitudinal", db_path) if db_path and os.path.exists(db_path) else None
-    return EnvelopeViewer(database, vgamma_model(load_rcam()), host=HOST, port=port)
+    model = vgamma_model(load_rcam())
+    if db_path and os.path.exists(db_path):
+        return EnvelopeViewer(open_database("longitudinal", db_path), model, host=HOST, port=port)
+    pending = start_case_solve()
+    try:
+        return EnvelopeViewer(None, model, host=HOST, port=port, case=pending)
+    except BaseException:
+        pending.end()
+        raise
 
 
 def run(args) -> int:

@@ -1,11 +1,13 @@
-"""3-D viewer (core/viewer.py, `sfe view`): isosurfaces, the RCAM V-gamma-phi trim volume, and the
-viser scene driven by the envelope database sliders."""
+"""3-D viewer (core/viewer.py, `sfe view`): isosurfaces, the RCAM V-gamma-phi trim volume, the
+viser scene driven by the envelope database sliders, and without a database the Citation case solved
+at start-up; the boxes centred as a row on the point the camera looks at."""
 
 from __future__ import annotations
 
 import socket
 import subprocess
 import sys
+import time
 from itertools import pairwise
 
 import httpx
@@ -19,7 +21,20 @@ from core.hj.grid import Grid
 from core.rcam.parameters import load_rcam
 from core.rcam.trim import trim_envelope
 from core.rcam.vgamma import vgamma_model
-from core.viewer import EnvelopeViewer, isosurface, mask_isosurface, rcam_trim_volume
+from core.viewer import (
+    START_UP_CASE,
+    EnvelopeViewer,
+    SolvedCase,
+    isosurface,
+    mask_isosurface,
+    rcam_trim_volume,
+    scene_offsets,
+    start_case_solve,
+)
+
+SMALL_RCAM = dict(
+    rcam_V=np.linspace(45, 130, 35), rcam_gamma_deg=np.linspace(-10, 10, 21), rcam_phi_deg=np.linspace(-60, 60, 25)
+)
 
 
 def radius(mach, altitude_m, loss):
@@ -164,18 +179,59 @@ def test_sfe_view_runs_and_rejects_a_bad_port(tmp_path):
     assert bad.returncode == 2 and "--port" in bad.stderr
 
 
+def test_scene_boxes_sit_in_a_row_centred_where_the_camera_looks():
+    assert scene_offsets(["rcam"]) == {"rcam": (0.0, 0.0, 0.0)}
+    both = scene_offsets(["citation", "rcam"])
+    assert both == {"citation": (-1.5, 0.0, 0.0), "rcam": (1.5, 0.0, 0.0)}  # [-1, 1] boxes, a unit apart
+    assert np.mean(list(both.values()), axis=0).tolist() == [0.0, 0.0, 0.0]
+
+
 def test_viewer_centres_the_trim_volume_when_it_is_alone():
-    """Without a Citation database the RCAM volume is the scene: centred where the camera looks,
-    not left 3 units to the side where the Citation box would be (and the panel says what is missing)."""
-    v = EnvelopeViewer(
-        None,
-        vgamma_model(load_rcam()),
-        port=free_port(),
-        rcam_V=np.linspace(45, 130, 35),
-        rcam_gamma_deg=np.linspace(-10, 10, 21),
-        rcam_phi_deg=np.linspace(-60, 60, 25),
-    )
+    """Without any Citation sets the RCAM volume is the scene: centred where the camera looks
+    (and the panel says what is missing)."""
+    v = EnvelopeViewer(None, vgamma_model(load_rcam()), port=free_port(), **SMALL_RCAM)
     try:
-        assert set(v.meshes) == {"/rcam/trim"} and v.offsets["/rcam/trim"] == (0.0, 0.0, 0.0)
+        assert set(v.meshes) == {"/rcam/trim"} and v.offsets == {"rcam": (0.0, 0.0, 0.0)}
+        assert "no longitudinal envelope database" in v.citation_label.content
+    finally:
+        v.stop()
+
+
+def test_viewer_shows_a_solved_case_without_a_database():
+    """One solved case (synthetic, the Citation store's layout): its sets at the horizon slider, the
+    panel labelled as the start-up case, the two boxes centred as a row."""
+    case = SolvedCase(START_UP_CASE, synthetic_3d(Synthetic3D(0.4, 0.0, 0.0)))
+    v = EnvelopeViewer(None, vgamma_model(load_rcam()), port=free_port(), case=case, **SMALL_RCAM)
+    try:
+        assert set(v.meshes) == {"/citation/forward", "/citation/backward", "/citation/target", "/rcam/trim"}
+        assert v.offsets == {"citation": (-1.5, 0.0, 0.0), "rcam": (1.5, 0.0, 0.0)}
+        assert "one case solved at start-up: Mach 0.4, altitude 0 m, tail loss 0 %" in v.citation_label.content
+        assert not hasattr(v, "mach")  # one flight condition: no condition sliders
+        v.horizon.value = 0.5
+        v.update()
+        small = v.meshes["/citation/backward"]
+        v.horizon.value = 1.5
+        v.update()
+        assert v.meshes["/citation/backward"] > small  # the synthetic backward set grows with the horizon
+    finally:
+        v.stop()
+
+
+@pytest.mark.slow
+def test_viewer_solves_the_start_up_case_in_the_background():
+    """`sfe view` without a Citation store: the viewer is up at once, the panel says the case is being
+    solved, and the paper's corner case (41^3 nodes) is shown once its low-priority process is done;
+    backward set at 1 s inside the grid, target inside the backward set (it is reached at once)."""
+    v = EnvelopeViewer(None, None, port=free_port(), case=start_case_solve())
+    try:
+        assert "solving one paper case" in v.citation_label.content and not v.meshes
+        deadline, drawn = time.monotonic() + 300.0, {"/citation/forward", "/citation/backward", "/citation/target"}
+        while not drawn <= set(v.meshes) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert drawn <= set(v.meshes), v.citation_label.content
+        assert v.case.grid.shape == (41, 41, 41) and "41x41x41 nodes" in v.citation_label.content
+        backward, target = v.case.value("backward", 1.0), v.case.value("target")
+        assert 0.0 < (backward <= 0).mean() < 1.0 and not ((target <= 0) & (backward > 0)).any()
+        assert v.pending is None  # its process ended
     finally:
         v.stop()
