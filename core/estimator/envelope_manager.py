@@ -58,6 +58,8 @@ log = logging.getLogger("sfe.runtime")
 # Coarse solves for a posterior are robust to its ellipsoid widened this much (module docstring): the
 # estimates of the next seconds then mostly fall inside it, for a safe set a few percent smaller.
 COARSE_WIDENING = 2.0
+# the longest the exact worker waits for the coarse worker's first envelope (EnvelopeManager.start)
+EXACT_START_DELAY_S = 20.0
 # kappa of the robust solves (core.rcam.envelope.maneuvering_envelope's default): the ellipsoid is
 # (c - c_hat)^T Sigma^-1 (c - c_hat) <= kappa^2
 ROBUST_KAPPA = 2.0
@@ -277,13 +279,23 @@ class EnvelopeManager:
         self._coarse_pool: ProcessPoolExecutor | None = None
         self._coarse: tuple[Future, CoarseFor, float] | None = None  # (future, solved for, submitted)
         self._coarse_done: CoarseFor | None = None
+        self._coarse_ready: Future | None = None  # the coarse worker's start-up (its imports)
+        self._exact_deferred = False  # the exact worker waits for the first coarse envelope (`start`)
         self._started = time.monotonic()
 
     # -- worker process
     def start(self) -> None:
-        """The exact-solve worker now (it loads or, on a fresh machine, compiles its kernels first:
-        25-50 s, then reports its pid), and without a database the coarse worker (`start_coarse`)."""
+        """Without a database the coarse worker (`start_coarse`), and the exact-solve worker (it loads
+        or, on a fresh machine, compiles its kernels first: 25-50 s of a core, then reports its pid):
+        at once, or while the coarse worker runs once it has shown its first envelope (at the latest
+        EXACT_START_DELAY_S later), so that a compilation does not slow the coarse worker's start-up and
+        first solve, which the first envelope of a fresh machine waits for."""
         self.start_coarse()
+        self._exact_deferred = self._coarse_pool is not None and self.shown is None
+        if not self._exact_deferred:
+            self._start_exact()
+
+    def _start_exact(self) -> None:
         if self.exact and self._pool is None:
             log.info(
                 "exact-solve worker starting: loading the level-set kernels (compiling them takes "
@@ -304,10 +316,10 @@ class EnvelopeManager:
         )
         self._started = time.monotonic()
         self._coarse_pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-        self._coarse_pool.submit(_worker_ready)
+        self._coarse_ready = self._coarse_pool.submit(_worker_ready)
 
     def stop(self) -> None:
-        self._restart_at = None
+        self._restart_at, self._exact_deferred = None, False
         if self._pool is not None:
             end_pool(self._pool)
             self._pool = None
@@ -330,6 +342,9 @@ class EnvelopeManager:
         self._restart_at = now + delay
 
     def _supervise_worker(self, now: float) -> None:
+        if self._exact_deferred and (self.shown is not None or now - self._started >= EXACT_START_DELAY_S):
+            self._exact_deferred = False
+            self._start_exact()
         if self._pool is None:
             if self._restart_at is not None and now >= self._restart_at:
                 self._restart_at = None
@@ -476,7 +491,11 @@ class EnvelopeManager:
                 self.problems.pop("coarse", None)
                 self._show(env, solved_for, "coarse", now if solved_for.covers(req) else submitted)
         stale = self.shown is None or (self.shown.source == "coarse" and not self.shown.applies(req))
-        if self._coarse is None and stale and not (self._coarse_done is not None and self._coarse_done.covers(req)):
+        done = self._coarse_done is not None and self._coarse_done.covers(req)
+        # nothing is queued while the worker starts up (seconds): the first solve is then for the estimate
+        # current when it can start, not for the one of the first frame, which the identification has left
+        starting = self._coarse_ready is not None and not self._coarse_ready.done()
+        if self._coarse is None and stale and not done and not starting:
             solve_for = CoarseFor.of(req)
             fut = self._coarse_pool.submit(_coarse_solve, req.model, req.phi, req.beta, solve_for.cov, self.horizon_s)
             if self.on_solved is not None:
