@@ -1,12 +1,16 @@
-"""The first seconds of `sfe serve` on a fresh machine (issue 16): an empty HOME, so no compiled
-level-set kernels (~/.cache/sfe/hj_kernels) and no value database. The first ok frame comes from the coarse uncompiled solve within
-10 s; while the database is built in the background (from the first exact envelope on, when the
-kernels are compiled) the stream keeps >= 20 Hz; the start-up
-output names the PFD first and holds no access lines."""
+"""The first seconds of `sfe serve` on a fresh machine and a fresh checkout (issue 16), in the default
+(identified) mode: a copy of the tree without any numba cache beside its sources, NUMBA_CACHE_DIR an
+empty directory and an empty HOME, so no compiled truth, Hamiltonian or level-set kernel
+(~/.cache/sfe/hj_kernels) and no value database. The truth flies interpreted (compiles nothing), the
+first envelopes come from the coarse uncompiled solve, and the first ok frame, which waits for the
+identification to converge (a 5 s window of flight), comes within 10 s; while the database is built
+in the background (from the first exact envelope on, once the kernels are compiled) the stream keeps
+>= 20 Hz; the start-up output names the PFD first and holds no access lines."""
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -17,6 +21,8 @@ from test_server_api import REPO, free_port, stop_server
 
 FIRST_OK_S = 10.0
 MIN_RATE_HZ = 20.0
+# what a fresh checkout does not have: numba's caches beside the sources, and what no checkout ships
+NOT_IN_A_CHECKOUT = (".git", "__pycache__", "*.nbi", "*.nbc", "*.egg-info", ".pytest_cache", "artifacts")
 
 
 def poll_first_ok(http: httpx.Client, proc: subprocess.Popen, started: float, deadline_s: float) -> float | None:
@@ -41,34 +47,21 @@ def stream_rate(http: httpx.Client, window_s: float) -> float:
     return (seq1 - seq0) / (t1 - t0)
 
 
-@pytest.fixture(scope="module")
-def simulator_kernels():
-    """numba keeps the truth simulator's compiled kernels beside its sources (its in-tree cache),
-    part of the checkout, not of HOME: compiled by the checkout's first run (at install). A start
-    with that cache empty as well is bounded by that compile (README, Display server and PFD)."""
-    code = (
-        "from core.rcam.truth.simulator import Simulator; from core.scenario import load_scenario; "
-        "Simulator(load_scenario('nominal')).step(1)"
-    )
-    subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True, env={**os.environ, "PYTHONPATH": str(REPO)})
-
-
 @pytest.mark.slow
-@pytest.mark.usefixtures("simulator_kernels")
-def test_fresh_machine_first_ok_within_10_s_and_20_hz_during_database_build(tmp_path):
-    home = tmp_path / "home"
+def test_fresh_checkout_first_ok_within_10_s_and_20_hz_during_database_build(tmp_path):
+    checkout, home, numba_cache = tmp_path / "checkout", tmp_path / "home", tmp_path / "numba"
+    shutil.copytree(REPO, checkout, ignore=shutil.ignore_patterns(*NOT_IN_A_CHECKOUT))
     home.mkdir()
+    numba_cache.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("SFE_DB", "SFE_KERNEL_DIR")}
-    env.update(HOME=str(home), SFE_TOKEN="")
+    env.update(HOME=str(home), NUMBA_CACHE_DIR=str(numba_cache), PYTHONPATH=str(checkout), SFE_TOKEN="")
     port = free_port()
     out, err = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
     started = time.monotonic()
     with out.open("w") as o, err.open("w") as e:
-        # oracle mode: in identified mode ok waits besides for the identification to converge, which
-        # takes flight time, not start-up (about 8 s of it in nominal flight)
         proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--no-viewer", "--mode", "oracle"],
-            cwd=REPO,
+            [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--no-viewer"],
+            cwd=checkout,
             env=env,
             stdout=o,
             stderr=e,
@@ -80,7 +73,7 @@ def test_fresh_machine_first_ok_within_10_s_and_20_hz_during_database_build(tmp_
         first_ok = poll_first_ok(http, proc, started, 60.0)
         limits = http.get("/api/limits").json()
         health = http.get("/api/health").json()
-        deadline = time.monotonic() + 180.0  # the build starts at the first exact envelope
+        deadline = time.monotonic() + 240.0  # the build starts at the first exact envelope
         while health["database_build"] != "running" and time.monotonic() < deadline:
             time.sleep(1.0)
             health = http.get("/api/health").json()
@@ -90,9 +83,13 @@ def test_fresh_machine_first_ok_within_10_s_and_20_hz_during_database_build(tmp_
         http.close()
         stop_server(proc)
     stdout, stderr = out.read_text(), err.read_text()
-    print(f"first ok frame {first_ok} s after start; stream {rate:.1f} Hz during the build ({building})")
-    assert first_ok is not None and first_ok <= FIRST_OK_S, (first_ok, stderr[-3000:])
-    assert limits["envelope_source"] in ("coarse", "exact"), limits["envelope_source"]
+    steps = "\n".join(line for line in stderr.splitlines() if " sfe." in line)  # what ran when
+    print(f"first ok frame {first_ok} s after start; stream {rate:.1f} Hz during the build ({building})\n{steps}")
+    assert first_ok is not None and first_ok <= FIRST_OK_S, (first_ok, steps[:3000])
+    assert limits["source"] == "identified" and limits["envelope_source"] in ("coarse", "exact"), limits
+    assert "interpreted dynamics" in stderr, stderr[-3000:]
+    # the server compiled no truth kernel: numba's cache holds none of core/rcam/truth/rcam6dof.py's
+    assert not [p.name for p in numba_cache.rglob("rcam6dof.*")]
     assert building == "running", health
     assert rate >= MIN_RATE_HZ, (rate, stderr[-3000:])
     assert stdout.splitlines()[0] == f"sfe serve: PFD at http://localhost:{port}/", stdout

@@ -125,12 +125,17 @@ def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path)
         "--mode", "identified", "--speed", "5", wait_ok=False, env={"SFE_DB": str(tmp_path / "none.npz")}
     ) as s:
         with s.stream() as ws:
-            frame, _ = next_frame(
+            frame, _ = next_frame(  # the exact envelope's edge (a coarse one may be ok before it)
                 ws,
-                lambda f: f["source"] == "identified" and f["status"] == "ok" and abs(f["state"]["gamma_deg"]) < 1.0,
-                60.0,
+                lambda f: (
+                    f["source"] == "identified"
+                    and f["status"] == "ok"
+                    and f["envelope_source"] == "exact"
+                    and abs(f["state"]["gamma_deg"]) < 1.0
+                ),
+                120.0,
             )
-            assert frame["envelope_source"] == "exact" and frame["status_reasons"] == []
+            assert frame["status_reasons"] == []
             a0 = low_edge(frame["speed_tape"]["amber"])
             c0 = frame["coefficients"]
             r = s.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
