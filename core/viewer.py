@@ -213,8 +213,8 @@ class EnvelopeViewer:
             self._citation_gui(gui, database.horizons_s, sliders=True)
         elif case is not None:
             self.citation_label = gui.add_markdown(
-                "**Citation II**: solving one paper case at start-up (its kernels are compiled the first "
-                "time on a machine, about a minute)"
+                "**Citation II**: solving one paper case at start-up (its kernels are compiled first, the "
+                "first time on a machine)"
                 if self.case is None
                 else f"**Citation II**: {self.case.label()}"
             )
