@@ -71,13 +71,14 @@ from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
 if TYPE_CHECKING:
     from core.identification import IdentificationResult
+    from core.rcam.truth.rcam6dof import TruthKernels
 
 log = logging.getLogger("sfe.runtime")
 
 RATE_WINDOW_S = 2.0  # health's frame and step rates count the last this many seconds
 
 
-def truth_kernels(speed: float, interpreted_max_speed: float):
+def truth_kernels(speed: float, interpreted_max_speed: float) -> TruthKernels:
     """The truth simulator's dynamics for a flight at `speed` x real time. Up to `interpreted_max_speed`
     interpreted (core.rcam.truth.rcam6dof.interpreted_kernels): nothing to compile, so a checkout that
     never ran the compiled ones flies at once, for ~220 us of CPU per 100 Hz step (2 % of a core at
