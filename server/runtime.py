@@ -73,10 +73,26 @@ from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
 if TYPE_CHECKING:
     from core.identification import IdentificationResult
+    from core.rcam.truth.rcam6dof import TruthKernels
 
 log = logging.getLogger("sfe.runtime")
 
 RATE_WINDOW_S = 2.0  # health's frame and step rates count the last this many seconds
+
+
+def truth_kernels(speed: float, interpreted_max_speed: float) -> TruthKernels:
+    """The truth simulator's dynamics for a flight at `speed` x real time. Up to `interpreted_max_speed`
+    interpreted (core.rcam.truth.rcam6dof.interpreted_kernels): nothing to compile, so a checkout that
+    never ran the compiled ones flies at once, for ~220 us of CPU per 100 Hz step (2 % of a core at
+    real time, 9 % at 4x); faster flights take the compiled ones (~55 us), which a fresh checkout
+    compiles before its first step."""
+    from core.rcam.truth.rcam6dof import COMPILED, interpreted_kernels
+
+    if speed <= interpreted_max_speed:
+        log.info("truth simulator: interpreted dynamics (nothing to compile at %g x real time)", speed)
+        return interpreted_kernels()
+    log.info("truth simulator: compiled dynamics for %g x real time (compiled the first time on a checkout)", speed)
+    return COMPILED
 
 
 class InjectionLimit(RuntimeError):
@@ -104,6 +120,7 @@ class RuntimeConfig:
     database_build_delay_s: float = 120.0  # start the build then at the latest (module docstring)
     truth: str = "rcam"  # the truth simulator: "rcam" or "jsbsim:NAME" (core/jsbsim/spec.py)
     aircraft: str | None = None  # aircraft file the estimator uses (None: the truth's own)
+    interpreted_truth_max_speed: float = 4.0  # up to this speed the truth flies interpreted (`truth_kernels`)
 
 
 class Runtime:
@@ -139,8 +156,8 @@ class Runtime:
         self._started = time.monotonic()
         self.status_filter = StatusFilter(config.status_hold)
         self.envelopes = self._envelope_manager()
-        self.envelopes.start_coarse()  # its worker starts up while the simulator's kernels load or compile
-        log.info("truth simulator: loading its kernels (compiled the first time on a machine)")
+        self.envelopes.start_coarse()  # its worker starts up while the simulator is built
+        self._truth_kernels = truth_kernels(config.speed, config.interpreted_truth_max_speed)
         t0 = time.perf_counter()
         self._new_simulator(config.scenario)
         log.info("truth simulator ready in %.1f s", time.perf_counter() - t0)
@@ -233,7 +250,14 @@ class Runtime:
         from core.jsbsim.truth import truth_simulator
 
         cfg = self.config
-        sim = truth_simulator(cfg.truth, scenario, aircraft=cfg.aircraft, seed=cfg.seed, rate_hz=cfg.sim_rate_hz)
+        sim = truth_simulator(
+            cfg.truth,
+            scenario,
+            aircraft=cfg.aircraft,
+            rcam_kernels=self._truth_kernels,
+            seed=cfg.seed,
+            rate_hz=cfg.sim_rate_hz,
+        )
         identifier, air_data = None, None
         if self.config.mode == "identified":
             from core.identification import OnlineIdentifier

@@ -59,16 +59,17 @@ RHO_SLUG_FT3 = 515.3788  # kg/m^3 per slug/ft^3
 _IX = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 
 
-def truth_simulator(spec: str, scenario: Scenario, aircraft: str | None = None, **kwargs):
+def truth_simulator(spec: str, scenario: Scenario, aircraft: str | None = None, rcam_kernels=None, **kwargs):
     """The truth simulator of a `--truth` spec with the simulator keywords (seed, rate_hz,
-    excitation, sensor_rate_hz); `aircraft`: the aircraft file of a JSBSim truth (default its name)."""
+    excitation, sensor_rate_hz); `aircraft`: the aircraft file of a JSBSim truth (default its name);
+    `rcam_kernels`: the RCAM truth's dynamics, compiled or interpreted (None: compiled)."""
     model = truth_model(spec)
     if model is None:
-        from core.rcam.truth.simulator import Simulator
+        from core.rcam.truth.simulator import COMPILED, Simulator
 
         if aircraft not in (None, "rcam"):
             raise ValueError(f"--aircraft {aircraft!r}: the RCAM truth flies the 'rcam' aircraft file")
-        return Simulator(scenario, **kwargs)
+        return Simulator(scenario, kernels=COMPILED if rcam_kernels is None else rcam_kernels, **kwargs)
     return JSBSimTruth(scenario, model, load_aircraft(aircraft or model), **kwargs)
 
 
