@@ -17,13 +17,17 @@ in simulated seconds after the event (`t_event`; a ramp ends at `t_end`):
 * ok: the first `ok` frame after the degraded one;
 * optimistic: seconds of identified `ok` frames whose envelope allows a speed more than 5 kt beyond
   the reference's (low-speed red limit below it, or high-speed red limit above it);
+* optim fp: seconds of identified `ok` frames whose envelope allows a flight path more than 1 deg
+  steeper than the reference's (the vertical-speed tape's red limits as flight-path angles
+  asin(VS / V) at the frame's true airspeed: the lower one below the reference's, or the upper one
+  above it);
 * oracle degraded / ok: the same two times in oracle mode (the envelope's own lag).
 
 Reference (issue 15): the oracle's limit at the same simulated time plus the steady
 identified-minus-oracle offset, measured over [t_event - 10, t_event - 1] s before the event and
 over the last 10 s of the run after it (the truth's effective model differs from Table 1's by the
 tail term), the offset switching at a step and interpolated linearly across a ramp.
-Goals: detect <= 1 s, 3 kt <= 3 s after t_end, optimistic 0 s.
+Goals: detect <= 1 s, 3 kt <= 3 s after t_end, optimistic and optim fp 0 s.
 
 Times are in simulated seconds; frames arrive every `speed / frame_rate_hz` simulated seconds
 (0.1 s at 2x), and an exact re-solve's wall time counts `speed` times over in simulated time.
@@ -51,6 +55,7 @@ from websockets.sync.client import connect
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # this checkout's core, as the server subprocess (cwd REPO) uses
 
+from core.atmosphere import FPM_PER_MPS  # noqa: E402
 from core.scenario import load_scenario  # noqa: E402
 
 START_S = 180.0  # server start-up, first envelope included (cold caches on a shared machine)
@@ -58,6 +63,7 @@ PRE_WINDOW_S = (10.0, 1.0)  # pre-event offset over [t_event - 10, t_event - 1] 
 POST_WINDOW_S = 10.0  # settled offset over the run's last 10 s
 WITHIN_KT = 3.0
 OPTIMISTIC_KT = 5.0
+OPTIMISTIC_DEG = 1.0
 
 
 @dataclass(frozen=True)
@@ -165,13 +171,21 @@ class Server:
         self.log.close()
 
 
-def red_limits(frame: dict) -> tuple[float, float]:
-    """(low-speed red limit, high-speed red limit) in IAS kt around the shown speed; NaN where the
-    tape has none (status failed: no bands)."""
-    ias, red = frame["state"]["ias_kt"], frame["speed_tape"]["red"]
-    below = [b[1] for b in red if b[1] is not None and b[1] <= ias]
-    above = [b[0] for b in red if b[0] is not None and b[0] >= ias]
+def red_limits(frame: dict, tape: str = "speed_tape", reading: str = "ias_kt") -> tuple[float, float]:
+    """(lower red limit, upper red limit) of a tape around the shown reading (IAS kt on the speed
+    tape, VS fpm on the vertical-speed tape); NaN where the tape has none (status failed: no bands)."""
+    now, red = frame["state"][reading], frame[tape]["red"]
+    below = [b[1] for b in red if b[1] is not None and b[1] <= now]
+    above = [b[0] for b in red if b[0] is not None and b[0] >= now]
     return (max(below) if below else math.nan), (min(above) if above else math.nan)
+
+
+def flight_path_limits(frame: dict) -> tuple[float, float]:
+    """The vertical-speed tape's red limits as flight-path angles (deg) at the frame's airspeed."""
+    v_fpm = frame["state"]["tas_mps"] * FPM_PER_MPS
+    return tuple(
+        math.degrees(math.asin(max(-1.0, min(1.0, x / v_fpm)))) for x in red_limits(frame, "vs_tape", "vs_fpm")
+    )
 
 
 @dataclass(frozen=True)
@@ -181,22 +195,35 @@ class Series:
     hi: np.ndarray
     status: list[str]
     adapting: np.ndarray
+    fp_lo: np.ndarray  # flight-path limits, deg
+    fp_hi: np.ndarray
 
     @classmethod
     def of(cls, frames: list[dict]) -> Series:
         lim = np.array([red_limits(f) for f in frames])
+        fp = np.array([flight_path_limits(f) for f in frames])
         return cls(
             t=np.array([f["t_s"] for f in frames]),
             lo=lim[:, 0],
             hi=lim[:, 1],
+            fp_lo=fp[:, 0],
+            fp_hi=fp[:, 1],
             status=[f["status"] for f in frames],
             adapting=np.array([any("identification adapting" in r for r in f["status_reasons"]) for f in frames]),
         )
 
 
-def steady_offset(ident: Series, oracle_lo: np.ndarray, oracle_hi: np.ndarray, window: tuple[float, float]):
-    sel = (ident.t >= window[0]) & (ident.t <= window[1])
-    return (float(np.nanmedian(ident.lo[sel] - oracle_lo[sel])), float(np.nanmedian(ident.hi[sel] - oracle_hi[sel])))
+def reference(ident_x: np.ndarray, oracle_x: np.ndarray, t: np.ndarray, t_event: float, share: np.ndarray):
+    """The oracle's limit plus the steady identified-minus-oracle offset (module docstring):
+    (reference, offset before, offset after)."""
+
+    def offset(lo: float, hi: float) -> float:
+        sel = (t >= lo) & (t <= hi)
+        return float(np.nanmedian(ident_x[sel] - oracle_x[sel]))
+
+    pre = offset(t_event - PRE_WINDOW_S[0], t_event - PRE_WINDOW_S[1])
+    post = offset(t[-1] - POST_WINDOW_S, t[-1])
+    return oracle_x + pre + share * (post - pre), pre, post
 
 
 def first(t: np.ndarray, mask: np.ndarray, after: float) -> float:
@@ -205,16 +232,17 @@ def first(t: np.ndarray, mask: np.ndarray, after: float) -> float:
 
 
 def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict:
-    olo, ohi = (np.interp(ident.t, oracle.t, x) for x in (oracle.lo, oracle.hi))
-    pre = steady_offset(ident, olo, ohi, (t_event - PRE_WINDOW_S[0], t_event - PRE_WINDOW_S[1]))
-    post = steady_offset(ident, olo, ohi, (ident.t[-1] - POST_WINDOW_S, ident.t[-1]))
     share = (
         np.clip((ident.t - t_event) / (t_end - t_event), 0.0, 1.0)
         if t_end > t_event
         else (ident.t >= t_event).astype(float)
     )
-    ref_lo = olo + pre[0] + share * (post[0] - pre[0])
-    ref_hi = ohi + pre[1] + share * (post[1] - pre[1])
+    ref_lo, ref_hi, ref_fp_lo, ref_fp_hi = (
+        reference(getattr(ident, x), np.interp(ident.t, oracle.t, getattr(oracle, x)), ident.t, t_event, share)
+        for x in ("lo", "hi", "fp_lo", "fp_hi")
+    )
+    pre, post = (ref_lo[1], ref_hi[1]), (ref_lo[2], ref_hi[2])
+    ref_lo, ref_hi, ref_fp_lo, ref_fp_hi = ref_lo[0], ref_hi[0], ref_fp_lo[0], ref_fp_hi[0]
     within = (np.abs(ident.lo - ref_lo) <= WITHIN_KT) & (np.abs(ident.hi - ref_hi) <= WITHIN_KT)
     after = ident.t >= t_event
     outside = np.flatnonzero(after & ~within)
@@ -226,6 +254,9 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
     ok = np.array([s == "ok" for s in ident.status])
     degraded = np.array([s == "degraded" for s in ident.status])
     optimistic = ok & after & ((ident.lo < ref_lo - OPTIMISTIC_KT) | (ident.hi > ref_hi + OPTIMISTIC_KT))
+    optimistic_fp = (
+        ok & after & ((ident.fp_lo < ref_fp_lo - OPTIMISTIC_DEG) | (ident.fp_hi > ref_fp_hi + OPTIMISTIC_DEG))
+    )
     t_degraded = first(ident.t, degraded, t_event)
     o_ok = np.array([s == "ok" for s in oracle.status])
     o_degraded = np.array([s == "degraded" for s in oracle.status])
@@ -239,6 +270,7 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
         "within_share": float(within[ident.t >= t_end + 3.0].mean()),
         "ok": first(ident.t, ok, t_degraded) - t_event if math.isfinite(t_degraded) else math.nan,
         "optimistic_s": float(optimistic.sum()) * dt,
+        "optimistic_fp_s": float(optimistic_fp.sum()) * dt,
         "oracle_degraded": o_t_degraded - t_event,
         "oracle_ok": first(oracle.t, o_ok, o_t_degraded) - t_event if math.isfinite(o_t_degraded) else math.nan,
         "offset_pre_kt": pre,
@@ -253,14 +285,14 @@ def cell(x: float) -> str:
 
 def table(rows: dict[str, dict]) -> str:
     head = (
-        f"{'case':<15}{'detect':>8}{'degraded':>10}{'3 kt':>7}{'(-end)':>8}{'in 3kt':>8}{'ok':>7}{'optim':>7}"
+        f"{'case':<15}{'detect':>8}{'degraded':>10}{'3 kt':>7}{'(-end)':>8}{'in 3kt':>8}{'ok':>7}{'optim':>7}{'opt fp':>8}"
         f"{'or.deg':>8}{'or.ok':>7}   offset lo/hi pre -> post (kt)"
     )
     lines = [head, "-" * len(head)]
     for name, m in rows.items():
         lines.append(
             f"{name:<15}{cell(m['detect']):>8}{cell(m['degraded']):>10}{cell(m['within_3kt']):>7}"
-            f"{cell(m['within_after_end']):>8}{m['within_share']:>8.0%}{cell(m['ok']):>7}{cell(m['optimistic_s']):>7}"
+            f"{cell(m['within_after_end']):>8}{m['within_share']:>8.0%}{cell(m['ok']):>7}{cell(m['optimistic_s']):>7}{cell(m['optimistic_fp_s']):>8}"
             f"{cell(m['oracle_degraded']):>8}{cell(m['oracle_ok']):>7}   "
             f"{m['offset_pre_kt'][0]:+.1f}/{m['offset_pre_kt'][1]:+.1f} -> "
             f"{m['offset_post_kt'][0]:+.1f}/{m['offset_post_kt'][1]:+.1f}"
@@ -296,7 +328,7 @@ def main(argv: list[str] | None = None) -> None:
         f"{next(iter(rows.values()))['frame_dt_s']:.2f} s); 3 kt (-end): after the ramp's end"
     )
     print(table(rows))
-    print("goals: detect <= 1 s, 3 kt (-end) <= 3 s, optim 0 s")
+    print("goals: detect <= 1 s, 3 kt (-end) <= 3 s, optim 0 s, opt fp 0 s")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

@@ -89,6 +89,7 @@ class RuntimeConfig:
     sim_rate_hz: float = 100.0
     frame_rate_hz: float = 25.0
     identification_period_s: float = 0.5
+    identification_screen_period_s: float = 0.05  # the sequential change test between updates
     identification_window_s: float = 30.0
     exact_solve: bool = True
     value_db_path: str | None = None  # None: core.rcam.database's default database
@@ -347,20 +348,27 @@ class Runtime:
 
     def _identification_loop(self) -> None:
         backoff = Backoff()
+        next_update = time.monotonic()
         while not self._stop.is_set():
             with self._lock:
                 identifier = self.identifier
                 samples = list(self._samples)
                 self._samples.clear()
-            wait = self.config.identification_period_s
+            wait = self.config.identification_screen_period_s
             if identifier is not None:
                 try:
                     for s in samples:
                         identifier.add(s)
-                    result = identifier.update()
-                    with self._lock:
-                        if self.identifier is identifier:
-                            self._ident_result = result
+                    # the full update every identification_period_s, the sequential test of the
+                    # blocks in between (core.identification.monitor: degraded within blocks of a change)
+                    due = time.monotonic() >= next_update
+                    if due:
+                        next_update = time.monotonic() + self.config.identification_period_s
+                    result = identifier.update() if due else identifier.screen()
+                    if result is not None:
+                        with self._lock:
+                            if self.identifier is identifier:
+                                self._ident_result = result
                     backoff.succeeded()
                     self.faults.clear("identification")
                 except ValueError as err:  # too few samples in the window yet

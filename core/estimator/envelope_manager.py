@@ -43,6 +43,7 @@ import numpy as np
 from core.backoff import Backoff
 from core.condition import AircraftCondition
 from core.estimator.frame import EnvelopeSource
+from core.rcam.database import robust_scale_margins
 from core.rcam.vgamma import VGammaModel
 
 # The manager works for the display loop: its records go to the runtime's logger.
@@ -74,9 +75,14 @@ class EnvelopeRequest:
 
     def _key(self, scale: float) -> tuple:
         c = self.condition
+        # the posterior's width enters both sources as relative lift/drag scale margins (the robust
+        # term of eq. 25, core.rcam.database.robust_scale_margins): quantised like the scales, so a
+        # narrowing posterior replaces the more conservative envelope and a steady one keeps it
+        margins = (0.0, 0.0) if self.sigma is None else robust_scale_margins(self.model, self.sigma)
         return (
             round(c.lift_scale / (0.005 * scale)),
             round(c.drag_scale / (0.005 * scale)),
+            *(round(m / (0.005 * scale)) for m in margins),
             None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
             round(math.degrees(c.i_h_rad) / (0.1 * scale)),
             round(c.thrust_max_fraction / (0.005 * scale)),

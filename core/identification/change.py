@@ -50,6 +50,9 @@ class ChangeDetection:
     # keeping data from before the change biases the estimate (an optimistic envelope). A bar this
     # low drops the last, barely distinguishable 0.5 s of a ramp too (tests/core/test_ident_change.py)
     adapting_log_bf_threshold: float = -6.0
+    # after an alarm of the sequential test (core.identification.monitor) the data already disagree
+    # with the estimate, so a change needs less evidence of its own: Jeffreys' "decisive" log 100
+    screened_log_bf_threshold: float = 4.6
     start_quantile: float = 0.9  # the window restarts at this quantile of p(tau | change)
     search_s: float = 2.0  # candidate change times lie within the last search_s seconds
     min_after_s: float = 0.25  # at least this much data after a candidate tau

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from core.identification.change import ChangeDetection, ChangePoint, locate_change, split_log_bayes_factors
+from core.identification.monitor import InnovationMonitor, SequentialTest
 from core.identification.posterior import IdentificationPrior, map_estimate, structure_error_covariance
 from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats
 from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
@@ -93,6 +94,7 @@ class OnlineIdentifier:
         detection: ChangeDetection | None = ChangeDetection(),
         state_precision: str = "diagonal",
         structure_error: bool = True,
+        sequential: SequentialTest | None = SequentialTest(),
     ):
         self.state_diagonal = _is_diagonal("state_precision", state_precision)
         self.accel_diagonal = _is_diagonal("accel_precision", accel_precision)
@@ -102,7 +104,7 @@ class OnlineIdentifier:
             raise ValueError(f"block_s = {block_s:g} must lie in (0, min(window_s, 5)] s")
         self.params, self.window_s, self.prior = params, window_s, prior
         self.min_window_s, self.detection = min_window_s, detection
-        self.structure_error = structure_error
+        self.structure_error, self.sequential = structure_error, sequential
         self.per_block = max(1, int(round(block_s * rate_hz)))
         self.c_free = None if c_free is None else np.asarray(c_free, bool)
         self._c0, self._Lc = prior.gaussian(params.c)
@@ -144,6 +146,8 @@ class OnlineIdentifier:
             self._blocks.append(block)
             self._accumulate(block, +1.0)
             self._pushes += 1
+        if self._monitor is not None:
+            self._monitor.push(b.t_end, b.rows)
         if b.t_end.size:
             self._t_last = float(b.t_end[-1])
         while self._blocks and self._blocks[0][0] <= self._t_last - self.window_s + 1e-9:
@@ -171,6 +175,24 @@ class OnlineIdentifier:
         self.change: ChangePoint | None = None  # the last detected change
         self._adapting = False
         self._previous: IdentificationResult | None = None
+        self._monitor = (
+            None if self.sequential is None or self.detection is None else InnovationMonitor(self.sequential)
+        )
+        self._screened = False  # screen() has reported the monitor's current alarm
+
+    def screen(self) -> IdentificationResult | None:
+        """Between updates (cheap: the pending samples' blocks only): the last result flagged
+        `adapting` once the sequential test (core.identification.monitor) alarms, else None. The
+        alarm holds until the next update() confirms the change (and restarts the window) or not."""
+        self._flush()
+        alarm = None if self._monitor is None else self._monitor.alarm
+        if alarm is None or self._previous is None or self._screened:
+            return None
+        self._screened = True
+        return self._result(self._previous, adapting=True)
+
+    def _result(self, result: IdentificationResult, adapting: bool) -> IdentificationResult:
+        return replace(result, change_t_s=None if self.change is None else self.change.t_s, adapting=adapting)
 
     def update(self) -> IdentificationResult:
         """MAP, covariance and evidence over the current window. With `detection`, a change found in
@@ -178,7 +200,8 @@ class OnlineIdentifier:
         data after the change, with the wider posterior of fewer data)."""
         self._flush()
         result = self._estimate()
-        change = self._detect(self.detection, result) if self.detection is not None else None
+        screened = self._monitor is not None and self._monitor.alarm is not None
+        change = self._detect(self.detection, result, screened) if self.detection is not None else None
         if change is not None:
             while self._blocks and self._blocks[0][0] <= change.t_s + 1e-9:
                 self._blocks.popleft()
@@ -188,7 +211,24 @@ class OnlineIdentifier:
         elif self._adapting and self._settled(result):
             self._adapting = False
         self._previous = result
-        return replace(result, change_t_s=None if self.change is None else self.change.t_s, adapting=self._adapting)
+        if self._monitor is not None:
+            self._screen_against(result, handled=screened or change is not None)
+        return self._result(result, self._adapting)
+
+    def _screen_against(self, result: IdentificationResult, handled: bool) -> None:
+        """The sequential test compares the next blocks with this result's posterior, once its window
+        spans min_window_s (a shorter one predicts too loosely to test, and adapting is said anyway);
+        an alarm or a change this update handled starts it from zero."""
+        monitor = self._monitor
+        assert monitor is not None
+        if result.window_s < self.min_window_s:
+            monitor.pause()
+        else:
+            noise = _noise_variances(result)
+            if handled:
+                monitor.restart(*(v.size for v in noise))
+            monitor.compare_with(result.c, result.c_cov, result.m, result.m_cov, noise)
+        self._screened = False
 
     def _settled(self, result: IdentificationResult) -> bool:
         """Settled after a change: the window again spans min_window_s and no coefficient moved by
@@ -247,15 +287,18 @@ class OnlineIdentifier:
     def _block_duration(self) -> float:
         return self._blocks[1][0] - self._blocks[0][0]
 
-    def _detect(self, cfg: ChangeDetection, result: IdentificationResult) -> ChangePoint | None:
+    def _detect(self, cfg: ChangeDetection, result: IdentificationResult, screened: bool) -> ChangePoint | None:
         """A change in the window's last `search_s` seconds (the whole window while adapting) whose
-        marginal log Bayes factor (core.identification.change) exceeds the threshold, for the force
-        or the moment model; None if there is none."""
+        marginal log Bayes factor (core.identification.change) exceeds the threshold (a lower one
+        after an alarm of the sequential test, `screened`), for the force or the moment model; None
+        if there is none."""
         blocks = self._blocks
         t = np.array([b[0] for b in blocks])
-        search_s, threshold = (
-            (math.inf, cfg.adapting_log_bf_threshold) if self._adapting else (cfg.search_s, cfg.log_bf_threshold)
-        )
+        if self._adapting:
+            search_s, threshold = math.inf, cfg.adapting_log_bf_threshold
+        else:
+            search_s = cfg.search_s
+            threshold = cfg.screened_log_bf_threshold if screened else cfg.log_bf_threshold
         # candidate tau = end of block j: min_after_s of data after it, min_before_s before it
         j = np.flatnonzero(
             (t >= t[-1] - search_s)
@@ -278,6 +321,11 @@ class OnlineIdentifier:
             if log_b > threshold and (best is None or log_b > best.log_bayes_factor):
                 best = ChangePoint(t_s=float(t[j[k]]), log_bayes_factor=log_b, model=model)
         return best
+
+
+def _noise_variances(result: IdentificationResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The noise variance per unit scale of each output (state, accel, moment): diag(S^-1)."""
+    return (np.diag(np.linalg.inv(result.S)), np.diag(np.linalg.inv(result.S_a)), np.array([1.0 / result.S_m]))
 
 
 def _suffix_sums(blocks: list, part: int, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

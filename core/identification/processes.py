@@ -114,6 +114,9 @@ class BlockStats:
     state: tuple
     accel: tuple
     moment: tuple
+    # the block-summed rows (y (B, d), H (B, d, P), scale (B,)) of each process, in the same order
+    # (state, accel, moment): the innovations of the sequential test (core.identification.monitor)
+    rows: tuple = ()
 
 
 def block_stats(params: RcamParameters, s: np.ndarray, per_block: int) -> BlockStats:
@@ -124,7 +127,7 @@ def block_stats(params: RcamParameters, s: np.ndarray, per_block: int) -> BlockS
     nb = n_pairs // per_block
     if nb == 0:
         empty = np.zeros(0)
-        return BlockStats(empty, empty.astype(int), (), (), ())
+        return BlockStats(empty, empty.astype(int), (), (), (), ())
     s = s[: nb * per_block + 1]
     bad = ~np.isfinite(s[:, _NEEDED]).all(axis=1)
     bad_pair = bad[1:] | bad[:-1] | ~(np.diff(s[:, FIELD_INDEX["t_s"]]) > 0.0)
@@ -139,12 +142,14 @@ def block_stats(params: RcamParameters, s: np.ndarray, per_block: int) -> BlockS
         ym, M = moment_rows(params, s)
     count = np.full(int(ok.sum()), float(per_block))
     t_end = s[per_block::per_block, FIELD_INDEX["t_s"]][ok]
+    rows = ((summed(ys), summed(Hs), summed(h)), (summed(ya), summed(A), count), (summed(ym), summed(M), count))
     return BlockStats(
         t_end=t_end,
         n_samples=count.astype(int),
-        state=_stats(summed(ys), summed(Hs), summed(h)),
-        accel=_stats(summed(ya), summed(A), count),
-        moment=_stats(summed(ym), summed(M), count),
+        state=_stats(*rows[0]),
+        accel=_stats(*rows[1]),
+        moment=_stats(*rows[2]),
+        rows=rows,
     )
 
 
