@@ -233,6 +233,7 @@ class Runtime:
                 self.params, window_s=self.config.identification_window_s, rate_hz=self.config.sim_rate_hz
             )
             air_data = AirData()
+            sim.autopilot_input = air_data.autopilot_state  # the autopilot flies on the sensed state
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
             self._ident_result = None

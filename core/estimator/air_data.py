@@ -9,15 +9,21 @@ below: long enough to cut the white noise of core/data/rcam_6dof.toml [sensors] 
 sqrt(dt / (2 tau)) (100 Hz: 0.5 m/s airspeed noise -> 0.08 m/s at tau = 0.2 s), short enough to
 follow a manoeuvre (lag tau). Through a dropout (NaN samples) a channel holds its last value and is
 reported in `held`. Vertical speed is V sin(gamma) of the filtered airspeed and GPS flight path.
+
+In identified mode the truth's autopilot reads the same computer (`autopilot_state`, wired by the
+server as `Simulator.autopilot_input`): an airspeed bias makes it fly the wrong speed, as in a
+cockpit, and the truth stays in `truth_state` for evaluation. The body rates come from the gyros
+with a short filter (0.02 s: the pitch-rate damper must not see a lag).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from core.atmosphere import density_fast
 from core.estimator.pipeline import FlightState
 from core.sensors import CHANNEL_FIELDS, SAMPLE_FIELDS
 
@@ -29,7 +35,15 @@ class AirDataSettings:
     """Low-pass time constants per sensor channel, s."""
 
     tau_s: dict[str, float] = field(
-        default_factory=lambda: {"airspeed": 0.2, "alpha": 0.1, "beta": 0.1, "attitude": 0.05, "gps": 0.2, "baro": 0.5}
+        default_factory=lambda: {
+            "airspeed": 0.2,
+            "alpha": 0.1,
+            "beta": 0.1,
+            "attitude": 0.05,
+            "gps": 0.2,
+            "baro": 0.5,
+            "gyro": 0.02,
+        }
     )
 
 
@@ -85,3 +99,31 @@ class AirData:
             modes=truth.modes,
             held=self.held,
         )
+
+    def autopilot_state(self, truth):
+        """The autopilot's input (core.rcam.truth.autopilot.FlightState) from the filtered sensors:
+        `truth` (the same type, from the simulator) until every channel has had a sample; the
+        density is the ISA one of the baro altitude, as an air-data computer derives it."""
+        if not self.ready:
+            return truth
+        alt = self.value("altitude_m")
+        return replace(
+            truth,
+            **{f: self.value(f) for f in _AUTOPILOT_FIELDS},
+            altitude_m=alt,
+            rho=float(density_fast(alt)),
+        )
+
+
+# what the autopilot reads from the sensors besides the altitude (air-data, attitude, gyro, GPS)
+_AUTOPILOT_FIELDS = (
+    "tas_mps",
+    "alpha_rad",
+    "beta_rad",
+    "phi_rad",
+    "theta_rad",
+    "gamma_rad",
+    "p_radps",
+    "q_radps",
+    "r_radps",
+)

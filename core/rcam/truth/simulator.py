@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,6 +99,9 @@ class Simulator:
         self._steps = 0
         self.scenario = scenario
         self.terrain_m = scenario.terrain_elevation_m
+        # None: the autopilot reads the truth; else a map of the truth's FlightState to what it reads
+        # (the server's identified mode: the sensed state, core.estimator.air_data.AirData.autopilot_state)
+        self.autopilot_input: Callable[[FlightState], FlightState] | None = None
         self.ground_contact_t_s: float | None = None
         self.data = load_rcam6dof()
         self.params = self.data.params
@@ -220,7 +224,10 @@ class Simulator:
             self._gust = self.turbulence.step(self.dt, math.sqrt(u * u + v * v + w * w))
             env = env_base.copy()
             env[4], env[5:8] = self._rho(h), self._gust
-            self.controls = self.autopilot.control(self.t_s, self.dt, self._flight_state(env), self.pilot, limits)
+            state = self._flight_state(env)
+            if self.autopilot_input is not None:  # the autopilot flies on what it is given (sensed)
+                state = self.autopilot_input(state)
+            self.controls = self.autopilot.control(self.t_s, self.dt, state, self.pilot, limits)
             self.x = rk4_step(self.x, self.controls, env, d.packed, d.inertia_inv, d.inertia, self.dt)
             self.t_s += self.dt
             self._steps += 1
