@@ -1,6 +1,6 @@
 """Benchmark of the seconds after an impairment (issue 15, "What it must show").
 
-    python bench/impairment.py [--speed 2] [--quick] [--settle-s 30] [--json FILE]
+    python bench/impairment.py [--speed 2] [--quick] [--settle-s 30] [--json FILE] [--frames FILE]
 
 Flies each case below on a running `sfe serve` (a subprocess on a free loopback port, one in
 `identified` and one in `oracle` mode, both with the server's seed (RuntimeConfig.seed, the same
@@ -306,16 +306,19 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--settle-s", type=float, default=30.0, help="flown after the event's end (default 30 s)")
     ap.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
     ap.add_argument("--json", type=Path, help="also write the measures to this file")
+    ap.add_argument("--frames", type=Path, help="also write every recorded frame (per mode and case) to this file")
     args = ap.parse_args(argv)
     cases = [c for c in CASES if not args.quick or c.name in QUICK]
     flown: dict[str, dict[str, Series]] = {c.name: {} for c in cases}
+    recorded: dict[str, dict[str, list[dict]]] = {c.name: {} for c in cases}
     for mode in ("oracle", "identified"):
         server = Server(mode, args.speed)
         try:
             for case in cases:
                 scenario, _, t_end = inline_scenario(case, args.settle_s)
                 t0 = time.monotonic()
-                flown[case.name][mode] = Series.of(server.fly(scenario, t_end + args.settle_s))
+                recorded[case.name][mode] = server.fly(scenario, t_end + args.settle_s)
+                flown[case.name][mode] = Series.of(recorded[case.name][mode])
                 print(f"{mode:<10} {case.name:<15} flown in {time.monotonic() - t0:.0f} s", file=sys.stderr)
         finally:
             server.stop()
@@ -331,6 +334,8 @@ def main(argv: list[str] | None = None) -> None:
     print("goals: detect <= 1 s, 3 kt (-end) <= 3 s, optim 0 s, opt fp 0 s")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
+    if args.frames:
+        args.frames.write_text(json.dumps(recorded))
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import pytest
 
 from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior, truth_fit
 from core.identification.change import locate_change, split_log_bayes_factors
+from core.identification.monitor import InnovationMonitor, SequentialTest
 from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
 from core.rcam.parameters import load_rcam
 from core.rcam.truth.simulator import Simulator
@@ -30,13 +31,19 @@ def _identifier(**overrides) -> OnlineIdentifier:
     )
 
 
-def _updates(rows: np.ndarray, ident: OnlineIdentifier | None = None) -> list:
-    """(t, result) of the server's periodic update over a recording."""
+def _updates(rows: np.ndarray, ident: OnlineIdentifier | None = None, screens: list | None = None) -> list:
+    """(t, result) of the server's periodic update over a recording; between updates the server's
+    screen() every identification_screen_period_s (at real time), whose alarms go to `screens` as
+    the time of the last sample screened."""
     ident = ident or _identifier()
     per = int(round(CONFIG.identification_period_s * CONFIG.sim_rate_hz))
+    sub = int(round(CONFIG.identification_screen_period_s * CONFIG.sim_rate_hz))
     out = []
     for k in range(0, rows.shape[0], per):
-        ident.add_many(rows[k : k + per])
+        for j in range(k, min(k + per, rows.shape[0]), sub):
+            ident.add_many(rows[j : j + sub])
+            if ident.screen() is not None and screens is not None:
+                screens.append(float(rows[min(j + sub, rows.shape[0]) - 1, COL["t_s"]]))
         try:
             out.append((float(rows[min(k + per, rows.shape[0]) - 1, COL["t_s"]]), ident.update()))
         except ValueError:  # the first blocks: too few yet
@@ -114,6 +121,29 @@ def test_split_bayes_factor_is_the_difference_of_closed_form_evidences():
     np.testing.assert_allclose(split_log_bayes_factors(window, after, S, m0, L0, free), expected, rtol=1e-9)
 
 
+def test_sequential_test_alarms_where_the_cusum_of_the_innovations_crosses_its_threshold():
+    """InnovationMonitor on one process with known rows: innovations z = (y - H c) / sd with sd the
+    predictive one (noise s / S + H C H^T); a bias of 3 sd from block 10 on gives CUSUM increments
+    of 3 - k = 2 per block, so h = 10 is crossed at the 5th biased block (2 x 5 = 10 is not above
+    it: the 6th), and Page's change time is the end of block 9; unbiased noise of 0.5 sd never alarms."""
+    test = SequentialTest(drift=1.0, threshold=10.0)
+    monitor = InnovationMonitor(test)
+    theta, cov, noise = np.array([0.5, 2.0]), np.diag([0.0, 0.0]), np.array([4.0])
+    monitor.compare_with(theta, cov, theta, cov, (noise, noise, noise))
+    t = 0.05 * np.arange(1, 31)
+    H = np.tile(np.array([[[1.0, 0.1]]]), (30, 1, 1))
+    sd = np.sqrt(noise[0])
+    z = np.where(np.arange(30) >= 10, 3.0, 0.5 * np.cos(np.arange(30) * np.pi))
+    y = (H @ theta) + sd * z[:, None]
+    rows = (y, H, np.ones(30))
+    monitor.push(t[:10], (tuple(x[:10] for x in rows),) * 3)
+    assert monitor.alarm is None
+    monitor.push(t[10:], (tuple(x[10:] for x in rows),) * 3)
+    assert monitor.alarm is not None
+    assert monitor.alarm.t_s == pytest.approx(t[15]) and monitor.alarm.onset_t_s == pytest.approx(t[9])
+    assert monitor.alarm.model == "force"
+
+
 def test_marginal_bayes_factor_and_restart_quantile():
     flat = np.zeros(10)
     assert locate_change(flat, 0.9) == (pytest.approx(0.0), 8)  # B = 1 everywhere: mean 1, 90 % at the 9th
@@ -132,15 +162,19 @@ def icing_step():
 def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_within_3_s(icing_step):
     scenario, rec = icing_step
     at = scenario.events[0].at_s
-    updates = _updates(rec.sensors)
+    screens: list[float] = []
+    updates = _updates(rec.sensors, screens=screens)
     before = next(r for t, r in reversed(updates) if t <= at)
     detected = next((t, r) for t, r in updates if r.change_t_s is not None)
     t_det, r_det = detected
     print(
-        f"icing step at {at:g} s: detected at {t_det:.2f} s (change placed at {r_det.change_t_s:.2f} s), "
-        f"window {before.window_s:.1f} -> {r_det.window_s:.2f} s, CLa sigma {before.c_sigma[4]:.3f} -> "
-        f"{r_det.c_sigma[4]:.3f}"
+        f"icing step at {at:g} s: sequential alarm at {screens}, detected at {t_det:.2f} s (change placed at "
+        f"{r_det.change_t_s:.2f} s), window {before.window_s:.1f} -> {r_det.window_s:.2f} s, CLa sigma "
+        f"{before.c_sigma[4]:.3f} -> {r_det.c_sigma[4]:.3f}"
     )
+    # the sequential test flags the step within the first screen after it (two blocks), the
+    # Bayes-factor test confirms it at the next update
+    assert len(screens) == 1 and 0.0 < screens[0] - at <= 2 * CONFIG.identification_screen_period_s
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
@@ -162,21 +196,24 @@ def _ramp_reach(name: str, seed: int):
     scenario, rec = _record(name, seed, 40.0)
     ev = next(e for e in scenario.events if e.kind == "aero_scale")
     end = ev.at_s + ev.ramp_s
-    updates = _updates(rec.sensors)
+    screens: list[float] = []
+    updates = _updates(rec.sensors, screens=screens)
     first = next(t for t, r in updates if r.change_t_s is not None)
     reached = next(t for t, r in updates if t >= end and np.all(np.abs(_z_to_new_effective(rec, t, r, end)) < 2.0))
     print(
-        f"{name} seed {seed}: ramp {ev.at_s:g}-{end:g} s detected at {first:.1f} s, within 2 sigma of the "
-        f"new effective coefficients {reached - end:.1f} s after the ramp ended"
+        f"{name} seed {seed}: ramp {ev.at_s:g}-{end:g} s: sequential alarm at {screens[0]:.2f} s, change "
+        f"confirmed at {first:.1f} s, within 2 sigma of the new effective coefficients {reached - end:.1f} s "
+        "after the ramp ended"
     )
-    return ev.at_s, first, reached - end
+    return ev.at_s, screens[0], first, reached - end
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name, seed", [("icing", 0), ("icing", 5), ("icing_stall", 1)])
-def test_after_a_ramp_the_estimate_reaches_the_new_aircraft_within_3_s_of_its_end(name, seed):
-    start, first, after_end = _ramp_reach(name, seed)
-    assert start < first <= start + 2.0
+def test_a_ramp_is_flagged_within_1_s_and_the_estimate_reaches_the_new_aircraft_within_3_s_of_its_end(name, seed):
+    start, alarm, first, after_end = _ramp_reach(name, seed)
+    assert start < alarm <= start + 1.0
+    assert alarm < first <= start + 2.0
     assert after_end <= 3.0
 
 
@@ -195,10 +232,13 @@ def test_steady_state_sigma_within_1_5_of_the_plain_30_s_window(nominal_60s):
     assert all(r.change_t_s is None and not r.adapting for _, r in adaptive)
 
 
-def _detections(seed: int) -> list[float]:
+def _detections(seed: int) -> tuple[list[float], list[float]]:
+    """(changes detected, sequential alarms) over one nominal flight."""
     scenario = load_scenario("nominal")
     rec = Simulator(scenario, seed=seed, rate_hz=CONFIG.sim_rate_hz).record(scenario.duration_s)
-    return sorted({r.change_t_s for _, r in _updates(rec.sensors) if r.change_t_s is not None})
+    screens: list[float] = []
+    changes = sorted({r.change_t_s for _, r in _updates(rec.sensors, screens=screens) if r.change_t_s is not None})
+    return changes, screens
 
 
 @pytest.mark.slow
@@ -206,8 +246,8 @@ def test_no_false_detection_on_nominal_flight():
     seeds = range(1, 6)  # 5 x 120 s: 10 minutes of nominal flight
     with ProcessPoolExecutor(max_workers=min(5, os.cpu_count() or 1)) as pool:
         found = dict(zip(seeds, pool.map(_detections, seeds)))
-    print("detections on nominal flight per seed:", found)
-    assert all(not v for v in found.values())
+    print("(detections, sequential alarms) on nominal flight per seed:", found)
+    assert all(not changes and not alarms for changes, alarms in found.values())
 
 
 @pytest.mark.slow
