@@ -66,6 +66,8 @@ class IdentificationResult:
 # coefficients and two 2x2 noise precisions, the residual scatter is overfitted and the posterior
 # is far too narrow (a 0.4 s log gave CD0 = -242 with a tiny sigma)
 MIN_WINDOW_S = 5.0
+# after a change the estimate has settled once no coefficient moved by more than its sigma over this long
+SETTLE_LOOKBACK_S = 2.0
 # the server's RuntimeConfig.identification_period_s: how often the estimate (and the change test) runs
 UPDATE_PERIOD_S = 0.5
 
@@ -175,6 +177,7 @@ class OnlineIdentifier:
         self.change: ChangePoint | None = None  # the last detected change
         self._adapting = False
         self._previous: IdentificationResult | None = None
+        self._recent: deque = deque()  # (t, result) of the updates of the last SETTLE_LOOKBACK_S
         self._monitor = (
             None if self.sequential is None or self.detection is None else InnovationMonitor(self.sequential)
         )
@@ -207,8 +210,12 @@ class OnlineIdentifier:
                 self._blocks.popleft()
             self._resum()  # a few blocks left: re-sum instead of subtracting the rest
             self.change, self._adapting = change, True
+            self._recent.clear()
             result = self._estimate()
-        elif self._adapting and self._settled(result):
+        self._recent.append((self._t_last, result))
+        while self._recent[0][0] < self._t_last - SETTLE_LOOKBACK_S - 1e-9:
+            self._recent.popleft()
+        if change is None and self._adapting and self._settled(result):
             self._adapting = False
         self._previous = result
         if self._monitor is not None:
@@ -232,13 +239,17 @@ class OnlineIdentifier:
 
     def _settled(self, result: IdentificationResult) -> bool:
         """Settled after a change: the window again spans min_window_s and no coefficient moved by
-        more than its 1-sigma since the previous update."""
-        prev = self._previous
+        more than its 1-sigma over the last SETTLE_LOOKBACK_S (a slow drift, as after an airspeed
+        bias while the aircraft slows down, moves less than that between two updates)."""
+        first_t = self._recent[0][0]
         return (
-            prev is not None
-            and result.window_s >= self.min_window_s
-            and bool(np.all(np.abs(result.c - prev.c) <= result.c_sigma))
-            and bool(np.all(np.abs(result.m - prev.m) <= result.m_sigma))
+            result.window_s >= self.min_window_s
+            and first_t <= self._t_last - SETTLE_LOOKBACK_S + 1e-9
+            and all(
+                bool(np.all(np.abs(result.c - r.c) <= result.c_sigma))
+                and bool(np.all(np.abs(result.m - r.m) <= result.m_sigma))
+                for _, r in self._recent
+            )
         )
 
     def _estimate(self) -> IdentificationResult:

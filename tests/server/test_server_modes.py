@@ -237,3 +237,64 @@ def test_identified_mode_shows_the_sensed_state_with_the_airspeed_bias(tmp_path)
         with s.stream() as ws:
             oracle, _ = next_frame(ws, lambda f: f["t_s"] > 21.0, 60.0)
     assert oracle["truth_state"] is None and oracle["source"] == "oracle"
+
+
+# -- issue 15: the bench's goals on the product configuration (bench/impairment.py, the same code)
+BENCH_CASES = ("icing_step", "icing_ramp", "stabilizer_-8")
+
+
+@pytest.fixture(scope="module")
+def impairment_runs(tmp_path_factory):
+    """The bench's measures of BENCH_CASES: each flown by an oracle and an identified `sfe serve`
+    with the server's defaults and seed, at the bench's 2x speed, exact solves only (no database)."""
+    import os
+
+    from bench.impairment import CASES, Series, Server, inline_scenario, measure
+
+    cases = [c for c in CASES if c.name in BENCH_CASES]
+    old = os.environ.get("SFE_DB")
+    os.environ["SFE_DB"] = str(tmp_path_factory.mktemp("db") / "none.npz")
+    flown: dict[str, dict[str, Series]] = {c.name: {} for c in cases}
+    try:
+        for mode in ("oracle", "identified"):
+            server = Server(mode, 2.0)
+            try:
+                for case in cases:
+                    scenario, _, t_end = inline_scenario(case, 30.0)
+                    flown[case.name][mode] = Series.of(server.fly(scenario, t_end + 30.0))
+            finally:
+                server.stop()
+    finally:
+        if old is None:
+            os.environ.pop("SFE_DB")
+        else:
+            os.environ["SFE_DB"] = old
+    out = {}
+    for case in cases:
+        _, t_event, t_end = inline_scenario(case, 30.0)
+        out[case.name] = measure(flown[case.name]["identified"], flown[case.name]["oracle"], t_event, t_end)
+    print(
+        {
+            k: {m: v[m] for m in ("detect", "within_after_end", "optimistic_s", "optimistic_fp_s")}
+            for k, v in out.items()
+        }
+    )
+    return out
+
+
+@pytest.mark.slow
+def test_impairments_are_flagged_within_1_s_and_no_ok_frame_is_optimistic(impairment_runs):
+    """Detection (`identification adapting`) within 1 s of an icing step and of the start of a 10 s
+    icing ramp; in every case no `ok` frame whose envelope allows a speed 5 kt or a flight path
+    1 deg beyond the reference (bench/impairment.py's definitions)."""
+    for name in ("icing_step", "icing_ramp"):
+        assert 0.0 <= impairment_runs[name]["detect"] <= 1.0, (name, impairment_runs[name]["detect"])
+    for name, m in impairment_runs.items():
+        assert m["optimistic_s"] == 0.0 and m["optimistic_fp_s"] == 0.0, (name, m)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 15 open: the red limits come within 3 kt 8-9 s after a step, not 3 s")
+def test_red_limits_within_3_kt_of_the_reference_3_s_after_an_impairment(impairment_runs):
+    for name, m in impairment_runs.items():
+        assert m["within_after_end"] <= 3.0, (name, m["within_after_end"])
