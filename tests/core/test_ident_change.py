@@ -174,7 +174,7 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     )
     # the sequential test flags the step within the first screen after it (two blocks), the
     # Bayes-factor test confirms it at the next update
-    assert len(screens) == 1 and 0.0 < screens[0] - at <= 2 * CONFIG.identification_screen_period_s
+    assert len(screens) == 1 and 0.0 < screens[0] - at <= 2 * CONFIG.identification_screen_period_s + 1e-9
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
