@@ -88,3 +88,34 @@ def test_not_ready_before_every_channel_has_a_sample():
     assert not air.ready
     air.update(samples(1, np.random.default_rng(5))[0])
     assert air.ready
+
+
+def test_the_autopilot_reads_the_sensed_state_with_its_bias():
+    """AirData.autopilot_state (the truth simulator's `autopilot_input` in identified mode): the
+    truth's FlightState until every channel has had a sample, then the filtered sensors, a +5 m/s
+    airspeed bias included, and the ISA density of the baro altitude."""
+    from core.atmosphere import density_fast
+    from core.rcam.truth.autopilot import FlightState as AutopilotState
+
+    truth = AutopilotState(
+        tas_mps=75.0,
+        alpha_rad=0.05,
+        beta_rad=0.0,
+        phi_rad=0.1,
+        theta_rad=0.05,
+        gamma_rad=0.02,
+        p_radps=0.0,
+        q_radps=0.0,
+        r_radps=0.0,
+        rho=1.0,
+        altitude_m=914.4,
+    )
+    air = AirData()
+    assert air.autopilot_state(truth) is truth
+    for row in samples(1000, np.random.default_rng(6), bias_tas=5.0):
+        air.update(row)
+    sensed = air.autopilot_state(truth)
+    assert sensed.tas_mps == air.value("tas_mps") and abs(sensed.tas_mps - 80.0) < 0.3
+    assert sensed.altitude_m == air.value("altitude_m") and sensed.rho == float(density_fast(sensed.altitude_m))
+    assert abs(sensed.rho - float(density_fast(914.4))) < 1e-3 and sensed.rho != truth.rho
+    assert (sensed.phi_rad, sensed.gamma_rad) == (air.value("phi_rad"), air.value("gamma_rad"))
