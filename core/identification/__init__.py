@@ -45,11 +45,13 @@ iterations of 5x5 / 6x6 solves, whatever the window length.
 
 Modules: `processes` (rows of the three processes, block statistics), `posterior` (MAP, covariance,
 evidence), `change` (detection of an abrupt change: Bayes factor of "a change at tau" against "one
-model" over the same statistics), `online` (sliding window that restarts after a change, batch
+model" over the same statistics), `monitor` (the sequential CUSUM test of every block's innovations
+against the current posterior, between updates), `online` (sliding window that restarts after a change, batch
 identification of a log and of its segments between changes, the truth's effective fit).
 """
 
 from core.identification.change import ChangeDetection, ChangePoint
+from core.identification.monitor import Alarm, InnovationMonitor, SequentialTest
 from core.identification.online import (
     IdentificationResult,
     OnlineIdentifier,
@@ -77,15 +79,18 @@ from core.identification.processes import (
 )
 
 __all__ = [
+    "Alarm",
     "BlockStats",
     "ChangeDetection",
     "ChangePoint",
     "IdentificationPrior",
     "IdentificationResult",
+    "InnovationMonitor",
     "MapSolution",
     "OnlineIdentifier",
     "ProcessStats",
     "Segment",
+    "SequentialTest",
     "accelerometer_rows",
     "block_stats",
     "gaussian_posterior",
