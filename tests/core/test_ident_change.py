@@ -172,9 +172,10 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
         f"{r_det.change_t_s:.2f} s), window {before.window_s:.1f} -> {r_det.window_s:.2f} s, CLa sigma "
         f"{before.c_sigma[4]:.3f} -> {r_det.c_sigma[4]:.3f}"
     )
-    # the sequential test flags the step within the first screen after it (two blocks), the
-    # Bayes-factor test confirms it at the next update
-    assert len(screens) == 1 and 0.0 < screens[0] - at <= 2 * CONFIG.identification_screen_period_s + 1e-9
+    # the sequential test flags the step at the first screen after the first block that holds it,
+    # the Bayes-factor test confirms it at the next update
+    block_s = _identifier().per_block / CONFIG.sim_rate_hz
+    assert len(screens) == 1 and 0.0 < screens[0] - at <= block_s + CONFIG.identification_screen_period_s + 1e-9
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
