@@ -36,10 +36,10 @@ PROCESS_MODELS = ("force", "force", "moment")
 @dataclass(frozen=True)
 class SequentialTest:
     # on the product configuration (30 s window, 0.05 s blocks) the largest CUSUM over 4 minutes of
-    # nominal flight (2 seeds) was 6.8 at k = 1; an icing step crosses h = 10 in the first block after
-    # it, the 10 s icing ramp 0.6-0.8 s after its start (tests/core/test_ident_change.py)
+    # nominal flight (2 seeds) was 6.8 at k = 1; an icing step crosses h = 8 in the first block after
+    # it, the 10 s icing ramp 0.6-0.9 s after its start (tests/core/test_ident_change.py)
     drift: float = 1.0  # k: ignore a persistent innovation bias below k sigma
-    threshold: float = 10.0  # h: alarm when the CUSUM of (z - k) or (-z - k) exceeds this
+    threshold: float = 8.0  # h: alarm when the CUSUM of (z - k) or (-z - k) exceeds this
 
     def __post_init__(self):
         if self.drift < 0.0 or self.threshold <= 0.0:

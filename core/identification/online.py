@@ -203,8 +203,17 @@ class OnlineIdentifier:
         data after the change, with the wider posterior of fewer data)."""
         self._flush()
         result = self._estimate()
-        screened = self._monitor is not None and self._monitor.alarm is not None
+        alarm = None if self._monitor is None else self._monitor.alarm
+        screened = alarm is not None
         change = self._detect(self.detection, result, screened) if self.detection is not None else None
+        # an alarm too recent for the Bayes factor to see data after it (min_after_s past its onset,
+        # twice for the rows to come in) stays pending: still adapting, tested again at the next update
+        pending = (
+            alarm is not None
+            and change is None
+            and self.detection is not None
+            and self._t_last < alarm.onset_t_s + 2.0 * self.detection.min_after_s
+        )
         if change is not None:
             while self._blocks and self._blocks[0][0] <= change.t_s + 1e-9:
                 self._blocks.popleft()
@@ -219,8 +228,8 @@ class OnlineIdentifier:
             self._adapting = False
         self._previous = result
         if self._monitor is not None:
-            self._screen_against(result, handled=screened or change is not None)
-        return self._result(result, self._adapting)
+            self._screen_against(result, handled=(screened and not pending) or change is not None)
+        return self._result(result, self._adapting or pending)
 
     def _screen_against(self, result: IdentificationResult, handled: bool) -> None:
         """The sequential test compares the next blocks with this result's posterior, once its window
