@@ -177,7 +177,7 @@ class OnlineIdentifier:
         self.change: ChangePoint | None = None  # the last detected change
         self._adapting = False
         self._previous: IdentificationResult | None = None
-        self._recent: deque = deque()  # (t, result) of the updates of the last SETTLE_LOOKBACK_S
+        self._recent: deque = deque()  # (t, result) of the updates since SETTLE_LOOKBACK_S ago
         self._monitor = (
             None if self.sequential is None or self.detection is None else InnovationMonitor(self.sequential)
         )
@@ -222,7 +222,8 @@ class OnlineIdentifier:
             self._recent.clear()
             result = self._estimate()
         self._recent.append((self._t_last, result))
-        while self._recent[0][0] < self._t_last - SETTLE_LOOKBACK_S - 1e-9:
+        # keep the newest update at least SETTLE_LOOKBACK_S old (updates come at any sim-time spacing)
+        while len(self._recent) > 1 and self._recent[1][0] <= self._t_last - SETTLE_LOOKBACK_S + 1e-9:
             self._recent.popleft()
         if change is None and self._adapting and self._settled(result):
             self._adapting = False
