@@ -20,7 +20,9 @@ in one or two blocks, a 10 s ramp once its accumulated bias exceeds k (about 1 s
 An alarm only says "the data no longer fit the estimate": the frame turns `degraded` at once
 (`identification adapting`) and the next update runs the Bayes-factor test with the lower
 `ChangeDetection.screened_log_bf_threshold` to place the change and restart the window; if that
-finds none, the alarm clears with the update (the posterior it compared against is replaced).
+finds none, the alarm clears with the update (the CUSUMs restart), unless it is too recent for the
+Bayes factor to have seen data after it (then it stays pending to the next update). The test runs
+only against a posterior of a window of at least MIN_WINDOW_S (a shorter one says adapting anyway).
 """
 
 from __future__ import annotations
