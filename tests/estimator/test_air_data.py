@@ -98,17 +98,7 @@ def test_the_autopilot_reads_the_sensed_state_with_its_bias():
     from core.rcam.truth.autopilot import FlightState as AutopilotState
 
     truth = AutopilotState(
-        tas_mps=75.0,
-        alpha_rad=0.05,
-        beta_rad=0.0,
-        phi_rad=0.1,
-        theta_rad=0.05,
-        gamma_rad=0.02,
-        p_radps=0.0,
-        q_radps=0.0,
-        r_radps=0.0,
-        rho=1.0,
-        altitude_m=914.4,
+        **{k: v for k, v in TRUTH.items() if k != "psi_rad"}, p_radps=0.0, q_radps=0.0, r_radps=0.0, rho=1.0
     )
     air = AirData()
     assert air.autopilot_state(truth) is truth
