@@ -159,6 +159,11 @@ def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path)
             )
 
 
+def adapting(frame: dict) -> bool:
+    """The frame names `identification adapting` (held past the hysteresis it reads "... (held X s)")."""
+    return any(r.startswith("identification adapting") for r in frame["status_reasons"])
+
+
 @pytest.mark.slow
 def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
     """Issue 15 on the product configuration (`sfe serve --mode identified`, real time, the
@@ -173,13 +178,11 @@ def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
             r = s.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
             assert r.status_code == 200
             t_inject = r.json()["t_s"]
-            flagged, _ = next_frame(ws, lambda f: "identification adapting" in f["status_reasons"], 10.0)
+            flagged, _ = next_frame(ws, adapting, 10.0)
             assert flagged["status"] == "degraded"
             assert flagged["t_s"] - t_inject <= 1.0, f"adapting shown {flagged['t_s'] - t_inject:.2f} s after the step"
             frames = []
-            settled, _ = next_frame(
-                ws, lambda f: frames.append(f) or "identification adapting" not in f["status_reasons"], 30.0
-            )
+            settled, _ = next_frame(ws, lambda f: frames.append(f) or not adapting(f), 30.0)
             assert all(f["status"] != "ok" for f in frames[:-1])
             print(
                 f"adapting from {flagged['t_s'] - t_inject:.2f} s to {settled['t_s'] - t_inject:.2f} s after the step"
