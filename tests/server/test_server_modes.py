@@ -302,7 +302,7 @@ def test_no_ok_frame_is_optimistic_on_the_flight_path_after_a_stabilizer_ramp(im
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 15 open: 0.27-0.3 s of ok frames after the stabilizer ramp, the envelope lagging i_h")
+@pytest.mark.xfail(reason="issue 15 open: 0.1-0.7 s of ok frames after the stabilizer ramp, the envelope lagging i_h")
 def test_no_ok_frame_is_optimistic_on_speed_after_a_stabilizer_ramp(impairment_runs):
     assert impairment_runs["stabilizer_-8"]["optimistic_s"] == 0.0
 
