@@ -50,6 +50,7 @@ import numpy as np
 from core.backoff import Backoff
 from core.condition import AircraftCondition
 from core.estimator.frame import EnvelopeSource
+from core.rcam.database import robust_scale_margins
 from core.rcam.vgamma import VGammaModel
 
 # The manager works for the display loop: its records go to the runtime's logger.
@@ -91,11 +92,16 @@ class EnvelopeRequest:
     def _key(self, scale: float) -> tuple:
         c = self.condition
         scales = (round(c.lift_scale / (0.005 * scale)), round(c.drag_scale / (0.005 * scale)))
-        return scales + self._configuration(scale)
+        # the posterior's width enters both sources as relative lift/drag scale margins (the robust
+        # term of eq. 25, core.rcam.database.robust_scale_margins): quantised like the scales, so a
+        # narrowing posterior replaces the more conservative envelope and a steady one keeps it
+        margins = (0.0, 0.0) if self.sigma is None else robust_scale_margins(self.model, self.sigma)
+        return scales + tuple(round(m / (0.005 * scale)) for m in margins) + self._configuration(scale)
 
     @property
     def coarse_configuration(self) -> tuple:
-        """The coarse key without the lift and drag scales (what `CoarseFor.covers` compares)."""
+        """The coarse key without the lift and drag scales and their margins (what `CoarseFor.covers`
+        compares through the posterior's ellipsoid)."""
         return self._configuration(4.0)
 
     def _configuration(self, scale: float) -> tuple:

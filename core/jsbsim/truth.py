@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,6 +177,7 @@ class JSBSimTruth:
         exc["alpha_amplitude_deg"] *= ALPHA_EXCITATION_SCALE
         self.autopilot = Autopilot(params, raw["autopilot"], Excitation.from_config(exc))
         self.autopilot.initialise(self._flight_state(), self.pilot, self.controls)
+        self.autopilot_input: Callable[[FlightState], FlightState] | None = None  # as Simulator's
         self._sample = self.sensor_suite.measure(self._row)
 
     # -- events
@@ -252,6 +254,8 @@ class JSBSimTruth:
                 for key, value in zip(("north", "east", "down"), g / FT, strict=True):
                     fdm[f"atmosphere/gust-{key}-fps"] = value
             flown = self._row[_IX["thrust_N"]]
+            if self.autopilot_input is not None:  # the autopilot flies on what it is given (sensed)
+                s = self.autopilot_input(s)
             self.controls = self.autopilot.control(self.t_s, self.dt, s, self.pilot, self._limits(cond, flown))
             aileron, elevator, _, thrust = self.controls.tolist()
             fdm["fcs/elevator-cmd-norm"] = elevator / self.params.elevator_max

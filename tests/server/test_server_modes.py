@@ -164,6 +164,11 @@ def test_identified_mode_tracks_icing_within_the_identification_window(tmp_path)
             )
 
 
+def adapting(frame: dict) -> bool:
+    """The frame names `identification adapting` (held past the hysteresis it reads "... (held X s)")."""
+    return any(r.startswith("identification adapting") for r in frame["status_reasons"])
+
+
 @pytest.mark.slow
 def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
     """Issue 15 on the product configuration (`sfe serve --mode identified`, real time, the
@@ -178,13 +183,11 @@ def test_identified_mode_flags_adapting_within_1s_of_an_icing_step(tmp_path):
             r = s.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
             assert r.status_code == 200
             t_inject = r.json()["t_s"]
-            flagged, _ = next_frame(ws, lambda f: "identification adapting" in f["status_reasons"], 10.0)
+            flagged, _ = next_frame(ws, adapting, 10.0)
             assert flagged["status"] == "degraded"
             assert flagged["t_s"] - t_inject <= 1.0, f"adapting shown {flagged['t_s'] - t_inject:.2f} s after the step"
             frames = []
-            settled, _ = next_frame(
-                ws, lambda f: frames.append(f) or "identification adapting" not in f["status_reasons"], 30.0
-            )
+            settled, _ = next_frame(ws, lambda f: frames.append(f) or not adapting(f), 30.0)
             assert all(f["status"] != "ok" for f in frames[:-1])
             print(
                 f"adapting from {flagged['t_s'] - t_inject:.2f} s to {settled['t_s'] - t_inject:.2f} s after the step"
@@ -242,3 +245,75 @@ def test_identified_mode_shows_the_sensed_state_with_the_airspeed_bias(tmp_path)
         with s.stream() as ws:
             oracle, _ = next_frame(ws, lambda f: f["t_s"] > 21.0, 60.0)
     assert oracle["truth_state"] is None and oracle["source"] == "oracle"
+
+
+# -- issue 15: the bench's goals on the product configuration (bench/impairment.py, the same code)
+BENCH_CASES = ("icing_step", "icing_ramp", "stabilizer_-8")
+
+
+@pytest.fixture(scope="module")
+def impairment_runs(tmp_path_factory):
+    """The bench's measures of BENCH_CASES: each flown by an oracle and an identified `sfe serve`
+    with the server's defaults and seed, at the bench's 2x speed, exact solves only (no database)."""
+    import os
+
+    from bench.impairment import CASES, Series, Server, inline_scenario, measure
+
+    cases = [c for c in CASES if c.name in BENCH_CASES]
+    old = os.environ.get("SFE_DB")
+    os.environ["SFE_DB"] = str(tmp_path_factory.mktemp("db") / "none.npz")
+    flown: dict[str, dict[str, Series]] = {c.name: {} for c in cases}
+    try:
+        for mode in ("oracle", "identified"):
+            server = Server(mode, 2.0)
+            try:
+                for case in cases:
+                    scenario, _, t_end = inline_scenario(case, 30.0)
+                    flown[case.name][mode] = Series.of(server.fly(scenario, t_end + 30.0))
+            finally:
+                server.stop()
+    finally:
+        if old is None:
+            os.environ.pop("SFE_DB")
+        else:
+            os.environ["SFE_DB"] = old
+    out = {}
+    for case in cases:
+        _, t_event, t_end = inline_scenario(case, 30.0)
+        out[case.name] = measure(flown[case.name]["identified"], flown[case.name]["oracle"], t_event, t_end)
+    print(
+        {
+            k: {m: v[m] for m in ("detect", "within_after_end", "optimistic_s", "optimistic_fp_s")}
+            for k, v in out.items()
+        }
+    )
+    return out
+
+
+@pytest.mark.slow
+def test_icing_is_flagged_within_1_s_and_no_ok_frame_is_optimistic(impairment_runs):
+    """Detection (`identification adapting`) within 1 s of an icing step and of the start of a 10 s
+    icing ramp, and no `ok` frame whose envelope allows a speed 5 kt or a flight path 1 deg beyond
+    the reference (bench/impairment.py's definitions)."""
+    for name in ("icing_step", "icing_ramp"):
+        m = impairment_runs[name]
+        assert 0.0 <= m["detect"] <= 1.0, (name, m["detect"])
+        assert m["optimistic_s"] == 0.0 and m["optimistic_fp_s"] == 0.0, (name, m)
+
+
+@pytest.mark.slow
+def test_no_ok_frame_is_optimistic_on_the_flight_path_after_a_stabilizer_ramp(impairment_runs):
+    assert impairment_runs["stabilizer_-8"]["optimistic_fp_s"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="issue 15 open: 0.1-0.7 s of ok frames after the stabilizer ramp, the envelope lagging i_h")
+def test_no_ok_frame_is_optimistic_on_speed_after_a_stabilizer_ramp(impairment_runs):
+    assert impairment_runs["stabilizer_-8"]["optimistic_s"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 15 open: the red limits come within 3 kt 6-29 s after a step, not 3 s")
+def test_red_limits_within_3_kt_of_the_reference_3_s_after_an_impairment(impairment_runs):
+    for name, m in impairment_runs.items():
+        assert m["within_after_end"] <= 3.0, (name, m["within_after_end"])
