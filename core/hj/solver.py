@@ -33,7 +33,9 @@ whole Runge-Kutta stage (both one-sided derivatives on every axis, H, dissipatio
 and the RK combination) is one fused `prange` pass over N-d indexed arrays, and the time loop runs
 inside compiled code as well: a module generated for the Hamiltonian (kernels/templates.py) and
 cached on disk by the hash of its source (kernels/cache.py), so a new process loads machine code
-instead of compiling. The dynamics live in their own module (e.g. core.rcam.hamiltonian); this one
+instead of compiling; single-threaded time loops (`solve_concurrently`, the envelope's path) come
+from an extension compiled ahead of time from that module (kernels/aot.py), which a new process
+imports without setting up numba at all, so its first solve costs what a warm one does. The dynamics live in their own module (e.g. core.rcam.hamiltonian); this one
 only sees the scalar function.
 
 A plain-numpy implementation of the identical scheme (`backend="numpy"`, numpy_reference.py)
@@ -52,7 +54,7 @@ import numpy as np
 from core.hj import band, numpy_reference
 from core.hj.derivatives import GHOST_LAYERS, SCHEMES
 from core.hj.grid import Grid
-from core.hj.kernels import compiled_kernels
+from core.hj.kernels import aot, compiled_kernels
 from core.hj.kernels.templates import value_extras
 
 G = GHOST_LAYERS
@@ -110,6 +112,9 @@ class SolverSettings:
     parallel: bool = True  # numba: rows of a stage over all cores; False: one thread per solve
     band_cells: int = 0  # narrow band half-width in cells (band.py), 0: every cell every step.
     # The tube's sign is kept, its value away from the front is not.
+    ahead_of_time: bool = True  # numba, parallel=False: the time loop from an extension compiled
+    # ahead of time (kernels/aot.py: a new process loads it without numba's set-up); False: numba's
+    # JIT from its on-disk cache. The same code either way. prange kernels (parallel) are JIT only.
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:
@@ -243,22 +248,23 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
     # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
     node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype)])
     every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
-    march = getattr(kernels, f"march_{settings.scheme}")
-    return int(
-        march(
-            padded,
-            *[a.astype(dtype) for a in grid.axes],
-            (1.0 / grid.spacing).astype(dtype),
-            node,
-            np.asarray(hamiltonian.params, dtype=dtype),
-            dtype.type(time_sign),
-            rate,
-            float(settings.cfl),
-            float(interval),
-            settings.order,
-            settings.tube,
-            settings.band_cells,
-            every,
-            out,
-        )
+    entry = f"march_{settings.scheme}"
+    args = (
+        padded,
+        *[a.astype(dtype) for a in grid.axes],
+        (1.0 / grid.spacing).astype(dtype),
+        node,
+        np.asarray(hamiltonian.params, dtype=dtype),
+        dtype.type(time_sign),
+        rate,
+        float(settings.cfl),
+        float(interval),
+        settings.order,
+        settings.tube,
+        settings.band_cells,
+        every,
+        out,
     )
+    if settings.ahead_of_time and not settings.parallel:
+        return int(aot.compiled_entry(kernels, entry, args)(*args))
+    return int(getattr(kernels, entry)(*args))

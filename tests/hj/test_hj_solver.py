@@ -189,7 +189,8 @@ def test_bad_settings_name_the_field():
 
 
 def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
-    """Other source versions of a kernel unused for a week go, with numba's cache files; the one in
+    """Other source versions of a kernel unused for a week go, with numba's cache files and their
+    ahead-of-time extensions; the one in
     use, recently used versions and other kernels stay."""
     import os
     import time
@@ -197,8 +198,9 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     from core.hj.kernels import STALE_KERNEL_AGE_S, prune_stale_kernels
 
     prefix = "sfe_hj_core_reach_vgamma_vgamma_value_2d_ser"
-    cache = tmp_path / "__pycache__"
+    cache, aot = tmp_path / "__pycache__", tmp_path / "aot"
     cache.mkdir()
+    aot.mkdir()
     files = {
         "current": f"{prefix}_aaaaaaaaaaaa",
         "old": f"{prefix}_bbbbbbbbbbbb",
@@ -209,6 +211,7 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     for key, stem in files.items():
         (tmp_path / f"{stem}.py").write_text("# kernel")
         (cache / f"{stem}.stage_weno5-10.py311.nbi").write_text("index")
+        (aot / f"{stem}__march_weno5_0123456789ab_cafe0123.so").write_text("extension")
         age = 0 if key in ("current", "recent") else 2 * STALE_KERNEL_AGE_S
         stamp = time.time() - age
         for f in (tmp_path / f"{stem}.py", cache / f"{stem}.stage_weno5-10.py311.nbi"):
@@ -218,5 +221,57 @@ def test_stale_kernel_versions_are_pruned_with_their_numba_cache(tmp_path):
     left = sorted(p.name.split(".")[0] for p in tmp_path.glob("*.py"))
     assert left == sorted([files["current"], files["recent"], files["other"]])
     assert sorted(p.name.split(".")[0] for p in cache.iterdir()) == left
+    assert sorted(p.name.split("__")[0] for p in aot.iterdir()) == left  # ahead-of-time extensions too
     os.utime(tmp_path / f"{files['current']}.py", (0, 0))  # the one in use is kept at any age
     assert prune_stale_kernels(tmp_path, prefix, keep=files["current"]) == []
+
+
+AOT_CASE = dict(scheme="weno5", order=3, cfl=1.2, dtype="float32", parallel=False, band_cells=8)
+
+
+def _aot_problem():
+    g = Grid((-2.0, -1.5), (2.0, 1.5), (81, 77))
+    return g, examples.double_integrator(), sets.ball(g, (0.2, -0.1), 0.6)
+
+
+def test_ahead_of_time_kernel_is_the_jit_kernel():
+    """The extension compiled ahead of time (kernels/aot.py) runs the same machine code path as
+    numba's JIT of the generated module: identical values, bit for bit, in both directions."""
+    g, ham, target = _aot_problem()
+    for direction in ("backward", "forward"):
+        aot, jit = (
+            solve(g, ham, target, 1.0, direction, SolverSettings(**AOT_CASE, ahead_of_time=flag))
+            for flag in (True, False)
+        )
+        assert aot.steps == jit.steps > 10
+        assert np.array_equal(aot.values, jit.values)
+        assert np.abs(aot.values - target).max() > 0.5  # it did move the set
+
+
+def test_ahead_of_time_kernel_releases_the_gil():
+    """solve_concurrently runs the two tubes side by side in threads: the main thread must run
+    Python while an ahead-of-time kernel computes. Samples of the main thread's clock taken during
+    the kernel call cover most of it; with the GIL held they could cover one switch interval at most."""
+    import threading
+    import time
+
+    g, ham, target = _aot_problem()
+    settings = SolverSettings(**AOT_CASE)
+    solve(g, ham, target, 1.0, "backward", settings)  # built and loaded before timing
+    window: list[float] = []
+
+    def kernel():
+        window.append(time.perf_counter())
+        solve(g, ham, target, 8.0, "backward", settings)
+        window.append(time.perf_counter())
+
+    worker = threading.Thread(target=kernel)
+    samples = []
+    worker.start()
+    while worker.is_alive():
+        samples.append(time.perf_counter())
+    worker.join()
+    start, end = window
+    inside = [t for t in samples if start < t < end]
+    assert end - start > 0.02
+    assert inside and (max(inside) - min(inside)) > 0.5 * (end - start)

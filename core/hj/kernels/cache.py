@@ -37,7 +37,7 @@ def kernel_dir() -> Path:
 def prune_stale_kernels(directory: Path, prefix: str, keep: str, max_age_s: float = STALE_KERNEL_AGE_S) -> list[str]:
     """Delete the other versions of one kernel (same Hamiltonian, dimension and threading, another
     source hash, or the unhashed name of older releases) unused for `max_age_s`, with numba's
-    cache files of them; returns the module names removed. Every edit of the numerics writes a new
+    cache files and the ahead-of-time extensions (aot.py) of them; returns the module names removed. Every edit of the numerics writes a new
     version, so without this the directory only grows. A version loaded within the age limit is
     kept: another checkout sharing the directory may use it."""
     pattern = re.compile(re.escape(prefix) + r"(_[0-9a-f]{12})?\.py")
@@ -49,7 +49,10 @@ def prune_stale_kernels(directory: Path, prefix: str, keep: str, max_age_s: floa
         try:
             if now - path.stat().st_mtime < max_age_s:
                 continue
-            for cached in (directory / "__pycache__").glob(f"{path.stem}.*"):
+            for cached in [
+                *(directory / "__pycache__").glob(f"{path.stem}.*"),
+                *(directory / "aot").glob(f"{path.stem}__*"),
+            ]:
                 cached.unlink(missing_ok=True)
             path.unlink(missing_ok=True)
         except OSError:  # a concurrent prune or a read-only directory: nothing to undo
