@@ -223,6 +223,7 @@ def warm_up() -> None:
     from core.rcam.vgamma import vgamma_model
 
     model = vgamma_model(load_rcam())
-    V, gamma = np.linspace(45.0, 150.0, 15), np.linspace(-0.4, 0.4, 15)
+    # the product grid, not a smaller one: its target rectangle is found by the compiled search
+    # (core.hj.sets.largest_rectangle compiles only above 48 x 48 nodes), which must be loaded too
     for sigma in (None, np.zeros((5, 5))):  # nominal and robust kernels
-        maneuvering_envelope(model, V, gamma, horizon_s=0.2, sigma=sigma)
+        maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, horizon_s=0.05, sigma=sigma)
