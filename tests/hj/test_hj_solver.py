@@ -275,3 +275,22 @@ def test_ahead_of_time_kernel_releases_the_gil():
     inside = [t for t in samples if start < t < end]
     assert end - start > 0.02
     assert inside and (max(inside) - min(inside)) > 0.5 * (end - start)
+
+
+def test_solve_falls_back_to_the_jit_without_an_ahead_of_time_build(tmp_path, monkeypatch, caplog):
+    """A machine that cannot build the extension (no C compiler) still solves, with numba's JIT
+    of the same function, and says so."""
+    from core.hj.kernels import aot
+
+    def no_compiler(*args):
+        raise OSError("no C compiler")
+
+    g, ham, target = _aot_problem()
+    expected = solve(g, ham, target, 1.0, "forward", SolverSettings(**AOT_CASE, ahead_of_time=False))
+    monkeypatch.setenv("SFE_KERNEL_DIR", str(tmp_path))
+    monkeypatch.setattr(aot, "_build", no_compiler)
+    monkeypatch.setattr(aot, "_LOADED", {})
+    with caplog.at_level("WARNING", logger="core.hj.kernels.aot"):
+        got = solve(g, ham, target, 1.0, "forward", SolverSettings(**AOT_CASE))
+    assert np.array_equal(got.values, expected.values)
+    assert "no C compiler" in caplog.text and not list(tmp_path.rglob("*.so"))

@@ -27,6 +27,7 @@ import contextlib
 import hashlib
 import importlib.machinery
 import importlib.util
+import logging
 import os
 import shutil
 import sys
@@ -42,6 +43,7 @@ from numba.core.errors import NumbaPendingDeprecationWarning
 
 from core.hj.kernels.cache import kernel_dir
 
+log = logging.getLogger(__name__)
 _LOADED: dict[tuple[str, str, str], Callable] = {}
 _LOADING = threading.Lock()
 
@@ -92,9 +94,17 @@ def compiled_entry(module: ModuleType, entry: str, args) -> Callable:
     with _LOADING:
         if key not in _LOADED:
             path = extension_path(module, entry, signature)
-            if not path.exists():
-                _build(module, entry, signature, path)
-            _LOADED[key] = getattr(_import_extension(path), entry)
+            try:
+                if not path.exists():
+                    _build(module, entry, signature, path)
+                _LOADED[key] = getattr(_import_extension(path), entry)
+            except Exception as err:  # no C compiler or linker here, a read-only cache, ...
+                # numba's JIT of the same function computes the same values; only the set-up
+                # cost of a new process comes back
+                log.warning(
+                    "ahead-of-time kernel %s.%s unavailable (%s); using numba's JIT", module.__name__, entry, err
+                )
+                _LOADED[key] = getattr(module, entry)
     return _LOADED[key]
 
 
