@@ -114,10 +114,12 @@ def envelope_problem(env) -> str | None:
 
 def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
     """Worker-process entry point: one exact forward + backward solve (core.rcam.envelope), returned
-    without the intermediate snapshots (the display needs the final tubes only)."""
+    without the intermediate snapshots (the display needs the final tubes only). Each tube on all
+    cores, one after the other: the worker lives long and loaded that kernel at start (`_warm_worker`);
+    on the 2-core machine that pair is faster than the two tubes side by side (bench/reach.py)."""
     from core.rcam.envelope import maneuvering_envelope
 
-    env = maneuvering_envelope(model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
+    env = maneuvering_envelope(model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma, all_cores=True)
     return replace(env, forward_tube=None, backward_tube=None)
 
 
@@ -137,7 +139,7 @@ def _worker_ready() -> None:
 def _warm_worker():
     from core.rcam.envelope import warm_up
 
-    warm_up()
+    warm_up(all_cores=True)  # the kernels `_exact_solve` runs
 
 
 def pool_broken(pool: ProcessPoolExecutor) -> bool:

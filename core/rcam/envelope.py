@@ -17,9 +17,14 @@ nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK3, CFL 1.2 (masks checked again
 tests/rcam/test_envelope_vgamma.py), float32 (every constant of the kernel, the derivatives and
 the Hamiltonian typed as the values, so the stage runs 16 lanes per vector, twice float64's: masks
 identical to float64 on the bench grids, |value difference| <= 3e-5),
-10 snapshots (every 0.5 s of a 5 s horizon). The two tubes are solved side by side, one
-single-threaded kernel per core (hj.solver.solve_concurrently), faster on 2 cores than the two
-tubes one after the other with every stage split over both cores (bench/reach.py times both).
+10 snapshots (every 0.5 s of a 5 s horizon). Two ways to run the pair, the same values either way:
+* side by side, one single-threaded kernel per core (hj.solver.solve_concurrently, the default):
+  those kernels are compiled ahead of time (hj/kernels/aot.py), so a new process (`sfe envelope`,
+  a test, a database build) solves its first pair as fast as its later ones;
+* `all_cores=True`: one tube after the other, every stage split over all cores (numba's parallel
+  kernel, JIT): faster in a process that has loaded that kernel (numba's set-up, 0.3-1 s, is paid
+  once, by `warm_up(all_cores=True)`), i.e. the server's exact-solve worker (bench/reach.py times
+  both: `concurrent` and `parallel`).
 
 Narrow band of 8 cells (hj/band.py): only cells within 8 cells of the front are updated and the
 time step follows the band's CFL bound (the max of sum_i a_i / dx_i over the band's cells only,
@@ -37,7 +42,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from core.hj import Grid, ReachTube, SolverSettings, sets
+from core.hj import Grid, ReachTube, SolverSettings, sets, solve
 from core.hj.solver import solve_concurrently
 from core.rcam.hamiltonian import vgamma_hamiltonian
 from core.rcam.trim import elevator_trim, trim_inputs
@@ -169,8 +174,10 @@ def maneuvering_envelope(
     sigma=None,
     kappa: float = 2.0,
     settings: SolverSettings | None = None,
+    all_cores: bool = False,
 ) -> ManeuveringEnvelope:
-    """Trim, forward, backward and safe sets over `horizon_s` (robust to N(c_hat, sigma) at kappa)."""
+    """Trim, forward, backward and safe sets over `horizon_s` (robust to N(c_hat, sigma) at kappa);
+    all_cores: how the pair runs (module docstring)."""
     V, gamma = _check_axes(V, gamma)
     if not 0.0 < horizon_s <= 60.0:
         raise ValueError(f"horizon_s: {horizon_s} outside (0, 60] s")
@@ -180,9 +187,11 @@ def maneuvering_envelope(
     l, box = target_function(grid, margin, target)
     hamiltonian = vgamma_hamiltonian(model, phi, beta, sigma, kappa)
     t0 = time.perf_counter()
-    backward, forward = solve_concurrently(
-        [(grid, hamiltonian, l, horizon_s, direction) for direction in ("backward", "forward")], settings
-    )
+    jobs = [(grid, hamiltonian, l, horizon_s, direction) for direction in ("backward", "forward")]
+    if all_cores:
+        backward, forward = (solve(*job, settings=replace(settings, parallel=True)) for job in jobs)
+    else:
+        backward, forward = solve_concurrently(jobs, settings)
     solve_s = time.perf_counter() - t0
     return ManeuveringEnvelope(
         V=V,
@@ -216,9 +225,10 @@ def coarse_envelope(
     return replace(env, source="coarse", forward_tube=None, backward_tube=None)
 
 
-def warm_up() -> None:
-    """Load (or, the first time on a machine, compile and cache) the V-gamma kernels, so that a
-    server never waits for numba on its first envelope."""
+def warm_up(all_cores: bool = False) -> None:
+    """Load (or, the first time on a machine, compile and cache) the V-gamma kernels that
+    `maneuvering_envelope(..., all_cores=all_cores)` runs, so that a server never waits for numba on
+    its first envelope."""
     from core.rcam.parameters import load_rcam
     from core.rcam.vgamma import vgamma_model
 
@@ -226,4 +236,4 @@ def warm_up() -> None:
     # the product grid, not a smaller one: its target rectangle is found by the compiled search
     # (core.hj.sets.largest_rectangle compiles only above 48 x 48 nodes), which must be loaded too
     for sigma in (None, np.zeros((5, 5))):  # nominal and robust kernels
-        maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, horizon_s=0.05, sigma=sigma)
+        maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, horizon_s=0.05, sigma=sigma, all_cores=all_cores)

@@ -120,6 +120,19 @@ def _coefficient_covariance(scale):
     return np.diag((scale * np.abs(c)) ** 2)
 
 
+@pytest.mark.parametrize("robust", [False, True])
+def test_all_cores_pair_equals_the_side_by_side_pair(envelopes, robust):
+    """The server's worker runs each tube on all cores (parallel kernel), `sfe envelope` the two
+    side by side on the ahead-of-time serial kernels: the same values, bit for bit (rows are split
+    between threads, the vectorised loop inside a row is the same)."""
+    sigma = np.diag([1e-4, 4e-4, 1e-3, 1e-4, 4e-3]) if robust else None
+    side = envelopes["icing"] if not robust else maneuvering_envelope(model_of("icing"), sigma=sigma)
+    every = maneuvering_envelope(model_of("icing"), sigma=sigma, all_cores=True)
+    for name in ("forward_value", "backward_value"):
+        assert np.array_equal(getattr(every, name), getattr(side, name)), name
+    assert every.safe.sum() > 500
+
+
 def test_robust_sigma_zero_equals_nominal(envelopes):
     nominal = envelopes["icing"]
     zero = maneuvering_envelope(model_of("icing"), sigma=np.zeros((5, 5)), kappa=2.0)
