@@ -15,9 +15,10 @@ Starts `sfe serve --mode oracle` on a free loopback port, then
    round trip), (a) from the value database, (b) from the exact re-solve (first frame with
    envelope_source "exact" for the new condition). p50 / p99.
 
-Without --db the product's value database is built first (`DEFAULT_LATTICE`, 672 conditions, as
+Without --db the product's value database is built first (`DEFAULT_LATTICE`, 1080 conditions, as
 `sfe serve` builds it): icing's drag 1.2 lies between its nodes, so the database frames are blends.
-Goals (issue 5): delivered >= 99 %, p99 <= 50 ms; database p99 <= 100 ms, exact p99 <= 250 ms.
+Goals (issue 5): delivered >= 99 %, p99 <= 50 ms; database p99 <= 100 ms; exact p99 <= 100 ms (issue 19,
+was 250 ms in issue 5).
 """
 
 from __future__ import annotations
@@ -234,7 +235,7 @@ def main() -> int:
             + ("met" if fan["p99_ms"] <= 50 else "NOT met")
         )
         lat = asyncio.run(injection_latency(base, url, args.injections))
-        for name, goal in (("database", 100.0), ("exact", 250.0)):
+        for name, goal in (("database", 100.0), ("exact", 100.0)):
             v = lat[name][np.isfinite(lat[name])]
             print(
                 f"injection -> display, {name:8s}: n {v.size}, p50 {np.percentile(v, 50):.0f} ms, "
