@@ -236,8 +236,8 @@ def bench_domain(name: str, args, model, hamiltonian) -> None:
             stage_ns = median / (2 * n * n * steps * ENVELOPE_SETTINGS.order) * 1e9  # wall, per cell-stage
             acc = sampled_iou([t.final for t in tubes], ref, args.reference, n)
             print(
-                f"{n:>5} {mode:>11} {median * 1e3:10.1f}ms {best * 1e3:7.1f}ms {cpu * 1e3:6.1f}ms {steps:>6} {rate:12.1f} "
-                f"{stage_ns:10.2f} {acc}"
+                f"{n:>5} {mode:>11} {median * 1e3:10.1f}ms {best * 1e3:7.1f}ms {cpu * 1e3:6.1f}ms {steps:>6} "
+                f"{rate:12.1f} {stage_ns:10.2f} {acc}"
             )
         for label, slow, fast in FACTORS:
             if slow in runs:

@@ -35,8 +35,9 @@ inside compiled code as well: a module generated for the Hamiltonian (kernels/te
 cached on disk by the hash of its source (kernels/cache.py), so a new process loads machine code
 instead of compiling; single-threaded time loops (`solve_concurrently`, the envelope's path) come
 from an extension compiled ahead of time from that module (kernels/aot.py), which a new process
-imports without setting up numba at all, so its first solve costs what a warm one does. The dynamics live in their own module (e.g. core.rcam.hamiltonian); this one
-only sees the scalar function.
+imports without setting up numba at all, so its first solve costs what a warm one does. The
+dynamics live in their own module (e.g. core.rcam.hamiltonian); this one only sees the scalar
+function.
 
 A plain-numpy implementation of the identical scheme (`backend="numpy"`, numpy_reference.py)
 serves as the in-process baseline of bench/reach.py and as a cross-check of the fused kernel.
