@@ -208,7 +208,9 @@ class Health(BaseModel):
 class ScenarioSummary(BaseModel):
     name: str = Field(description="the name POST /api/scenario takes")
     description: str = Field(description="one line on what the scenario flies")
-    aircraft: Literal["rcam", "citation"] = Field(description="the server flies rcam scenarios only")
+    aircraft: Literal["rcam", "citation", "737"] = Field(
+        description="the server flies rcam scenarios, and 737 ones with --truth jsbsim:737"
+    )
     duration_s: float = Field(description="simulated length [s]")
 
 
@@ -231,7 +233,9 @@ class Injected(BaseModel):
 
 class ResetDone(BaseModel):
     schema_: Literal["sfe/reset/v1"] = _schema_tag()
-    started: Literal["nominal"] = Field(description="the scenario now flying")
+    started: Literal["nominal", "737_nominal"] = Field(
+        description="the scenario now flying: nominal, or 737_nominal with --truth jsbsim:737"
+    )
 
 
 # ----------------------------------------------------------------------------------------------
