@@ -39,7 +39,7 @@ import numpy as np
 from core.citation.dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
 from core.citation.model import CitationModel
 from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope
-from core.hj import sets
+from core.hj import refine, sets
 from core.hj.grid import Grid
 from core.hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
 
@@ -303,12 +303,26 @@ def envelopes(
     n_outputs: int = 4,
     settings: SolverSettings | None = None,
     target: str = "box",
+    two_level: refine.TwoLevel | None = None,
 ) -> Envelopes:
-    """Forward and backward reachable tubes of the trim set over `horizon` s (Sec. V.B / VI.B)."""
+    """Forward and backward reachable tubes of the trim set over `horizon` s (Sec. V.B / VI.B).
+
+    two_level: solve coarse-to-fine instead (core/hj/refine.py: a coarse every-cell solve gives the
+    far field of a fine band narrower than settings.band_cells)."""
     system, tgt = reduced_case(model, motion, shape, target)
     s = settings or SolverSettings()
     s = SolverSettings(**{**s.__dict__, "n_outputs": n_outputs})
     ham = system.hamiltonian()
+    if two_level is not None:
+        coarse, coarse_tgt = reduced_case(model, motion, two_level.coarse_grid(system.grid).shape, target)
+        forward, backward = refine.solve_pair(
+            (system.grid, ham, tgt.values),
+            (coarse.grid, coarse.hamiltonian(), coarse_tgt.values),
+            horizon,
+            s,
+            two_level,
+        )
+        return Envelopes(motion, system, tgt, forward, backward)
     # side by side, one single-threaded kernel each: no parallel launch per Runge-Kutta stage
     # (hj.solver.solve_concurrently; bench/citation_reach.py times both ways)
     forward, backward = solve_concurrently(
