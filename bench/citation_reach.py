@@ -20,7 +20,12 @@ second would take tens of minutes at 100^3), the second core alone (that / the t
 by side) and the band alone (every cell / the product's band), each pair timed alike (lateral:
 medians of LATERAL_REPEATS; longitudinal: one run each); the product's factor is their product.
 
-    python bench/citation_reach.py [--quick] [--longitudinal-reference 2] [--lateral-reference 3]
+The coarse-to-fine pair (core/hj/refine.py: a coarse every-cell solve on about half the nodes per
+axis is the far field of a fine axis-scaled narrow band, core/hj/axis_band.py) is timed alike,
+with its factor over the product's 16-cell band on its own row and its IoU against the every-cell
+solve and the refined reference beside the product's.
+
+    python bench/citation_reach.py [--quick] [--longitudinal-only] [--longitudinal-reference 2] [--lateral-reference 3]
 
 --quick: 31^3 / 61^2, for a smoke run. The reference options score the masks against the grid
 refined K times (grid convergence; cached in ~/.cache/sfe after the first, long, solve).
@@ -50,6 +55,7 @@ from core.citation.database import open_database  # noqa: E402
 from core.citation.model import citation_model  # noqa: E402
 from core.envdb.interpolate import Method  # noqa: E402
 from core.envdb.store import CaseResult, EnvelopeStore  # noqa: E402
+from core.hj import refine  # noqa: E402
 from core.hj.sets import iou  # noqa: E402
 from core.hj.solver import SolverSettings, solve, solve_concurrently  # noqa: E402
 
@@ -73,6 +79,20 @@ def solve_pair(model, motion, shape, settings, side_by_side=True, repeats=1, hor
     cells = int(np.prod(shape))
     updates = sum(t.steps for t in tubes.values()) * cells * settings.order
     return system, target, tubes, wall, updates
+
+
+def two_level_pair(model, shape, settings, level):
+    """The coarse-to-fine pair (core/hj/refine.py) on the longitudinal grid `shape`; wall time of
+    the solves alone (coarse and fine), as `solve_pair` times its own."""
+    system, target = reach.reduced_case(model, "longitudinal", shape)
+    coarse, coarse_target = reach.reduced_case(model, "longitudinal", level.coarse_grid(system.grid).shape)
+    fine_job = (system.grid, system.hamiltonian(), target.values)
+    coarse_job = (coarse.grid, coarse.hamiltonian(), coarse_target.values)
+    t0 = time.perf_counter()
+    forward, backward = refine.solve_pair(fine_job, coarse_job, 1.0, settings, level)
+    wall = time.perf_counter() - t0
+    updates = (forward.steps + backward.steps) * int(np.prod(shape)) * settings.order
+    return {"forward": forward, "backward": backward}, wall, updates
 
 
 LATERAL_REPEATS = 5
@@ -224,6 +244,7 @@ def query_bench(system, target, tubes):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="31^3 / 61^2 instead of 100^3 / 200^2")
+    parser.add_argument("--longitudinal-only", action="store_true", help="skip the lateral rows and the query bench")
     parser.add_argument(
         "--longitudinal-reference",
         type=int,
@@ -251,10 +272,12 @@ def main() -> None:
     every = dataclasses.replace(weno, band_cells=0)
     eno = dataclasses.replace(every, scheme="eno2", order=2)
     print(f"product settings: {weno.scheme} RK{weno.order} CFL {weno.cfl:g}, {weno.band_cells}-cell band, {weno.dtype}")
+    level = refine.TwoLevel()
     for motion, small in (("longitudinal", (15, 15, 15)), ("lateral", (21, 21))):  # compile / load kernels
         for s in (weno, eno, dataclasses.replace(every, parallel=False), dataclasses.replace(every, backend="numpy")):
             solve_pair(model, motion, small, s, side_by_side=False)
             solve_pair(model, motion, small, s)
+    two_level_pair(model, (15, 15, 15), every, level)
 
     system, target, tubes, wall, updates = solve_pair(model, "longitudinal", lon_shape, weno)
     report(f"longitudinal {lon_shape} WENO5 + RK3 pair, {weno.band_cells}-cell band", wall, updates, lon_goal)
@@ -268,6 +291,20 @@ def main() -> None:
     every_lon_masks = masks_of(every_lon)
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon_masks)}")
     speed_up_factors(model, "longitudinal", lon_shape, every, w, wall)
+    two_lon, two_wall, two_updates = two_level_pair(model, lon_shape, every, level)
+    coarse_shape = level.coarse_grid(system.grid).shape
+    report(
+        f"longitudinal {lon_shape} coarse-to-fine pair ({coarse_shape[0]}^3 every cell + axis band {level.band.period}"
+        f"/{level.band.margin})",
+        two_wall,
+        two_updates,
+        lon_goal,
+    )
+    print(f"  factor coarse-to-fine over the {weno.band_cells}-cell band {wall / two_wall:7.2f}x")
+    print(
+        f"  coarse-to-fine vs every cell, IoU at t = 0.25 .. 1 s: {agreement(two_lon, every_lon_masks)} "
+        f"(steps {two_lon['forward'].steps}/{two_lon['backward'].steps})"
+    )
     eno_lon = variant_row(model, "longitudinal", lon_shape, eno, "ENO2 + RK2, every cell", every_lon_masks, lon_goal)
     if args.longitudinal_reference:
         # float32 at CFL 1.2 (the product's kernel, every cell): float64 at CFL 0.75 would take ~45 min
@@ -277,10 +314,17 @@ def main() -> None:
             lon_shape,
             args.longitudinal_reference,
             every,
-            {f"WENO5, {weno.band_cells}-cell band": tubes, "WENO5, every cell": every_lon, "ENO2, every cell": eno_lon},
+            {
+                f"WENO5, {weno.band_cells}-cell band": tubes,
+                "WENO5, coarse-to-fine": two_lon,
+                "WENO5, every cell": every_lon,
+                "ENO2, every cell": eno_lon,
+            },
             "WENO5 + RK3, CFL 1.2, float32, every cell",
         )
 
+    if args.longitudinal_only:
+        return
     # the lateral pairs take a second or less: medians of LATERAL_REPEATS against the VM's noise
     _, _, lat_tubes, lat_wall, lat_updates = solve_pair(model, "lateral", lat_shape, weno, repeats=LATERAL_REPEATS)
     report(f"lateral {lat_shape} WENO5 + RK3 pair, {weno.band_cells}-cell band", lat_wall, lat_updates, lat_goal)
