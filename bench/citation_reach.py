@@ -25,7 +25,7 @@ axis is the far field of a fine axis-scaled narrow band, core/hj/axis_band.py) i
 with its factor over the product's 16-cell band on its own row and its IoU against the every-cell
 solve and the refined reference beside the product's.
 
-    python bench/citation_reach.py [--quick] [--longitudinal-only] [--longitudinal-reference 2] [--lateral-reference 3]
+    python bench/citation_reach.py [--quick] [--longitudinal-only] [--no-numpy-factors] [--longitudinal-reference 2] [--lateral-reference 3]
 
 --quick: 31^3 / 61^2, for a smoke run. The reference options score the masks against the grid
 refined K times (grid convergence; cached in ~/.cache/sfe after the first, long, solve).
@@ -246,6 +246,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="31^3 / 61^2 instead of 100^3 / 200^2")
     parser.add_argument("--longitudinal-only", action="store_true", help="skip the lateral rows and the query bench")
     parser.add_argument(
+        "--no-numpy-factors",
+        action="store_true",
+        help="skip the factor rows over the numpy baseline (at 100^3 its 0.1 s take minutes on a loaded machine)",
+    )
+    parser.add_argument(
         "--longitudinal-reference",
         type=int,
         default=0,
@@ -290,7 +295,8 @@ def main() -> None:
     report("  every cell (no band)", w, u, lon_goal)
     every_lon_masks = masks_of(every_lon)
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(tubes, every_lon_masks)}")
-    speed_up_factors(model, "longitudinal", lon_shape, every, w, wall)
+    if not args.no_numpy_factors:
+        speed_up_factors(model, "longitudinal", lon_shape, every, w, wall)
     two_lon, two_wall, two_updates = two_level_pair(model, lon_shape, every, level)
     coarse_shape = level.coarse_grid(system.grid).shape
     report(
@@ -333,7 +339,8 @@ def main() -> None:
     report("  every cell (no band)", w, u, lat_goal)
     every_lat_masks = masks_of(every_lat)
     print(f"  product vs every cell, IoU at t = 0.25 .. 1 s: {agreement(lat_tubes, every_lat_masks)}")
-    speed_up_factors(model, "lateral", lat_shape, every, w, lat_wall, LATERAL_REPEATS)
+    if not args.no_numpy_factors:
+        speed_up_factors(model, "lateral", lat_shape, every, w, lat_wall, LATERAL_REPEATS)
     rows = {
         f"WENO5, {weno.band_cells}-cell band": lat_tubes,
         "WENO5, every cell": every_lat,
