@@ -21,6 +21,7 @@ from core.citation.model import citation_model
 from core.envdb.build import build
 from core.envdb.interpolate import Method
 from core.envdb.store import EnvelopeStore
+from core.hj import refine
 from core.hj.kernels import compiled_kernels
 from core.hj.sets import iou
 
@@ -333,3 +334,19 @@ def test_monte_carlo_histories_from_the_backward_set_reach_the_trim_set_N12(long
             assert min(counts) > 0
         else:
             assert max(counts) == 0
+
+
+def test_coarse_to_fine_sets_agree_with_the_every_cell_solve():
+    """reach.envelopes(two_level=...) (core/hj/refine.py: a 17^3 every-cell far field under a fine
+    axis-scaled band) on the 33^3 test grid: forward and backward masks within IoU 0.99 of the
+    every-cell solve at every output time (on 100^3, bench/citation_reach.py: 0.992-0.997)."""
+    model = citation_model(0.0, 0.4, 0.0)
+    settings = dataclasses.replace(CitationCase("longitudinal", 0.4, 0.0, 0.0).solver_settings(), band_cells=0)
+    every = reach.envelopes(model, "longitudinal", LON, 1.0, 4, settings)
+    two = reach.envelopes(model, "longitudinal", LON, 1.0, 4, settings, two_level=refine.TwoLevel())
+    for d in ("forward", "backward"):
+        scores = [
+            iou(a <= 0, b <= 0) for a, b in zip(getattr(two, d).values[1:], getattr(every, d).values[1:], strict=True)
+        ]
+        print(f"33^3 {d}: coarse-to-fine vs every cell IoU {np.round(scores, 4)}")
+        assert min(scores) >= 0.99
