@@ -8,10 +8,10 @@ per step the front moves up to dt max a_k / dx_k cells along axis k, about 1.1 c
 step). A box wide enough along q is 2-10 times wider than needed along the other two axes, and the
 band's volume is its width along the front's normal: most cells it updates are never reached.
 
-Here the half-width along axis k is w_k = stencil + ceil(period * c_k) + margin, c_k = cfl A_k / R
-the cells the front moves per step along k at the whole grid's step (A_k = max a_k / dx_k,
-R = max sum_i a_i / dx_i), so that a rebuild every `period` steps keeps the front and its stencil
-inside the band (the same argument as band.py, per axis). The band's own step dt = cfl / top, with
+Here the half-width along axis k is w_k = stencil + ceil(period * c_k) + margin, with
+c_k = cfl A_k / sum_j A_j (A_k = max a_k / dx_k) the cells the front moves per step along k at the
+step cfl / sum_j A_j, so that a rebuild every `period` steps keeps the front and its stencil inside
+the band (the same argument as band.py, per axis). The band's own step dt = cfl / top, with
 top its largest rate, can be larger than the grid's; each rebuild then takes
 every = min_k floor((w_k - stencil) / (dt A_k)) steps, never fewer than 1, so the guarantee holds
 for every step.

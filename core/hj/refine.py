@@ -5,8 +5,8 @@ A narrow band freezes the cells it leaves at the value they had then; the stenci
 at the band's edge read those stale values, and on thin sets (the Citation target is one q-cell
 thick) a narrow band loses accuracy through them (core/citation/reach.py, bench/citation_reach.py:
 IoU with the every-cell solve 0.98 at a (5, 5, 7)-cell band against 0.995 at the 16-cell box). The
-same scheme on a grid with half the nodes per axis costs 1/16 of the fine every-cell solve (1/8
-of the cells, half the steps at the same CFL number) and its value function, interpolated, is
+same scheme on a grid with half the nodes per axis costs about a tenth of the fine every-cell
+solve (1/8 of the cells, half the steps at the same CFL number) and its value function, interpolated, is
 within a fraction of a fine cell of the fine one away from the front. Written into the frozen cells
 at every rebuild, it lets the fine band stay narrow: the coarse solve says where the value
 function went, the fine band says where its zero level set is.
