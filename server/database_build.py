@@ -6,6 +6,7 @@ import logging
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -28,6 +29,9 @@ class DatabaseBuild:
     A separate process (not the exact-solve worker) so that the display keeps its exact re-solves
     while the database is built; `_background_priority` so that the frame loop keeps its cadence."""
 
+    _reader: threading.Thread | None = None  # reads the finished build's file (`finished`)
+    _outcome: object = None  # the ValueDatabase read, or the error reading it raised
+
     def __init__(self, path):
         self.path = Path(path)
         self.started = time.monotonic()
@@ -45,15 +49,31 @@ class DatabaseBuild:
         )
 
     def finished(self) -> bool:
-        return self.proc.poll() is not None
+        """Whether the child has exited and its file has been read. The file (~120 MB for the
+        product lattice) is read on a thread of its own: read in the frame loop it held the loop
+        for the better part of a second (the stream fell to 14 Hz over 2 s as the build ended)."""
+        if self.proc.poll() is None:
+            return False
+        if self._reader is None:
+            self._reader = threading.Thread(target=self._read, name="sfe-database-read", daemon=True)
+            self._reader.start()
+        return not self._reader.is_alive()
 
-    def result(self):
+    def _read(self) -> None:
         from core.rcam.database import ValueDatabase
 
-        if self.proc.returncode != 0:
+        try:
+            self._outcome = None if self.proc.returncode != 0 else ValueDatabase.load(self.path)
+        except (OSError, ValueError) as err:
+            self._outcome = err
+
+    def result(self):
+        """The database read once `finished()`; None after a failed build; raises what reading it raised."""
+        if isinstance(self._outcome, Exception):
+            raise self._outcome
+        if self._outcome is None:
             log.error("background database build failed (exit %s); exact solves only", self.proc.returncode)
-            return None
-        return ValueDatabase.load(self.path)
+        return self._outcome
 
     def cancel(self, timeout_s: float = 2.0) -> None:
         """End the build and reap it (a terminated child left unwaited stays a zombie; one that
