@@ -190,6 +190,7 @@ class JSBSimTruth:
     # pilot, turbulence, sensor_suite, events_applied/count): one implementation for both truths.
     _apply_due_events = Simulator._apply_due_events
     _apply = Simulator._apply
+    _autopilot_controls = Simulator._autopilot_controls
 
     def apply_event(self, event) -> None:
         """Apply a validated event now (ValueError for a kind the JSBSim truth does not model)."""
@@ -254,9 +255,7 @@ class JSBSimTruth:
                 for key, value in zip(("north", "east", "down"), g / FT, strict=True):
                     fdm[f"atmosphere/gust-{key}-fps"] = value
             flown = self._row[_IX["thrust_N"]]
-            if self.autopilot_input is not None:  # the autopilot flies on what it is given (sensed)
-                s = self.autopilot_input(s)
-            self.controls = self.autopilot.control(self.t_s, self.dt, s, self.pilot, self._limits(cond, flown))
+            self.controls = self._autopilot_controls(s, self._limits(cond, flown))
             aileron, elevator, _, thrust = self.controls.tolist()
             fdm["fcs/elevator-cmd-norm"] = elevator / self.params.elevator_max
             fdm["fcs/aileron-cmd-norm"] = -aileron / AILERON_TRAVEL_RAD  # JSBSim: positive rolls right

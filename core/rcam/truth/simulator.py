@@ -205,6 +205,13 @@ class Simulator:
             altitude_m=self.x[11].item(),
         )
 
+    def _autopilot_controls(self, state: FlightState, limits: ControlLimits) -> np.ndarray:
+        """This step's controls: the autopilot flies on what `autopilot_input` gives it (in the
+        server's identified mode the sensed state, core/estimator/air_data.py), else on the truth."""
+        if self.autopilot_input is not None:
+            state = self.autopilot_input(state)
+        return self.autopilot.control(self.t_s, self.dt, state, self.pilot, limits)
+
     def step(self, n: int = 1) -> None:
         """Advance n fixed RK4 steps; events whose at_s has passed are applied first."""
         d = self.data
@@ -218,10 +225,7 @@ class Simulator:
             self._gust = self.turbulence.step(self.dt, math.sqrt(u * u + v * v + w * w))
             env = env_base.copy()
             env[4], env[5:8] = self._rho(h), self._gust
-            state = self._flight_state(env)
-            if self.autopilot_input is not None:  # the autopilot flies on what it is given (sensed)
-                state = self.autopilot_input(state)
-            self.controls = self.autopilot.control(self.t_s, self.dt, state, self.pilot, limits)
+            self.controls = self._autopilot_controls(self._flight_state(env), limits)
             self.x = self.kernels.rk4_step(self.x, self.controls, env, d.packed, d.inertia_inv, d.inertia, self.dt)
             self.t_s += self.dt
             self._steps += 1
