@@ -105,13 +105,19 @@ class EnvelopeRequest:
         return self._configuration(4.0)
 
     def _configuration(self, scale: float) -> tuple:
+        return self.aircraft_configuration(scale) + (
+            round(math.degrees(self.phi) / (2.0 * scale)),
+            round(self.altitude_m / (100.0 * scale)),
+        )
+
+    def aircraft_configuration(self, scale: float = 1.0) -> tuple:
+        """The aircraft's own part of the configuration (alpha_max, stabilizer, thrust limit): what a
+        configuration change alters, unlike the flown bank and altitude, which a manoeuvre moves."""
         c = self.condition
         return (
             None if c.alpha_max_rad is None else round(math.degrees(c.alpha_max_rad) / (0.1 * scale)),
             round(math.degrees(c.i_h_rad) / (0.1 * scale)),
             round(c.thrust_max_fraction / (0.005 * scale)),
-            round(math.degrees(self.phi) / (2.0 * scale)),
-            round(self.altitude_m / (100.0 * scale)),
         )
 
 
@@ -167,6 +173,9 @@ class EnvelopeView:
     age_s: float | None  # None without an envelope
     exact_failed: bool = False  # the exact solve failed and no exact envelope is shown
     problem: str | None = None  # why the envelope was rejected, if it is to be reported
+    # the shown envelope was solved for another aircraft configuration than the current estimate's
+    # (EnvelopeRequest.aircraft_configuration): its limits belong to the old stabilizer or thrust
+    other_configuration: bool = False
 
 
 def envelope_problem(env) -> str | None:
@@ -246,6 +255,13 @@ class Shown:
     def applies(self, req: EnvelopeRequest) -> bool:
         return self.key.covers(req) if isinstance(self.key, CoarseFor) else self.key == req.key
 
+    def same_aircraft(self, req: EnvelopeRequest) -> bool:
+        """Solved for req's aircraft configuration, at the resolution of its own key (a key ends in
+        the aircraft configuration's 3 entries and the flight's 2: EnvelopeRequest._configuration)."""
+        if isinstance(self.key, CoarseFor):
+            return self.key.key[:3] == req.aircraft_configuration(4.0)
+        return self.key[-5:-2] == req.aircraft_configuration()
+
 
 class EnvelopeManager:
     """Keeps the envelope shown on the PFD current. Called from the frame thread only."""
@@ -268,6 +284,7 @@ class EnvelopeManager:
         self.horizon_s = horizon_s
         self.exact = exact
         self.shown: Shown | None = None
+        self._request: EnvelopeRequest | None = None  # the last update's
         self.problems: dict[str, str] = {}  # "database" / "exact" -> last failure
         self.last_exact_solve_s: float | None = None
         self.last_database_s: float | None = None
@@ -373,6 +390,7 @@ class EnvelopeManager:
     def update(self, req: EnvelopeRequest, now: float) -> None:
         key = req.key
         shown = self.shown
+        self._request = req
         if shown is not None and shown.applies(req):
             shown.matched_wall = now
         elif self.db is not None and self._database_key_tried != key:
@@ -383,7 +401,7 @@ class EnvelopeManager:
     def view(self, now: float) -> EnvelopeView:
         """The shown envelope as of `now` (after `update`). The manager's `problems` are not
         reported per frame: a rejected computation leaves the last good envelope on display."""
-        shown = self.shown
+        shown, req = self.shown, self._request
         exact_failed = "exact" in self.problems and (shown is None or shown.source != "exact")
         return EnvelopeView(
             V=self.V,
@@ -393,6 +411,7 @@ class EnvelopeManager:
             source=None if shown is None else shown.source,
             age_s=None if shown is None else now - shown.matched_wall,
             exact_failed=exact_failed,
+            other_configuration=shown is not None and req is not None and not shown.same_aircraft(req),
         )
 
     def _show(self, env, key, source, now) -> None:

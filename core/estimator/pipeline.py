@@ -4,7 +4,9 @@
 Status of a frame: `failed` when no equilibrium exists anywhere on the envelope grid at the current
 bank, or no envelope is there to show (all bands empty, phi_max null: the PFD shows no bands);
 `degraded` when the envelope lags the estimate by more than `max_envelope_age_s`, identification
-has not converged, or the exact solve failed and the interpolated envelope is shown; else `ok`.
+has not converged, the shown envelope was solved for another aircraft configuration (stabilizer,
+thrust limit, alpha_max) than the estimate's, or the exact solve failed and the interpolated envelope
+is shown; else `ok`.
 """
 
 from __future__ import annotations
@@ -130,6 +132,8 @@ def coefficients_part(estimate: Estimate) -> Coefficients:
 
 
 IDENTIFICATION_ADAPTING = "identification adapting"
+IDENTIFICATION_NOT_CONVERGED = "identification not converged"
+RECONFIGURING = "envelope re-solving for a new configuration"
 
 
 def frame_status(
@@ -140,6 +144,7 @@ def frame_status(
     converged: bool,
     exact_failed: bool,
     adapting: bool = False,
+    other_configuration: bool = False,
 ) -> tuple[Status, list[str]]:
     """(status, reasons) of the semantics in the module docstring."""
     failed = []
@@ -150,14 +155,18 @@ def frame_status(
     if failed:
         return "failed", failed
     degraded = []
-    if age_s > max_age_s:
+    if other_configuration:
+        # the stabilizer, thrust limit or alpha_max changed: the shown limits are another aircraft's
+        # from this frame on, not a little behind the estimate, so the age limit does not apply
+        degraded.append(RECONFIGURING)
+    elif age_s > max_age_s:
         degraded.append(f"envelope lags the estimate by {age_s:.1f} s (limit {max_age_s:g} s)")
     if adapting:
         # core.identification.change: the aircraft changed; the window restarted at the change and
         # the posterior is wide (the robust envelope is conservative) until the estimate settles
         degraded.append(IDENTIFICATION_ADAPTING)
     if not converged:
-        degraded.append("identification not converged")
+        degraded.append(IDENTIFICATION_NOT_CONVERGED)
     if exact_failed:
         degraded.append("exact solve failed; interpolated envelope shown")
     return ("degraded" if degraded else "ok"), degraded
@@ -201,6 +210,7 @@ def limits_frame(
         estimate.converged,
         envelope.exact_failed,
         estimate.adapting,
+        envelope.other_configuration,
     )
     if envelope.problem is not None:
         reasons = reasons + [envelope.problem]

@@ -12,7 +12,8 @@ judgement into the shown status:
 * failed at once, and out of failed at once: a failed frame carries no bands (no trim, or no
   envelope yet), so the status must say so in the same frame, and bands that exist are shown;
 * degraded at once when a reason is one that no timing glitch produces (`StatusHold.immediate`:
-  the identification adapting to a detected change, or not converged): the envelope may be
+  the identification adapting to a detected change, or not converged, or an envelope solved for
+  another stabilizer / thrust limit / alpha_max than the estimate's): the envelope may be
   optimistic from that frame on, and the crew must not see `ok` over it;
 * ok at once after a degraded frame whose every reason clears at once (`StatusHold.clear_at_once`:
   the identification not converged yet, as in the first seconds of a flight): convergence is the
@@ -28,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from core.estimator.frame import Status
+from core.estimator.pipeline import IDENTIFICATION_ADAPTING, IDENTIFICATION_NOT_CONVERGED, RECONFIGURING
 
 
 @dataclass(frozen=True)
@@ -35,9 +37,9 @@ class StatusHold:
     degrade_hold_s: float = 2.0  # a degraded condition must hold this long before ok -> degraded
     recover_hold_s: float = 1.0  # ok must hold this long before degraded -> ok
     # degraded reasons shown at once (prefixes): the estimate itself is in doubt, not its timing
-    immediate: tuple[str, ...] = ("identification adapting", "identification not converged")
+    immediate: tuple[str, ...] = (IDENTIFICATION_ADAPTING, IDENTIFICATION_NOT_CONVERGED, RECONFIGURING)
     # degraded reasons after which an ok frame is shown at once (prefixes; module docstring)
-    clear_at_once: tuple[str, ...] = ("identification not converged",)
+    clear_at_once: tuple[str, ...] = (IDENTIFICATION_NOT_CONVERGED,)
 
 
 class StatusFilter:

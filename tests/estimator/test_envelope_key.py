@@ -1,19 +1,22 @@
 """The envelope cache key (core/estimator/envelope_manager.EnvelopeRequest.key) holds the posterior's
 width: a narrowing posterior must replace the more conservative envelope, a steady one keep it."""
 
+import math
+
 import numpy as np
+import pytest
 
 from core.condition import AircraftCondition
-from core.estimator.envelope_manager import EnvelopeRequest
+from core.estimator.envelope_manager import CoarseFor, EnvelopeManager, EnvelopeRequest
+from core.estimator.pipeline import RECONFIGURING, frame_status
 from core.rcam.database import robust_scale_margins
 from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
 
 
-def _request(sigma) -> EnvelopeRequest:
-    cond = AircraftCondition()
+def _request(sigma, cond=AircraftCondition(), phi=0.0, altitude_m=900.0) -> EnvelopeRequest:
     return EnvelopeRequest(
-        model=vgamma_model(load_rcam(), cond), condition=cond, phi=0.0, beta=0.0, sigma=sigma, altitude_m=900.0
+        model=vgamma_model(load_rcam(), cond), condition=cond, phi=phi, beta=0.0, sigma=sigma, altitude_m=altitude_m
     )
 
 
@@ -31,3 +34,47 @@ def test_the_key_follows_the_robust_margins_at_their_resolution():
     # 0.005 step: at most one boundary crossed, two envelopes where every update would re-solve
     keys = {_request(s**2 * steady).key for s in np.linspace(1.0, 1.02, 21)}
     assert len(keys) <= 2
+
+
+STEADY = np.diag([0.0035, 0.078, 0.432, 0.0028, 0.0314]) ** 2
+# a configuration change (stabilizer -0.2 deg, thrust 50 %, alpha_max 12 deg) against changes of
+# the estimate or of the flight (lift -5 %, 20 deg bank, +500 m) that only age the shown envelope
+OTHER_AIRCRAFT = (
+    AircraftCondition(i_h_rad=math.radians(-0.2)),
+    AircraftCondition(thrust_max_fraction=0.5),
+    AircraftCondition(alpha_max_rad=math.radians(12.0)),
+)
+SAME_AIRCRAFT = (
+    {"cond": AircraftCondition(lift_scale=0.95)},
+    {"phi": math.radians(20.0)},
+    {"altitude_m": 1400.0},
+    {"sigma": 9.0 * STEADY},
+)
+
+
+@pytest.mark.parametrize("source", ["exact", "coarse"])
+def test_an_envelope_for_another_configuration_degrades_the_frame_at_once(source):
+    """EnvelopeManager.view says when the shown envelope was solved for another stabilizer, thrust
+    limit or alpha_max than the current request's, and frame_status turns that frame degraded with
+    its own reason whatever the envelope's age; other changes only age the envelope."""
+    solved_for = _request(STEADY)
+    manager = EnvelopeManager(None, np.linspace(60.0, 140.0, 5), np.linspace(-0.2, 0.2, 5), 5.0, exact=False)
+    key = CoarseFor.of(solved_for) if source == "coarse" else solved_for.key
+    manager._show(object(), key, source, 0.0)
+    manager.update(solved_for, 0.0)
+    assert not manager.view(0.0).other_configuration
+    for cond in OTHER_AIRCRAFT:
+        if source == "coarse":  # the coarse key's steps are 4x the exact one's: -0.4 deg of stabilizer
+            cond = AircraftCondition(
+                i_h_rad=2.0 * cond.i_h_rad,
+                thrust_max_fraction=cond.thrust_max_fraction,
+                alpha_max_rad=cond.alpha_max_rad,
+            )
+        manager.update(_request(STEADY, cond), 0.1)
+        view = manager.view(0.1)
+        assert view.other_configuration, cond
+        status, reasons = frame_status(True, True, view.age_s, 1.0, True, False, other_configuration=True)
+        assert (status, reasons) == ("degraded", [RECONFIGURING])
+    for change in SAME_AIRCRAFT:
+        manager.update(_request(**({"sigma": STEADY} | change)), 0.2)
+        assert not manager.view(0.2).other_configuration, change

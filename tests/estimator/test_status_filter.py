@@ -53,13 +53,14 @@ def test_failed_at_once_both_ways_and_reset():
     assert f("degraded", [LAG], 100.0) == ("degraded", [LAG])  # a new scenario: shown as it is
 
 
-def test_identification_adapting_is_shown_in_its_first_frame():
-    """A detected change (core.identification.change) makes the envelope possibly optimistic from
-    that frame on: degraded at once, not after the 2 s hold that timing glitches get; back to ok
-    only after the settled estimate has held 1 s."""
+@pytest.mark.parametrize("reason", ["identification adapting", "envelope re-solving for a new configuration"])
+def test_identification_adapting_is_shown_in_its_first_frame(reason):
+    """A detected change (core.identification.change), or an envelope solved for the old stabilizer or
+    thrust limit, makes the envelope possibly optimistic from that frame on: degraded at once, not
+    after the 2 s hold that timing glitches get; back to ok only after the ok frame has held 1 s."""
     f = StatusFilter()
-    frames = run(f, [("ok", [], 2.0), ("degraded", ["identification adapting"], 3.0), ("ok", [], 2.0)])
-    first_flag = next(t for t, s, r in frames if r and r[0].startswith("identification adapting"))
+    frames = run(f, [("ok", [], 2.0), ("degraded", [reason], 3.0), ("ok", [], 2.0)])
+    first_flag = next(t for t, s, r in frames if r and r[0].startswith(reason))
     assert first_flag == pytest.approx(2.0, abs=1e-9)
     shown = [(t, s) for t, s, _ in frames]
     assert all(s == "degraded" for t, s in shown if 2.0 - 1e-9 <= t < 5.0 + 1.0 - 0.04)
