@@ -12,7 +12,13 @@ import numpy as np
 
 from core.identification.change import ChangeDetection, ChangePoint, locate_change, split_log_bayes_factors
 from core.identification.monitor import InnovationMonitor, SequentialTest
-from core.identification.posterior import IdentificationPrior, map_estimate, structure_error_covariance
+from core.identification.posterior import (
+    CarriedPrior,
+    IdentificationPrior,
+    map_estimate,
+    structure_error_covariance,
+    with_carried_prior,
+)
 from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats
 from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
 from core.sensors import SAMPLE_FIELDS, SensorSample
@@ -97,6 +103,7 @@ class OnlineIdentifier:
         state_precision: str = "diagonal",
         structure_error: bool = True,
         sequential: SequentialTest | None = SequentialTest(),
+        carry: CarriedPrior | None = CarriedPrior(),
     ):
         self.state_diagonal = _is_diagonal("state_precision", state_precision)
         self.accel_diagonal = _is_diagonal("accel_precision", accel_precision)
@@ -106,7 +113,7 @@ class OnlineIdentifier:
             raise ValueError(f"block_s = {block_s:g} must lie in (0, min(window_s, 5)] s")
         self.params, self.window_s, self.prior = params, window_s, prior
         self.min_window_s, self.detection = min_window_s, detection
-        self.structure_error, self.sequential = structure_error, sequential
+        self.structure_error, self.sequential, self.carry = structure_error, sequential, carry
         self.per_block = max(1, int(round(block_s * rate_hz)))
         self.c_free = None if c_free is None else np.asarray(c_free, bool)
         self._c0, self._Lc = prior.gaussian(params.c)
@@ -182,6 +189,9 @@ class OnlineIdentifier:
             None if self.sequential is None or self.detection is None else InnovationMonitor(self.sequential)
         )
         self._screened = False  # screen() has reported the monitor's current alarm
+        # the force prior of a window restarted at a change (CarriedPrior): (mean, precision), None
+        # for the aircraft prior; dropped once the window spans window_s again (its data then outweigh it)
+        self._carried: tuple[np.ndarray, np.ndarray] | None = None
 
     def screen(self) -> IdentificationResult | None:
         """Between updates (cheap: the pending samples' blocks only): the last result flagged
@@ -218,6 +228,12 @@ class OnlineIdentifier:
             while self._blocks and self._blocks[0][0] <= change.t_s + 1e-9:
                 self._blocks.popleft()
             self._resum()  # a few blocks left: re-sum instead of subtracting the rest
+            if self.carry is not None and not self._adapting:
+                # from the last settled estimate: a restart while adapting (a ramp's progress) keeps
+                # it, as the posterior of a restarted window would carry one step per restart and
+                # its inflation compound
+                before = self._previous or result
+                self._carried = self.carry.step(before.c, before.c_cov)
             self.change, self._adapting = change, True
             self._recent.clear()
             result = self._estimate()
@@ -290,8 +306,13 @@ class OnlineIdentifier:
             else force.cov
         )
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
+        c = force.theta
+        if self._carried is not None and span >= self.window_s - 0.5 * self._block_duration():
+            self._carried = None
+        if self._carried is not None:
+            c, c_cov = with_carried_prior(c, c_cov, self._c0, self._Lc, self._carried, self.c_free)
         return IdentificationResult(
-            c=force.theta,
+            c=c,
             c_cov=c_cov,
             m=mom.theta,
             m_cov=mom.cov,

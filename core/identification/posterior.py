@@ -186,3 +186,68 @@ def structure_error_covariance(
     out = cov.copy()
     out[np.ix_(free, free)] = widened
     return out
+
+
+@dataclass(frozen=True)
+class CarriedPrior:
+    """The prior of a window restarted at a confirmed change (core.identification.change): for each
+    group of coefficients in `groups`, the posterior before the change after one random-walk step
+    (Bayesian forgetting), instead of the broad aircraft prior. The step's covariance is
+    inflation^2 C_g (any coefficient may have moved by a few of its sigmas) plus scale_sigma^2 g g^T
+    (the group scaled by one factor: an airframe change as seed 000 Sec. 4.1 models it, every drag
+    coefficient scaled). The default group is the drag polar (CD0, CDa, CDa2 of c): its level CD0 is
+    set by the new data within a second, its shape (CDa, CDa2) only by alpha excursions (the
+    excitation's period is 30 s), so a restart from the aircraft prior leaves the high-speed limit
+    several knots too conservative for seconds. The lift polar is identified within a second from
+    the new data alone and keeps the aircraft prior (carried, its short-window split between CL0
+    and CLa would follow the old aircraft's)."""
+
+    inflation: float = 5.0
+    scale_sigma: float = 0.3
+    groups: tuple[tuple[int, ...], ...] = ((0, 1, 2),)
+
+    def __post_init__(self):
+        if self.inflation < 1.0 or self.scale_sigma < 0.0:
+            raise ValueError(f"inflation = {self.inflation:g} must be >= 1 and scale_sigma = {self.scale_sigma:g} >= 0")
+
+    def step(self, theta: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, precision) of the carried prior from the posterior (theta, cov): zero precision
+        outside the groups (nothing carried there)."""
+        theta = np.asarray(theta, dtype=float)
+        precision = np.zeros((theta.size, theta.size))
+        for g in map(list, self.groups):
+            step = self.inflation**2 * np.asarray(cov, dtype=float)[np.ix_(g, g)]
+            precision[np.ix_(g, g)] = np.linalg.inv(step + self.scale_sigma**2 * np.outer(theta[g], theta[g]))
+        return theta.copy(), precision
+
+
+def with_carried_prior(
+    theta: np.ndarray,
+    cov: np.ndarray,
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    carried: tuple[np.ndarray, np.ndarray],
+    free: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Add the carried prior (mean m, precision P: CarriedPrior.step) to a Gaussian posterior
+    (theta, cov) under the aircraft prior (mean0, Lambda0). The data's information is what the
+    posterior holds beyond its prior, J = cov^-1 - Lambda0, h = cov^-1 theta - Lambda0 mean0 (with cov
+    the structure-widened covariance, so the widening lowers the data's information only, never the
+    carried prior's), clipped to its positive part (a widening larger than the aircraft prior leaves a
+    direction without data information, not a negative one). The result is
+    (J + P + Lambda0)^-1 (h + P m + Lambda0 mean0): the aircraft prior still holds for the changed
+    aircraft, and the result is never broader than under it alone."""
+    n = theta.size
+    free = np.ones(n, bool) if free is None else np.asarray(free, bool)
+    ix = np.ix_(free, free)
+    info = np.linalg.inv(cov[ix])
+    w, V = np.linalg.eigh(0.5 * (info - Lambda0[ix] + (info - Lambda0[ix]).T))
+    J = (V * np.maximum(w, 0.0)) @ V.T
+    h = info @ theta[free] - Lambda0[ix] @ mean0[free]
+    Jh = J @ np.linalg.lstsq(J, h, rcond=None)[0]  # h on J's support: a clipped direction takes its part
+    P = carried[1][ix]
+    cov_free = np.linalg.inv(J + P + Lambda0[ix])
+    out_theta, out_cov = np.zeros(n), np.zeros((n, n))
+    out_theta[free] = cov_free @ (Jh + P @ carried[0][free] + Lambda0[ix] @ mean0[free])
+    out_cov[ix] = cov_free
+    return out_theta, out_cov

@@ -12,6 +12,7 @@ from core.identification import OnlineIdentifier, ProcessStats, gaussian_posteri
 from core.identification.change import locate_change, split_log_bayes_factors
 from core.identification.monitor import InnovationMonitor, SequentialTest
 from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
+from core.identification.posterior import CarriedPrior, with_carried_prior
 from core.rcam.parameters import load_rcam
 from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
@@ -155,7 +156,7 @@ def test_marginal_bayes_factor_and_restart_quantile():
 
 @pytest.fixture(scope="module")
 def icing_step():
-    return _record("icing", 0, 30.0, step=True)
+    return _record("icing", 0, 35.0, step=True)
 
 
 @pytest.mark.slow
@@ -179,7 +180,12 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
-    assert np.all(r_det.c_sigma > 3 * before.c_sigma)  # the widened posterior of fewer data
+    # the widened posterior of fewer data: the lift polar restarts from the aircraft prior, the drag
+    # polar from the carried one (CarriedPrior), wider than before the change and narrower than a
+    # restart from the aircraft prior (measured 2.4-2.5x before, 0.26-0.65x the aircraft prior's)
+    broad = dict(_updates(rec.sensors, _identifier(carry=None)))[t_det]
+    assert np.all(r_det.c_sigma[3:] > 3 * before.c_sigma[3:])
+    assert np.all(r_det.c_sigma[:3] > 2 * before.c_sigma[:3]) and np.all(r_det.c_sigma[:3] < 0.7 * broad.c_sigma[:3])
     reached = next(t for t, r in updates if t > at and np.all(np.abs(_z_to_new_effective(rec, t, r, at)) < 2.0))
     r = dict(updates)[reached]
     print(f"within 2 sigma of the new effective coefficients {reached - at:.1f} s after the step")
@@ -189,7 +195,10 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     settled = next(t for t, r in updates if t > t_det and not r.adapting)
     print(f"settled {settled - at:.1f} s after the step")
     assert all(r.adapting for t, r in updates if t_det <= t < settled)
-    assert at + MIN_WINDOW_S <= settled <= at + 2 * MIN_WINDOW_S
+    # measured 11.5 s: the carried drag posterior is narrower than a restart's, so the estimate's
+    # drift as the alpha excursions grow (and one update's structure widening at 7.5 s) exceed its
+    # 1-sigma for longer (a restart from the aircraft prior settled after 9.5 s)
+    assert at + MIN_WINDOW_S <= settled <= at + 2.5 * MIN_WINDOW_S
     assert all(not r.adapting and r.change_t_s == r_det.change_t_s for t, r in updates if t >= settled)
 
 
@@ -287,3 +296,26 @@ def test_identify_refuses_a_log_too_short_in_time(tmp_path, capsys):
     assert main(["identify", str(path)]) == 2
     err = capsys.readouterr().err
     assert "spans 0.49 s" in err and f"at least {MIN_WINDOW_S:g} s" in err
+
+
+def test_the_carried_prior_adds_to_the_data_as_a_gaussian_prior():
+    """with_carried_prior on a posterior without structure widening is the closed-form posterior
+    (literature 1.3) under the aircraft prior times the carried one: prior precision Lambda0 + P,
+    mean (Lambda0 + P)^-1 (Lambda0 mean0 + P m); CarriedPrior.step carries the drag polar only,
+    with the inflated covariance plus the scale direction."""
+    rng = np.random.default_rng(3)
+    P, S = 5, [np.array([[2.0, 0.3], [0.3, 0.5]]), np.array([[1.5, 0.0], [0.0, 0.7]])]
+    stats = [_sum([_block(rng, 2, P) for _ in range(8)]) for _ in S]
+    m0, L0 = rng.normal(size=P), np.diag([0.5, 2.0, 1.0, 3.0, 0.2])
+    theta, cov, _ = gaussian_posterior(stats, S, m0, L0)
+    carry = CarriedPrior(inflation=2.0, scale_sigma=0.3)
+    before_c, before_cov = rng.normal(size=P), np.diag(rng.uniform(0.01, 0.1, P))
+    mean, precision = carry.step(before_c, before_cov)
+    d = before_c[:3]
+    np.testing.assert_allclose(np.linalg.inv(precision[:3, :3]), 4.0 * before_cov[:3, :3] + 0.09 * np.outer(d, d))
+    assert np.all(precision[3:] == 0.0) and np.all(precision[:, 3:] == 0.0)
+    got_theta, got_cov = with_carried_prior(theta, cov, m0, L0, (mean, precision))
+    L = L0 + precision
+    want_theta, want_cov, _ = gaussian_posterior(stats, S, np.linalg.solve(L, L0 @ m0 + precision @ mean), L)
+    np.testing.assert_allclose(got_theta, want_theta, rtol=1e-8)
+    np.testing.assert_allclose(got_cov, want_cov, rtol=1e-8)
