@@ -307,13 +307,24 @@ def test_no_ok_frame_is_optimistic_on_the_flight_path_after_a_stabilizer_ramp(im
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 15 open: 0.1-0.7 s of ok frames after the stabilizer ramp, the envelope lagging i_h")
 def test_no_ok_frame_is_optimistic_on_speed_after_a_stabilizer_ramp(impairment_runs):
-    assert impairment_runs["stabilizer_-8"]["optimistic_s"] == 0.0
+    """The frame is degraded ('envelope re-solving for a new configuration') from the first frame whose
+    stabilizer differs from the shown envelope's until an envelope for it is shown."""
+    m = impairment_runs["stabilizer_-8"]
+    assert m["optimistic_s"] == 0.0 and 0.0 <= m["degraded"] <= 0.2, m
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 15 open: the red limits come within 3 kt 6-29 s after a step, not 3 s")
-def test_red_limits_within_3_kt_of_the_reference_3_s_after_an_impairment(impairment_runs):
-    for name, m in impairment_runs.items():
+def test_red_limits_within_3_kt_of_the_reference_3_s_after_a_step_and_a_stabilizer_ramp(impairment_runs):
+    """The window restarted at the icing step starts from the carried drag polar
+    (core.identification.posterior.CarriedPrior): measured 1.7-2.1 s after the step, 0.3-0.4 s after
+    the stabilizer ramp's end."""
+    for name in ("icing_step", "stabilizer_-8"):
+        m = impairment_runs[name]
         assert m["within_after_end"] <= 3.0, (name, m["within_after_end"])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 15 open: within 3 kt 10.4-15.1 s after the icing ramp's end, not 3 s")
+def test_red_limits_within_3_kt_of_the_reference_3_s_after_an_icing_ramp(impairment_runs):
+    assert impairment_runs["icing_ramp"]["within_after_end"] <= 3.0, impairment_runs["icing_ramp"]
