@@ -202,7 +202,10 @@ class CarriedPrior:
     the new data alone and keeps the aircraft prior (carried, its short-window split between CL0
     and CLa would follow the old aircraft's)."""
 
-    inflation: float = 5.0
+    # sigma x 10: at x 5 the carried posterior was too narrow for the JSBSim 737's polar, which the
+    # reduced model fits less well than the RCAM's, and the sequential test alarmed three times in
+    # the settled flight after its icing (tests/jsbsim/test_truth.py)
+    inflation: float = 10.0
     scale_sigma: float = 0.3
     groups: tuple[tuple[int, ...], ...] = ((0, 1, 2),)
 
