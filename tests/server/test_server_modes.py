@@ -317,14 +317,14 @@ def test_no_ok_frame_is_optimistic_on_speed_after_a_stabilizer_ramp(impairment_r
 @pytest.mark.slow
 def test_red_limits_within_3_kt_of_the_reference_3_s_after_a_step_and_a_stabilizer_ramp(impairment_runs):
     """The window restarted at the icing step starts from the carried drag polar
-    (core.identification.posterior.CarriedPrior): measured 1.5 s after the step, 0.4 s after the
-    stabilizer ramp's end (bench/impairment.py)."""
+    (core.identification.posterior.CarriedPrior): measured 1.5-2.3 s after the step, 0.2-0.4 s after
+    the stabilizer ramp's end (bench/impairment.py and this fixture)."""
     for name in ("icing_step", "stabilizer_-8"):
         m = impairment_runs[name]
         assert m["within_after_end"] <= 3.0, (name, m["within_after_end"])
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 15 open: within 3 kt 15.3 s after the icing ramp's end, not 3 s")
+@pytest.mark.xfail(strict=True, reason="issue 15 open: within 3 kt 15.3-17.2 s after the icing ramp's end, not 3 s")
 def test_red_limits_within_3_kt_of_the_reference_3_s_after_an_icing_ramp(impairment_runs):
     assert impairment_runs["icing_ramp"]["within_after_end"] <= 3.0, impairment_runs["icing_ramp"]
