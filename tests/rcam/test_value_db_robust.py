@@ -79,19 +79,22 @@ def test_density_is_both_scales_times_the_density_ratio():
     assert (at_altitude.safe ^ sea_level.safe).sum() > 300
 
 
-CASES = [  # (scenario, seconds flown, bank, the sigma-free database escapes the exact robust sets,
+CASES = [  # (scenario, seconds flown, bank,
     #         envelope altitude: None = the flown 3000 ft; sea level puts the nominal lift box past 1.0)
-    ("nominal", 40.0, np.radians(15.0), False, None),  # settled, banks between lattice nodes
-    ("nominal", 40.0, np.radians(45.0), False, 0.0),
-    ("icing", 60.0, np.radians(25.0), False, None),  # settled on the iced aircraft (ramp ends at 30 s)
-    ("icing", 50.0, np.radians(35.0), True, None),  # 20 s after the ramp: a wider posterior
+    ("nominal", 40.0, np.radians(15.0), None),  # settled, banks between lattice nodes
+    ("nominal", 40.0, np.radians(45.0), 0.0),
+    ("icing", 60.0, np.radians(25.0), None),  # settled on the iced aircraft (ramp ends at 30 s)
+    # 20 s after the ramp: a wider posterior, but the carried drag prior (core/identification/
+    # posterior.py CarriedPrior) keeps it narrow enough that the sigma-free database stays within one
+    # cell of the exact robust sets too (measured 0 cells; margins 0.014 / 0.100)
+    ("icing", 50.0, np.radians(35.0), None),
 ]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}_{c[1]:.0f}s{'_sea_level' if c[4] == 0.0 else ''}" for c in CASES])
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}_{c[1]:.0f}s{'_sea_level' if c[3] == 0.0 else ''}" for c in CASES])
 def test_database_envelope_is_inside_the_exact_robust_one(case):
-    scenario, duration_s, phi, plain_escapes, altitude_m = case
+    scenario, duration_s, phi, altitude_m = case
     est, flown_m = _estimate(scenario, duration_s, AircraftCondition(), step=False)
     rho = density(flown_m if altitude_m is None else altitude_m)
     margins = robust_scale_margins(vgamma_model(load_rcam(), est.condition), est.sigma)
@@ -120,8 +123,9 @@ def test_database_envelope_is_inside_the_exact_robust_one(case):
         np.sqrt(np.diag(est.sigma)),
     )
     assert beyond == {k: 0 for k in SETS}
-    if plain_escapes:  # without sigma the database answers a different question
-        assert sum(beyond_plain.values()) > 0, beyond_plain
+    for k in SETS:  # the database applies the posterior: inside its sigma-free answer, and smaller
+        assert not (getattr(robust, k) & ~getattr(plain, k)).any(), k
+        assert getattr(robust, k).sum() < getattr(plain, k).sum(), k
     # conservative, not empty: measured 82-96 % of the exact robust sets' area, the loss growing
     # with the drag margin (the box applies the widest alpha's sigma_CD / CD at every state)
     for k in SETS:
@@ -130,10 +134,12 @@ def test_database_envelope_is_inside_the_exact_robust_one(case):
 
 @pytest.mark.slow
 def test_a_posterior_wider_than_the_lattice_is_left_to_the_exact_solve():
-    """2 s after an icing step the window holds little data: the drag box (eps_D ~ 1.8) leaves the
-    lattice, so the database refuses (the envelope manager then waits for the exact solve)."""
-    est, _ = _estimate("icing", 22.0, AircraftCondition(), step=True)
+    """1 s after an icing step the window holds 1 s of data: the lift box (the lift polar restarts
+    from the aircraft prior; measured margin 0.13) leaves the lattice's cell, so the database refuses
+    (the envelope manager then waits for the exact solve). The drag polar carries the pre-change one
+    (CarriedPrior), so drag's box no longer does (0.15)."""
+    est, _ = _estimate("icing", 21.0, AircraftCondition(), step=True)
     db = ValueDatabase.build(_spanning(est.condition, 0.0, (0.0, 0.0), load_rcam().rho0), progress=False)
     db.interpolate(est.condition)  # the estimate itself is covered...
-    with pytest.raises(ValueError, match="drag_scale: the robust box of sigma"):
+    with pytest.raises(ValueError, match="lift_scale: the robust box of sigma"):
         db.interpolate(est.condition, sigma=est.sigma)  # ...its posterior is not
