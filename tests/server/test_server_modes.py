@@ -256,6 +256,7 @@ def impairment_runs(tmp_path_factory):
     """The bench's measures of BENCH_CASES: each flown by an oracle and an identified `sfe serve`
     with the server's defaults and seed, at the bench's 2x speed, exact solves only (no database)."""
     import os
+    from concurrent.futures import ThreadPoolExecutor
 
     from bench.impairment import CASES, Series, Server, inline_scenario, measure
 
@@ -263,15 +264,21 @@ def impairment_runs(tmp_path_factory):
     old = os.environ.get("SFE_DB")
     os.environ["SFE_DB"] = str(tmp_path_factory.mktemp("db") / "none.npz")
     flown: dict[str, dict[str, Series]] = {c.name: {} for c in cases}
+
+    def fly_all(mode: str) -> None:
+        server = Server(mode, 2.0)
+        try:
+            for case in cases:
+                scenario, _, t_end = inline_scenario(case, 30.0)
+                flown[case.name][mode] = Series.of(server.fly(scenario, t_end + 30.0))
+        finally:
+            server.stop()
+
     try:
-        for mode in ("oracle", "identified"):
-            server = Server(mode, 2.0)
-            try:
-                for case in cases:
-                    scenario, _, t_end = inline_scenario(case, 30.0)
-                    flown[case.name][mode] = Series.of(server.fly(scenario, t_end + 30.0))
-            finally:
-                server.stop()
+        # the two servers fly side by side (one per core): the measures are on each one's sim time
+        with ThreadPoolExecutor(2) as pool:
+            for done in [pool.submit(fly_all, mode) for mode in ("oracle", "identified")]:
+                done.result()
     finally:
         if old is None:
             os.environ.pop("SFE_DB")
