@@ -1,4 +1,4 @@
-"""Stable status (issue 16): over a minute of healthy nominal flight at the server's defaults
+"""Stable status (issue 16): over 30 s of healthy nominal flight (750 frames: at most 7 not ok) at the server's defaults
 (identified mode, exact re-solves; no database, so every envelope is an exact solve) the PFD shows
 ok in >= 99 % of frames. Before the status hysteresis (core/estimator/status.py) ENV DEGRADED
 flickered: 57 changes in 344 s, mostly "envelope lags the estimate by 1.0-1.7 s (limit 1 s)"."""
@@ -11,7 +11,7 @@ from collections import Counter
 import pytest
 from test_server_api import LIVENESS_S, running_server, stamped_rate_hz
 
-WINDOW_S = 60.0
+WINDOW_S = 30.0  # the suite's 15-minute budget; bench/soak.py flies 10 minutes
 
 
 @pytest.mark.slow
@@ -21,7 +21,7 @@ def test_nominal_flight_ok_in_99_percent_of_frames(tmp_path):
         reasons: Counter = Counter()
         with s.stream() as ws:
             window = [json.loads(ws.recv(timeout=LIVENESS_S))]
-            # a minute of the server's publish stamps, not of this client's clock
+            # WINDOW_S of the server's publish stamps, not of this client's clock
             while window[-1]["wall_time_s"] - window[0]["wall_time_s"] < WINDOW_S:
                 window.append(json.loads(ws.recv(timeout=LIVENESS_S)))
         health = s.http.get("/api/health").json()
