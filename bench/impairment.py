@@ -1,6 +1,7 @@
 """Benchmark of the seconds after an impairment (issue 15, "What it must show").
 
-    python bench/impairment.py [--speed 2] [--quick] [--settle-s 30] [--json FILE] [--frames FILE]
+    python bench/impairment.py [--speed 2] [--quick] [--case NAME ...] [--settle-s 30] [--json FILE]
+                               [--frames FILE]
 
 Flies each case below on a running `sfe serve` (a subprocess on a free loopback port, one in
 `identified` and one in `oracle` mode, both with the server's seed (RuntimeConfig.seed, the same
@@ -244,7 +245,9 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
     pre, post = (ref_lo[1], ref_hi[1]), (ref_lo[2], ref_hi[2])
     ref_lo, ref_hi, ref_fp_lo, ref_fp_hi = ref_lo[0], ref_hi[0], ref_fp_lo[0], ref_fp_hi[0]
     within = (np.abs(ident.lo - ref_lo) <= WITHIN_KT) & (np.abs(ident.hi - ref_hi) <= WITHIN_KT)
-    after = ident.t >= t_event
+    # a frame stamped t_event shows the state before the event's first step (the simulator applies
+    # an event at the start of the step from at_s): the event's frames are those after it
+    after = ident.t > t_event
     outside = np.flatnonzero(after & ~within)
     settled = (
         ident.t[outside[-1] + 1]
@@ -305,10 +308,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--speed", type=float, default=2.0, help="simulated seconds per wall second (default 2)")
     ap.add_argument("--settle-s", type=float, default=30.0, help="flown after the event's end (default 30 s)")
     ap.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
+    ap.add_argument("--case", action="append", choices=[c.name for c in CASES], help="only this case (repeatable)")
     ap.add_argument("--json", type=Path, help="also write the measures to this file")
     ap.add_argument("--frames", type=Path, help="also write every recorded frame (per mode and case) to this file")
     args = ap.parse_args(argv)
-    cases = [c for c in CASES if not args.quick or c.name in QUICK]
+    cases = [c for c in CASES if (not args.quick or c.name in QUICK) and (not args.case or c.name in args.case)]
     flown: dict[str, dict[str, Series]] = {c.name: {} for c in cases}
     recorded: dict[str, dict[str, list[dict]]] = {c.name: {} for c in cases}
     for mode in ("oracle", "identified"):

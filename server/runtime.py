@@ -538,7 +538,9 @@ class Runtime:
             scenario = self.scenario
             events, count = list(self.sim.events_applied), self.sim.events_count
             # identified mode: the bands go against the sensed state, the truth rides along for evaluation
-            sensed = self.air_data.state(truth) if self.air_data is not None and self.air_data.ready else None
+            air_data = self.air_data if self.air_data is not None and self.air_data.ready else None
+            sensed = None if air_data is None else air_data.state(truth)
+            sensor_alerts = [] if air_data is None else air_data.alerts()
         true_state = FlightState.from_truth(truth)
         frame = self.frame_for(
             now,
@@ -550,7 +552,10 @@ class Runtime:
             count,
             truth_state=None if sensed is None else true_state,
         )
-        status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
+        status, reasons = frame.status, frame.status_reasons
+        if sensor_alerts and status != "failed":  # the air-data monitor's: the limits stand on suspect data
+            status, reasons = "degraded", reasons + sensor_alerts
+        status, reasons = self.status_filter(status, reasons, now)
         return frame.model_copy(update={"status": status, "status_reasons": reasons})
 
     def frame_for(

@@ -10,6 +10,13 @@ sqrt(dt / (2 tau)) (100 Hz: 0.5 m/s airspeed noise -> 0.08 m/s at tau = 0.2 s), 
 follow a manoeuvre (lag tau). Through a dropout (NaN samples) a channel holds its last value and is
 reported in `held`. Vertical speed is V sin(gamma) of the filtered airspeed and GPS flight path.
 
+The computer also monitors its air data as a cockpit's does (issue 15: no `ok` frame while the
+envelope is optimistic): an airspeed sample that leaves its filtered value by more than
+`airspeed_step_mps` is a step no airframe flies (at 100 Hz it would take some 300 m/s^2), so the
+airspeed is suspect from that sample on for `suspect_hold_s`, and a held channel is suspect while it
+is held (`alerts`: the frame's degraded reasons). The identification's own tests (core.identification
+.monitor) then see the fault in the force fit within a few blocks and take over.
+
 In identified mode the truth's autopilot reads the same computer (`autopilot_state`, wired by the
 server as `Simulator.autopilot_input`): an airspeed bias makes it fly the wrong speed, as in a
 cockpit, and the truth stays in `truth_state` for evaluation. The body rates come from the gyros
@@ -28,12 +35,19 @@ from core.estimator.pipeline import FlightState
 from core.sensors import CHANNEL_FIELDS, SAMPLE_FIELDS
 
 _INDEX = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
+AIRSPEED_SUSPECT = "airspeed suspect: a step no airframe flies"
+SENSORS_HELD = "sensor dropout, last value held"
 
 
 @dataclass(frozen=True)
 class AirDataSettings:
     """Low-pass time constants per sensor channel, s."""
 
+    # 6 sigma of the airspeed noise (core/data/rcam_6dof.toml [sensors]: 0.5 m/s per sample), so a
+    # false alarm is a 1e-9 event per sample; a +5 m/s bias step (scenarios/airspeed_bias.toml) trips
+    # it in its first sample
+    airspeed_step_mps: float = 3.0
+    suspect_hold_s: float = 1.0  # the alert outlasts the step by this long (the identification's screen takes over)
     tau_s: dict[str, float] = field(
         default_factory=lambda: {
             "airspeed": 0.2,
@@ -56,12 +70,17 @@ class AirData:
         self._x = np.full(len(SAMPLE_FIELDS), np.nan)
         self._t_s: float | None = None
         self.held: tuple[str, ...] = ()
+        self._airspeed_step_t_s = -math.inf
+        self._airspeed = _INDEX["tas_mps"]
 
     def update(self, sample: np.ndarray) -> None:
         """One sensor sample (SAMPLE_FIELDS order, NaN where a channel is dropped out)."""
         t = float(sample[0])
         dt = 0.0 if self._t_s is None else max(t - self._t_s, 0.0)
         self._t_s = t
+        z, x = sample[self._airspeed], self._x[self._airspeed]
+        if abs(z - x) > self.settings.airspeed_step_mps:  # False while either is NaN
+            self._airspeed_step_t_s = t
         held = []
         for ch, cols in self._cols.items():
             z = sample[cols]
@@ -72,6 +91,15 @@ class AirData:
             gain = dt / (self.settings.tau_s[ch] + dt)
             self._x[cols] = np.where(np.isnan(x), z, x + gain * (z - x))
         self.held = tuple(held)
+
+    def alerts(self) -> list[str]:
+        """Degraded reasons of the air-data monitor (module docstring) at the last sample."""
+        out = []
+        if self._t_s is not None and self._t_s - self._airspeed_step_t_s <= self.settings.suspect_hold_s:
+            out.append(AIRSPEED_SUSPECT)
+        if self.held:
+            out.append(f"{SENSORS_HELD}: {', '.join(self.held)}")
+        return out
 
     @property
     def ready(self) -> bool:

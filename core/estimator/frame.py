@@ -165,8 +165,9 @@ class LimitsFrame(_Part):
     t_s: float | None = quantity("simulated time of the state (0 in sfe limits)", "s")
     status: Status = quantity(
         "failed: no equilibrium at the current bank or no envelope yet (every band list empty, "
-        "phi_max_deg null); degraded: envelope older than the limit, identification not converged, "
-        "or the exact solve failed; else ok. The server changes it only after a condition has held "
+        "phi_max_deg null); degraded: envelope older than the limit, identification adapting or not "
+        "converged, an envelope for another configuration, the exact solve failed, or suspect or held "
+        "air data (identified mode); else ok. The server changes it only after a condition has held "
         "for its hold time (core/estimator/status.py)",
         "-",
     )

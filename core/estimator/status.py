@@ -13,7 +13,8 @@ judgement into the shown status:
   envelope yet), so the status must say so in the same frame, and bands that exist are shown;
 * degraded at once when a reason is one that no timing glitch produces (`StatusHold.immediate`:
   the identification adapting to a detected change, or not converged, or an envelope solved for
-  another stabilizer / thrust limit / alpha_max than the estimate's): the envelope may be
+  another stabilizer / thrust limit / alpha_max than the estimate's, or the air-data monitor's
+  suspect airspeed or held sensors, core.estimator.air_data): the envelope may be
   optimistic from that frame on, and the crew must not see `ok` over it;
 * ok at once after a degraded frame whose every reason clears at once (`StatusHold.clear_at_once`:
   the identification not converged yet, as in the first seconds of a flight): convergence is the
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from core.estimator.air_data import AIRSPEED_SUSPECT, SENSORS_HELD
 from core.estimator.frame import Status
 from core.estimator.pipeline import IDENTIFICATION_ADAPTING, IDENTIFICATION_NOT_CONVERGED, RECONFIGURING
 
@@ -37,7 +39,13 @@ class StatusHold:
     degrade_hold_s: float = 2.0  # a degraded condition must hold this long before ok -> degraded
     recover_hold_s: float = 1.0  # ok must hold this long before degraded -> ok
     # degraded reasons shown at once (prefixes): the estimate itself is in doubt, not its timing
-    immediate: tuple[str, ...] = (IDENTIFICATION_ADAPTING, IDENTIFICATION_NOT_CONVERGED, RECONFIGURING)
+    immediate: tuple[str, ...] = (
+        IDENTIFICATION_ADAPTING,
+        IDENTIFICATION_NOT_CONVERGED,
+        RECONFIGURING,
+        AIRSPEED_SUSPECT,
+        SENSORS_HELD,
+    )
     # degraded reasons after which an ok frame is shown at once (prefixes; module docstring)
     clear_at_once: tuple[str, ...] = (IDENTIFICATION_NOT_CONVERGED,)
 

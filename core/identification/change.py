@@ -44,12 +44,14 @@ class ChangeDetection:
     """Settings of the change test (per process model: force = state + accelerometer, moment)."""
 
     log_bf_threshold: float = 15.0  # declare a change when the marginal log B exceeds this
-    # while adapting (a change was detected and the estimate has not settled) the candidates span the
-    # whole window and the bar is below zero: a change just found is often still under way (icing
-    # builds up over 10 s), and the losses are lopsided, dropping valid data only widens sigma while
-    # keeping data from before the change biases the estimate (an optimistic envelope). A bar this
-    # low drops the last, barely distinguishable 0.5 s of a ramp too (tests/core/test_ident_change.py)
-    adapting_log_bf_threshold: float = -6.0
+    # while adapting (a change was detected and the estimate has not settled) and the window is still
+    # shorter than MIN_WINDOW_S (core.identification.online) the candidates span the whole window and
+    # the bar is "a change as likely as none": a change just found is often still under way (icing
+    # builds up over 10 s), and keeping data from before it biases the estimate. At -6 the window kept
+    # restarting on the trim's drift for 15 s after an icing ramp had ended (each restart a wider
+    # posterior and a 5-10 kt jump of the robust limits); once the window spans MIN_WINDOW_S the usual
+    # bars apply
+    adapting_log_bf_threshold: float = 0.0
     # after an alarm of the sequential test (core.identification.monitor) the data already disagree
     # with the estimate, so a change needs less evidence of its own: Jeffreys' "decisive" log 100
     screened_log_bf_threshold: float = 4.6

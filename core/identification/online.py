@@ -330,13 +330,14 @@ class OnlineIdentifier:
         return self._blocks[1][0] - self._blocks[0][0]
 
     def _detect(self, cfg: ChangeDetection, result: IdentificationResult, screened: bool) -> ChangePoint | None:
-        """A change in the window's last `search_s` seconds (the whole window while adapting) whose
+        """A change in the window's last `search_s` seconds (the whole window while adapting and
+        shorter than min_window_s) whose
         marginal log Bayes factor (core.identification.change) exceeds the threshold (a lower one
         after an alarm of the sequential test, `screened`), for the force or the moment model; None
         if there is none."""
         blocks = self._blocks
         t = np.array([b[0] for b in blocks])
-        if self._adapting:
+        if self._adapting and t[-1] - t[0] + self._block_duration() < self.min_window_s:
             search_s, threshold = math.inf, cfg.adapting_log_bf_threshold
         else:
             search_s = cfg.search_s

@@ -189,37 +189,58 @@ def structure_error_covariance(
 
 
 @dataclass(frozen=True)
+class CarriedGroup:
+    """Coefficients of c carried together across a change, and the sigma multiplier of their step."""
+
+    indices: tuple[int, ...]
+    inflation: float
+
+    def __post_init__(self):
+        if self.inflation < 1.0 or not self.indices:
+            raise ValueError(f"inflation = {self.inflation:g} must be >= 1 and indices {self.indices} non-empty")
+
+
+@dataclass(frozen=True)
 class CarriedPrior:
     """The prior of a window restarted at a confirmed change (core.identification.change): for each
     group of coefficients in `groups`, the posterior before the change after one random-walk step
     (Bayesian forgetting), instead of the broad aircraft prior. The step's covariance is
     inflation^2 C_g (any coefficient may have moved by a few of its sigmas) plus scale_sigma^2 g g^T
     (the group scaled by one factor: an airframe change as seed 000 Sec. 4.1 models it, every drag
-    coefficient scaled). The default group is the drag polar (CD0, CDa, CDa2 of c): its level CD0 is
-    set by the new data within a second, its shape (CDa, CDa2) only by alpha excursions (the
-    excitation's period is 30 s), so a restart from the aircraft prior leaves the high-speed limit
-    several knots too conservative for seconds. The lift polar is identified within a second from
-    the new data alone and keeps the aircraft prior (carried, its short-window split between CL0
-    and CLa would follow the old aircraft's)."""
+    and every lift coefficient scaled).
 
-    # sigma x 10: at x 5 the carried posterior was too narrow for the JSBSim 737's polar, which the
-    # reduced model fits less well than the RCAM's, and the sequential test alarmed three times in
-    # the settled flight after its icing (tests/jsbsim/test_truth.py)
-    inflation: float = 10.0
+    Both polars are carried. The drag polar (CD0, CDa, CDa2): its level is set by the new data within
+    a second, its shape (CDa, CDa2) only by alpha excursions (the excitation's period is 30 s), so a
+    restart from the aircraft prior, or a loosely carried one, leaves the high-speed limit 3-7 kt too
+    conservative for seconds (bench/impairment.py). The lift polar (CL0, CLa): after a step the new
+    data fix both within a second, but after a ramp the aircraft flies nearly one alpha, the data fix
+    CL there and not the split between CL0 and CLa; from the aircraft prior that split wandered by
+    20 % of CLa (the low-speed limit 5-9 kt off for 15 s after an icing ramp); carried, the scale
+    direction takes the change and the split starts from the old aircraft's."""
+
+    groups: tuple[CarriedGroup, ...] = (
+        # drag x 3: x 10 left the robust high-speed limit 3-4 kt below its settled value for 5 s
+        # after an icing step (its drag sigma 0.012 against 0.005, bench/impairment.py)
+        CarriedGroup((0, 1, 2), 5.0),
+        # lift x 10: at x 3 and x 5 the split stayed closer to the old one than the new aircraft's
+        # own fit over the short window after a ramp (2 sigma reached 3.5-4.0 s after its end,
+        # tests/core/test_ident_change.py; 0.5-1.5 s at x 10)
+        CarriedGroup((3, 4), 10.0),
+    )
     scale_sigma: float = 0.3
-    groups: tuple[tuple[int, ...], ...] = ((0, 1, 2),)
 
     def __post_init__(self):
-        if self.inflation < 1.0 or self.scale_sigma < 0.0:
-            raise ValueError(f"inflation = {self.inflation:g} must be >= 1 and scale_sigma = {self.scale_sigma:g} >= 0")
+        if self.scale_sigma < 0.0:
+            raise ValueError(f"scale_sigma = {self.scale_sigma:g} must be >= 0")
 
     def step(self, theta: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(mean, precision) of the carried prior from the posterior (theta, cov): zero precision
         outside the groups (nothing carried there)."""
         theta = np.asarray(theta, dtype=float)
         precision = np.zeros((theta.size, theta.size))
-        for g in map(list, self.groups):
-            step = self.inflation**2 * np.asarray(cov, dtype=float)[np.ix_(g, g)]
+        for group in self.groups:
+            g = list(group.indices)
+            step = group.inflation**2 * np.asarray(cov, dtype=float)[np.ix_(g, g)]
             precision[np.ix_(g, g)] = np.linalg.inv(step + self.scale_sigma**2 * np.outer(theta[g], theta[g]))
         return theta.copy(), precision
 

@@ -12,7 +12,7 @@ from core.identification import OnlineIdentifier, ProcessStats, gaussian_posteri
 from core.identification.change import locate_change, split_log_bayes_factors
 from core.identification.monitor import InnovationMonitor, SequentialTest
 from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
-from core.identification.posterior import CarriedPrior, with_carried_prior
+from core.identification.posterior import CarriedGroup, CarriedPrior, with_carried_prior
 from core.rcam.parameters import load_rcam
 from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
@@ -180,12 +180,15 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
-    # the widened posterior of fewer data: the lift polar restarts from the aircraft prior, the drag
-    # polar from the carried one (CarriedPrior), wider than before the change and narrower than a
-    # restart from the aircraft prior (measured 2.8-3.6x before, 0.38-0.76x the aircraft prior's)
+    # the widened posterior of fewer data: both polars restart from the carried prior (CarriedPrior),
+    # wider than before the change and narrower than a restart from the aircraft prior (measured: drag
+    # 1.9-2.0x and lift 7-10x before, 0.2-0.5x an aircraft-prior restart's)
     broad = dict(_updates(rec.sensors, _identifier(carry=None)))[t_det]
-    assert np.all(r_det.c_sigma[3:] > 3 * before.c_sigma[3:])
-    assert np.all(r_det.c_sigma[:3] > 2 * before.c_sigma[:3]) and np.all(r_det.c_sigma[:3] < 0.8 * broad.c_sigma[:3])
+    print(
+        f"sigma after / before the step {np.round(r_det.c_sigma / before.c_sigma, 2)}, "
+        f"after / an aircraft-prior restart {np.round(r_det.c_sigma / broad.c_sigma, 2)}"
+    )
+    assert np.all(r_det.c_sigma > 1.5 * before.c_sigma) and np.all(r_det.c_sigma < 0.8 * broad.c_sigma)
     reached = next(t for t, r in updates if t > at and np.all(np.abs(_z_to_new_effective(rec, t, r, at)) < 2.0))
     r = dict(updates)[reached]
     print(f"within 2 sigma of the new effective coefficients {reached - at:.1f} s after the step")
@@ -301,14 +304,14 @@ def test_identify_refuses_a_log_too_short_in_time(tmp_path, capsys):
 def test_the_carried_prior_adds_to_the_data_as_a_gaussian_prior():
     """with_carried_prior on a posterior without structure widening is the closed-form posterior
     (literature 1.3) under the aircraft prior times the carried one: prior precision Lambda0 + P,
-    mean (Lambda0 + P)^-1 (Lambda0 mean0 + P m); CarriedPrior.step carries the drag polar only,
-    with the inflated covariance plus the scale direction."""
+    mean (Lambda0 + P)^-1 (Lambda0 mean0 + P m); CarriedPrior.step carries its groups only, each
+    with its inflated covariance plus the scale direction."""
     rng = np.random.default_rng(3)
     P, S = 5, [np.array([[2.0, 0.3], [0.3, 0.5]]), np.array([[1.5, 0.0], [0.0, 0.7]])]
     stats = [_sum([_block(rng, 2, P) for _ in range(8)]) for _ in S]
     m0, L0 = rng.normal(size=P), np.diag([0.5, 2.0, 1.0, 3.0, 0.2])
     theta, cov, _ = gaussian_posterior(stats, S, m0, L0)
-    carry = CarriedPrior(inflation=2.0, scale_sigma=0.3)
+    carry = CarriedPrior(groups=(CarriedGroup((0, 1, 2), 2.0),), scale_sigma=0.3)
     before_c, before_cov = rng.normal(size=P), np.diag(rng.uniform(0.01, 0.1, P))
     mean, precision = carry.step(before_c, before_cov)
     d = before_c[:3]

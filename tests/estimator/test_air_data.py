@@ -1,11 +1,12 @@
-"""The sensed state (core/estimator/air_data.py): noise filtered, a bias passed through, a dropout held."""
+"""The sensed state (core/estimator/air_data.py): noise filtered, a bias passed through, a dropout held;
+the air-data monitor's alerts."""
 
 import math
 from types import SimpleNamespace
 
 import numpy as np
 
-from core.estimator.air_data import AirData
+from core.estimator.air_data import AIRSPEED_SUSPECT, SENSORS_HELD, AirData, AirDataSettings
 from core.sensors import SAMPLE_FIELDS
 
 RATE_HZ = 100.0
@@ -78,6 +79,33 @@ def test_dropout_holds_the_last_value_and_is_flagged():
     for row in rows[700:]:
         air.update(row)
     assert air.held == () and air.state(T_FLIGHT).tas_mps != before
+
+
+def test_a_bias_step_makes_the_airspeed_suspect_in_its_first_sample_and_noise_never_does():
+    """6 sigma of the 0.5 m/s noise: 10 minutes of noisy samples raise nothing, a +5 m/s step (the
+    airspeed_bias scenario) raises the alert in the sample it appears in, held suspect_hold_s after."""
+    air = AirData()
+    for row in samples(60_000, np.random.default_rng(6)):
+        air.update(row)
+        assert not air.alerts()
+    rows = samples(400, np.random.default_rng(7), bias_tas=5.0)
+    rows[:, 0] += 600.0
+    for k, row in enumerate(rows):
+        air.update(row)
+        if k == 0:
+            assert air.alerts() == [AIRSPEED_SUSPECT]
+    hold_samples = int(AirDataSettings().suspect_hold_s * RATE_HZ)
+    assert hold_samples < 400 and not air.alerts()  # the filter has followed the bias: no new step
+
+
+def test_a_held_channel_is_an_alert_while_it_is_held():
+    rows = samples(300, np.random.default_rng(8), dropout=slice(100, 200))
+    air = AirData()
+    alerts = []
+    for row in rows:
+        air.update(row)
+        alerts.append(air.alerts())
+    assert alerts[99] == [] and alerts[150] == [f"{SENSORS_HELD}: airspeed"] and alerts[299] == []
 
 
 def test_not_ready_before_every_channel_has_a_sample():
