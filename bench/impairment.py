@@ -261,12 +261,17 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
         ok & after & ((ident.fp_lo < ref_fp_lo - OPTIMISTIC_DEG) | (ident.fp_hi > ref_fp_hi + OPTIMISTIC_DEG))
     )
     t_degraded = first(ident.t, degraded, t_event)
+    t_detect = first(ident.t, ident.adapting, t_event)
+    # optimistic frames once the data have shown the change (a data-driven detector cannot flag the
+    # frames between the event and the screen of the first block that holds it: 0.05 s of data plus
+    # up to one screen period)
+    late = ident.t >= t_detect if math.isfinite(t_detect) else after
     o_ok = np.array([s == "ok" for s in oracle.status])
     o_degraded = np.array([s == "degraded" for s in oracle.status])
     o_t_degraded = first(oracle.t, o_degraded, t_event)
     dt = float(np.median(np.diff(ident.t)))
     return {
-        "detect": first(ident.t, ident.adapting, t_event) - t_event,
+        "detect": t_detect - t_event,
         "degraded": t_degraded - t_event,
         "within_3kt": settled - t_event,
         "within_after_end": settled - t_end,
@@ -274,6 +279,7 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
         "ok": first(ident.t, ok, t_degraded) - t_event if math.isfinite(t_degraded) else math.nan,
         "optimistic_s": float(optimistic.sum()) * dt,
         "optimistic_fp_s": float(optimistic_fp.sum()) * dt,
+        "optimistic_after_detect_s": float(((optimistic | optimistic_fp) & late).sum()) * dt,
         "oracle_degraded": o_t_degraded - t_event,
         "oracle_ok": first(oracle.t, o_ok, o_t_degraded) - t_event if math.isfinite(o_t_degraded) else math.nan,
         "offset_pre_kt": pre,
