@@ -63,7 +63,7 @@ from core.estimator.estimate import (
     unidentified_estimate,
 )
 from core.estimator.frame import LimitsFrame, rounded
-from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
+from core.estimator.pipeline import IDENTIFICATION_ADAPTING, FlightState, FrameSettings, limits_frame
 from core.estimator.status import StatusFilter, StatusHold
 from core.jsbsim.spec import nominal_scenario, truth_aircraft
 from core.rcam.parameters import RcamParameters, load_aircraft
@@ -73,6 +73,7 @@ from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
 if TYPE_CHECKING:
     from core.identification import IdentificationResult
+    from core.identification.monitor import SampleScreen
     from core.rcam.truth.rcam6dof import TruthKernels
 
 log = logging.getLogger("sfe.runtime")
@@ -138,6 +139,7 @@ class Runtime:
         self._threads: list[threading.Thread] = []
         self._samples: deque = deque(maxlen=10000)
         self._ident_result: IdentificationResult | None = None
+        self.sample_screen: SampleScreen | None = None
         self.mode = config.mode
         self.seq = 0
         self.frames_published = 0
@@ -259,17 +261,20 @@ class Runtime:
             seed=cfg.seed,
             rate_hz=cfg.sim_rate_hz,
         )
-        identifier, air_data = None, None
+        identifier, air_data, sample_screen = None, None, None
         if self.config.mode == "identified":
             from core.identification import OnlineIdentifier
+            from core.identification.monitor import SampleScreen
 
             identifier = OnlineIdentifier(
                 self.params, window_s=self.config.identification_window_s, rate_hz=self.config.sim_rate_hz
             )
             air_data = AirData()
             sim.autopilot_input = air_data.autopilot_state  # the autopilot flies on the sensed state
+            sample_screen = SampleScreen(self.params)
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
+            self.sample_screen = sample_screen
             self._ident_result = None
             self._samples.clear()
             self._injections = 0
@@ -360,6 +365,7 @@ class Runtime:
                     n = max_steps
                     self._anchor = (time.monotonic(), self.sim.t_s + n / rate)
                 try:
+                    rows = []
                     for _ in range(max(n, 0)):
                         self.sim.step(1)
                         if self.identifier is not None:
@@ -367,7 +373,10 @@ class Runtime:
                             if sample is not None:
                                 self._samples.append(sample)
                         if self.air_data is not None:  # dropped-out channels included (NaN: held)
-                            self.air_data.update(self.sim.sensor_row())
+                            rows.append(self.sim.sensor_row())
+                            self.air_data.update(rows[-1])
+                    if self.sample_screen is not None and rows:  # before the next frame (SampleScreen)
+                        self.sample_screen.push(np.array(rows))
                 except Exception as err:
                     failure: Exception | None = err
                 else:
@@ -410,6 +419,7 @@ class Runtime:
                         with self._lock:
                             if self.identifier is identifier:
                                 self._ident_result = result
+                                self._screen_samples_against(identifier, result)
                     backoff.succeeded()
                     self.faults.clear("identification")
                 except ValueError as err:  # too few samples in the window yet
@@ -424,6 +434,17 @@ class Runtime:
                     )
                     self._restart_identifier(identifier)
             self._stop.wait(wait)
+
+    def _screen_samples_against(self, identifier, result: IdentificationResult) -> None:
+        """The per-sample test's reference (core.identification.monitor.SampleScreen): a converged,
+        settled estimate; none while adapting or on a short window (the frame says so anyway)."""
+        screen = self.sample_screen
+        if screen is None:
+            return
+        if result.adapting or result.window_s < identifier.min_window_s:
+            screen.pause()
+        else:
+            screen.compare_with(result.c, result.c_cov, np.diag(np.linalg.inv(result.S_a)))
 
     def _restart_identifier(self, failed) -> None:
         from core.identification import OnlineIdentifier
@@ -541,6 +562,8 @@ class Runtime:
             air_data = self.air_data if self.air_data is not None and self.air_data.ready else None
             sensed = None if air_data is None else air_data.state(truth)
             sensor_alerts = [] if air_data is None else air_data.alerts()
+            if self.sample_screen is not None and self.sample_screen.alarmed(t_s):
+                sensor_alerts.append(IDENTIFICATION_ADAPTING)  # the samples stopped fitting the estimate
         true_state = FlightState.from_truth(truth)
         frame = self.frame_for(
             now,
@@ -553,8 +576,8 @@ class Runtime:
             truth_state=None if sensed is None else true_state,
         )
         status, reasons = frame.status, frame.status_reasons
-        if sensor_alerts and status != "failed":  # the air-data monitor's: the limits stand on suspect data
-            status, reasons = "degraded", reasons + sensor_alerts
+        if sensor_alerts and status != "failed":  # the limits stand on suspect data, or on the old aircraft
+            status, reasons = "degraded", reasons + [r for r in sensor_alerts if r not in reasons]
         status, reasons = self.status_filter(status, reasons, now)
         return frame.model_copy(update={"status": status, "status_reasons": reasons})
 

@@ -17,6 +17,9 @@ a persistent bias it ignores (the reduced model's structural residual, a slowly 
 the false-alarm rate; a step of the lift coefficient by a third is many sigma per block and alarms
 in one or two blocks, a 10 s ramp once its accumulated bias exceeds k (about 1 s).
 
+`SampleScreen` (below) does the same for single samples of the accelerometer process where the
+samples are made, so that the frames of the first block after an abrupt change are flagged too.
+
 An alarm only says "the data no longer fit the estimate": the frame turns `degraded` at once
 (`identification adapting`) and the next update runs the Bayes-factor test with the lower
 `ChangeDetection.screened_log_bf_threshold` to place the change and restart the window; if that
@@ -116,3 +119,65 @@ def _innovations(rows: tuple, reference: tuple) -> np.ndarray:
     e = y - H @ theta
     var = scale[:, None] * noise[None, :] + np.einsum("bip,pq,biq->bi", H, cov, H)
     return e / np.sqrt(var)
+
+
+@dataclass(frozen=True)
+class SampleTest:
+    # one sample's normalised accelerometer innovation; on the product configuration the largest
+    # |z| over 6 minutes of nominal RCAM flight (3 seeds) was 4.2-4.4, over 2 minutes of JSBSim's 737
+    # 3.8; an icing step's first sample 16.5, a +5 m/s airspeed bias's 10 (tests/core/test_ident_change.py)
+    threshold: float = 8.0
+    hold_s: float = 0.5  # the alarm holds this long after its last sample (the block test takes over)
+
+    def __post_init__(self):
+        if self.threshold <= 0.0 or self.hold_s < 0.0:
+            raise ValueError(f"threshold = {self.threshold:g} must be positive and hold_s = {self.hold_s:g} >= 0")
+
+
+class SampleScreen:
+    """The accelerometer process (eq. 11-13) of every sample against the latest posterior, where the
+    samples are made (the simulator's thread, before the next frame is computed).
+
+    The block test above needs a whole 0.05 s block and the identification thread's next screen
+    (up to 0.05 s of wall time, 0.1 s of simulated time at 2x): one or two frames after an abrupt
+    change still show the old aircraft's envelope as `ok`. An abrupt change of the aerodynamics
+    moves the measured force coefficients of the very next sample by many sigma (the accelerometer
+    noise is 0.03 m/s^2), so a single sample with |z| above `threshold`, z = (x_a - A c) /
+    sqrt(s_a + A C A^T) (the block test's innovation for a block of one sample), flags the frame.
+    Only the frame: the identification's own tests still decide whether and where the window
+    restarts."""
+
+    def __init__(self, params, test: SampleTest = SampleTest()):
+        self.params, self.test = params, test
+        self._reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.alarm_t_s = -np.inf
+
+    def compare_with(self, c: np.ndarray, c_cov: np.ndarray, accel_noise: np.ndarray) -> None:
+        """The posterior the next samples are compared with (accel_noise: diag(S_a^-1))."""
+        self._reference = (np.asarray(c, float), np.asarray(c_cov, float), np.asarray(accel_noise, float))
+
+    def pause(self) -> None:
+        """No posterior to compare with (no result yet, a short window, or adapting already)."""
+        self._reference = None
+
+    def innovations(self, rows: np.ndarray) -> np.ndarray:
+        """z (n, 2) of sample rows (n, len(SAMPLE_FIELDS)); NaN where a sample is incomplete."""
+        from core.identification.processes import accelerometer_rows
+
+        assert self._reference is not None
+        c, cov, noise = self._reference
+        with np.errstate(all="ignore"):
+            y, A = accelerometer_rows(self.params, rows)
+            var = noise[None, :] + np.einsum("bip,pq,biq->bi", A, cov, A)
+            return (y - A @ c) / np.sqrt(var)
+
+    def push(self, rows: np.ndarray) -> None:
+        """Screen sample rows (n, len(SAMPLE_FIELDS)); an alarm holds from its last alarming sample."""
+        if self._reference is None or rows.shape[0] == 0:
+            return
+        hits = np.flatnonzero(np.nan_to_num(np.abs(self.innovations(rows)), nan=0.0).max(axis=1) > self.test.threshold)
+        if hits.size:
+            self.alarm_t_s = float(rows[hits[-1], 0])
+
+    def alarmed(self, t_s: float) -> bool:
+        return t_s - self.alarm_t_s <= self.test.hold_s

@@ -10,7 +10,7 @@ import pytest
 
 from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior, truth_fit
 from core.identification.change import locate_change, split_log_bayes_factors
-from core.identification.monitor import InnovationMonitor, SequentialTest
+from core.identification.monitor import InnovationMonitor, SampleScreen, SampleTest, SequentialTest
 from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
 from core.identification.posterior import CarriedGroup, CarriedPrior, with_carried_prior
 from core.rcam.parameters import load_rcam
@@ -32,23 +32,35 @@ def _identifier(**overrides) -> OnlineIdentifier:
     )
 
 
-def _updates(rows: np.ndarray, ident: OnlineIdentifier | None = None, screens: list | None = None) -> list:
+def _updates(
+    rows: np.ndarray, ident: OnlineIdentifier | None = None, screens: list | None = None, samples: list | None = None
+) -> list:
     """(t, result) of the server's periodic update over a recording; between updates the server's
     screen() every identification_screen_period_s (at real time), whose alarms go to `screens` as
-    the time of the last sample screened."""
+    the time of the last sample screened; `samples` gets (t, max |z|) of every sample the server's
+    per-sample screen (SampleScreen, referenced as Runtime._screen_samples_against does) tests."""
     ident = ident or _identifier()
+    sample_screen = SampleScreen(ident.params)
     per = int(round(CONFIG.identification_period_s * CONFIG.sim_rate_hz))
     sub = int(round(CONFIG.identification_screen_period_s * CONFIG.sim_rate_hz))
     out = []
     for k in range(0, rows.shape[0], per):
         for j in range(k, min(k + per, rows.shape[0]), sub):
+            if samples is not None and sample_screen._reference is not None:
+                z = np.nan_to_num(np.abs(sample_screen.innovations(rows[j : j + sub])), nan=0.0).max(axis=1)
+                samples.extend(zip(rows[j : j + sub, COL["t_s"]], z))
             ident.add_many(rows[j : j + sub])
             if ident.screen() is not None and screens is not None:
                 screens.append(float(rows[min(j + sub, rows.shape[0]) - 1, COL["t_s"]]))
         try:
             out.append((float(rows[min(k + per, rows.shape[0]) - 1, COL["t_s"]]), ident.update()))
         except ValueError:  # the first blocks: too few yet
-            pass
+            continue
+        r = out[-1][1]
+        if r.adapting or r.window_s < ident.min_window_s:
+            sample_screen.pause()
+        else:
+            sample_screen.compare_with(r.c, r.c_cov, np.diag(np.linalg.inv(r.S_a)))
     return out
 
 
@@ -164,7 +176,8 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     scenario, rec = icing_step
     at = scenario.events[0].at_s
     screens: list[float] = []
-    updates = _updates(rec.sensors, screens=screens)
+    samples: list[tuple[float, float]] = []
+    updates = _updates(rec.sensors, screens=screens, samples=samples)
     before = next(r for t, r in reversed(updates) if t <= at)
     detected = next((t, r) for t, r in updates if r.change_t_s is not None)
     t_det, r_det = detected
@@ -177,6 +190,11 @@ def test_step_is_detected_within_1_s_and_estimate_reaches_the_new_aircraft_withi
     # the Bayes-factor test confirms it at the next update
     block_s = _identifier().per_block / CONFIG.sim_rate_hz
     assert len(screens) == 1 and 0.0 < screens[0] - at <= block_s + CONFIG.identification_screen_period_s + 1e-9
+    # the per-sample screen (the frame's `identification adapting` before any block is complete): the
+    # first sample after the step, at many times its threshold
+    first_z = next((t, z) for t, z in samples if z > SampleTest().threshold)
+    print(f"per-sample screen: |z| = {first_z[1]:.1f} at {first_z[0]:.2f} s")
+    assert 0.0 < first_z[0] - at <= 1.5 / CONFIG.sim_rate_hz and first_z[1] > 1.5 * SampleTest().threshold
     assert 0.0 < t_det - at <= 1.0
     assert abs(r_det.change_t_s - at) <= 0.1
     assert r_det.adapting and r_det.window_s < 1.0
@@ -245,13 +263,15 @@ def test_steady_state_sigma_within_1_5_of_the_plain_30_s_window(nominal_60s):
     assert all(r.change_t_s is None and not r.adapting for _, r in adaptive)
 
 
-def _detections(seed: int) -> tuple[list[float], list[float]]:
-    """(changes detected, sequential alarms) over one nominal flight."""
+def _detections(seed: int) -> tuple[list[float], list[float], float]:
+    """(changes detected, sequential alarms, the per-sample screen's largest |z|) over one nominal flight."""
     scenario = load_scenario("nominal")
     rec = Simulator(scenario, seed=seed, rate_hz=CONFIG.sim_rate_hz).record(scenario.duration_s)
     screens: list[float] = []
-    changes = sorted({r.change_t_s for _, r in _updates(rec.sensors, screens=screens) if r.change_t_s is not None})
-    return changes, screens
+    samples: list[tuple[float, float]] = []
+    updates = _updates(rec.sensors, screens=screens, samples=samples)
+    changes = sorted({r.change_t_s for _, r in updates if r.change_t_s is not None})
+    return changes, screens, max(z for _, z in samples)
 
 
 @pytest.mark.slow
@@ -259,8 +279,10 @@ def test_no_false_detection_on_nominal_flight():
     seeds = range(1, 6)  # 5 x 120 s: 10 minutes of nominal flight
     with ProcessPoolExecutor(max_workers=min(5, os.cpu_count() or 1)) as pool:
         found = dict(zip(seeds, pool.map(_detections, seeds)))
-    print("(detections, sequential alarms) on nominal flight per seed:", found)
-    assert all(not changes and not alarms for changes, alarms in found.values())
+    print("(detections, sequential alarms, per-sample max |z|) on nominal flight per seed:", found)
+    assert all(not changes and not alarms for changes, alarms, _ in found.values())
+    # the per-sample screen (SampleTest): no sample near its threshold (measured 4.2-4.4)
+    assert max(z for *_, z in found.values()) < SampleTest().threshold / 1.5
 
 
 @pytest.mark.slow
