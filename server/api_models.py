@@ -212,6 +212,10 @@ class ScenarioSummary(BaseModel):
         description="the server flies rcam scenarios, and 737 ones with --truth jsbsim:737"
     )
     duration_s: float = Field(description="simulated length [s]")
+    flyable: bool = Field(
+        description="this server flies it (POST /api/scenario starts it): rcam scenarios and those of the "
+        "aircraft its truth flies; the others run offline (sfe simulate, sfe citation)"
+    )
 
 
 class Scenarios(BaseModel):

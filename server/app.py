@@ -56,6 +56,12 @@ log = logging.getLogger("sfe.app")
 VERSION = version("sfe")  # pyproject.toml is the one place the version is written
 
 
+def flyable(scenario, flown: str) -> bool:
+    """Whether a server whose truth flies `flown` (core.jsbsim.spec.truth_aircraft) flies a scenario:
+    rcam scenarios on every truth (a JSBSim aircraft with the RCAM's events), its own aircraft's."""
+    return scenario.aircraft in ("rcam", flown)
+
+
 def web_dir() -> Path:
     """The shipped `web/` folder beside `core/` (as core.scenario.scenario_dir), or $SFE_WEB."""
     import core
@@ -231,13 +237,21 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         return latest
 
     @app.get("/api/scenarios", response_model=None, responses=responses(Scenarios, 400))
-    async def scenarios():
-        """Names and descriptions of the scenario files in scenarios/ (names for POST /api/scenario)."""
+    async def scenarios(request: Request):
+        """Names and descriptions of the scenario files in scenarios/ (names for POST /api/scenario),
+        and whether this server flies each."""
         items = await asyncio.to_thread(list_scenarios)
+        flown = truth_aircraft(request.app.state.runtime.config.truth)
         return {
             "schema": "sfe/scenarios/v1",
             "scenarios": [
-                {"name": s.name, "description": s.description, "aircraft": s.aircraft, "duration_s": s.duration_s}
+                {
+                    "name": s.name,
+                    "description": s.description,
+                    "aircraft": s.aircraft,
+                    "duration_s": s.duration_s,
+                    "flyable": flyable(s, flown),
+                }
                 for s in items
             ],
         }
@@ -258,7 +272,7 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
                 names = ", ".join(p.stem for p in sorted(scenario_dir().glob("*.toml")))
                 return _unprocessable("name", f"unknown scenario {body.name!r}", f"one of: {names}")
             flown = truth_aircraft(request.app.state.runtime.config.truth)
-            if scenario.aircraft not in ("rcam", flown):
+            if not flyable(scenario, flown):
                 return _unprocessable(
                     "name",
                     f"the server flies {flown!r}; {scenario.aircraft!r} scenarios run offline only",

@@ -88,10 +88,16 @@ const PFDPanel = (() => {
         const b = document.createElement("button");
         b.textContent = sc.name;
         b.dataset.scenario = sc.name;
-        b.addEventListener("click", () => post("/api/scenario", { name: sc.name }));
         const d = document.createElement("span");
         d.className = "desc";
         d.textContent = sc.description || "";
+        if (sc.flyable === false) {
+          // another aircraft's scenario: listed, not startable here (the server would answer 422)
+          b.disabled = true;
+          b.title = `a ${sc.aircraft} scenario: this server does not fly it (offline only)`;
+        } else {
+          b.addEventListener("click", () => post("/api/scenario", { name: sc.name }));
+        }
         li.append(b, d);
         list.append(li);
       }

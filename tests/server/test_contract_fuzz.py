@@ -30,7 +30,9 @@ from test_server_api import running_server
 
 pytestmark = pytest.mark.slow
 
-EXAMPLES_PER_OPERATION = 10  # per generation mode, beside the schema's examples and its edge cases (coverage)
+# per generation mode, beside the schema's examples and its edge cases (coverage); 6 rather than 10
+# for the suite's 15-minute budget (78 s of it at 10)
+EXAMPLES_PER_OPERATION = 6
 QUIET = {"scenario": {"name": "fuzz_quiet", "duration_s": 86400.0}}
 CHECKS = [
     not_a_server_error,

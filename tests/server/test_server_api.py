@@ -259,8 +259,14 @@ def test_rest_endpoints_follow_the_contract(server):
     assert h["value_database"] is True
     assert set(lim["coefficients"]) >= {"CL0", "CLa", "CD0", "CDa", "CDa2", "sigma"}
     assert lim["bank"]["amber_deg"] == 35.0
-    names = {s["name"] for s in server.http.get("/api/scenarios").json()["scenarios"]}
-    assert {"nominal", "icing", "icing_stall"} <= names
+    listed = server.http.get("/api/scenarios").json()["scenarios"]
+    assert {"nominal", "icing", "icing_stall"} <= {s["name"] for s in listed}
+    # an RCAM server flies the rcam scenarios only; another aircraft's is listed, not flyable, and refused
+    assert all(s["flyable"] == (s["aircraft"] == "rcam") for s in listed)
+    other = next(s["name"] for s in listed if not s["flyable"])
+    r = server.post("/api/scenario", {"name": other})
+    assert r.status_code == 422 and "offline only" in r.text
+    assert server.limits()["scenario"]["name"] != other
 
 
 def test_stream_snapshot_sequence_and_rate(server):
