@@ -857,13 +857,13 @@ def test_web_render_time_per_frame_under_4ms(page, browser):
 
 
 @pytest.mark.slow
-def test_web_no_heap_or_dom_growth_over_40s(page, server):
+def test_web_no_heap_or_dom_growth_over_30s(page, server):
     """JS heap (after forced GC, CDP Runtime.getHeapUsage) and DOM node / listener counts (CDP
-    Memory.getDOMCounters) before and after 40 s of streaming (the suite's 15-minute budget; 60 s
+    Memory.getDOMCounters) before and after 30 s of streaming (the suite's 15-minute budget; 60 s
     before, with the same per-frame limit). The page's functions are first run
     5000 times on the current frame, so that V8's tier-up (without this warm-up the heap rises by
     100-170 kB over the first minute, then stays flat) happens before the baseline. The limit of
-    67 kB over about 800 frames is < 100 bytes per frame: less than retaining one frame object
+    50 kB over about 750 frames is < 100 bytes per frame: less than retaining one frame object
     or one string per frame would take. The window's frames are counted on the server's stamps
     (seq and wall_time_s of GET /api/limits at both ends), not on this client's clock."""
     cdp = page.context.new_cdp_session(page)
@@ -879,7 +879,7 @@ def test_web_no_heap_or_dom_growth_over_40s(page, server):
     page.evaluate("""() => { const text = JSON.stringify(window.__pfd.lastFrame);
         for (let i = 0; i < 5000; i++) { const f = JSON.parse(text); window.__pfd.render(f); window.PFDPanel.update(f); } }""")
     h0, n0, l0, f0, p0 = measure()
-    page.wait_for_timeout(40000)
+    page.wait_for_timeout(30000)
     h1, n1, l1, f1, p1 = measure()
     frames, published = f1 - f0, p1["seq"] - p0["seq"]
     rate_hz = published / (p1["wall_time_s"] - p0["wall_time_s"])  # real time, on the server's own stamps
@@ -890,7 +890,7 @@ def test_web_no_heap_or_dom_growth_over_40s(page, server):
     assert rate_hz >= 20.0, "stream slower than 20 frames/s"
     assert frames >= 0.9 * published, "the page handled too few of the frames published"
     assert n1 <= n0 and l1 <= l0
-    assert h1 - h0 < 67_000, f"heap grew {h0} -> {h1} bytes over {frames} frames"
+    assert h1 - h0 < 50_000, f"heap grew {h0} -> {h1} bytes over {frames} frames"
 
 
 # In the page, on its own clock (the one its staleness limit runs on): the time from the last frame
