@@ -45,8 +45,8 @@ import math
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -63,7 +63,7 @@ from core.estimator.estimate import (
     unidentified_estimate,
 )
 from core.estimator.frame import LimitsFrame, rounded
-from core.estimator.pipeline import IDENTIFICATION_ADAPTING, FlightState, FrameSettings, limits_frame
+from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
 from core.estimator.status import StatusFilter, StatusHold
 from core.jsbsim.spec import nominal_scenario, truth_aircraft
 from core.rcam.parameters import RcamParameters, load_aircraft
@@ -436,15 +436,15 @@ class Runtime:
             self._stop.wait(wait)
 
     def _screen_samples_against(self, identifier, result: IdentificationResult) -> None:
-        """The per-sample test's reference (core.identification.monitor.SampleScreen): a converged,
-        settled estimate; none while adapting or on a short window (the frame says so anyway)."""
+        """The per-sample test's reference (core.identification.monitor.SampleScreen)."""
         screen = self.sample_screen
         if screen is None:
             return
-        if result.adapting or result.window_s < identifier.min_window_s:
+        reference = identifier.settled_reference(result)
+        if reference is None:
             screen.pause()
         else:
-            screen.compare_with(result.c, result.c_cov, np.diag(np.linalg.inv(result.S_a)))
+            screen.compare_with(*reference)
 
     def _restart_identifier(self, failed) -> None:
         from core.identification import OnlineIdentifier
@@ -562,8 +562,8 @@ class Runtime:
             air_data = self.air_data if self.air_data is not None and self.air_data.ready else None
             sensed = None if air_data is None else air_data.state(truth)
             sensor_alerts = [] if air_data is None else air_data.alerts()
-            if self.sample_screen is not None and self.sample_screen.alarmed(t_s):
-                sensor_alerts.append(IDENTIFICATION_ADAPTING)  # the samples stopped fitting the estimate
+            # the samples stopped fitting the estimate (SampleScreen): adapting, before the identifier says so
+            misfit = self.sample_screen is not None and self.sample_screen.alarmed(t_s)
         true_state = FlightState.from_truth(truth)
         frame = self.frame_for(
             now,
@@ -574,11 +574,10 @@ class Runtime:
             events,
             count,
             truth_state=None if sensed is None else true_state,
+            sensor_alerts=sensor_alerts,
+            misfit=misfit,
         )
-        status, reasons = frame.status, frame.status_reasons
-        if sensor_alerts and status != "failed":  # the limits stand on suspect data, or on the old aircraft
-            status, reasons = "degraded", reasons + [r for r in sensor_alerts if r not in reasons]
-        status, reasons = self.status_filter(status, reasons, now)
+        status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
         return frame.model_copy(update={"status": status, "status_reasons": reasons})
 
     def frame_for(
@@ -591,10 +590,15 @@ class Runtime:
         events_applied: list,
         events_count: int | None = None,
         truth_state: FlightState | None = None,
+        sensor_alerts: Sequence[str] = (),
+        misfit: bool = False,
     ) -> LimitsFrame:
         """The frame for one state of the aircraft: the current estimate, the envelope kept current
-        for it, and core.estimator.pipeline.limits_frame. Frame thread only (the envelope manager)."""
+        for it, and core.estimator.pipeline.limits_frame. Frame thread only (the envelope manager).
+        `misfit`: the per-sample screen alarmed, the estimate counts as adapting."""
         est = self._estimate(truth_condition)
+        if misfit:
+            est = replace(est, adapting=True)
         model = estimate_model(self.params, est, state.altitude_m)
         self.envelopes.update(
             EnvelopeRequest(
@@ -619,6 +623,7 @@ class Runtime:
             events_count=events_count,
             settings=self.config.frame,
             truth_state=truth_state,
+            sensor_alerts=sensor_alerts,
         )
 
     # -- health

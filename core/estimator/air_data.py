@@ -35,6 +35,7 @@ from core.estimator.pipeline import FlightState
 from core.sensors import CHANNEL_FIELDS, SAMPLE_FIELDS
 
 _INDEX = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
+_AIRSPEED = _INDEX["tas_mps"]
 AIRSPEED_SUSPECT = "airspeed suspect: a step no airframe flies"
 SENSORS_HELD = "sensor dropout, last value held"
 
@@ -71,14 +72,13 @@ class AirData:
         self._t_s: float | None = None
         self.held: tuple[str, ...] = ()
         self._airspeed_step_t_s = -math.inf
-        self._airspeed = _INDEX["tas_mps"]
 
     def update(self, sample: np.ndarray) -> None:
         """One sensor sample (SAMPLE_FIELDS order, NaN where a channel is dropped out)."""
         t = float(sample[0])
         dt = 0.0 if self._t_s is None else max(t - self._t_s, 0.0)
         self._t_s = t
-        z, x = sample[self._airspeed], self._x[self._airspeed]
+        z, x = sample[_AIRSPEED], self._x[_AIRSPEED]
         if abs(z - x) > self.settings.airspeed_step_mps:  # False while either is NaN
             self._airspeed_step_t_s = t
         held = []

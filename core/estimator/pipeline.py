@@ -145,6 +145,7 @@ def frame_status(
     exact_failed: bool,
     adapting: bool = False,
     other_configuration: bool = False,
+    sensor_alerts: Sequence[str] = (),
 ) -> tuple[Status, list[str]]:
     """(status, reasons) of the semantics in the module docstring."""
     failed = []
@@ -169,6 +170,7 @@ def frame_status(
         degraded.append(IDENTIFICATION_NOT_CONVERGED)
     if exact_failed:
         degraded.append("exact solve failed; interpolated envelope shown")
+    degraded.extend(sensor_alerts)  # the air-data monitor's (core.estimator.air_data): suspect data
     return ("degraded" if degraded else "ok"), degraded
 
 
@@ -194,6 +196,7 @@ def limits_frame(
     events_count: int | None = None,
     settings: FrameSettings = FrameSettings(),
     truth_state: FlightState | None = None,
+    sensor_alerts: Sequence[str] = (),
 ) -> LimitsFrame:
     """The frame for one state. `events_applied`: the events so far, or at least the newest
     RECENT_EVENTS of them with `events_count` the number of all (default: len(events_applied)).
@@ -201,7 +204,7 @@ def limits_frame(
     (core.estimator.estimate.estimate_model); `envelope.envelope` must have been computed at the
     state's bank angle. With status `failed` every band list is empty and phi_max is null.
     `truth_state`: the simulator's truth where `state` is the sensed one (identified mode), for
-    evaluation only."""
+    evaluation only; `sensor_alerts`: degraded reasons of the air-data monitor."""
     status, reasons = frame_status(
         trim_exists(model, envelope.V, envelope.gamma, state.phi_rad, state.beta_rad),
         envelope.envelope is not None,
@@ -211,6 +214,7 @@ def limits_frame(
         envelope.exact_failed,
         estimate.adapting,
         envelope.other_configuration,
+        sensor_alerts,
     )
     if envelope.problem is not None:
         reasons = reasons + [envelope.problem]

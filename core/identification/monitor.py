@@ -165,11 +165,9 @@ class SampleScreen:
         from core.identification.processes import accelerometer_rows
 
         assert self._reference is not None
-        c, cov, noise = self._reference
         with np.errstate(all="ignore"):
             y, A = accelerometer_rows(self.params, rows)
-            var = noise[None, :] + np.einsum("bip,pq,biq->bi", A, cov, A)
-            return (y - A @ c) / np.sqrt(var)
+            return _innovations((y, A, np.ones(rows.shape[0])), self._reference)  # blocks of one sample
 
     def push(self, rows: np.ndarray) -> None:
         """Screen sample rows (n, len(SAMPLE_FIELDS)); an alarm holds from its last alarming sample."""

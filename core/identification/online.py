@@ -263,6 +263,15 @@ class OnlineIdentifier:
             monitor.compare_with(result.c, result.c_cov, result.m, result.m_cov, noise)
         self._screened = False
 
+    def settled_reference(self, result: IdentificationResult) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(c, c_cov, accelerometer noise variances) of a result that single samples can be tested
+        against (core.identification.monitor.SampleScreen): a settled estimate on a window of at
+        least min_window_s, as for the block test; None otherwise (the frame says adapting or not
+        converged then anyway)."""
+        if result.adapting or result.window_s < self.min_window_s:
+            return None
+        return result.c, result.c_cov, _noise_variances(result)[1]
+
     def _settled(self, result: IdentificationResult) -> bool:
         """Settled after a change: the window again spans min_window_s and no coefficient moved by
         more than its 1-sigma over the last SETTLE_LOOKBACK_S (a slow drift, as after an airspeed
@@ -337,7 +346,7 @@ class OnlineIdentifier:
         if there is none."""
         blocks = self._blocks
         t = np.array([b[0] for b in blocks])
-        if self._adapting and t[-1] - t[0] + self._block_duration() < self.min_window_s:
+        if self._adapting and result.window_s < self.min_window_s:
             search_s, threshold = math.inf, cfg.adapting_log_bf_threshold
         else:
             search_s = cfg.search_s

@@ -56,11 +56,11 @@ def _updates(
             out.append((float(rows[min(k + per, rows.shape[0]) - 1, COL["t_s"]]), ident.update()))
         except ValueError:  # the first blocks: too few yet
             continue
-        r = out[-1][1]
-        if r.adapting or r.window_s < ident.min_window_s:
+        reference = ident.settled_reference(out[-1][1])
+        if reference is None:
             sample_screen.pause()
         else:
-            sample_screen.compare_with(r.c, r.c_cov, np.diag(np.linalg.inv(r.S_a)))
+            sample_screen.compare_with(*reference)
     return out
 
 
