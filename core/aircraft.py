@@ -75,6 +75,14 @@ class ForcePriors(_Section):
     CL0: float | None = None
     CLa: float | None = None
     CYb: float = -1.0
+    # the tail's lift in eq. 7's regression (core.identification.trim_lift): per rad of elevator,
+    # per q c-bar / V, per rad of stabilizer. Not given: the order of the shipped aircraft's (the
+    # RCAM's 0.76, 3.7, 1.6; JSBSim's 737 0.2 and none) with the prior's 1-sigma max(|prior|, 1): the
+    # pitch-rate term is barely excited in flight, and a prior of 0 +- 1 on it held the RCAM's 3.7
+    # down and moved its CL0, CLa by 1.4 sigma (tests/core/test_aircraft_files.py)
+    CL_de: float = 0.4
+    CL_q: float = 4.0
+    CL_ih: float = 0.8
 
 
 class MomentPriors(_Section):
@@ -130,7 +138,8 @@ class Aircraft(_Section):
         return abs(arm) if arm else self.airframe.mean_chord_m
 
     def force_priors(self) -> dict[str, float]:
-        """CD0, CDa, CDa2, CL0, CLa: the file's values, the generic polar for those not given."""
+        """CD0, CDa, CDa2, CL0, CLa: the file's values, the generic polar for those not given; and
+        the tail's lift CL_de, CL_q, CL_ih."""
         A = self.aspect_ratio
         k = 1.0 / (math.pi * OSWALD_E * A)
         f = self.force
@@ -139,7 +148,7 @@ class Aircraft(_Section):
         generic = {"CD0": CD_MIN + k * CL0**2, "CDa": 2.0 * k * CL0 * CLa, "CDa2": k * CLa**2}
         given = {"CD0": f.CD0, "CDa": f.CDa, "CDa2": f.CDa2}
         out = {n: generic[n] if v is None else v for n, v in given.items()}
-        return {**out, "CL0": CL0, "CLa": CLa}
+        return {**out, "CL0": CL0, "CLa": CLa, "CL_de": f.CL_de, "CL_q": f.CL_q, "CL_ih": f.CL_ih}
 
     def moment_priors(self) -> dict[str, float]:
         mo, a = self.moment, self.airframe
@@ -208,7 +217,7 @@ def _from_rcam_layout(raw: dict) -> dict:
             "elevator_max_deg": b["elevator_max_deg"],
             "bank_amber_deg": b["bank_amber_deg"],
         },
-        "force": {n: f[n] for n in ("CD0", "CDa", "CDa2", "CL0", "CLa", "CYb")},
+        "force": {n: f[n] for n in ("CD0", "CDa", "CDa2", "CL0", "CLa", "CYb", "CL_de", "CL_q", "CL_ih")},
         "moment": {n: mo[n] for n in ("Cm0", "Cma", "Cmq", "Cmde", "Cm_ih", "Cm_T")},
         "environment": {"g_mps2": k["g_mps2"], "rho_kgpm3": k["rho_kgpm3"]},
     }

@@ -272,8 +272,11 @@ class Runtime:
             air_data = AirData()
             sim.autopilot_input = air_data.autopilot_state  # the autopilot flies on the sensed state
             sample_screen = SampleScreen(self.params)
+        # the oracle's lift: the truth's own along its trims (what the identification estimates)
+        oracle_lift = sim.trimmed_lift() if self.config.mode == "oracle" else None
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
+            self._oracle_lift = oracle_lift
             self.sample_screen = sample_screen
             self._ident_result = None
             self._samples.clear()
@@ -549,7 +552,7 @@ class Runtime:
             if result is not None:
                 return identified_estimate(self.params, truth_condition, result)
             return unidentified_estimate(self.params, truth_condition)
-        return oracle_estimate(self.params, truth_condition)
+        return oracle_estimate(self.params, truth_condition, self._oracle_lift)
 
     def compute_frame(self, now: float) -> LimitsFrame:
         with self._lock:

@@ -59,6 +59,10 @@ log = logging.getLogger("sfe.runtime")
 # Coarse solves for a posterior are robust to its ellipsoid widened this much (module docstring): the
 # estimates of the next seconds then mostly fall inside it, for a safe set a few percent smaller.
 COARSE_WIDENING = 2.0
+# key steps (0.5 % of a lift or drag scale or margin each) within which the shown exact envelope
+# stays up until the exact solve for the moved estimate ends (Shown.near): 2 % of the lift scale
+# moves the stall speed by 1 %, about 1 kt on the speed tape, for the fraction of a second a solve takes
+NEAR_KEY_STEPS = 4
 # the longest the exact worker waits for the coarse worker's first envelope (EnvelopeManager.start)
 EXACT_START_DELAY_S = 20.0
 # kappa of the robust solves (core.rcam.envelope.maneuvering_envelope's default): the ellipsoid is
@@ -255,6 +259,18 @@ class Shown:
     def applies(self, req: EnvelopeRequest) -> bool:
         return self.key.covers(req) if isinstance(self.key, CoarseFor) else self.key == req.key
 
+    def near(self, req: EnvelopeRequest) -> bool:
+        """An exact envelope for the same configuration whose lift and drag scales and robust margins
+        are each within NEAR_KEY_STEPS key steps of req's: the estimate's noise and slow drift. It
+        stays up until the exact solve for req ends, instead of the database's answer, which is the
+        more conservative one by 3-5 kt on the speed tape (its robust box bounds the exact solve's
+        ellipsoid, core.rcam.database.robust_scale_margins): shown for the fraction of a second the
+        solve takes after every such move, it made the red limits jump by that much about once a
+        second (bench/impairment.py, icing step)."""
+        if self.source != "exact" or isinstance(self.key, CoarseFor) or self.key[4:] != req.key[4:]:
+            return False
+        return all(abs(a - b) <= NEAR_KEY_STEPS for a, b in zip(self.key[:4], req.key[:4], strict=True))
+
     def same_aircraft(self, req: EnvelopeRequest) -> bool:
         """Solved for req's aircraft configuration, at the resolution of its own key (a key ends in
         the aircraft configuration's 3 entries and the flight's 2: EnvelopeRequest._configuration)."""
@@ -391,7 +407,7 @@ class EnvelopeManager:
         key = req.key
         shown = self.shown
         self._request = req
-        if shown is not None and shown.applies(req):
+        if shown is not None and (shown.applies(req) or shown.near(req)):
             shown.matched_wall = now
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)

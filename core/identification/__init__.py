@@ -11,9 +11,14 @@ Three linear-Gaussian measurement processes, all linear in the unknowns:
 * accelerometer process: forces from the specific forces (eq. 11), the aerodynamic X force being
   m A_x - T (eq. 12 prints T - X_tot; with X_tot = m A_x including thrust the physical aerodynamic
   force is X_tot - T), rotated to the aerodynamic frame (eq. 13, with the standard order R_z(beta) R_y(alpha):
-  eq. 13 prints R_y(alpha) R_z(beta), identical at beta = 0) -> x_a = [C_D, C_L] = A c + tau_a.
+  eq. 13 prints R_y(alpha) R_z(beta), identical at beta = 0) -> x_a = [C_D, C_L] = A theta + tau_a.
 * moment process: C_m from eq. 14 with qdot from the gyro, regressed on eq. 10's
   M = [1, alpha, q c/V, delta_e, i_h, T / (qbar d_eng^2)] -> m, scalar precision S_m.
+
+The force unknowns are theta = [c, CL_de, CL_q, CL_ih]: eq. 6-7's polar c with the tail's lift
+(elevator, pitch rate, stabilizer) beside eq. 7, in both force processes, so that a manoeuvre or a
+new trim does not read as a new polar; the envelope's c is the lift trimmed by the moment model
+(`trim_lift`, module docstring there).
 
 Rows are summed over blocks of `block_s` (default 0.05 s): the same processes aggregated over the
 block (the state noise covariance scales with the block duration, the others with the sample count).
@@ -22,13 +27,14 @@ Summing keeps the information but divides the errors-in-variables bias that regr
 (q_end - q_start) / duration, so gyro noise is not amplified by differentiation.
 
 The accelerometer precision S_a is diagonal by default (`accel_precision="full"` gives the paper's
-full matrix): the lift row's residual holds the tail/pitch-rate term the reduced model lacks, which
-is deterministic, not noise; through the CD-CL noise correlation (common airspeed and alpha noise) a
+full matrix): the lift row's residual holds what the model lacks (another aircraft's tabulated
+polar), which is deterministic, not noise; through the CD-CL noise correlation (common airspeed and alpha noise) a
 full S_a lets it leak into the drag estimates (measured on 50 seeds: 2-sigma coverage of the drag
 coefficients 86 % full, 93 % on 600 noise draws diagonal). The state precision S is diagonal by
 default for the same reason (`state_precision="full"` gives eq. 16's 2x2 matrix): the gamma row
-carries the lift misfit of an aircraft whose polar is not eq. 6-7 (JSBSim's 737: elevator lift,
-tabulated CD0), and a full S moves the drag coefficients by it.
+carries the lift misfit of an aircraft whose polar is not the model's, and a full S couples it into
+the drag coefficients (JSBSim's 737, whose elevator lift the tail's terms take, keeps its drag
+within 2 sigma under either, tests/core/test_ident_jsbsim.py).
 
 Model-structure error: the force posterior is widened by the disagreement between the joint
 estimate and each process's own (posterior.structure_error_covariance), beyond what their noise
@@ -44,7 +50,7 @@ of the statistics over a sliding window of blocks, so an update costs a few bloc
 iterations of 5x5 / 6x6 solves, whatever the window length.
 
 Modules: `processes` (rows of the three processes, block statistics), `posterior` (MAP, covariance,
-evidence), `change` (detection of an abrupt change: Bayes factor of "a change at tau" against "one
+evidence), `trim_lift` (the trimmed polar the envelope flies, from theta and m), `change` (detection of an abrupt change: Bayes factor of "a change at tau" against "one
 model" over the same statistics), `monitor` (the sequential CUSUM test of every block's innovations
 against the current posterior, between updates), `online` (sliding window that restarts after a change, batch
 identification of a log and of its segments between changes, the truth's effective fit).
@@ -76,7 +82,9 @@ from core.identification.processes import (
     moment_rows,
     process_stats,
     state_rows,
+    tail_regressors,
 )
+from core.identification.trim_lift import trim_elevator, trimmed_polar
 
 __all__ = [
     "Alarm",
@@ -102,5 +110,8 @@ __all__ = [
     "process_stats",
     "state_rows",
     "structure_error_covariance",
+    "tail_regressors",
+    "trim_elevator",
+    "trimmed_polar",
     "truth_fit",
 ]

@@ -19,15 +19,30 @@ from core.identification.posterior import (
     structure_error_covariance,
     with_carried_prior,
 )
-from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats
-from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, RcamParameters
+from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats, tail_regressors
+from core.identification.trim_lift import mean_thrust_term, trimmed_polar
+from core.rcam.parameters import (
+    FORCE_COEFFICIENTS,
+    IDENTIFIED_FORCE_COEFFICIENTS,
+    MOMENT_COEFFICIENTS,
+    RcamParameters,
+)
 from core.sensors import SAMPLE_FIELDS, SensorSample
+
+# the lift as regressed (theta's lift part): `lift_model` of the identify payload
+LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
 
 
 @dataclass(frozen=True)
 class IdentificationResult:
-    c: np.ndarray  # (5,) [CD0, CDa, CDa2, CL0, CLa]
-    c_cov: np.ndarray  # (5, 5) posterior covariance, widened for model-structure error
+    # (5,) [CD0, CDa, CDa2, CL0, CLa]: the polar of eq. 6-7 the envelope flies, its lift trimmed
+    # (core.identification.trim_lift) at the window's last stabilizer and thrust
+    c: np.ndarray
+    c_cov: np.ndarray  # (5, 5) its covariance
+    # (8,) [c, CL_de, CL_q, CL_ih]: the identification's force model as regressed (lift with the tail's
+    # terms); the change test, the carried prior and the innovation tests work on it
+    theta: np.ndarray
+    theta_cov: np.ndarray  # (8, 8) posterior covariance, widened for model-structure error
     m: np.ndarray  # (6,) [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
     m_cov: np.ndarray  # (6, 6)
     log_evidence: float  # force model (state + accelerometer processes)
@@ -52,12 +67,18 @@ class IdentificationResult:
     def m_sigma(self) -> np.ndarray:
         return np.sqrt(np.diag(self.m_cov))
 
+    @property
+    def theta_sigma(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.theta_cov))
+
     def as_dict(self) -> dict:
         """The `sfe/identify/v1` payload (docs/INTERFACES.md)."""
         return {
             "schema": "sfe/identify/v1",
             "c": dict(zip(FORCE_COEFFICIENTS, map(float, self.c))),
             "c_sigma": dict(zip(FORCE_COEFFICIENTS, map(float, self.c_sigma))),
+            "lift_model": dict(zip(LIFT_MODEL, map(float, self.theta[3:]))),
+            "lift_model_sigma": dict(zip(LIFT_MODEL, map(float, self.theta_sigma[3:]))),
             "m": dict(zip(MOMENT_COEFFICIENTS, map(float, self.m))),
             "m_sigma": dict(zip(MOMENT_COEFFICIENTS, map(float, self.m_sigma))),
             "log_evidence": float(self.log_evidence),
@@ -85,7 +106,7 @@ def _is_diagonal(name: str, kind: str) -> bool:
 
 
 class OnlineIdentifier:
-    """Sliding-window identification of c and m from a stream of sensor samples; with `detection`
+    """Sliding-window identification of theta (c) and m from a stream of sensor samples; with `detection`
     (the default, what the server runs) the window restarts after a detected change
     (core.identification.change) and grows back to window_s while nothing changes."""
 
@@ -116,7 +137,7 @@ class OnlineIdentifier:
         self.structure_error, self.sequential, self.carry = structure_error, sequential, carry
         self.per_block = max(1, int(round(block_s * rate_hz)))
         self.c_free = None if c_free is None else np.asarray(c_free, bool)
-        self._c0, self._Lc = prior.gaussian(params.c)
+        self._c0, self._Lc = prior.gaussian(params.theta)
         self._m0, self._Lm = prior.gaussian(params.m)
         self.reset()
 
@@ -139,6 +160,8 @@ class OnlineIdentifier:
             return
         rows = np.array(self._pending[: nb * self.per_block + 1])
         self._push(block_stats(self.params, rows, self.per_block))
+        i_h = rows[-1, FIELD_INDEX["i_h_rad"]]
+        self._i_h = float(i_h) if np.isfinite(i_h) else self._i_h
         self._pending = self._pending[nb * self.per_block :]
 
     def _push(self, b: BlockStats) -> None:
@@ -180,6 +203,7 @@ class OnlineIdentifier:
 
     def reset(self) -> None:
         self._pending, self._blocks, self._t_last = [], deque(), -math.inf
+        self._i_h = 0.0  # the stabilizer of the last sample: the trimmed polar's (trim_lift)
         self._sums, self._n, self._pushes = None, 0, 0
         self.change: ChangePoint | None = None  # the last detected change
         self._adapting = False
@@ -233,7 +257,7 @@ class OnlineIdentifier:
                 # it, as the posterior of a restarted window would carry one step per restart and
                 # its inflation compound
                 before = self._previous or result
-                self._carried = self.carry.step(before.c, before.c_cov)
+                self._carried = self.carry.step(before.theta, before.theta_cov)
             self.change, self._adapting = change, True
             self._recent.clear()
             result = self._estimate()
@@ -260,17 +284,17 @@ class OnlineIdentifier:
             noise = _noise_variances(result)
             if handled:
                 monitor.restart(*(v.size for v in noise))
-            monitor.compare_with(result.c, result.c_cov, result.m, result.m_cov, noise)
+            monitor.compare_with(result.theta, result.theta_cov, result.m, result.m_cov, noise)
         self._screened = False
 
     def settled_reference(self, result: IdentificationResult) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """(c, c_cov, accelerometer noise variances) of a result that single samples can be tested
+        """(theta, theta_cov, accelerometer noise variances) of a result that single samples can be tested
         against (core.identification.monitor.SampleScreen): a settled estimate on a window of at
         least min_window_s, as for the block test; None otherwise (the frame says adapting or not
         converged then anyway)."""
         if result.adapting or result.window_s < self.min_window_s:
             return None
-        return result.c, result.c_cov, _noise_variances(result)[1]
+        return result.theta, result.theta_cov, _noise_variances(result)[1]
 
     def _settled(self, result: IdentificationResult) -> bool:
         """Settled after a change: the window again spans min_window_s and no coefficient moved by
@@ -281,7 +305,7 @@ class OnlineIdentifier:
             result.window_s >= self.min_window_s
             and first_t <= self._t_last - SETTLE_LOOKBACK_S + 1e-9
             and all(
-                bool(np.all(np.abs(result.c - r.c) <= result.c_sigma))
+                bool(np.all(np.abs(result.theta - r.theta) <= result.theta_sigma))
                 and bool(np.all(np.abs(result.m - r.m) <= result.m_sigma))
                 for _, r in self._recent
             )
@@ -315,14 +339,17 @@ class OnlineIdentifier:
             else force.cov
         )
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
-        c = force.theta
+        theta = force.theta
         if self._carried is not None and span >= self.window_s - 0.5 * self._block_duration():
             self._carried = None
         if self._carried is not None:
-            c, c_cov = with_carried_prior(c, c_cov, self._c0, self._Lc, self._carried, self.c_free)
+            theta, c_cov = with_carried_prior(theta, c_cov, self._c0, self._Lc, self._carried, self.c_free)
+        c, trimmed_cov = trimmed_polar(theta, c_cov, mom.theta, mom.cov, self._i_h, mean_thrust_term(moment))
         return IdentificationResult(
             c=c,
-            c_cov=c_cov,
+            c_cov=trimmed_cov,
+            theta=theta,
+            theta_cov=c_cov,
             m=mom.theta,
             m_cov=mom.cov,
             log_evidence=force.log_evidence,
@@ -385,14 +412,24 @@ def _suffix_sums(blocks: list, part: int, starts: np.ndarray) -> tuple[np.ndarra
     return tuple(np.cumsum(np.stack([b[part][f] for b in blocks])[::-1], axis=0)[::-1][starts] for f in (0, 1))
 
 
-def truth_fit(alpha: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
-    """The effective coefficients: the noise-free least-squares fit of the reduced model (eq. 6-7)
-    to the truth's own CL, CD at its own alpha (what identification converges to without noise)."""
-    alpha = np.asarray(alpha, dtype=float)
+def truth_fit(params: RcamParameters, truth: np.ndarray, CL: np.ndarray, CD: np.ndarray) -> np.ndarray:
+    """The effective coefficients theta = [c, CL_de, CL_q, CL_ih]: the noise-free least-squares fit of
+    the identification's force model (eq. 6-7 with the tail's lift, core.identification.trim_lift) to
+    the truth's own CL, CD at its own noise-free samples `truth` (n, len(SAMPLE_FIELDS)): what the
+    identification converges to without noise. A tail regressor the samples hold constant (i_h,
+    unless the stabilizer moves) is held at the aircraft's prior value, as the posterior holds it
+    where the data say nothing, and CL0 takes the rest."""
+    truth = np.asarray(truth, dtype=float)
+    alpha = truth[:, FIELD_INDEX["alpha_rad"]]
     one = np.ones_like(alpha)
     cd = np.linalg.lstsq(np.stack([one, alpha, alpha**2], 1), CD, rcond=None)[0]
-    cl = np.linalg.lstsq(np.stack([one, alpha], 1), CL, rcond=None)[0]
-    return np.concatenate([cd, cl])
+    tail = tail_regressors(params, truth)
+    varies = np.ptp(tail, axis=0) > 1e-9
+    cl_tail = params.lift_tail.astype(float)
+    lift = CL - tail[:, ~varies] @ cl_tail[~varies]
+    cl = np.linalg.lstsq(np.column_stack([one, alpha, tail[:, varies]]), lift, rcond=None)[0]
+    cl_tail[varies] = cl[2:]
+    return np.concatenate([cd, cl[:2], cl_tail])
 
 
 def identify_samples(

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.identification.processes import ProcessStats
+from core.rcam.parameters import IDENTIFIED_LIFT_INDICES
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,7 @@ def structure_error_covariance(
 
 @dataclass(frozen=True)
 class CarriedGroup:
-    """Coefficients of c carried together across a change, and the sigma multiplier of their step."""
+    """Coefficients of theta carried together across a change, and the sigma multiplier of their step."""
 
     indices: tuple[int, ...]
     inflation: float
@@ -209,8 +210,8 @@ class CarriedPrior:
     (the group scaled by one factor: an airframe change as seed 000 Sec. 4.1 models it, every drag
     and every lift coefficient scaled).
 
-    Both polars are carried. The drag polar (CD0, CDa, CDa2): its level is set by the new data within
-    a second, its shape (CDa, CDa2) only by alpha excursions (the excitation's period is 30 s), so a
+    Both polars are carried, the lift with the tail's terms (icing scales the tail's lift too). The
+    drag polar (CD0, CDa, CDa2): its level is set by the new data within a second, its shape (CDa, CDa2) only by alpha excursions (the excitation's period is 30 s), so a
     restart from the aircraft prior, or a loosely carried one, leaves the high-speed limit 3-7 kt too
     conservative for seconds (bench/impairment.py). The lift polar (CL0, CLa): after a step the new
     data fix both within a second, but after a ramp the aircraft flies nearly one alpha, the data fix
@@ -225,7 +226,7 @@ class CarriedPrior:
         # lift x 10: at x 3 and x 5 the split stayed closer to the old one than the new aircraft's
         # own fit over the short window after a ramp (2 sigma reached 3.5-4.0 s after its end,
         # tests/core/test_ident_change.py; 0.5-1.5 s at x 10)
-        CarriedGroup((3, 4), 10.0),
+        CarriedGroup(IDENTIFIED_LIFT_INDICES, 10.0),
     )
     scale_sigma: float = 0.3
 

@@ -46,8 +46,15 @@ def _density(altitude_m: np.ndarray) -> np.ndarray:
     return density_fast(altitude_m)
 
 
+def tail_regressors(params: RcamParameters, s: np.ndarray) -> np.ndarray:
+    """[delta_e, q c-bar / V, i_h] per sample (n, 3): what the tail's lift CL_de, CL_q, CL_ih multiply."""
+    qhat = _column(s, "q_radps") * params.chord / _column(s, "tas_mps")
+    return np.stack([_column(s, "elevator_rad"), qhat, _column(s, "i_h_rad")], -1)
+
+
 def accelerometer_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """x_a = [C_D, C_L] from eq. 11-13 and A = d x_a / d c, per sample. Shapes (n, 2), (n, 2, 5)."""
+    """x_a = [C_D, C_L] from eq. 11-13 and A = d x_a / d theta, per sample (theta = [c, CL_de, CL_q,
+    CL_ih]: eq. 6-7 and the tail's lift). Shapes (n, 2), (n, 2, 8)."""
     V, alpha, beta = _column(s, "tas_mps"), _column(s, "alpha_rad"), _column(s, "beta_rad")
     qS = 0.5 * _density(_column(s, "altitude_m")) * V**2 * params.S
     CX = (params.mass * _column(s, "ax_mps2") - _column(s, "thrust_N")) / qS
@@ -57,12 +64,15 @@ def accelerometer_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarra
     CD = -(ca * cb * CX + sb * CY + sa * cb * CZ)
     CL = sa * CX - ca * CZ
     one, zero = np.ones_like(alpha), np.zeros_like(alpha)
-    A = np.stack([np.stack([one, alpha, alpha**2, zero, zero], -1), np.stack([zero, zero, zero, one, alpha], -1)], 1)
-    return np.stack([CD, CL], -1), A
+    tail = tail_regressors(params, s)
+    drag = np.stack([one, alpha, alpha**2, zero, zero, zero, zero, zero], -1)
+    lift = np.concatenate([np.stack([zero, zero, zero, one, alpha], -1), tail], -1)
+    return np.stack([CD, CL], -1), np.stack([drag, lift], 1)
 
 
 def state_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Midpoint-Euler rows of eq. 15 for consecutive samples: y (n-1, 2), H = h G (n-1, 2, 5), h (n-1,)."""
+    """Midpoint-Euler rows of eq. 15 for consecutive samples: y (n-1, 2), H = h G (n-1, 2, 8), h (n-1,);
+    the tail's lift enters gamma-dot as CL0 does, times its regressor."""
     h = np.diff(_column(s, "t_s"))
     V, gamma = _column(s, "tas_mps"), _column(s, "gamma_rad")
     Vm, gm = _midpoint(V), _midpoint(gamma)
@@ -75,6 +85,8 @@ def state_rows(params: RcamParameters, s: np.ndarray) -> tuple[np.ndarray, np.nd
         [Tm * (np.cos(am) * np.cos(bm) - 1.0) / params.mass, Tm * np.sin(am) * np.cos(pm) / (params.mass * Vm)]
     )
     G = regressor(model, Vm, am, pm)  # (2, 5, n-1)
+    tail = _midpoint(tail_regressors(params, s)).T  # (3, n-1)
+    G = np.concatenate([G, G[:, 3:4] * tail[None]], 1)  # (2, 8, n-1)
     y = np.stack([np.diff(V), np.diff(gamma)], -1) - h[:, None] * f0.T
     return y, h[:, None, None] * np.moveaxis(G, -1, 0), h
 

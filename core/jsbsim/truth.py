@@ -200,6 +200,11 @@ class JSBSimTruth:
     def condition(self) -> AircraftCondition:
         return self._track.at(self.t_s)
 
+    def trimmed_lift(self) -> None:
+        """No trimmed polar of its own: the oracle keeps the aircraft file's (JSBSim's aerodynamics
+        are tables, not eq. 6-7; the RCAM truth's counterpart is rcam6dof.trimmed_lift)."""
+        return None
+
     def _set_scales(self, cond: AircraftCondition) -> None:
         scales = (cond.lift_scale, cond.drag_scale)
         if scales != self._scales:

@@ -13,6 +13,8 @@ from core.aircraft import DATA_DIR, RCAM_FILE, Aircraft, aircraft_path, load_air
 __all__ = [
     "DATA_DIR",
     "FORCE_COEFFICIENTS",
+    "IDENTIFIED_FORCE_COEFFICIENTS",
+    "LIFT_TAIL_COEFFICIENTS",
     "MOMENT_COEFFICIENTS",
     "RcamParameters",
     "load_aircraft",
@@ -24,6 +26,12 @@ __all__ = [
 FORCE_COEFFICIENTS = ("CD0", "CDa", "CDa2", "CL0", "CLa")
 DRAG_INDICES = (0, 1, 2)
 LIFT_INDICES = (3, 4)
+# The tail's lift, which the identification regresses beside eq. 7 (core.identification.trim_lift):
+# per rad of elevator, per q c-bar / V, per rad of stabilizer incidence.
+LIFT_TAIL_COEFFICIENTS = ("CL_de", "CL_q", "CL_ih")
+# The identification's force vector theta = [c, CL_de, CL_q, CL_ih], and the lift's part of it.
+IDENTIFIED_FORCE_COEFFICIENTS = FORCE_COEFFICIENTS + LIFT_TAIL_COEFFICIENTS
+IDENTIFIED_LIFT_INDICES = (3, 4, 5, 6, 7)
 # Order of the moment-coefficient vector m (eq. 10).
 MOMENT_COEFFICIENTS = ("Cm0", "Cma", "Cmq", "Cmde", "Cm_ih", "Cm_T")
 
@@ -37,6 +45,7 @@ class RcamParameters:
     chord: float
     span: float
     c: np.ndarray = field(repr=False)  # [CD0, CDa, CDa2, CL0, CLa]
+    lift_tail: np.ndarray = field(repr=False)  # [CL_de, CL_q, CL_ih]: the identification's prior means
     CYb: float
     m: np.ndarray = field(repr=False)  # [Cm0, Cma, Cmq, Cmde, Cm_ih, Cm_T]
     d_eng: float
@@ -53,6 +62,11 @@ class RcamParameters:
     @property
     def weight(self) -> float:
         return self.mass * self.g
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The identification's force prior means [c, CL_de, CL_q, CL_ih]."""
+        return np.concatenate([self.c, self.lift_tail])
 
     def coefficient_dict(self) -> dict[str, float]:
         return dict(zip(FORCE_COEFFICIENTS, map(float, self.c)))
@@ -74,6 +88,7 @@ def parameters_of(aircraft: Aircraft) -> RcamParameters:
         chord=a.mean_chord_m,
         span=a.span_m,
         c=np.array([force[n] for n in FORCE_COEFFICIENTS]),
+        lift_tail=np.array([force[n] for n in LIFT_TAIL_COEFFICIENTS]),
         CYb=aircraft.force.CYb,
         m=np.array([moment[n] for n in MOMENT_COEFFICIENTS]),
         d_eng=aircraft.d_eng_m,

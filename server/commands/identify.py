@@ -39,7 +39,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from core.identification.online import MIN_WINDOW_S, Segment, identify_samples, identify_segments
+    from core.identification.online import LIFT_MODEL, MIN_WINDOW_S, Segment, identify_samples, identify_segments
     from core.rcam.parameters import FORCE_COEFFICIENTS, MOMENT_COEFFICIENTS, load_aircraft
     from core.sensors import SAMPLE_FIELDS
 
@@ -78,8 +78,13 @@ def run(args) -> int:
             f"segment {seg.t_start_s:.2f} - {seg.t_end_s:.2f} s{kind}: {r.n_samples} samples, "
             f"MAP {'converged' if r.converged else 'NOT converged'}"
         )
-        for names, values, sigmas in ((FORCE_COEFFICIENTS, r.c, r.c_sigma), (MOMENT_COEFFICIENTS, r.m, r.m_sigma)):
+        for title, names, values, sigmas in (
+            ("polar (lift trimmed)", FORCE_COEFFICIENTS, r.c, r.c_sigma),
+            ("lift as regressed", LIFT_MODEL, r.theta[3:], r.theta_sigma[3:]),
+            ("pitching moment", MOMENT_COEFFICIENTS, r.m, r.m_sigma),
+        ):
+            print(f"  {title}:")
             for n, v, s in zip(names, values, sigmas):
-                print(f"  {n:6s} = {v: .5f} +- {s:.5f} (1 sigma)")
+                print(f"    {n:6s} = {v: .5f} +- {s:.5f} (1 sigma)")
         print(f"  log evidence: force model {r.log_evidence:.2f}, moment model {r.m_log_evidence:.2f}")
     return 0

@@ -83,12 +83,15 @@ def limits_for_state(
     from core.estimator.pipeline import limits_frame
     from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, maneuvering_envelope
     from core.rcam.parameters import load_aircraft
+    from core.rcam.truth.simulator import scenario_trimmed_lift
     from core.scenario import condition_at, load_scenario
 
     params = load_aircraft(aircraft)
     sc = load_scenario(scenario_name)
     check_scenario_aircraft(sc, params.name)
-    est = oracle_estimate(params, condition_at(sc, at_s))
+    # the RCAM's oracle lift is its truth's along its trims, as the server's oracle mode flies it
+    trimmed = scenario_trimmed_lift(sc) if params.name == "rcam" else None
+    est = oracle_estimate(params, condition_at(sc, at_s), trimmed)
     model = estimate_model(params, est, altitude_m)
     env = maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, phi=phi)
     problem = envelope_problem(env)

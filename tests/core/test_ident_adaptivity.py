@@ -11,6 +11,7 @@ from core.rcam.parameters import FORCE_COEFFICIENTS
 from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
+from tests.core.effective import normalised_error
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 
@@ -42,9 +43,9 @@ def test_icing_estimates_reach_the_new_effective_values_within_10_s(rcam):
         new = (t > max(ramp_end, tu - r.window_s)) & (t <= tu)  # the iced aircraft in this window
         if tu < ramp_end + 2.0:
             continue
-        c_new = truth_fit(rec.truth[new, COL["alpha_rad"]], rec.CL[new], rec.CD[new])
-        z = (r.c - c_new) / r.c_sigma
-        if reached is None and np.all(np.abs(z) < 2.0):
+        c_new = truth_fit(rcam, rec.truth[new], rec.CL[new], rec.CD[new])
+        z = normalised_error(rcam, rec.truth[new], rec.CL[new], rec.CD[new], r)
+        if reached is None and all(abs(v) < 2.0 for v in z.values()):
             reached = (tu, r, c_new)
     assert reached is not None
     t_reach, r, c_new = reached

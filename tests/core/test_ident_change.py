@@ -8,7 +8,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior, truth_fit
+from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior
 from core.identification.change import locate_change, split_log_bayes_factors
 from core.identification.monitor import InnovationMonitor, SampleScreen, SampleTest, SequentialTest
 from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
@@ -20,6 +20,7 @@ from core.sensor_log import write_sensor_log
 from core.sensors import SAMPLE_FIELDS
 from server.cli import main
 from server.runtime import RuntimeConfig  # the server's settings (if it moves, follow it here)
+from tests.core.effective import normalised_error
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 CONFIG = RuntimeConfig()
@@ -77,8 +78,7 @@ def _z_to_new_effective(rec, t_u: float, result, t_settled: float) -> np.ndarray
     """(estimate - truth_fit) / sigma, the truth's fit over the window's data after t_settled."""
     t = rec.truth[:, COL["t_s"]]
     new = (t > max(t_settled, t_u - result.window_s)) & (t <= t_u)
-    c_new = truth_fit(rec.truth[new, COL["alpha_rad"]], rec.CL[new], rec.CD[new])
-    return (result.c - c_new) / result.c_sigma
+    return np.array(list(normalised_error(load_rcam(), rec.truth[new], rec.CL[new], rec.CD[new], result).values()))
 
 
 def test_the_product_defaults_are_the_servers():

@@ -1,7 +1,8 @@
 """A foreign aircraft (issue 18): JSBSim's Boeing 737 flies a manoeuvre in the test, its output is
 converted to the documented sensor-log CSV (README "Sensor logs") and `sfe identify --aircraft 737`
 must reproduce a least-squares fit of JSBSim's own aerodynamic force coefficients over the flown
-alpha range (the reduced model's effective coefficients, core.identification.truth_fit)."""
+alpha range (the identification model's effective coefficients, core.identification.truth_fit: eq.
+6-7 with the tail's lift, here the 737's elevator lift)."""
 
 import csv
 import json
@@ -13,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.identification import identify_samples, truth_fit
-from core.rcam.parameters import DATA_DIR, FORCE_COEFFICIENTS, load_aircraft
+from core.identification import identify_samples, tail_regressors, truth_fit
+from core.rcam.parameters import DATA_DIR, IDENTIFIED_FORCE_COEFFICIENTS, load_aircraft
 from core.sensors import SAMPLE_FIELDS, SensorSuite
+from tests.core.effective import identified_by, normalised_error
 
 jsbsim = pytest.importorskip("jsbsim")
 
@@ -112,8 +114,15 @@ def test_737_file_values_are_the_xml_ones():
     assert p.T_max / (len(xml.findall("propulsion/engine")) * milthrust * LBF) == pytest.approx(0.82, abs=0.005)
 
 
-def _curves(c: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return c[3] + c[4] * alpha, c[0] + c[1] * alpha + c[2] * alpha**2
+def truth_rows(flight: dict[str, np.ndarray]) -> np.ndarray:
+    return np.stack([flight[f] for f in SAMPLE_FIELDS], 1)
+
+
+def _curves(params, theta: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CL, CD of the force model theta at the flown samples (alpha, elevator, pitch rate, i_h)."""
+    alpha = rows[:, SAMPLE_FIELDS.index("alpha_rad")]
+    CL = theta[3] + theta[4] * alpha + tail_regressors(params, rows) @ theta[5:]
+    return CL, theta[0] + theta[1] * alpha + theta[2] * alpha**2
 
 
 def test_sfe_identify_737_matches_jsbsim_forces(tmp_path):
@@ -131,16 +140,18 @@ def test_sfe_identify_737_matches_jsbsim_forces(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["change_points_s"] == [] and out["converged"]
-    c = np.array([out["c"][n] for n in FORCE_COEFFICIENTS])
-    sigma = np.array([out["c_sigma"][n] for n in FORCE_COEFFICIENTS])
-    fit = truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])
-    alpha = np.linspace(flight["alpha_rad"].min(), flight["alpha_rad"].max(), 50)
-    (CL, CD), (CL_fit, CD_fit) = _curves(c, alpha), _curves(fit, alpha)
+    params, rows = load_aircraft("737"), truth_rows(flight)
+    drag, lift = IDENTIFIED_FORCE_COEFFICIENTS[:3], IDENTIFIED_FORCE_COEFFICIENTS[3:]
+    theta = np.array([out["c"][n] for n in drag] + [out["lift_model"][n] for n in lift])
+    sigma = np.array([out["c_sigma"][n] for n in drag] + [out["lift_model_sigma"][n] for n in lift])
+    fit = truth_fit(params, rows, flight["CL"], flight["CD"])
+    (CL, CD), (CL_fit, CD_fit) = _curves(params, theta, rows), _curves(params, fit, rows)
+    alpha = flight["alpha_rad"]
     print(
         "flown alpha",
-        np.degrees(alpha[[0, -1]]).round(2),
+        np.degrees([alpha.min(), alpha.max()]).round(2),
         "deg; identified",
-        c.round(4),
+        theta.round(4),
         "+-",
         sigma.round(4),
         "fit",
@@ -150,10 +161,11 @@ def test_sfe_identify_737_matches_jsbsim_forces(tmp_path):
         "CD",
         np.abs(CD / CD_fit - 1).max().round(4),
     )
-    assert np.degrees(alpha[-1] - alpha[0]) > 3.0  # the manoeuvre spans the polar
+    assert np.degrees(alpha.max() - alpha.min()) > 3.0  # the manoeuvre spans the polar
     assert np.abs(CL / CL_fit - 1).max() < 0.02
     assert np.abs(CD / CD_fit - 1).max() < 0.02
-    assert np.all(np.abs(c - fit) < 2.0 * sigma), (c - fit) / sigma
+    keep = identified_by(params, rows)
+    assert np.all(np.abs(theta - fit)[keep] < 2.0 * sigma[keep]), (theta - fit) / sigma
 
 
 @pytest.mark.parametrize("noise", [False, True], ids=["exact", "sensor-noise"])
@@ -166,27 +178,29 @@ def test_737_coverage_over_seeded_manoeuvres(noise):
     z = []
     for seed in range(20):
         flight = fly_737(seed)
-        samples = measured(flight, seed) if noise else np.stack([flight[f] for f in SAMPLE_FIELDS], 1)
+        samples = measured(flight, seed) if noise else truth_rows(flight)
         res = identify_samples(params, samples)
-        z.append((res.c - truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])) / res.c_sigma)
-    z = np.array(z)
+        z.append(normalised_error(params, truth_rows(flight), flight["CL"], flight["CD"], res))
+    names = list(z[0])
+    z = np.array([[zi[n] for n in names] for zi in z])
     coverage = (np.abs(z) < 2.0).mean(axis=0)
-    print("737 2-sigma coverage", dict(zip(FORCE_COEFFICIENTS, coverage)), "|z| max", np.abs(z).max(0).round(2))
+    print("737 2-sigma coverage", dict(zip(names, coverage)), "|z| max", np.abs(z).max(0).round(2))
     assert np.all(coverage >= 0.9), coverage
 
 
-def test_737_full_state_precision_leaks_lift_misfit_into_drag():
-    """Why the state process's precision is diagonal: a full 2x2 precision couples the V and gamma
-    rows, and the lift misfit of the gamma row moves the drag coefficients several sigma away from
-    JSBSim's fit (exact sensors, uncorrected posterior); the diagonal one keeps them within 2 sigma."""
+def test_737_drag_within_2_sigma_under_either_state_precision():
+    """The 737's elevator lift, regressed with the tail's terms, leaves no lift misfit in the gamma
+    row to couple into the V row: a full 2x2 state precision and the default diagonal one both keep
+    the drag coefficients within 2 sigma of JSBSim's fit (exact sensors, uncorrected posterior)."""
     params = load_aircraft("737")
     flight = fly_737(seed=1)
-    samples = np.stack([flight[f] for f in SAMPLE_FIELDS], 1)
-    fit = truth_fit(flight["alpha_rad"], flight["CL"], flight["CD"])
+    samples = truth_rows(flight)
+    fit = truth_fit(params, samples, flight["CL"], flight["CD"])
     z = {
-        kind: (r.c - fit) / r.c_sigma
+        kind: (r.theta - fit) / r.theta_sigma
         for kind in ("full", "diagonal")
         for r in [identify_samples(params, samples, state_precision=kind, structure_error=False)]
     }
-    assert np.abs(z["full"][:3]).min() > 5.0, z
+    print({k: v[:3].round(2) for k, v in z.items()})
+    assert np.abs(z["full"][:3]).max() < 2.0, z
     assert np.abs(z["diagonal"][:3]).max() < 2.0, z

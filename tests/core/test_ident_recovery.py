@@ -22,11 +22,12 @@ from core.identification import (
     process_stats,
     truth_fit,
 )
-from core.rcam.parameters import FORCE_COEFFICIENTS
+from core.rcam.parameters import FORCE_COEFFICIENTS, IDENTIFIED_FORCE_COEFFICIENTS
 from core.rcam.truth.rcam6dof import load_rcam6dof
 from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
+from tests.core.effective import normalised_error
 
 COL = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
 
@@ -41,50 +42,37 @@ def nominal_result(rcam, nominal_60s):
     return identify_samples(rcam, nominal_60s.sensors)
 
 
-def _effective(rec):
-    return truth_fit(rec.truth[:, COL["alpha_rad"]], rec.CL, rec.CD)
-
-
-def test_recovery_within_2_sigma_of_effective_coefficients(nominal_60s, nominal_result):
-    c_eff = _effective(nominal_60s)
-    z = (nominal_result.c - c_eff) / nominal_result.c_sigma
-    print("effective", dict(zip(FORCE_COEFFICIENTS, c_eff.round(5), strict=True)))
-    print("identified", dict(zip(FORCE_COEFFICIENTS, nominal_result.c.round(5), strict=True)), "z", z.round(2))
+def test_recovery_within_2_sigma_of_effective_coefficients(rcam, nominal_60s, nominal_result):
+    rec = nominal_60s
+    z = normalised_error(rcam, rec.truth, rec.CL, rec.CD, nominal_result)
+    print("effective", dict(zip(IDENTIFIED_FORCE_COEFFICIENTS, truth_fit(rcam, rec.truth, rec.CL, rec.CD).round(5))))
+    print("identified", dict(zip(IDENTIFIED_FORCE_COEFFICIENTS, nominal_result.theta.round(5))), "z", z)
     assert nominal_result.converged
-    assert np.all(np.abs(z) < 2.0)
+    assert len(z) == 7 and all(abs(v) < 2.0 for v in z.values())  # all but CL_ih (i_h stays 0)
 
 
-def test_table1_differs_from_effective_by_the_tail_term(rcam, nominal_60s, nominal_result):
-    """Table 1 = RCAM at zero tail incidence and zero pitch rate. The truth's lift carries the tail term
-    CL_t = 0.763 (delta_e + 1.3 q l_t / V); its least-squares projection on [1, alpha] over the flown
-    data is exactly c_eff - Table 1 in lift; drag has no tail term, so its effective values are Table 1."""
+def test_the_tail_terms_recover_table1_and_the_rcam_tail(rcam, nominal_60s, nominal_result):
+    """Table 1 = RCAM at zero tail incidence and zero pitch rate; the truth's lift adds the tail term
+    CL_t = 0.763 (delta_e + 1.3 q l_t / V). With the tail's regressors the effective lift is Table 1's
+    CL0, CLa (to their printed digits) and the tail's CL_de, CL_q are rcam_6dof.toml's; drag has no
+    tail term, so its effective values are Table 1. The identification finds them within 2 sigma,
+    where the reduced model [1, alpha] alone puts Table 1's CL0 many sigma away."""
     d = load_rcam6dof()
     rec = nominal_60s
-    a = rec.truth[:, COL["alpha_rad"]]
-    V, q, de = (rec.truth[:, COL[n]] for n in ("tas_mps", "q_radps", "elevator_rad"))
+    eff = truth_fit(rcam, rec.truth, rec.CL, rec.CD)
     k_t = d.value("tail_slope") * d.value("St") / d.value("S")
-    tail = k_t * (de + d.value("tail_rate") * q * d.value("lt") / V)
-    # removing the tail term recovers the RCAM expansion = Table 1 (to its printed digits)
-    full = np.linalg.lstsq(np.stack([np.ones_like(a), a], 1), rec.CL - tail, rcond=None)[0]
-    np.testing.assert_allclose(full, rcam.c[3:], atol=2e-4)
-    bias = np.linalg.lstsq(np.stack([np.ones_like(a), a], 1), tail, rcond=None)[0]
-    c_eff = _effective(rec)
-    np.testing.assert_allclose(c_eff[3:] - full, bias, atol=1e-9)
-    np.testing.assert_allclose(c_eff[:3], rcam.c[:3], atol=2e-4)
-    print(
-        f"tail-term bias: dCL0 = {bias[0]:+.4f}, dCLa = {bias[1]:+.4f} (mean elevator "
-        f"{math.degrees(de.mean()):.1f} deg)"
-    )
-    # the identified lift is Table 1 plus that bias, within 2 sigma; drag is Table 1 within 2 sigma
+    np.testing.assert_allclose(eff[:5], rcam.c, atol=2e-4)
+    np.testing.assert_allclose(eff[5:7], [k_t, k_t * d.value("tail_rate") * d.value("lt") / rcam.chord], rtol=1e-6)
     r = nominal_result
-    assert np.all(np.abs(r.c[3:] - (rcam.c[3:] + bias)) < 2 * r.c_sigma[3:] + 2e-4)
-    assert np.all(np.abs(r.c[:3] - rcam.c[:3]) < 2 * r.c_sigma[:3] + 2e-4)
-    # and the bias is large: Table 1's CL0 is many sigma away from what the data support
-    assert abs(r.c[3] - rcam.c[3]) > 20 * r.c_sigma[3]
+    assert np.all(np.abs(r.theta[:7] - eff[:7]) < 2 * r.theta_sigma[:7])
+    a = rec.truth[:, COL["alpha_rad"]]
+    reduced = np.linalg.lstsq(np.stack([np.ones_like(a), a], 1), rec.CL, rcond=None)[0]
+    print(f"reduced-model CL0 {reduced[0]:.4f} against Table 1 {rcam.c[3]:.4f}, sigma {r.theta_sigma[3]:.4f}")
+    assert abs(reduced[0] - rcam.c[3]) > 5 * r.theta_sigma[3]  # 8.9 sigma (seed 0)
 
 
 def test_evidence_prefers_the_structure_with_cda2(rcam, nominal_60s, nominal_result):
-    without = identify_samples(rcam, nominal_60s.sensors, c_free=[True, True, False, True, True])
+    without = identify_samples(rcam, nominal_60s.sensors, c_free=[True, True, False, True, True, True, True, True])
     print(f"log evidence with CDa2 {nominal_result.log_evidence:.2f}, without {without.log_evidence:.2f}")
     assert nominal_result.log_evidence - without.log_evidence > 5.0  # Jeffreys: 'strong' is > log(10) ~ 2.3
 
@@ -102,23 +90,24 @@ def test_block_coordinate_map_equals_a_general_optimiser(rcam, nominal_60s):
     S and S_a: it finds the same c (to a small fraction of sigma) and no higher posterior."""
     b = block_stats(rcam, nominal_60s.sensors[:1001], 5)
     procs = [process_stats(b.state), process_stats(b.accel)]
-    c0, L0 = IdentificationPrior().gaussian(rcam.c)
+    c0, L0 = IdentificationPrior().gaussian(rcam.theta)
+    P = c0.size
     sol = map_estimate(procs, c0, L0)
     sigma = np.sqrt(np.diag(sol.cov))
 
     def unpack(z):
         S = []
         for k in range(2):
-            L = np.array([[math.exp(z[5 + 3 * k]), 0.0], [z[6 + 3 * k], math.exp(z[7 + 3 * k])]])
+            L = np.array([[math.exp(z[P + 3 * k]), 0.0], [z[P + 1 + 3 * k], math.exp(z[P + 2 + 3 * k])]])
             S.append(L @ L.T)
-        return z[:5], S
+        return z[:P], S
 
     def chol(S):
         L = np.linalg.cholesky(S)
         return [math.log(L[0, 0]), L[1, 0], math.log(L[1, 1])]
 
     scale = np.concatenate([sigma, np.ones(6)])
-    z0 = np.concatenate([rcam.c] + [chol(np.diag(p.n / np.diag(p.yy))) for p in procs])
+    z0 = np.concatenate([rcam.theta] + [chol(np.diag(p.n / np.diag(p.yy))) for p in procs])
     f = lambda w: -log_posterior(procs, *unpack(w * scale), c0, L0)  # noqa: E731
     res = minimize(f, z0 / scale, method="BFGS", options={"gtol": 1e-10, "maxiter": 20000})
     c_opt, _ = unpack(res.x * scale)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from core.identification import identify_samples, truth_fit
-from core.rcam.parameters import FORCE_COEFFICIENTS
+from core.rcam.parameters import IDENTIFIED_FORCE_COEFFICIENTS
 from core.rcam.truth.simulator import Simulator
 from core.scenario import load_scenario
 from core.sensor_log import SensorLogError, read_sensor_log, write_sensor_log
@@ -86,17 +86,20 @@ def test_non_numeric_field_names_line_and_column(tmp_path, samples):
         read_sensor_log(path)
 
 
-def test_cli_simulate_then_identify(identified_log):
+def test_cli_simulate_then_identify(rcam, identified_log):
     out, _ = identified_log("nominal", 30.0, 2)
     assert out["schema"] == "sfe/identify/v1"
     assert set(out["c"]) == {"CD0", "CDa", "CDa2", "CL0", "CLa"} == set(out["c_sigma"])
     assert set(out["m"]) == {"Cm0", "Cma", "Cmq", "Cmde", "Cm_ih", "Cm_T"} == set(out["m_sigma"])
     assert np.isfinite(out["log_evidence"]) and out["converged"]
-    # the same flight again in memory: its truth's CL, CD give the effective coefficients (eq. 6-7)
+    assert set(out["lift_model"]) == {"CL0", "CLa", "CL_de", "CL_q", "CL_ih"} == set(out["lift_model_sigma"])
+    # the same flight again in memory: its truth's CL, CD give the effective coefficients (eq. 6-7
+    # with the tail's lift): the drag polar in c, the lift as regressed in lift_model
     rec = Simulator(load_scenario("nominal"), seed=2).record(30.0)
-    c_eff = dict(zip(FORCE_COEFFICIENTS, truth_fit(rec.truth[:, COL["alpha_rad"]], rec.CL, rec.CD), strict=True))
-    for name, value in c_eff.items():
-        assert abs(out["c"][name] - value) < 3.0 * out["c_sigma"][name], name
+    theta = dict(zip(IDENTIFIED_FORCE_COEFFICIENTS, truth_fit(rcam, rec.truth, rec.CL, rec.CD), strict=True))
+    for name, value in theta.items():
+        where, sigma = ("c", "c_sigma") if name.startswith("CD") else ("lift_model", "lift_model_sigma")
+        assert abs(out[where][name] - value) < 3.0 * out[sigma][name], name
 
 
 def test_cli_bad_log_exits_2_with_the_reason(tmp_path, capsys):

@@ -93,7 +93,8 @@ def test_turbulence_event_disturbs_the_air_data():
 
 
 def test_sensors_at_50_hz_with_rk4_at_100_hz(rcam):
-    from core.identification import identify_samples, truth_fit
+    from core.identification import identify_samples
+    from tests.core.effective import normalised_error
 
     sim = Simulator(load_scenario("nominal"), seed=1, rate_hz=100.0, sensor_rate_hz=50.0)
     rec = sim.record(30.0)
@@ -101,7 +102,7 @@ def test_sensors_at_50_hz_with_rk4_at_100_hz(rcam):
     np.testing.assert_allclose(np.diff(rec.sensors[:, COL["t_s"]]), 0.02, atol=1e-9)
     assert sim.dt == 0.01
     r = identify_samples(rcam, rec.sensors)
-    c_eff = truth_fit(rec.truth[:, COL["alpha_rad"]], rec.CL, rec.CD)  # what the truth's CL, CD fit to
-    assert r.converged and np.all(np.abs(r.c - c_eff) < 3.0 * r.c_sigma)
+    z = normalised_error(rcam, rec.truth, rec.CL, rec.CD, r)  # against what the truth's CL, CD fit to
+    assert r.converged and all(abs(v) < 3.0 for v in z.values()), z
     with pytest.raises(ValueError, match="rate_hz"):
         Simulator(load_scenario("nominal"), rate_hz=50.0)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from core.condition import AircraftCondition
-from core.estimator.envelope_manager import CoarseFor, EnvelopeManager, EnvelopeRequest
+from core.estimator.envelope_manager import NEAR_KEY_STEPS, CoarseFor, EnvelopeManager, EnvelopeRequest
 from core.estimator.pipeline import RECONFIGURING, frame_status
 from core.rcam.database import robust_scale_margins
 from core.rcam.parameters import load_rcam
@@ -78,3 +78,45 @@ def test_an_envelope_for_another_configuration_degrades_the_frame_at_once(source
     for change in SAME_AIRCRAFT:
         manager.update(_request(**({"sigma": STEADY} | change)), 0.2)
         assert not manager.view(0.2).other_configuration, change
+
+
+class _CountingDatabase:
+    """A database stand-in that counts its queries and answers with a valid envelope."""
+
+    def __init__(self, V, gamma):
+        from types import SimpleNamespace
+
+        shape = (gamma.size, V.size)
+        self.envelope = SimpleNamespace(
+            V=V, gamma=gamma, forward_value=np.zeros(shape), backward_value=np.zeros(shape), safe=np.ones(shape, bool)
+        )
+        self.queries = 0
+
+    def interpolate(self, condition, phi, sigma, rho):
+        self.queries += 1
+        return self.envelope
+
+
+def test_an_exact_envelope_stays_up_through_small_moves_of_the_estimate():
+    """Shown.near: while the lift and drag scales and margins stay within NEAR_KEY_STEPS key steps
+    of the shown exact envelope's (2 % of the lift scale: about 1 kt on the speed tape), it stays up
+    until the exact solve for the moved estimate ends; the database is not asked. A larger move, or
+    another configuration, gets the database's envelope for the new estimate at once."""
+    V, gamma = np.linspace(60.0, 140.0, 5), np.linspace(-0.2, 0.2, 5)
+    db = _CountingDatabase(V, gamma)
+    manager = EnvelopeManager(db, V, gamma, 5.0, exact=False)
+    base = _request(STEADY, AircraftCondition(lift_scale=0.9))
+    manager._show(object(), base.key, "exact", 0.0)
+    step = 0.005  # one key step of a scale
+    moved = _request(STEADY, AircraftCondition(lift_scale=0.9 + NEAR_KEY_STEPS * step))
+    assert moved.key != base.key
+    manager.update(moved, 1.0)
+    assert manager.shown.source == "exact" and manager.shown.matched_wall == 1.0 and db.queries == 0
+    for far in (
+        _request(STEADY, AircraftCondition(lift_scale=0.9 + (NEAR_KEY_STEPS + 1.5) * step)),
+        _request(STEADY, AircraftCondition(lift_scale=0.9, alpha_max_rad=math.radians(12.0))),
+    ):
+        manager._show(object(), base.key, "exact", 0.0)
+        manager.update(far, 2.0)
+        assert manager.shown.source == "database" and manager.shown.key == far.key
+    assert db.queries == 2

@@ -29,7 +29,7 @@ from core.estimator.frame import (
 from core.estimator.pipeline import FlightState, limits_frame, modes_part, state_part
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V
 from core.rcam.parameters import FORCE_COEFFICIENTS, load_rcam
-from core.rcam.truth.simulator import Simulator
+from core.rcam.truth.simulator import Simulator, scenario_trimmed_lift
 from core.scenario import condition_at, load_scenario, validate_scenario
 from server.commands.limits import limits_for_state, trimmed_state
 from server.runtime import Runtime, RuntimeConfig
@@ -85,9 +85,8 @@ def test_sfe_limits_and_the_server_build_the_same_frame(exact_runtime, scenario,
     sc = load_scenario(scenario)
     params = load_rcam()
     condition = condition_at(sc)
-    state = trimmed_state(
-        estimate_model(params, oracle_estimate(params, condition), altitude_m), V, gamma, phi, altitude_m
-    )
+    oracle = oracle_estimate(params, condition, scenario_trimmed_lift(sc))  # the RCAM truth's own lift
+    state = trimmed_state(estimate_model(params, oracle, altitude_m), V, gamma, phi, altitude_m)
     deadline = time.monotonic() + 240.0
     while True:
         now = time.monotonic()

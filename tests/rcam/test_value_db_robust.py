@@ -134,12 +134,12 @@ def test_database_envelope_is_inside_the_exact_robust_one(case):
 
 @pytest.mark.slow
 def test_a_posterior_wider_than_the_lattice_is_left_to_the_exact_solve():
-    """2 s into a flight the window holds 2 s of data: the drag box (measured margins 0.07 lift, 0.29
-    drag) leaves the lattice's cell, so the database refuses (the envelope manager then
-    waits for the exact solve). After an icing step the carried prior (CarriedPrior) keeps both
-    boxes inside one cell beyond the estimate's (0.08 / 0.12 1 s after it)."""
+    """2 s into a flight the window holds 2 s of data: the robust boxes (measured margins 0.11 lift,
+    0.36 drag) leave the lattice's cell, so the database refuses (the envelope manager then waits
+    for the exact solve). After an icing step the carried prior (CarriedPrior) keeps them narrower
+    (0.14 / 0.17 1 s after it)."""
     est, _ = _estimate("nominal", 2.0, AircraftCondition(), step=False)
     db = ValueDatabase.build(_spanning(est.condition, 0.0, (0.0, 0.0), load_rcam().rho0), progress=False)
     db.interpolate(est.condition)  # the estimate itself is covered...
-    with pytest.raises(ValueError, match="drag_scale: the robust box of sigma"):
+    with pytest.raises(ValueError, match="(lift|drag)_scale: the robust box of sigma"):
         db.interpolate(est.condition, sigma=est.sigma)  # ...its posterior is not

@@ -483,3 +483,44 @@ def trim(
         alpha=float(z[0]),
         residual=float(np.max(np.abs(residual(z)))),
     )
+
+
+# The trimmed-lift sweep: level and +-3 deg flight over the RCAM's approach to cruise speeds
+TRIMMED_LIFT_SPEEDS_MPS = tuple(np.arange(68.0, 101.0, 4.0))
+TRIMMED_LIFT_GAMMAS_RAD = tuple(np.radians([-3.0, 0.0, 3.0]))
+
+
+@dataclass(frozen=True)
+class TrimmedLift:
+    """The 6-DOF's lift along its own trims, CL = CL0 + CLa alpha + k_T T / (qbar d^2): what the
+    identification's trimmed polar (core.identification.trim_lift) estimates."""
+
+    CL0: float
+    CLa: float
+    k_T: float  # per unit of the thrust term (the thrust moment moves the trim elevator)
+    thrust_term: float  # the sweep's mean thrust term in level flight
+
+    @property
+    def polar(self) -> np.ndarray:
+        """(CL0, CLa) at the sweep's level-flight thrust."""
+        return np.array([self.CL0 + self.k_T * self.thrust_term, self.CLa])
+
+
+@lru_cache(maxsize=16)
+def trimmed_lift(altitude_m: float, rho: float, condition, kernels: TruthKernels = COMPILED) -> TrimmedLift:
+    """Trims over TRIMMED_LIFT_SPEEDS_MPS x TRIMMED_LIFT_GAMMAS_RAD at the altitude and condition,
+    the lift of each from its weight and thrust balance normal to the path (alpha, the elevator and
+    the thrust as the trim found them), fitted by least squares (27 trims: 70 ms compiled, 150 ms
+    interpreted)."""
+    data = load_rcam6dof()
+    p = data.params
+    rows = []
+    for V in TRIMMED_LIFT_SPEEDS_MPS:
+        for gamma in TRIMMED_LIFT_GAMMAS_RAD:
+            tp = trim(data, V, gamma, altitude_m, rho, condition, kernels=kernels)
+            qbar, T = 0.5 * rho * V * V, float(tp.controls[3])
+            CL = (p.mass * p.g * math.cos(gamma) - T * math.sin(tp.alpha)) / (qbar * p.S)
+            rows.append((1.0, tp.alpha, T / (qbar * p.d_eng**2), CL, gamma == 0.0))
+    r = np.array(rows)
+    CL0, CLa, k_T = np.linalg.lstsq(r[:, :3], r[:, 3], rcond=None)[0]
+    return TrimmedLift(float(CL0), float(CLa), float(k_T), float(r[r[:, 4] == 1.0, 2].mean()))

@@ -23,7 +23,7 @@ import numpy as np
 from core.atmosphere import density_fast
 from core.condition import AircraftCondition
 from core.rcam.truth.autopilot import Autopilot, AutopilotModes, ControlLimits, Excitation, FlightState, PilotCommands
-from core.rcam.truth.rcam6dof import COMPILED, TruthKernels, environment, load_rcam6dof, trim
+from core.rcam.truth.rcam6dof import COMPILED, TruthKernels, environment, load_rcam6dof, trim, trimmed_lift
 from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
 from core.sensors import SensorSample, SensorSuite
 from core.turbulence import DrydenTurbulence
@@ -62,6 +62,13 @@ class Recording:
     truth: np.ndarray  # (n, len(SAMPLE_FIELDS)) the same samples without noise, bias or dropout
     CL: np.ndarray  # truth's aerodynamic coefficients at the samples
     CD: np.ndarray
+
+
+def scenario_trimmed_lift(scenario: Scenario, kernels: TruthKernels = COMPILED) -> np.ndarray:
+    """(CL0, CLa) of the 6-DOF's lift along its own trims (rcam6dof.trimmed_lift) at the scenario's
+    initial altitude and lift scale 1: the oracle's lift polar, scaled by the condition's."""
+    h = scenario.initial.altitude_m
+    return trimmed_lift(h, float(density_fast(h)), AircraftCondition(), kernels).polar
 
 
 class Simulator:
@@ -331,6 +338,10 @@ class Simulator:
             ground_contact=self.ground_contact,
             modes=self.autopilot.modes(self.pilot),
         )
+
+    def trimmed_lift(self) -> np.ndarray:
+        """The oracle's lift polar (scenario_trimmed_lift)."""
+        return scenario_trimmed_lift(self.scenario, self.kernels)
 
     def oracle_coefficients(self) -> np.ndarray:
         """Oracle mode: the truth's own polynomial as c = [CD0, CDa, CDa2, CL0, CLa], expanded at the
