@@ -80,20 +80,21 @@ def bench_identification() -> None:
 
     b = block_stats(rcam, rec.sensors, online.per_block)
     procs = [process_stats(b.state), process_stats(b.accel)]
-    c0, L0 = IdentificationPrior().gaussian(rcam.c)
+    c0, L0 = IdentificationPrior().gaussian(rcam.theta)  # theta: eq. 6-7 and the tail's lift
+    P = c0.size
     t_map, sol = best_of(lambda: map_estimate(procs, c0, L0, diagonal=[True, True]))
     sigma = np.sqrt(np.diag(sol.cov))
 
     # the same posterior (state S and accelerometer S_a diagonal, as the product) for a general optimiser
     def unpack(z):
-        return z[:5] * sigma, [np.diag(np.exp(z[5:7])), np.diag(np.exp(z[7:9]))]
+        return z[:P] * sigma, [np.diag(np.exp(z[P : P + 2])), np.diag(np.exp(z[P + 2 : P + 4]))]
 
     def objective(z):
         c, S = unpack(z)
         return -log_posterior(procs, c, S, c0, L0)
 
     z0 = np.concatenate(
-        [rcam.c / sigma, np.log(procs[0].n / np.diag(procs[0].yy)), np.log(procs[1].n / np.diag(procs[1].yy))]
+        [rcam.theta / sigma, np.log(procs[0].n / np.diag(procs[0].yy)), np.log(procs[1].n / np.diag(procs[1].yy))]
     )
     t_opt, res = best_of(lambda: minimize(objective, z0, method="BFGS", options={"gtol": 1e-8, "maxiter": 20000}))
     t_eval, _ = best_of(lambda: objective(res.x))

@@ -305,7 +305,7 @@ class OnlineIdentifier:
             result.window_s >= self.min_window_s
             and first_t <= self._t_last - SETTLE_LOOKBACK_S + 1e-9
             and all(
-                bool(np.all(np.abs(result.theta - r.theta) <= result.theta_sigma))
+                bool(np.all(np.abs(result.c - r.c) <= result.c_sigma))
                 and bool(np.all(np.abs(result.m - r.m) <= result.m_sigma))
                 for _, r in self._recent
             )

@@ -1,6 +1,6 @@
 """Display server (issue 5) against a real `sfe serve` in a subprocess on a free loopback port,
 driven by httpx and `websockets` clients: the `limits` stream, icing injection moving the
-speed-tape limits (L8) and the bank limit (L6, L7) within 1 s in oracle mode, bad input, clients
+speed-tape limits and the bank limit within 1 s in oracle mode, bad input, clients
 that misbehave, and scenario restarts that keep every connection."""
 
 from __future__ import annotations
@@ -23,12 +23,14 @@ import pytest
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from core.atmosphere import density, tas_to_ias_kt
+from core.atmosphere import tas_to_ias_kt
 from core.condition import AircraftCondition
+from core.estimator.estimate import estimate_model, oracle_estimate
 from core.rcam.bank import max_bank_angle
 from core.rcam.parameters import load_rcam
 from core.rcam.trim import trim_envelope
-from core.rcam.vgamma import vgamma_model
+from core.rcam.truth.simulator import scenario_trimmed_lift
+from core.scenario import validate_scenario
 
 REPO = Path(__file__).resolve().parents[2]
 START_S = 60.0  # start-up, first envelope included (worker spawn and JIT warm-up)
@@ -177,10 +179,17 @@ def product_database(tmp_path_factory) -> Path:
     return ValueDatabase.build(progress=False).save(tmp_path_factory.mktemp("db") / "vgamma_db.npz")
 
 
-# The papers' numbers checked here (Table 3 phi_max, L6-L8) are sea-level numbers, and the shipped
-# scenarios fly at 3000 ft: this module's server starts on the nominal flight at 0 m, over terrain
+# The papers' Table 3 phi_max and L6-L8 are sea-level numbers, and the shipped scenarios fly at
+# 3000 ft: this module's server starts on the nominal flight at 0 m, as they do, over terrain
 # put 100 m below so that the altitude hold's few metres stay clear of it.
 SEA_LEVEL = "nominal_sea_level"
+SEA_LEVEL_SCENARIO = validate_scenario(
+    {
+        "name": SEA_LEVEL,
+        "terrain_elevation_m": -100.0,
+        "initial": {"tas_mps": 75.0, "gamma_deg": 0.0, "altitude_m": 0.0},
+    }
+)
 
 
 @pytest.fixture(scope="module")
@@ -229,17 +238,23 @@ def low_edge(bands) -> float:
     return bands[0][1]
 
 
-def trim_low_edge_kt(condition: AircraftCondition, frame: dict) -> float:
+def trim_low_edge_kt(condition: AircraftCondition, frame: dict, trimmed_lift=None) -> float:
     """Reference: trim envelope's low-speed edge (core.rcam.trim on a 0.005 m/s grid) at the frame's
-    gamma, bank and altitude, in IAS knots."""
+    gamma, bank and altitude, in IAS knots; Table 1's polar, or with `trimmed_lift` the oracle's."""
     s = frame["state"]
     alt = s["altitude_ft"] * 0.3048
-    model = vgamma_model(load_rcam(), condition, rho=density(alt))
+    model = oracle_model(condition, alt, trimmed_lift)
     V = np.linspace(40.0, 120.0, 16001)
     ok = trim_envelope(
         model, V, np.array([math.radians(s["gamma_deg"])]), math.radians(s["phi_deg"]), math.radians(s["beta_deg"])
     ).trimmable[0]
     return float(tas_to_ias_kt(V[ok].min(), alt))
+
+
+def oracle_model(condition: AircraftCondition, altitude_m: float, trimmed_lift=None):
+    """The V-gamma model of the oracle's estimate (core.estimator.estimate.oracle_estimate)."""
+    params = load_rcam()
+    return estimate_model(params, oracle_estimate(params, condition, trimmed_lift), altitude_m)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -278,32 +293,42 @@ def test_stream_snapshot_sequence_and_rate(server):
     assert all(b > a for a, b in zip(seqs, seqs[1:]))
 
 
-def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
-    """Oracle mode, the product database. Ice (lift x0.8, drag x1.2, drag between lattice nodes)
-    takes phi_max at 75 m/s from about 60 to about 51 deg (Table 3, L6/L7); alpha_max 8 deg then
-    lifts the low-speed amber edge to the trim envelope's (about 53 -> 69.5 m/s TAS at sea level,
-    L8). Both within 1 s of the injection on the stream's own clock (frame t_s against the t_s the
-    POST answers, so host load delays the display's timeline, not the verdict; the wall-clock
-    latency is bench/stream.py's figure); the red low-speed limit follows by a comparable amount."""
-    params = load_rcam()
+def test_icing_moves_speed_tape_and_bank_limits_within_1s(server):
+    """Oracle mode, the product database. The oracle flies the RCAM truth's own lift along its trims
+    (12 % below Table 1's, which holds the tail at zero elevator), so the papers' Table 3 / L6-L8
+    values, which are Table 1's (reproduced offline: tests/rcam/test_bank_paper.py,
+    test_trim_paper.py), become the oracle model's own: ice (lift x0.8, drag x1.2, drag between
+    lattice nodes) lowers phi_max at 75 m/s to that model's value and alpha_max 8 deg lifts the
+    low-speed amber edge to its trim envelope's edge. Both within 1 s of the injection on the
+    stream's own clock (frame t_s against the t_s the POST answers, so host load delays the display's
+    timeline, not the verdict; the wall-clock latency is bench/stream.py's figure); the red
+    low-speed limit follows by a comparable amount."""
+    lift = scenario_trimmed_lift(SEA_LEVEL_SCENARIO)
     with server.stream() as ws:
         base, _ = next_frame(ws, lambda f: f["status"] == "ok", LIVENESS_S)
         a0, r0 = low_edge(base["speed_tape"]["amber"]), low_edge(base["speed_tape"]["red"])
-        assert a0 == pytest.approx(trim_low_edge_kt(AircraftCondition(), base), abs=0.3)
-        assert base["bank"]["phi_max_deg"] == pytest.approx(60.0, abs=1.5)
+        assert a0 == pytest.approx(trim_low_edge_kt(AircraftCondition(), base, lift), abs=0.3)
+        V, gamma = base["state"]["tas_mps"], math.radians(base["state"]["gamma_deg"])
+        nominal_model = oracle_model(AircraftCondition(), 0.0, lift)
+        assert base["bank"]["phi_max_deg"] == pytest.approx(
+            math.degrees(max_bank_angle(nominal_model, V, gamma)[0]), abs=0.5
+        )
 
         r = server.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
         assert r.status_code == 200, r.text
+        phi_nominal = base["bank"]["phi_max_deg"]
         iced, _ = next_frame(
-            ws, lambda f: f["bank"]["phi_max_deg"] is not None and f["bank"]["phi_max_deg"] < 56, LIVENESS_S
+            ws,
+            lambda f: f["bank"]["phi_max_deg"] is not None and f["bank"]["phi_max_deg"] < phi_nominal - 4.0,
+            LIVENESS_S,
         )
         assert iced["t_s"] - r.json()["t_s"] < 1.0
         V = iced["state"]["tas_mps"]
-        iced_model = vgamma_model(params, AircraftCondition(lift_scale=0.8, drag_scale=1.2))
+        iced_model = oracle_model(AircraftCondition(lift_scale=0.8, drag_scale=1.2), 0.0, lift)
         assert iced["bank"]["phi_max_deg"] == pytest.approx(
             math.degrees(max_bank_angle(iced_model, V, math.radians(iced["state"]["gamma_deg"]))[0]), abs=0.5
         )
-        assert iced["bank"]["phi_max_deg"] == pytest.approx(51.0, abs=1.5)
+        print(f"phi_max at {V:.1f} m/s: {phi_nominal:.1f} -> {iced['bank']['phi_max_deg']:.1f} deg")
 
         r = server.post("/api/inject", {"kind": "alpha_max", "alpha_max_deg": 8.0})
         assert r.status_code == 200
@@ -312,8 +337,8 @@ def test_icing_moves_speed_tape_and_bank_limits_within_1s_L6_L7_L8(server):
             ws, lambda f: f["status"] == "ok" and low_edge(f["speed_tape"]["amber"]) > a0 + 20, LIVENESS_S
         )
         a1 = low_edge(frame["speed_tape"]["amber"])
-        assert a1 == pytest.approx(trim_low_edge_kt(ice8, frame), abs=0.3)
-        assert a1 == pytest.approx(float(tas_to_ias_kt(69.5, frame["state"]["altitude_ft"] * 0.3048)), abs=1.0)
+        assert a1 == pytest.approx(trim_low_edge_kt(ice8, frame, lift), abs=0.3)
+        print(f"amber low edge {a0:.1f} -> {a1:.1f} kt")
         frame, _ = next_frame(ws, lambda f: low_edge(f["speed_tape"]["red"]) > r0 + 0.5 * (a1 - a0), LIVENESS_S)
         assert frame["t_s"] - r.json()["t_s"] < 1.0
         r1 = low_edge(frame["speed_tape"]["red"])
