@@ -49,6 +49,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -56,6 +57,7 @@ from core.hj import band, numpy_reference
 from core.hj.derivatives import GHOST_LAYERS, SCHEMES
 from core.hj.grid import Grid
 from core.hj.kernels import aot, compiled_kernels
+from core.hj.kernels.cache import kernel_name
 from core.hj.kernels.templates import value_extras
 
 G = GHOST_LAYERS
@@ -239,7 +241,6 @@ def solve_concurrently(jobs: Sequence[SolveJob], settings: SolverSettings = Solv
 
 def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, settings, out) -> int:
     """The fused kernel's time loop (kernels/templates.py MARCH); returns the number of steps."""
-    kernels = compiled_kernels(hamiltonian.value, grid.ndim, settings.parallel)
     dtype = target.dtype
     interior = tuple(slice(G, -G) for _ in range(grid.ndim))
     padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
@@ -266,6 +267,8 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
         every,
         out,
     )
+    kernels = partial(compiled_kernels, hamiltonian.value, grid.ndim, settings.parallel)
     if settings.ahead_of_time and not settings.parallel:
-        return int(aot.compiled_entry(kernels, entry, args)(*args))
-    return int(getattr(kernels, entry)(*args))
+        name = kernel_name(hamiltonian.value, grid.ndim, settings.parallel)
+        return int(aot.compiled_entry(name, entry, args, kernels)(*args))
+    return int(getattr(kernels(), entry)(*args))

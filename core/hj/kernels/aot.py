@@ -79,32 +79,31 @@ def signature_of(args) -> str:
     return f"i8({', '.join(type_text(a) for a in args)})"
 
 
-def extension_path(module: ModuleType, entry: str, signature: str) -> Path:
+def extension_path(module_name: str, entry: str, signature: str) -> Path:
     sig = hashlib.sha256(f"{entry}{signature}".encode()).hexdigest()[:12]
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
     # "__" after the kernel module's name: cache.prune_stale_kernels finds a version's extensions by it
-    return kernel_dir() / "aot" / f"{module.__name__}__{entry}_{sig}_{host_tag()}{suffix}"
+    return kernel_dir() / "aot" / f"{module_name}__{entry}_{sig}_{host_tag()}{suffix}"
 
 
-def compiled_entry(module: ModuleType, entry: str, args) -> Callable:
-    """`module.<entry>` compiled ahead of time for the types of `args` (built once per machine,
-    then imported: no numba dispatch in the process)."""
+def compiled_entry(module_name: str, entry: str, args, kernels: Callable[[], ModuleType]) -> Callable:
+    """`<entry>` of the generated kernel module `module_name` (cache.kernel_name) compiled ahead of
+    time for the types of `args`: built once per machine from the module `kernels()` loads, then
+    imported, so a process that finds the extension loads neither that module nor numba's dispatch."""
     signature = signature_of(args)
-    key = (module.__name__, entry, signature)
+    key = (module_name, entry, signature)
     with _LOADING:
         if key not in _LOADED:
-            path = extension_path(module, entry, signature)
+            path = extension_path(module_name, entry, signature)
             try:
                 if not path.exists():
-                    _build(module, entry, signature, path)
+                    _build(kernels(), entry, signature, path)
                 _LOADED[key] = getattr(_import_extension(path), entry)
             except Exception as err:  # no C compiler or linker here, a read-only cache, ...
                 # numba's JIT of the same function computes the same values; only the set-up
                 # cost of a new process comes back
-                log.warning(
-                    "ahead-of-time kernel %s.%s unavailable (%s); using numba's JIT", module.__name__, entry, err
-                )
-                _LOADED[key] = getattr(module, entry)
+                log.warning("ahead-of-time kernel %s.%s unavailable (%s); using numba's JIT", module_name, entry, err)
+                _LOADED[key] = getattr(kernels(), entry)
     return _LOADED[key]
 
 

@@ -11,6 +11,7 @@ the cache and never waits for a compile.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import inspect
@@ -62,6 +63,7 @@ def prune_stale_kernels(directory: Path, prefix: str, keep: str, max_age_s: floa
 
 
 _LOADED: dict[tuple[str, str, int, bool], ModuleType] = {}
+_NAMES: dict[tuple[str, str, int, bool], str] = {}
 _LOADING = threading.Lock()  # threads of solve_concurrently may ask for the same kernel at once
 
 
@@ -79,6 +81,22 @@ def compiled_kernels(value: Callable, ndim: int, parallel: bool = True) -> Modul
     return _LOADED[key]
 
 
+def kernel_name(value: Callable, ndim: int, parallel: bool) -> str:
+    """Name of the generated kernel module `compiled_kernels` loads, without loading it: what the
+    ahead-of-time extensions (aot.py) are named after. Importing the module (its source compiled
+    by Python, a numba dispatcher per function) costs a new process 6-8 ms; the extension does not
+    need it. The name's hash is computed once per process, and the module's file, where it exists,
+    is marked as in use (`prune_stale_kernels`)."""
+    py = _importable(value)
+    key = (py.__module__, py.__qualname__, ndim, parallel)
+    with _LOADING:
+        if key not in _NAMES:
+            _NAMES[key] = _module_name(py, ndim, parallel, kernel_source_of(py, ndim, parallel))
+            with contextlib.suppress(OSError):  # not written yet, or a read-only directory
+                os.utime(kernel_dir() / f"{_NAMES[key]}.py")
+    return _NAMES[key]
+
+
 def kernel_source_of(py: Callable, ndim: int, parallel: bool) -> str:
     """Generated source for `py`, ending in the hash of every input it depends on (module docstring)."""
     digest = hashlib.sha256()
@@ -90,14 +108,28 @@ def kernel_source_of(py: Callable, ndim: int, parallel: bool) -> str:
     )
 
 
-def _load_kernels(py: Callable, ndim: int, parallel: bool) -> ModuleType:
+def _importable(value: Callable) -> Callable:
+    """The Python function of a jitted one, which the generated module must be able to import."""
+    py = getattr(value, "py_func", value)
     if "<locals>" in py.__qualname__ or py.__module__ == "__main__":
         raise ValueError("Hamiltonian.value must be a module-level function of an importable module")
-    source = kernel_source_of(py, ndim, parallel)
+    return py
+
+
+def _prefix(py: Callable, ndim: int, parallel: bool) -> str:
+    return f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
+
+
+def _module_name(py: Callable, ndim: int, parallel: bool, source: str) -> str:
     # the source's hash in the name: checkouts of different versions sharing the kernel directory
     # never replace each other's module (and force numba to recompile) while one is running
-    prefix = f"sfe_hj_{py.__module__.replace('.', '_')}_{py.__qualname__}_{ndim}d_{'par' if parallel else 'ser'}"
-    name = f"{prefix}_{hashlib.sha256(source.encode()).hexdigest()[:12]}"
+    return f"{_prefix(py, ndim, parallel)}_{hashlib.sha256(source.encode()).hexdigest()[:12]}"
+
+
+def _load_kernels(py: Callable, ndim: int, parallel: bool) -> ModuleType:
+    _importable(py)
+    source = kernel_source_of(py, ndim, parallel)
+    name = _module_name(py, ndim, parallel, source)
     path = kernel_dir() / f"{name}.py"
     path.parent.mkdir(parents=True, exist_ok=True)
     if not path.exists():  # the name carries the source's hash: an existing file is this source
@@ -105,7 +137,7 @@ def _load_kernels(py: Callable, ndim: int, parallel: bool) -> ModuleType:
         tmp.write_text(source)
         os.replace(tmp, path)  # atomic: a concurrent process never imports half a file
     os.utime(path)  # last use, for `prune_stale_kernels` in other checkouts
-    prune_stale_kernels(path.parent, prefix, keep=name)
+    prune_stale_kernels(path.parent, _prefix(py, ndim, parallel), keep=name)
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise ImportError(f"cannot load the generated kernel module {path}")
