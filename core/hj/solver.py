@@ -179,41 +179,8 @@ def solve(
     settings: SolverSettings = SolverSettings(),
 ) -> ReachTube:
     """Reachable tube (or set) of the target {target_values <= 0} over `horizon` seconds."""
-    if direction not in DIRECTIONS:
-        raise ValueError(f"direction: {direction!r} not in {sorted(DIRECTIONS)}")
-    if not horizon > 0:
-        raise ValueError(f"horizon: {horizon} must be > 0")
-    if target_values.shape != grid.shape:
-        raise ValueError(f"target_values: shape {target_values.shape} does not match the grid {grid.shape}")
-    if hamiltonian.ndim != grid.ndim:
-        raise ValueError(f"hamiltonian.ndim {hamiltonian.ndim} != grid.ndim {grid.ndim}")
-    dtype = np.dtype(settings.dtype)
     t0 = time.perf_counter()
-    alphas = np.ascontiguousarray(hamiltonian.dissipation(grid.states()), dtype=dtype)
-    interval = horizon / settings.n_outputs
-    values = np.empty((settings.n_outputs + 1,) + grid.shape, dtype=dtype)
-    args = (
-        grid,
-        hamiltonian,
-        np.asarray(target_values, dtype=dtype),
-        alphas,
-        interval,
-        DIRECTIONS[direction],
-        settings,
-        values,
-    )
-    if settings.backend == "numba":
-        steps = _march_numba(*args)
-    else:
-        steps = numpy_reference.march(*args, max_dt=time_step(grid, alphas, settings.cfl))
-    return ReachTube(
-        grid=grid,
-        times=np.linspace(0.0, horizon, settings.n_outputs + 1),
-        values=values,
-        dt=horizon / steps,
-        steps=steps,
-        solve_s=time.perf_counter() - t0,
-    )
+    return _prepared(grid, hamiltonian, target_values, horizon, direction, settings, {}).run(t0)
 
 
 # solve's positional arguments: grid, hamiltonian, target values, horizon, direction
@@ -226,37 +193,109 @@ def solve_concurrently(jobs: Sequence[SolveJob], settings: SolverSettings = Solv
     Backward and forward tubes are independent, so running them side by side costs one thread
     start per solve instead of one parallel launch per Runge-Kutta stage; on the 2-core machine
     that is faster than two `solve` calls with parallel=True (bench/reach.py), and it is what
-    core.rcam.envelope uses for the forward/backward pair."""
+    core.rcam.envelope uses for the forward/backward pair. Every array a kernel reads is made here,
+    before the threads start, and once for jobs of the same grid and Hamiltonian (the dissipation
+    bounds, per-node fields and CFL rates do not depend on the direction): made in the threads,
+    the second one's numpy work waited for the GIL until the first one's kernel began (3 ms of the
+    101 x 101 pair's 28). Each tube's solve_s counts from the start of this call."""
     from concurrent.futures import ThreadPoolExecutor
     from dataclasses import replace
 
+    t0 = time.perf_counter()
     serial = replace(settings, parallel=False)
-
-    def run(job: SolveJob) -> ReachTube:
-        return solve(*job, settings=serial)
-
+    shared: dict = {}
+    runs = [_prepared(*job, settings=serial, shared=shared) for job in jobs]
     with ThreadPoolExecutor(max_workers=min(len(jobs), os.cpu_count() or 1)) as pool:
-        return list(pool.map(run, jobs))
+        return list(pool.map(lambda r: r.run(t0), runs))
 
 
-def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, settings, out) -> int:
-    """The fused kernel's time loop (kernels/templates.py MARCH); returns the number of steps."""
-    dtype = target.dtype
+@dataclass
+class _Run:
+    """One solve with everything its march reads already made: run() is the march alone."""
+
+    grid: Grid
+    horizon: float
+    march: Callable[[], int]  # fills values[1..], returns the number of steps
+    values: np.ndarray
+
+    def run(self, t0: float) -> ReachTube:
+        steps = int(self.march())
+        return ReachTube(
+            grid=self.grid,
+            times=np.linspace(0.0, self.horizon, self.values.shape[0]),
+            values=self.values,
+            dt=self.horizon / steps,
+            steps=steps,
+            solve_s=time.perf_counter() - t0,
+        )
+
+
+def _prepared(grid, hamiltonian, target_values, horizon, direction, settings, shared: dict) -> _Run:
+    """The checked arguments of a solve as a _Run; `shared` keeps the direction-free arrays of each
+    grid, Hamiltonian and settings for the jobs after the first."""
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction: {direction!r} not in {sorted(DIRECTIONS)}")
+    if not horizon > 0:
+        raise ValueError(f"horizon: {horizon} must be > 0")
+    if target_values.shape != grid.shape:
+        raise ValueError(f"target_values: shape {target_values.shape} does not match the grid {grid.shape}")
+    if hamiltonian.ndim != grid.ndim:
+        raise ValueError(f"hamiltonian.ndim {hamiltonian.ndim} != grid.ndim {grid.ndim}")
+    dtype = np.dtype(settings.dtype)
+    key = (grid, id(hamiltonian), settings)
+    if key not in shared:
+        shared[key] = _direction_free(grid, hamiltonian, settings)
+    alphas, kernel_args = shared[key]
+    interval = horizon / settings.n_outputs
+    values = np.empty((settings.n_outputs + 1,) + grid.shape, dtype=dtype)
+    target = np.asarray(target_values, dtype=dtype)
+    time_sign = DIRECTIONS[direction]
+    march: Callable[[], int]
+    if settings.backend == "numpy":
+        max_dt = time_step(grid, alphas, settings.cfl)
+        march = partial(
+            numpy_reference.march, grid, hamiltonian, target, alphas, interval, time_sign, settings, values, max_dt
+        )
+    else:
+        march = _numba_march(grid, hamiltonian, target, kernel_args, interval, time_sign, settings, values)
+    return _Run(grid, horizon, march, values)
+
+
+def _direction_free(grid: Grid, hamiltonian: Hamiltonian, settings: SolverSettings):
+    """(dissipation bounds, the fused kernel's arguments that do not depend on the direction or
+    the target: coordinates, 1 / dx, bounds and per-node fields in one (n + k, *shape) array,
+    parameters, padded CFL rate (0 in the ghosts)); the kernel's are None for the numpy backend."""
+    dtype = np.dtype(settings.dtype)
+    alphas = np.ascontiguousarray(hamiltonian.dissipation(grid.states()), dtype=dtype)
+    if settings.backend == "numpy":
+        return alphas, None
     interior = tuple(slice(G, -G) for _ in range(grid.ndim))
-    padded = np.zeros(tuple(s + 2 * G for s in grid.shape), dtype=dtype)
-    padded[interior] = target
-    rate = np.zeros(padded.shape)  # CFL rate sum_i a_i / dx_i per node, 0 in the ghosts
+    rate = np.zeros(tuple(s + 2 * G for s in grid.shape))
     rate[interior] = cfl_rate(grid, alphas)
-    # dissipation bounds and per-node fields in one (n + k, *shape) array (fewer kernel arguments)
-    node = np.concatenate([alphas, hamiltonian.fields_on(grid, dtype)])
+    kernel_args = (
+        [a.astype(dtype) for a in grid.axes],
+        (1.0 / grid.spacing).astype(dtype),
+        np.concatenate([alphas, hamiltonian.fields_on(grid, dtype)]),
+        np.asarray(hamiltonian.params, dtype=dtype),
+        rate,
+    )
+    return alphas, kernel_args
+
+
+def _numba_march(grid, hamiltonian, target, kernel_args, interval, time_sign, settings, out) -> Callable[[], int]:
+    """The fused kernel's time loop (kernels/templates.py MARCH) with its arguments bound."""
+    dtype = target.dtype
+    coords, inv_dx, node, prm, rate = kernel_args
+    padded = np.zeros(rate.shape, dtype=dtype)
+    padded[tuple(slice(G, -G) for _ in range(grid.ndim))] = target
     every = band.rebuild_every(settings.band_cells, settings.cfl, G) if settings.band_cells else 0
     entry = f"march_{settings.scheme}"
     args = (
         padded,
-        *[a.astype(dtype) for a in grid.axes],
-        (1.0 / grid.spacing).astype(dtype),
+        *coords,
+        inv_dx,
         node,
-        np.asarray(hamiltonian.params, dtype=dtype),
+        prm,
         dtype.type(time_sign),
         rate,
         float(settings.cfl),
@@ -270,5 +309,5 @@ def _march_numba(grid, hamiltonian, target, alphas, interval, time_sign, setting
     kernels = partial(compiled_kernels, hamiltonian.value, grid.ndim, settings.parallel)
     if settings.ahead_of_time and not settings.parallel:
         name = kernel_name(hamiltonian.value, grid.ndim, settings.parallel)
-        return int(aot.compiled_entry(name, entry, args, kernels)(*args))
-    return int(getattr(kernels(), entry)(*args))
+        return partial(aot.compiled_entry(name, entry, args, kernels), *args)
+    return partial(getattr(kernels(), entry), *args)
