@@ -6,6 +6,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+from scipy import ndimage
 
 from core.condition import AircraftCondition
 from core.rcam.parameters import load_rcam
@@ -98,8 +99,17 @@ class SavedFigure(NamedTuple):
         return rows[keep], cols[keep]
 
     def drawn_box(self, ax, colour) -> np.ndarray:
-        """(top, bottom, left, right) pixel of what is drawn in `colour` (see `pixels`) inside `ax`."""
+        """(top, bottom, left, right) pixel of what is drawn in `colour` (see `pixels`) inside `ax`,
+        over the pixels with another of that colour within 2 px: along a drawn line they follow each
+        other (a thin line's exact-colour pixels may skip one), while where two other lines cross,
+        antialiasing can blend a lone pixel of any colour (tab:green over tab:purple gives tab:gray
+        to 0.02)."""
         rows, cols = self.pixels(ax, colour)
+        lit = np.zeros(self.image().shape[:2], dtype=int)
+        lit[rows, cols] = 1
+        neighbours = ndimage.convolve(lit, np.ones((5, 5), dtype=int), mode="constant") - lit
+        connected = neighbours[rows, cols] > 0
+        rows, cols = rows[connected], cols[connected]
         assert rows.size, f"nothing drawn in {colour} inside the axes"
         return np.array([rows.min(), rows.max(), cols.min(), cols.max()])
 
