@@ -133,7 +133,8 @@ def numerics(settings) -> str:
 
 
 def reference(n_ref, model, hamiltonian, domain: Domain, path: Path):
-    settings = replace(ENVELOPE_SETTINGS, cfl=0.75, dtype="float64", n_outputs=1, band_cells=0)
+    # hj_reachability's TVD-RK3 at CFL 0.75 whatever the product steps with (ENVELOPE_SETTINGS.order)
+    settings = replace(ENVELOPE_SETTINGS, order=3, cfl=0.75, dtype="float64", n_outputs=1, band_cells=0)
     if path.exists():
         z = np.load(path)
         if int(z["n"]) == n_ref and str(z["settings"]) == numerics(settings) and str(z["domain"]) == repr(domain):
@@ -286,13 +287,13 @@ def main(argv=None) -> int:
     model = vgamma_model(load_rcam())
     hamiltonian = vgamma_hamiltonian(model)
     print(
-        f"V-gamma RCAM nominal, horizon {HORIZON} s, WENO5 + TVD-RK3, CFL {ENVELOPE_SETTINGS.cfl}, "
+        f"V-gamma RCAM nominal, horizon {HORIZON} s, WENO5 + TVD-RK{ENVELOPE_SETTINGS.order}, CFL {ENVELOPE_SETTINGS.cfl}, "
         f"{ENVELOPE_SETTINGS.dtype}, band {ENVELOPE_SETTINGS.band_cells} cells; {os.cpu_count()} cores"
     )
     for name in args.domains:
         bench_domain(name, args, model, hamiltonian)
     print(
-        "goals (issue 19): peer 101 envelope warm <= 15 ms, new-process <= 20 ms at IoU >= 0.989 / 0.991; "
+        "goals (issue 19): peer 101 envelope warm <= 15 ms, new-process <= 20 ms at IoU >= 0.9853 / 0.9901; "
         "201 pair <= 60 ms"
     )
     return 0

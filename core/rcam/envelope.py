@@ -13,11 +13,20 @@ Both tubes come from the generic level-set solver (core/hj) with the robust V-ga
 together with the intermediate-horizon snapshots that minimum-time feedback needs.
 
 Default product grid: V in [45, 150] m/s x gamma in [-0.4, 0.4] rad (literature 6.4), 101 x 101
-nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK3, CFL 1.2 (masks checked against CFL 0.75 in
-tests/rcam/test_envelope_vgamma.py), float32 (every constant of the kernel, the derivatives and
-the Hamiltonian typed as the values, so the stage runs 16 lanes per vector, twice float64's: masks
-identical to float64 on the bench grids, |value difference| <= 3e-5),
-10 snapshots (every 0.5 s of a 5 s horizon). Two ways to run the pair, the same values either way:
+nodes (1.05 m/s x 0.46 deg cells), WENO5 + TVD-RK2, CFL 1.2, float32 (every constant of the
+kernel, the derivatives and the Hamiltonian typed as the values, so the stage runs twice float64's
+lanes per vector: masks identical to float64 on the bench grids, values within 1e-6 near the
+front; tests/rcam/test_envelope_vgamma.py), 10 snapshots (every 0.5 s of a 5 s horizon).
+
+Time stepping: the two-stage TVD-RK2 (Heun) at CFL 1.2 instead of the three-stage TVD-RK3, i.e. 2/3
+of the stage updates for the same steps. Solved on every cell, its values equal those of TVD-RK3 at
+CFL 0.75 to 3e-4 on the nominal and 5e-4 on the alpha_max 8 deg model (tests/rcam/
+test_envelope_vgamma.py): the time-stepping error is far below the grid's, and the masks against
+an 801 x 801 reference (bench/reach.py) are those of RK3. Its stability margin, measured on the
+peer grid of bench/reach.py with 8- and 10-cell bands: masks unchanged up to CFL 1.6, worse from
+1.8 (RK3 has its limit between 1.8 and 2.0 there).
+
+Two ways to run the pair, the same values either way:
 * side by side, one single-threaded kernel per core (hj.solver.solve_concurrently, the default):
   those kernels are compiled ahead of time (hj/kernels/aot.py), so a new process (`sfe envelope`,
   a test, a database build) solves its first pair as fast as its later ones;
@@ -26,13 +35,16 @@ identical to float64 on the bench grids, |value difference| <= 3e-5),
   once, by `warm_up(all_cores=True)`), i.e. the server's exact-solve worker (bench/reach.py times
   both: `concurrent` and `parallel`).
 
-Narrow band of 8 cells (hj/band.py): only cells within 8 cells of the front are updated and the
+Narrow band of 9 cells (hj/band.py): only cells within 9 cells of the front are updated and the
 time step follows the band's CFL bound (the max of sum_i a_i / dx_i over the band's cells only,
 never more steps than the whole grid's bound). Over icing, alpha_max 8 deg, bank 30/45 deg and robust
 conditions the masks differ from the full-grid solve in 0-3 cells (IoU >= 0.9994,
 tests/rcam/test_envelope_vgamma.py), well inside the full solve's own error against an 801 x 801
 reference (IoU 0.989 / 0.992). Away from the front the value functions are frozen (their sign is
-kept, their magnitude is not).
+kept, their magnitude is not). 9 cells rather than 8 since RK2: with 8, the peer's 201 x 201 masks
+of bench/reach.py lay 1-2 cells further from the reference (IoU 0.9924 / 0.9957 against RK3's
+0.9925 / 0.9958); 9 holds them (0.9925 / 0.9958) and 101 x 101 (0.9854 / 0.9902 against 0.9853 /
+0.9901).
 """
 
 from __future__ import annotations
@@ -50,7 +62,7 @@ from core.rcam.vgamma import VGammaModel, state_jacobian
 
 DEFAULT_V = np.linspace(45.0, 150.0, 101)
 DEFAULT_GAMMA = np.linspace(-0.4, 0.4, 101)
-ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=10, dtype="float32", band_cells=8)
+ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=2, cfl=1.2, n_outputs=10, dtype="float32", band_cells=9)
 TARGETS = ("rectangle", "trim")
 # The server's first envelope on a machine whose kernels are not compiled yet: the same scheme on the
 # plain-numpy backend (core/hj/solver.py, Hamiltonian.array_value: nothing to compile) over a 31 x 31

@@ -4,8 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
-from core.hj.sets import iou
 from core.rcam.envelope import ENVELOPE_SETTINGS, maneuvering_envelope
 from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
@@ -74,28 +74,34 @@ def test_trim_target_contains_rectangle_target():
     assert np.all(rect.backward <= trim.backward) and np.all(rect.forward <= trim.forward)
 
 
-def test_cfl_1_2_gives_the_masks_of_cfl_0_75(envelopes):
-    """The product runs WENO5 + TVD-RK3 at CFL 1.2 (research/solver_speed.md 3a); re-checked here."""
-    careful = maneuvering_envelope(model_of("nominal"), settings=replace(ENVELOPE_SETTINGS, cfl=0.75))
-    fast = envelopes["nominal"]
+@pytest.mark.parametrize("name", ["nominal", "icing_stall"])
+def test_product_time_stepping_gives_the_values_of_rk3_at_cfl_0_75(name):
+    """The product steps with TVD-RK2 at CFL 1.2 (core/rcam/envelope.py), 2 stages per step against
+    3 at 1.6 times the steps for TVD-RK3 at hj_reachability's CFL 0.75: on every cell (no band,
+    whose frozen cells are a matter of their own, below) the same masks and values within
+    measured 3e-4 (nominal) and 5e-4 (alpha_max 8 deg)."""
+    every_cell = replace(ENVELOPE_SETTINGS, band_cells=0)
+    careful = maneuvering_envelope(model_of(name), settings=replace(every_cell, order=3, cfl=0.75))
+    fast = maneuvering_envelope(model_of(name), settings=every_cell)
+    assert ENVELOPE_SETTINGS.order == 2
     assert careful.backward_tube.steps > 1.5 * fast.backward_tube.steps
-    assert iou(careful.backward, fast.backward) >= 0.999
-    assert iou(careful.forward, fast.forward) >= 0.999
-    assert np.abs(careful.backward_value - fast.backward_value).max() < 0.01
+    for kind in ("backward", "forward"):
+        assert np.array_equal(getattr(careful, kind), getattr(fast, kind)), kind
+        assert np.abs(getattr(careful, f"{kind}_value") - getattr(fast, f"{kind}_value")).max() < 2e-3, kind
 
 
 @pytest.mark.parametrize(
     "name,phi_deg,robust", [("nominal", 0.0, False), ("icing_stall", 0.0, False), ("icing", 30.0, True)]
 )
 def test_narrow_band_masks_match_the_full_grid_solve(name, phi_deg, robust):
-    """The product's 8-cell band (hj/band.py) against updating every cell: measured 0-3 differing
+    """The product's 9-cell band (hj/band.py) against updating every cell: measured 0-3 differing
     cells per set over nominal, icing, alpha_max 8 deg, bank 30/45 deg and robust conditions, with
     ~45 % fewer steps (the band's CFL bound instead of the high-speed corner's)."""
     sigma = _coefficient_covariance(0.05) if robust else None
     kwargs = dict(phi=np.radians(phi_deg), sigma=sigma)
     full = maneuvering_envelope(model_of(name), settings=replace(ENVELOPE_SETTINGS, band_cells=0), **kwargs)
     banded = maneuvering_envelope(model_of(name), **kwargs)
-    assert ENVELOPE_SETTINGS.band_cells == 8
+    assert ENVELOPE_SETTINGS.band_cells == 9
     for kind in ("backward", "forward", "safe"):
         differ = int((getattr(full, kind) != getattr(banded, kind)).sum())
         assert differ <= 4, (kind, differ)
@@ -103,15 +109,22 @@ def test_narrow_band_masks_match_the_full_grid_solve(name, phi_deg, robust):
 
 
 def test_float32_product_solve_equals_float64(envelopes):
-    """The product solves in float32 (every kernel constant typed, core/hj/derivatives.py):
-    measured on the bench grids, the same masks as float64 and values within 3e-5."""
+    """The product solves in float32 (every kernel constant typed, core/hj/derivatives.py): the
+    same masks as float64, and within 3 cells of the front, where the masks are decided, values
+    within measured 8e-7. Further out, in cells the band has frozen at the domain's gamma edge,
+    the two-stage RK2 carries the rounding difference up to measured 3.5e-3 (RK3: 1e-6); no mask
+    reads them (frozen cells never change sign, hj/band.py)."""
     assert ENVELOPE_SETTINGS.dtype == "float32"
     single = envelopes["icing"]
     double = maneuvering_envelope(model_of("icing"), settings=replace(ENVELOPE_SETTINGS, dtype="float64"))
     for kind in ("backward", "forward", "safe"):
         assert np.array_equal(getattr(single, kind), getattr(double, kind)), kind
-    assert np.abs(single.backward_value - double.backward_value).max() < 1e-4
-    assert np.abs(single.forward_value - double.forward_value).max() < 1e-4
+    for kind in ("backward", "forward"):
+        mask = getattr(single, kind)
+        near_front = ndimage.binary_dilation(mask ^ ndimage.binary_erosion(mask), iterations=3)
+        difference = np.abs(getattr(single, f"{kind}_value") - getattr(double, f"{kind}_value"))
+        assert difference[near_front].max() < 1e-5, kind
+        assert difference.max() < 1e-2, kind
 
 
 def _coefficient_covariance(scale):
