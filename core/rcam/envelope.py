@@ -38,7 +38,7 @@ Two ways to run the pair, the same values either way:
 Narrow band of 9 cells (hj/band.py): only cells within 9 cells of the front are updated and the
 time step follows the band's CFL bound (the max of sum_i a_i / dx_i over the band's cells only,
 never more steps than the whole grid's bound). Over icing, alpha_max 8 deg, bank 30/45 deg and robust
-conditions the masks differ from the full-grid solve in 0-3 cells (IoU >= 0.9994,
+conditions the masks differ from the full-grid solve in 0-2 cells (IoU >= 0.9994,
 tests/rcam/test_envelope_vgamma.py), well inside the full solve's own error against an 801 x 801
 reference (IoU 0.989 / 0.992). Away from the front the value functions are frozen (their sign is
 kept, their magnitude is not). 9 cells rather than 8 since RK2: with 8, the peer's 201 x 201 masks

@@ -94,9 +94,9 @@ def test_product_time_stepping_gives_the_values_of_rk3_at_cfl_0_75(name):
     "name,phi_deg,robust", [("nominal", 0.0, False), ("icing_stall", 0.0, False), ("icing", 30.0, True)]
 )
 def test_narrow_band_masks_match_the_full_grid_solve(name, phi_deg, robust):
-    """The product's 9-cell band (hj/band.py) against updating every cell: measured 0-3 differing
+    """The product's 9-cell band (hj/band.py) against updating every cell: measured 0-2 differing
     cells per set over nominal, icing, alpha_max 8 deg, bank 30/45 deg and robust conditions, with
-    ~45 % fewer steps (the band's CFL bound instead of the high-speed corner's)."""
+    30-42 % fewer steps (the band's CFL bound instead of the high-speed corner's)."""
     sigma = _coefficient_covariance(0.05) if robust else None
     kwargs = dict(phi=np.radians(phi_deg), sigma=sigma)
     full = maneuvering_envelope(model_of(name), settings=replace(ENVELOPE_SETTINGS, band_cells=0), **kwargs)
