@@ -260,8 +260,10 @@ class Shown:
         return self.key.covers(req) if isinstance(self.key, CoarseFor) else self.key == req.key
 
     def near(self, req: EnvelopeRequest) -> bool:
-        """An exact envelope for the same configuration whose lift and drag scales and robust margins
-        are each within NEAR_KEY_STEPS key steps of req's: the estimate's noise and slow drift. It
+        """An exact envelope for the same configuration whose lift and drag scales are each within
+        NEAR_KEY_STEPS key steps of req's and whose robust margins are at most that many steps
+        narrower than req's, any amount wider (solved for a posterior that has narrowed since): the
+        estimate's noise, its slow drift and a narrowing posterior. It
         stays up until the exact solve for req ends, instead of the database's answer, which is the
         more conservative one by 3-5 kt on the speed tape (its robust box bounds the exact solve's
         ellipsoid, core.rcam.database.robust_scale_margins): shown for the fraction of a second the
@@ -269,7 +271,11 @@ class Shown:
         second (bench/impairment.py, icing step)."""
         if self.source != "exact" or isinstance(self.key, CoarseFor) or self.key[4:] != req.key[4:]:
             return False
-        return all(abs(a - b) <= NEAR_KEY_STEPS for a, b in zip(self.key[:4], req.key[:4], strict=True))
+        scales = all(abs(a - b) <= NEAR_KEY_STEPS for a, b in zip(self.key[:2], req.key[:2], strict=True))
+        # a posterior that has narrowed by any amount: the shown envelope is the more conservative
+        # one (robust to the wider posterior), the database's answer more conservative still
+        margins = all(b - a <= NEAR_KEY_STEPS for a, b in zip(self.key[2:4], req.key[2:4], strict=True))
+        return scales and margins
 
     def same_aircraft(self, req: EnvelopeRequest) -> bool:
         """Solved for req's aircraft configuration, at the resolution of its own key (a key ends in

@@ -98,10 +98,11 @@ class _CountingDatabase:
 
 
 def test_an_exact_envelope_stays_up_through_small_moves_of_the_estimate():
-    """Shown.near: while the lift and drag scales and margins stay within NEAR_KEY_STEPS key steps
-    of the shown exact envelope's (2 % of the lift scale: about 1 kt on the speed tape), it stays up
-    until the exact solve for the moved estimate ends; the database is not asked. A larger move, or
-    another configuration, gets the database's envelope for the new estimate at once."""
+    """Shown.near: while the lift and drag scales stay within NEAR_KEY_STEPS key steps of the shown
+    exact envelope's (2 % of the lift scale: about 1 kt on the speed tape) and the posterior has not
+    widened by more, it stays up until the exact solve for the moved estimate ends; the database is
+    not asked. A larger move, a wider posterior or another configuration gets the database's
+    envelope for the new estimate at once."""
     V, gamma = np.linspace(60.0, 140.0, 5), np.linspace(-0.2, 0.2, 5)
     db = _CountingDatabase(V, gamma)
     manager = EnvelopeManager(db, V, gamma, 5.0, exact=False)
@@ -112,11 +113,18 @@ def test_an_exact_envelope_stays_up_through_small_moves_of_the_estimate():
     assert moved.key != base.key
     manager.update(moved, 1.0)
     assert manager.shown.source == "exact" and manager.shown.matched_wall == 1.0 and db.queries == 0
+    # a posterior narrowed by any amount: the shown envelope, robust to the wider one, stays up
+    wide = _request(100.0 * STEADY, AircraftCondition(lift_scale=0.9))
+    assert wide.key[2] - base.key[2] > NEAR_KEY_STEPS
+    manager._show(object(), wide.key, "exact", 0.0)
+    manager.update(base, 1.5)
+    assert manager.shown.key == wide.key and manager.shown.matched_wall == 1.5 and db.queries == 0
     for far in (
         _request(STEADY, AircraftCondition(lift_scale=0.9 + (NEAR_KEY_STEPS + 1.5) * step)),
         _request(STEADY, AircraftCondition(lift_scale=0.9, alpha_max_rad=math.radians(12.0))),
+        wide,  # and a widened one gets the database's answer for it
     ):
         manager._show(object(), base.key, "exact", 0.0)
         manager.update(far, 2.0)
         assert manager.shown.source == "database" and manager.shown.key == far.key
-    assert db.queries == 2
+    assert db.queries == 3
