@@ -36,7 +36,7 @@ LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
 @dataclass(frozen=True)
 class IdentificationResult:
     # (5,) [CD0, CDa, CDa2, CL0, CLa]: the polar of eq. 6-7 the envelope flies, its lift trimmed
-    # (core.identification.trim_lift) at the window's last stabilizer and thrust
+    # (core.identification.trim_lift) at the last sample's stabilizer and the window's mean thrust term
     c: np.ndarray
     c_cov: np.ndarray  # (5, 5) its covariance
     # (8,) [c, CL_de, CL_q, CL_ih]: the identification's force model as regressed (lift with the tail's

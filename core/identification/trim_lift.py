@@ -65,8 +65,8 @@ def trimmed_polar(
 
 
 def mean_thrust_term(moment: ProcessStats) -> float:
-    """The window's mean T / (qbar d^2), from the moment process's statistics: its regressors' first
-    column is 1 and its last the thrust term (eq. 10), summed per block with the block's sample
-    count as scale, so HtH[0, 5] / HtH[0, 0] is the mean over the samples."""
+    """The window's mean T / (qbar d^2), from the moment process's statistics: its regressors (eq. 10,
+    in m's order) are 1 for Cm0 and the thrust term for Cm_T, summed per block with the block's
+    sample count as scale, so HtH[Cm0, Cm_T] / HtH[Cm0, Cm0] is the mean over the samples."""
     HtH = moment.HtH[0, 0]
-    return float(HtH[0, 5] / HtH[0, 0]) if HtH[0, 0] > 0.0 else 0.0
+    return float(HtH[_CM0, _CMT] / HtH[_CM0, _CM0]) if HtH[_CM0, _CM0] > 0.0 else 0.0
