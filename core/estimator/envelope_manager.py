@@ -7,8 +7,11 @@ the exact solve); an exact solve for the estimate follows in a
 worker process (`concurrent.futures.ProcessPoolExecutor`, spawn) and replaces it
 (`"envelope_source": "exact"`) unless the database already shows the estimate that is current when
 the solve ends; an exact envelope for an estimate that has moved on since is still shown (it is the
-newest there is), aged from its submission. A computation that fails or returns NaN or an empty
-safe set is rejected: the last good envelope stays and `problems` says why.
+newest there is), aged from its submission. A move of the estimate alone (same configuration, bank
+and altitude, a posterior no wider: `Shown.moved_within`) keeps the shown exact envelope up, aged,
+for at most EXACT_WAIT_S while the worker solves the moved one (0.04-0.08 s), before the database
+answers. A computation that fails or returns NaN or an empty safe set is rejected: the last good
+envelope stays and `problems` says why.
 
 The worker is supervised: one that dies (killed, out of memory), busy or idle, is noticed at the
 next frame, replaced after a back-off that grows while replacements keep dying (core.backoff), and
@@ -63,6 +66,12 @@ COARSE_WIDENING = 2.0
 # stays up until the exact solve for the moved estimate ends (Shown.near): 2 % of the lift scale
 # moves the stall speed by 1 %, about 1 kt on the speed tape, for the fraction of a second a solve takes
 NEAR_KEY_STEPS = 4
+# the longest a shown exact envelope stays up after a larger move of the estimate (Shown.moved_within)
+# while the exact solve for the moved one runs, before the database's answer replaces it: the worker
+# solves a 101 x 101 pair in 0.04-0.08 s while the server flies (bench/impairment.py's database
+# spans), so a flash of the database's envelope, 3-7 kt more conservative on the speed tape for those
+# 2-3 frames after every update of an adapting estimate, becomes a delay of the same frames
+EXACT_WAIT_S = 0.15
 # the longest the exact worker waits for the coarse worker's first envelope (EnvelopeManager.start)
 EXACT_START_DELAY_S = 20.0
 # kappa of the robust solves (core.rcam.envelope.maneuvering_envelope's default): the ellipsoid is
@@ -259,23 +268,29 @@ class Shown:
     def applies(self, req: EnvelopeRequest) -> bool:
         return self.key.covers(req) if isinstance(self.key, CoarseFor) else self.key == req.key
 
-    def near(self, req: EnvelopeRequest) -> bool:
-        """An exact envelope for the same configuration whose lift and drag scales are each within
-        NEAR_KEY_STEPS key steps of req's and whose robust margins are at most that many steps
-        narrower than req's, any amount wider (solved for a posterior that has narrowed since): the
-        estimate's noise, its slow drift and a narrowing posterior. It
-        stays up until the exact solve for req ends, instead of the database's answer, which is the
-        more conservative one by 3-5 kt on the speed tape (its robust box bounds the exact solve's
-        ellipsoid, core.rcam.database.robust_scale_margins): shown for the fraction of a second the
-        solve takes after every such move, it made the red limits jump by that much about once a
-        second (bench/impairment.py, icing step)."""
+    def moved_within(self, req: EnvelopeRequest) -> bool:
+        """An exact envelope solved for req's configuration, bank and altitude, for a posterior at
+        most NEAR_KEY_STEPS key steps narrower than req's in its robust margins and any amount
+        wider: req differs by the estimate's move and a narrowing posterior only, not by a widened
+        one (a detected change) or a manoeuvre."""
         if self.source != "exact" or isinstance(self.key, CoarseFor) or self.key[4:] != req.key[4:]:
             return False
-        scales = all(abs(a - b) <= NEAR_KEY_STEPS for a, b in zip(self.key[:2], req.key[:2], strict=True))
         # a posterior that has narrowed by any amount: the shown envelope is the more conservative
         # one (robust to the wider posterior), the database's answer more conservative still
-        margins = all(b - a <= NEAR_KEY_STEPS for a, b in zip(self.key[2:4], req.key[2:4], strict=True))
-        return scales and margins
+        return all(b - a <= NEAR_KEY_STEPS for a, b in zip(self.key[2:4], req.key[2:4], strict=True))
+
+    def near(self, req: EnvelopeRequest) -> bool:
+        """`moved_within` with the lift and drag scales each within NEAR_KEY_STEPS key steps of
+        req's: the estimate's noise, its slow drift and a narrowing posterior. It stays up until the
+        exact solve for req ends, instead of the database's answer, which is the more conservative one
+        by 3-7 kt on the speed tape (each corner of its robust box has its own trim envelope as the
+        target, the exact solve the estimate's, core.rcam.database.robust_scale_margins)."""
+        key = self.key
+        return (
+            not isinstance(key, CoarseFor)
+            and self.moved_within(req)
+            and all(abs(a - b) <= NEAR_KEY_STEPS for a, b in zip(key[:2], req.key[:2], strict=True))
+        )
 
     def same_aircraft(self, req: EnvelopeRequest) -> bool:
         """Solved for req's aircraft configuration, at the resolution of its own key (a key ends in
@@ -316,6 +331,7 @@ class EnvelopeManager:
         self._future_key: tuple | None = None
         self._future_submitted = 0.0
         self._exact_key_done: tuple | None = None
+        self._waiting_since: float | None = None  # a moved estimate waits for its exact solve (EXACT_WAIT_S)
         self._database_key_tried: tuple | None = None
         self.worker_fault: str | None = None  # the worker died; cleared once a replacement runs
         self.worker_pid: int | None = None
@@ -415,10 +431,24 @@ class EnvelopeManager:
         self._request = req
         if shown is not None and (shown.applies(req) or shown.near(req)):
             shown.matched_wall = now
+            self._waiting_since = None
+        elif self._waits_for_exact(req, now):
+            pass  # the shown exact envelope ages (EnvelopeView.age_s) while the solve below runs
         elif self.db is not None and self._database_key_tried != key:
             self._from_database(req, now)
         self._poll_exact(req, now)
         self._poll_coarse(req, now)
+
+    def _waits_for_exact(self, req: EnvelopeRequest, now: float) -> bool:
+        """Whether the shown exact envelope stays up while the exact solve for req runs: req moved
+        within it (`Shown.moved_within`), the worker is up (it solves req next, `_poll_exact`), and
+        EXACT_WAIT_S has not passed since the estimate left the shown envelope."""
+        shown = self.shown
+        if shown is None or not shown.moved_within(req) or self.worker_pid is None or self.worker_fault:
+            return False
+        if self._waiting_since is None:
+            self._waiting_since = now
+        return now - self._waiting_since < EXACT_WAIT_S
 
     def view(self, now: float) -> EnvelopeView:
         """The shown envelope as of `now` (after `update`). The manager's `problems` are not

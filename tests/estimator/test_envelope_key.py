@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from core.condition import AircraftCondition
-from core.estimator.envelope_manager import NEAR_KEY_STEPS, CoarseFor, EnvelopeManager, EnvelopeRequest
+from core.estimator.envelope_manager import (
+    EXACT_WAIT_S,
+    NEAR_KEY_STEPS,
+    CoarseFor,
+    EnvelopeManager,
+    EnvelopeRequest,
+)
 from core.estimator.pipeline import RECONFIGURING, frame_status
 from core.rcam.database import robust_scale_margins
 from core.rcam.parameters import load_rcam
@@ -128,3 +134,36 @@ def test_an_exact_envelope_stays_up_through_small_moves_of_the_estimate():
         manager.update(far, 2.0)
         assert manager.shown.source == "database" and manager.shown.key == far.key
     assert db.queries == 3
+
+
+def test_a_moved_estimate_waits_for_its_exact_solve_at_most_exact_wait_s():
+    """Shown.moved_within: with a live exact worker, a move of the estimate beyond Shown.near's steps
+    keeps the shown exact envelope up, aged, for EXACT_WAIT_S while the exact solve runs; then the
+    database answers. A widened posterior (a detected change) or another bank gets the database's
+    envelope at once."""
+    V, gamma = np.linspace(60.0, 140.0, 5), np.linspace(-0.2, 0.2, 5)
+    db = _CountingDatabase(V, gamma)
+    manager = EnvelopeManager(db, V, gamma, 5.0, exact=False)
+    manager.worker_pid = 1  # a worker that has started (its pid reported)
+    base = _request(STEADY, AircraftCondition(lift_scale=0.9))
+    far = _request(STEADY, AircraftCondition(lift_scale=0.9 + 0.005 * (NEAR_KEY_STEPS + 2)))
+    manager._show(object(), base.key, "exact", 0.0)
+    for t in (1.0, 1.0 + 0.9 * EXACT_WAIT_S):
+        manager.update(far, t)
+        assert manager.shown.source == "exact" and db.queries == 0
+        assert manager.view(t).age_s == pytest.approx(t)  # aged from when it last applied
+    manager.update(far, 1.0 + 1.01 * EXACT_WAIT_S)
+    assert manager.shown.source == "database" and manager.shown.key == far.key and db.queries == 1
+    for other in (
+        _request(100.0 * STEADY, AircraftCondition(lift_scale=0.9)),
+        _request(STEADY, base.condition, phi=0.4),
+    ):
+        manager._show(object(), base.key, "exact", 0.0)
+        manager.update(base, 2.0)  # applies: no wait pending
+        manager.update(other, 2.01)
+        assert manager.shown.source == "database" and manager.shown.key == other.key
+    manager.worker_fault = "exact-solve worker died; restarting (attempt 1)"
+    manager._show(object(), base.key, "exact", 0.0)
+    manager.update(base, 3.0)
+    manager.update(far, 3.01)  # no worker to wait for: the database at once
+    assert manager.shown.source == "database" and db.queries == 4
