@@ -33,6 +33,16 @@ from core.sensors import SAMPLE_FIELDS, SensorSample
 LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
 
 
+def carried_prior_weight(elapsed_s: float, window_s: float) -> float:
+    """The weight of the carried prior's precision (CarriedPrior) `elapsed_s` after the restart:
+    1 until the restarted window spans window_s again, then falling linearly to 0 over the next
+    window_s, as fast as the sliding window forgets the data it replaces. Dropped at once instead,
+    the drag sigma doubled for 4 s 30 s after every change (0.0057 -> 0.0112, the high-speed limit
+    5 kt lower; the window's own data hold the drag polar's shape loosely, core.identification.
+    posterior.CarriedPrior)."""
+    return float(np.clip(2.0 - elapsed_s / window_s, 0.0, 1.0))
+
+
 @dataclass(frozen=True)
 class IdentificationResult:
     # (5,) [CD0, CDa, CDa2, CL0, CLa]: the polar of eq. 6-7 the envelope flies, its lift trimmed
@@ -214,7 +224,7 @@ class OnlineIdentifier:
         )
         self._screened = False  # screen() has reported the monitor's current alarm
         # the force prior of a window restarted at a change (CarriedPrior): (mean, precision), None
-        # for the aircraft prior; dropped once the window spans window_s again (its data then outweigh it)
+        # for the aircraft prior; faded out over the second window after the restart (carried_prior_weight)
         self._carried: tuple[np.ndarray, np.ndarray] | None = None
 
     def screen(self) -> IdentificationResult | None:
@@ -340,10 +350,15 @@ class OnlineIdentifier:
         )
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         theta = force.theta
-        if self._carried is not None and span >= self.window_s - 0.5 * self._block_duration():
-            self._carried = None
-        if self._carried is not None:
-            theta, c_cov = with_carried_prior(theta, c_cov, self._c0, self._Lc, self._carried, self.c_free)
+        if self._carried is not None and self.change is not None:
+            weight = carried_prior_weight(self._t_last - self.change.t_s, self.window_s)
+            if weight <= 0.0:
+                self._carried = None
+            else:
+                mean, precision = self._carried
+                theta, c_cov = with_carried_prior(
+                    theta, c_cov, self._c0, self._Lc, (mean, weight * precision), self.c_free
+                )
         c, trimmed_cov = trimmed_polar(theta, c_cov, mom.theta, mom.cov, self._i_h, mean_thrust_term(moment))
         return IdentificationResult(
             c=c,

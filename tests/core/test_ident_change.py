@@ -344,3 +344,20 @@ def test_the_carried_prior_adds_to_the_data_as_a_gaussian_prior():
     want_theta, want_cov, _ = gaussian_posterior(stats, S, np.linalg.solve(L, L0 @ m0 + precision @ mean), L)
     np.testing.assert_allclose(got_theta, want_theta, rtol=1e-8)
     np.testing.assert_allclose(got_cov, want_cov, rtol=1e-8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_carried_prior_fades_out_without_a_jump_of_the_drag_sigma(seed):
+    """core.identification.online.carried_prior_weight: the prior carried across a restart fades out
+    over the second window after it. Dropped at once when the restarted window spanned window_s,
+    the drag polar's sigma doubled in one update 30 s after an icing step (per-update ratio 1.87-1.99
+    in these seeds; the high-speed red limit 5 kt lower for 4 s); faded, one update widens it by at
+    most 6-8 %."""
+    _, rec = _record("icing", seed, 100.0, step=True)
+    updates = _updates(rec.sensors)
+    sigma = np.array([r.c_sigma[:3] for t, r in updates if t >= 30.0])
+    assert not any(r.adapting for t, r in updates if t >= 30.0)
+    ratios = sigma[1:] / sigma[:-1]
+    print(f"seed {seed}: largest per-update drag sigma ratio {ratios.max(axis=0).round(3)}")
+    assert ratios.max() <= 1.15
