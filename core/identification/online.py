@@ -16,8 +16,7 @@ from core.identification.posterior import (
     CarriedPrior,
     IdentificationPrior,
     map_estimate,
-    structure_disagreements,
-    widened_covariance,
+    structure_error_covariance,
     with_carried_prior,
 )
 from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats, tail_regressors
@@ -32,16 +31,6 @@ from core.sensors import SAMPLE_FIELDS, SensorSample
 
 # the lift as regressed (theta's lift part): `lift_model` of the identify payload
 LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
-
-
-# The model-structure widening (posterior.structure_error_covariance) rests on one pair of single-
-# process estimates per update, whose difference scatters like a single sample (a rank-1 outer
-# product, zero in expectation when the model holds): its positive part alone doubled the drag
-# sigma now and then for one update (0.0058 -> 0.0118 18 s after an icing step, the high-speed
-# limit 7 kt lower for 1 s, bench/impairment.py). The signed disagreements are averaged over the
-# updates of this much sample time before the positive part is taken: the noise averages out, a
-# persistent disagreement still widens the posterior within a few seconds.
-STRUCTURE_SMOOTHING_S = 2.0
 
 
 def carried_prior_weight(elapsed_s: float, window_s: float) -> float:
@@ -237,9 +226,6 @@ class OnlineIdentifier:
         # the force prior of a window restarted at a change (CarriedPrior): (mean, precision), None
         # for the aircraft prior; faded out over the second window after the restart (carried_prior_weight)
         self._carried: tuple[np.ndarray, np.ndarray] | None = None
-        # (sample time, smoothed structure disagreements) of the last update, and of the last estimate
-        self._disagreements: tuple[float, list[np.ndarray]] | None = None
-        self._disagreements_next: tuple[float, list[np.ndarray]] | None = None
 
     def screen(self) -> IdentificationResult | None:
         """Between updates (cheap: the pending samples' blocks only): the last result flagged
@@ -292,7 +278,6 @@ class OnlineIdentifier:
         if change is None and self._adapting and self._settled(result):
             self._adapting = False
         self._previous = result
-        self._disagreements = self._disagreements_next
         if self._monitor is not None:
             self._screen_against(result, handled=(screened and not pending) or change is not None)
         return self._result(result, self._adapting or pending)
@@ -356,12 +341,13 @@ class OnlineIdentifier:
             diagonal=[self.state_diagonal, self.accel_diagonal],
         )
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
-        c_cov = force.cov
-        if self.structure_error:
-            disagreements = structure_disagreements(
+        c_cov = (
+            structure_error_covariance(
                 [state, accel], force.precisions, force.theta, force.cov, self._c0, self._Lc, self.c_free
             )
-            c_cov = widened_covariance(force.cov, self._smoothed(disagreements), self.c_free)
+            if self.structure_error
+            else force.cov
+        )
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         theta = force.theta
         if self._carried is not None and self.change is not None:
@@ -390,19 +376,6 @@ class OnlineIdentifier:
             S_m=float(mom.precisions[0][0, 0]),
             window_s=float(span),
         )
-
-    def _smoothed(self, disagreements: list[np.ndarray]) -> list[np.ndarray]:
-        """The processes' structure disagreements (posterior.structure_disagreements) averaged over
-        the updates (time constant STRUCTURE_SMOOTHING_S of sample time), before their positive
-        part is taken: what update() commits when its estimate is final."""
-        if self._disagreements is None:
-            smoothed = disagreements
-        else:
-            t_prev, previous = self._disagreements
-            a = max(self._t_last - t_prev, 0.0) / (STRUCTURE_SMOOTHING_S + max(self._t_last - t_prev, 0.0))
-            smoothed = [p + a * (d - p) for p, d in zip(previous, disagreements, strict=True)]
-        self._disagreements_next = (self._t_last, smoothed)
-        return smoothed
 
     def _block_duration(self) -> float:
         return self._blocks[1][0] - self._blocks[0][0]
