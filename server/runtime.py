@@ -67,7 +67,7 @@ from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
 from core.estimator.status import StatusFilter, StatusHold
 from core.jsbsim.spec import nominal_scenario, truth_aircraft
 from core.rcam.parameters import RcamParameters, load_aircraft
-from core.scenario import Scenario, load_scenario
+from core.scenario import Scenario, condition_at, load_scenario
 from server.database_build import DatabaseBuild
 from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
@@ -272,8 +272,12 @@ class Runtime:
             air_data = AirData()
             sim.autopilot_input = air_data.autopilot_state  # the autopilot flies on the sensed state
             sample_screen = SampleScreen(self.params)
-        # the oracle's lift: the truth's own along its trims (what the identification estimates)
+        # the oracle's lift: the truth's own along its trims (what the identification estimates), its
+        # trim sweeps for the scenario's conditions done now rather than in the frame thread
         oracle_lift = sim.trimmed_lift() if self.config.mode == "oracle" else None
+        if oracle_lift is not None:
+            for t in np.arange(0.0, scenario.duration_s, 0.5):
+                oracle_lift.polar(condition_at(scenario, float(t)))
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
             self._oracle_lift = oracle_lift
@@ -552,7 +556,8 @@ class Runtime:
             if result is not None:
                 return identified_estimate(self.params, truth_condition, result)
             return unidentified_estimate(self.params, truth_condition)
-        return oracle_estimate(self.params, truth_condition, self._oracle_lift)
+        lift = None if self._oracle_lift is None else self._oracle_lift.polar(truth_condition)
+        return oracle_estimate(self.params, truth_condition, lift)
 
     def compute_frame(self, now: float) -> LimitsFrame:
         with self._lock:

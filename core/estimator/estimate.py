@@ -51,13 +51,13 @@ def coefficient_scales(c, c_nominal, alpha_min: float, alpha_max: float) -> tupl
 
 def oracle_estimate(params, truth_condition: AircraftCondition, trimmed_lift=None) -> Estimate:
     """The truth's coefficients: Table 1 scaled by the truth's condition; with `trimmed_lift` (the
-    truth's own (CL0, CLa) along its trims at lift scale 1, core.rcam.truth.rcam6dof.trimmed_lift)
-    the lift is that polar scaled, the polar the identification estimates (Table 1's holds the tail at
-    zero elevator, 12 % more lift than the RCAM trims to)."""
+    truth's own (CL0, CLa) along its trims at this condition, core.rcam.truth.simulator.OracleLift)
+    the lift is that polar, the polar the identification estimates (Table 1's holds the tail at zero
+    elevator, 12 % more lift than the RCAM trims to)."""
     model = vgamma_model(params, truth_condition)
     c, cond = model.c, truth_condition
     if trimmed_lift is not None:
-        c = np.concatenate([c[:3], truth_condition.lift_scale * np.asarray(trimmed_lift, dtype=float)])
+        c = np.concatenate([c[:3], np.asarray(trimmed_lift, dtype=float)])
         lift, _ = coefficient_scales(c, params.c, model.alpha_min, model.alpha_max)
         cond = replace(truth_condition, lift_scale=lift)
     return Estimate(c=c, sigma=None, condition=cond, source="oracle", converged=True)

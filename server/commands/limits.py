@@ -90,8 +90,9 @@ def limits_for_state(
     sc = load_scenario(scenario_name)
     check_scenario_aircraft(sc, params.name)
     # the RCAM's oracle lift is its truth's along its trims, as the server's oracle mode flies it
-    trimmed = scenario_trimmed_lift(sc) if params.name == "rcam" else None
-    est = oracle_estimate(params, condition_at(sc, at_s), trimmed)
+    condition = condition_at(sc, at_s)
+    trimmed = scenario_trimmed_lift(sc).polar(condition) if params.name == "rcam" else None
+    est = oracle_estimate(params, condition, trimmed)
     model = estimate_model(params, est, altitude_m)
     env = maneuvering_envelope(model, DEFAULT_V, DEFAULT_GAMMA, phi=phi)
     problem = envelope_problem(env)

@@ -91,15 +91,27 @@ def test_alpha_protection_push_over_is_not_a_change(rcam):
 
 
 def test_the_oracle_flies_the_truths_trimmed_lift(rcam):
-    """Oracle mode (server/runtime.py, `sfe limits`): Table 1's drag and the 6-DOF's own trimmed lift,
-    both scaled by the truth's condition; its lift scale for the value database is that polar's
-    factor over Table 1's (0.88 clean: Table 1 holds the tail at zero elevator)."""
-    polar = scenario_trimmed_lift(load_scenario("icing"))
-    np.testing.assert_allclose(polar, _truth_trimmed_lift(AircraftCondition(), 914.4, _level_thrust_term()), rtol=1e-9)
+    """Oracle mode (server/runtime.py, `sfe limits`): Table 1's drag scaled by the truth's condition
+    and the 6-DOF's own lift along its trims at that condition (core.rcam.truth.simulator.OracleLift);
+    its lift scale for the value database is that polar's factor over Table 1's (0.88 clean: Table 1
+    holds the tail at zero elevator)."""
+    lift = scenario_trimmed_lift(load_scenario("icing"))
+    clean = lift.polar(AircraftCondition())
+    np.testing.assert_allclose(clean, _truth_trimmed_lift(AircraftCondition(), 914.4, _level_thrust_term()), rtol=1e-9)
     iced = AircraftCondition(lift_scale=0.8, drag_scale=1.2)
-    est = oracle_estimate(rcam, iced, polar)
-    np.testing.assert_allclose(est.c, [*(1.2 * rcam.c[:3]), *(0.8 * polar)])
-    assert est.condition.lift_scale == pytest.approx(0.8 * 0.885, abs=0.01)
+    sweep = trimmed_lift(914.4, float(density_fast(np.array(914.4))), iced).polar
+    np.testing.assert_allclose(lift.polar(iced), sweep, rtol=1e-9)
+    # the iced truth trims to more lift than 0.8 times the clean polar (the higher drag's thrust and
+    # the tail's share move the trim): measured CL0 1.65 %, CLa 0.65 % above, so the oracle's limits
+    # would sit up to 0.5 deg too low on the flight path at alpha_max 8 deg with the clean one scaled
+    assert sweep[0] > 1.015 * 0.8 * clean[0] and sweep[1] > 1.005 * 0.8 * clean[1]
+    # between the lattice's nodes the bilinear blend is within 0.01 % of a sweep at the condition
+    between = AircraftCondition(lift_scale=0.85, drag_scale=1.15)
+    between_sweep = trimmed_lift(914.4, float(density_fast(np.array(914.4))), between).polar
+    np.testing.assert_allclose(lift.polar(between), between_sweep, rtol=1e-4)
+    est = oracle_estimate(rcam, iced, lift.polar(iced))
+    np.testing.assert_allclose(est.c, [*(1.2 * rcam.c[:3]), *sweep])
+    assert est.condition.lift_scale == pytest.approx(0.8 * 0.885 * 1.01, abs=0.01)
     assert est.condition.drag_scale == 1.2
     np.testing.assert_allclose(oracle_estimate(rcam, iced).c, [*(1.2 * rcam.c[:3]), *(0.8 * rcam.c[3:])])  # Table 1
 

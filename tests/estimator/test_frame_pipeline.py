@@ -85,7 +85,7 @@ def test_sfe_limits_and_the_server_build_the_same_frame(exact_runtime, scenario,
     sc = load_scenario(scenario)
     params = load_rcam()
     condition = condition_at(sc)
-    oracle = oracle_estimate(params, condition, scenario_trimmed_lift(sc))  # the RCAM truth's own lift
+    oracle = oracle_estimate(params, condition, scenario_trimmed_lift(sc).polar(condition))  # the truth's own lift
     state = trimmed_state(estimate_model(params, oracle, altitude_m), V, gamma, phi, altitude_m)
     deadline = time.monotonic() + 240.0
     while True:

@@ -238,12 +238,12 @@ def low_edge(bands) -> float:
     return bands[0][1]
 
 
-def trim_low_edge_kt(condition: AircraftCondition, frame: dict, trimmed_lift=None) -> float:
+def trim_low_edge_kt(condition: AircraftCondition, frame: dict, oracle_lift=None) -> float:
     """Reference: trim envelope's low-speed edge (core.rcam.trim on a 0.005 m/s grid) at the frame's
-    gamma, bank and altitude, in IAS knots; Table 1's polar, or with `trimmed_lift` the oracle's."""
+    gamma, bank and altitude, in IAS knots; Table 1's polar, or with `oracle_lift` the oracle's."""
     s = frame["state"]
     alt = s["altitude_ft"] * 0.3048
-    model = oracle_model(condition, alt, trimmed_lift)
+    model = oracle_model(condition, alt, oracle_lift)
     V = np.linspace(40.0, 120.0, 16001)
     ok = trim_envelope(
         model, V, np.array([math.radians(s["gamma_deg"])]), math.radians(s["phi_deg"]), math.radians(s["beta_deg"])
@@ -251,10 +251,12 @@ def trim_low_edge_kt(condition: AircraftCondition, frame: dict, trimmed_lift=Non
     return float(tas_to_ias_kt(V[ok].min(), alt))
 
 
-def oracle_model(condition: AircraftCondition, altitude_m: float, trimmed_lift=None):
-    """The V-gamma model of the oracle's estimate (core.estimator.estimate.oracle_estimate)."""
+def oracle_model(condition: AircraftCondition, altitude_m: float, oracle_lift=None):
+    """The V-gamma model of the oracle's estimate (core.estimator.estimate.oracle_estimate); with
+    `oracle_lift` (core.rcam.truth.simulator.OracleLift) the truth's trimmed lift at the condition."""
     params = load_rcam()
-    return estimate_model(params, oracle_estimate(params, condition, trimmed_lift), altitude_m)
+    lift = None if oracle_lift is None else oracle_lift.polar(condition)
+    return estimate_model(params, oracle_estimate(params, condition, lift), altitude_m)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -506,7 +506,7 @@ class TrimmedLift:
         return np.array([self.CL0 + self.k_T * self.thrust_term, self.CLa])
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=64)
 def trimmed_lift(altitude_m: float, rho: float, condition, kernels: TruthKernels = COMPILED) -> TrimmedLift:
     """Trims over TRIMMED_LIFT_SPEEDS_MPS x TRIMMED_LIFT_GAMMAS_RAD at the altitude and condition,
     the lift of each from its weight and thrust balance normal to the path (alpha, the elevator and

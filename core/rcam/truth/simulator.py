@@ -64,11 +64,45 @@ class Recording:
     CD: np.ndarray
 
 
-def scenario_trimmed_lift(scenario: Scenario, kernels: TruthKernels = COMPILED) -> np.ndarray:
-    """(CL0, CLa) of the 6-DOF's lift along its own trims (rcam6dof.trimmed_lift) at the scenario's
-    initial altitude and lift scale 1: the oracle's lift polar, scaled by the condition's."""
-    h = scenario.initial.altitude_m
-    return trimmed_lift(h, float(density_fast(h)), AircraftCondition(), kernels).polar
+# lift and drag scale spacing of OracleLift's nodes: the truth's trimmed polar departs from the
+# clean one scaled smoothly (icing's 0.8 / 1.2 trims to CL0 1.65 % and CLa 0.65 % above 0.8 times
+# the clean polar: the thrust of the higher drag and the tail's share move the trim), so a bilinear
+# blend over cells of 0.1 matches a sweep at the condition itself to 0.01 % (tests/core/test_trim_lift.py)
+ORACLE_LIFT_STEP = 0.1
+
+
+@dataclass(frozen=True)
+class OracleLift:
+    """The oracle's lift: (CL0, CLa) of the 6-DOF's lift along its own trims (rcam6dof.trimmed_lift)
+    at the truth's lift and drag scales, at an altitude: the polar the identification estimates
+    (Table 1's holds the tail at zero elevator). Sweeps at the nodes of an ORACLE_LIFT_STEP lattice
+    of both scales (70-100 ms each, cached), blended bilinearly between them."""
+
+    altitude_m: float
+    kernels: TruthKernels = COMPILED
+
+    def polar(self, condition: AircraftCondition) -> np.ndarray:
+        x = np.array([condition.lift_scale, condition.drag_scale]) / ORACLE_LIFT_STEP
+        lo = np.floor(x + 1e-9)
+        w = x - lo
+        out = np.zeros(2)
+        for i in (0, 1):
+            for j in (0, 1):
+                weight = (w[0] if i else 1.0 - w[0]) * (w[1] if j else 1.0 - w[1])
+                if weight > 0.0:
+                    out += weight * self.node(int(lo[0]) + i, int(lo[1]) + j)
+        return out
+
+    def node(self, i: int, j: int) -> np.ndarray:
+        """The sweep's polar at lift scale i and drag scale j ORACLE_LIFT_STEPs."""
+        h = self.altitude_m
+        cond = AircraftCondition(lift_scale=round(i * ORACLE_LIFT_STEP, 6), drag_scale=round(j * ORACLE_LIFT_STEP, 6))
+        return trimmed_lift(h, float(density_fast(h)), cond, self.kernels).polar
+
+
+def scenario_trimmed_lift(scenario: Scenario, kernels: TruthKernels = COMPILED) -> OracleLift:
+    """The oracle's lift (OracleLift) at the scenario's initial altitude."""
+    return OracleLift(scenario.initial.altitude_m, kernels)
 
 
 class Simulator:
@@ -339,8 +373,8 @@ class Simulator:
             modes=self.autopilot.modes(self.pilot),
         )
 
-    def trimmed_lift(self) -> np.ndarray:
-        """The oracle's lift polar (scenario_trimmed_lift)."""
+    def trimmed_lift(self) -> OracleLift:
+        """The oracle's lift (scenario_trimmed_lift)."""
         return scenario_trimmed_lift(self.scenario, self.kernels)
 
     def oracle_coefficients(self) -> np.ndarray:
