@@ -251,12 +251,3 @@ def test_condition_follows_scenario_events_and_injection():
     assert sim.condition().alpha_max_rad == pytest.approx(math.radians(8.0))
     assert [e.kind for e in sim.events_applied] == ["aero_scale", "alpha_max"]
     assert sim.events_applied[-1].at_s == pytest.approx(25.0)
-
-
-def test_oracle_coefficients_are_the_truth_polynomial_at_the_current_tail():
-    sim = Simulator(load_scenario("nominal"), seed=0)
-    sim.run_until(5.0)
-    c = sim.oracle_coefficients()
-    t = sim.truth()
-    assert c[3] + c[4] * t.alpha_rad == pytest.approx(t.CL, rel=1e-12)
-    assert c[0] + c[1] * t.alpha_rad + c[2] * t.alpha_rad**2 == pytest.approx(t.CD, rel=1e-9)

@@ -376,25 +376,3 @@ class Simulator:
     def trimmed_lift(self) -> OracleLift:
         """The oracle's lift (scenario_trimmed_lift)."""
         return scenario_trimmed_lift(self.scenario, self.kernels)
-
-    def oracle_coefficients(self) -> np.ndarray:
-        """Oracle mode: the truth's own polynomial as c = [CD0, CDa, CDa2, CL0, CLa], expanded at the
-        current tail incidence (elevator, stabilizer) and pitch rate, with icing applied. Unlike
-        vgamma_model(params, condition), which scales Table 1, this includes the tail term."""
-        d, env = self.data, self._env()
-        x, u = self.x, self.controls
-        Va, alpha, beta = self.kernels.air_data(x, env)
-        v = d.value
-        ds, ls = env[2], env[1]
-        cd = ds * np.array(
-            [
-                v("cd_min") + v("cd_k") * v("cd_off") ** 2,
-                2 * v("cd_k") * v("cd_slope") * v("cd_off"),
-                v("cd_k") * v("cd_slope") ** 2,
-            ]
-        )
-        cla = ls * (v("n") + v("tail_slope") * v("St") / v("S") * (1.0 - v("deps")))
-        CL, *_ = self.kernels.aero_coefficients(
-            d.packed, alpha, beta, Va, x[3], x[4], x[5], u[0], u[1], u[2], env[0], env[1], env[2], env[3]
-        )
-        return np.array([*cd, CL - cla * alpha, cla])
