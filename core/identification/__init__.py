@@ -38,7 +38,8 @@ within 2 sigma under either, tests/core/test_ident_jsbsim.py).
 
 Model-structure error: the force posterior is widened by the disagreement between the joint
 estimate and each process's own (posterior.structure_error_covariance), beyond what their noise
-explains; while the reduced model fits (the RCAM) it is unchanged.
+explains; while the reduced model fits (the RCAM) it is unchanged. The on-line identifier averages
+the signed disagreements over its updates first (online.STRUCTURE_SMOOTHING_S).
 
 Each block contributes sufficient statistics (sums of H^T H, H^T y, y y^T per output pair); the
 MAP (eq. 18) is found by block-coordinate ascent over the coefficients and the noise precisions

@@ -16,7 +16,8 @@ from core.identification.posterior import (
     CarriedPrior,
     IdentificationPrior,
     map_estimate,
-    structure_error_covariance,
+    structure_disagreements,
+    widened_covariance,
     with_carried_prior,
 )
 from core.identification.processes import FIELD_INDEX, BlockStats, ProcessStats, block_stats, tail_regressors
@@ -31,6 +32,16 @@ from core.sensors import SAMPLE_FIELDS, SensorSample
 
 # the lift as regressed (theta's lift part): `lift_model` of the identify payload
 LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
+
+
+# The model-structure widening (posterior.structure_error_covariance) rests on one pair of single-
+# process estimates per update, whose difference scatters like a single sample (a rank-1 outer
+# product, zero in expectation when the model holds): its positive part alone doubled the drag
+# sigma now and then for one update (0.0058 -> 0.0118 18 s after an icing step, the high-speed
+# limit 7 kt lower for 1 s, in 3 of 5 bench/impairment.py runs). The signed disagreements of the
+# updates in the last this much sample time are averaged before the positive part is taken: the
+# noise averages out, a persistent disagreement still widens the posterior within that time.
+STRUCTURE_SMOOTHING_S = 2.0
 
 
 def carried_prior_weight(elapsed_s: float, window_s: float) -> float:
@@ -226,6 +237,10 @@ class OnlineIdentifier:
         # the force prior of a window restarted at a change (CarriedPrior): (mean, precision), None
         # for the aircraft prior; faded out over the second window after the restart (carried_prior_weight)
         self._carried: tuple[np.ndarray, np.ndarray] | None = None
+        # (sample time, structure disagreements) of the updates of the last STRUCTURE_SMOOTHING_S whose
+        # windows spanned min_window_s, and of the last estimate (committed by update())
+        self._disagreements: deque[tuple[float, list[np.ndarray]]] = deque()
+        self._disagreements_next: tuple[float, list[np.ndarray]] | None = None
 
     def screen(self) -> IdentificationResult | None:
         """Between updates (cheap: the pending samples' blocks only): the last result flagged
@@ -278,6 +293,10 @@ class OnlineIdentifier:
         if change is None and self._adapting and self._settled(result):
             self._adapting = False
         self._previous = result
+        if self._disagreements_next is not None:
+            self._disagreements.append(self._disagreements_next)
+        while self._disagreements and self._disagreements[0][0] <= self._t_last - STRUCTURE_SMOOTHING_S + 1e-9:
+            self._disagreements.popleft()
         if self._monitor is not None:
             self._screen_against(result, handled=(screened and not pending) or change is not None)
         return self._result(result, self._adapting or pending)
@@ -341,13 +360,13 @@ class OnlineIdentifier:
             diagonal=[self.state_diagonal, self.accel_diagonal],
         )
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
-        c_cov = (
-            structure_error_covariance(
+        c_cov = force.cov
+        if self.structure_error:
+            disagreements = structure_disagreements(
                 [state, accel], force.precisions, force.theta, force.cov, self._c0, self._Lc, self.c_free
             )
-            if self.structure_error
-            else force.cov
-        )
+            span_s = blocks[-1][0] - blocks[0][0] + self._block_duration()
+            c_cov = widened_covariance(force.cov, self._smoothed(disagreements, span_s), self.c_free)
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         theta = force.theta
         if self._carried is not None and self.change is not None:
@@ -376,6 +395,20 @@ class OnlineIdentifier:
             S_m=float(mom.precisions[0][0, 0]),
             window_s=float(span),
         )
+
+    def _smoothed(self, disagreements: list[np.ndarray], window_s: float) -> list[np.ndarray]:
+        """The processes' structure disagreements (posterior.structure_disagreements) averaged over
+        the updates of the last STRUCTURE_SMOOTHING_S of sample time whose windows spanned
+        min_window_s, this one included, before their positive part is taken (a shorter window's
+        are its own: they shrink fast as its data grow); what update() commits when its estimate is
+        final."""
+        long_enough = window_s >= self.min_window_s
+        self._disagreements_next = (self._t_last, disagreements) if long_enough else None
+        if not long_enough:
+            return disagreements
+        recent = [d for t, d in self._disagreements if t > self._t_last - STRUCTURE_SMOOTHING_S + 1e-9]
+        recent.append(disagreements)
+        return [sum(parts) / len(recent) for parts in zip(*recent, strict=True)]
 
     def _block_duration(self) -> float:
         return self._blocks[1][0] - self._blocks[0][0]

@@ -155,6 +155,39 @@ def log_posterior(
     return float(out)
 
 
+def structure_disagreements(
+    processes: list[ProcessStats],
+    S: list[np.ndarray],
+    theta: np.ndarray,
+    cov: np.ndarray,
+    mean0: np.ndarray,
+    Lambda0: np.ndarray,
+    free: np.ndarray | None = None,
+) -> list[np.ndarray]:
+    """Per process k, d_k d_k^T - (C_k - C) over the free coefficients (`structure_error_covariance`):
+    zero in expectation while the reduced model is the truth, the structure error where it is not."""
+    free = np.ones(theta.size, bool) if free is None else np.asarray(free, bool)
+    C = cov[np.ix_(free, free)]
+    out = []
+    for st, Sk in zip(processes, S):
+        theta_k, cov_k, _ = gaussian_posterior([st], [Sk], mean0, Lambda0, free)
+        d = (theta - theta_k)[free]
+        out.append(np.outer(d, d) - (cov_k[np.ix_(free, free)] - C))
+    return out
+
+
+def widened_covariance(cov: np.ndarray, disagreements: list[np.ndarray], free: np.ndarray | None = None) -> np.ndarray:
+    """cov + sum_k [disagreement_k]_+ (positive eigen-part) on the free coefficients."""
+    free = np.ones(cov.shape[0], bool) if free is None else np.asarray(free, bool)
+    widened = cov[np.ix_(free, free)].copy()
+    for M in disagreements:
+        w, V = np.linalg.eigh(0.5 * (M + M.T))
+        widened += (V * np.maximum(w, 0.0)) @ V.T
+    out = cov.copy()
+    out[np.ix_(free, free)] = widened
+    return out
+
+
 def structure_error_covariance(
     processes: list[ProcessStats],
     S: list[np.ndarray],
@@ -175,18 +208,7 @@ def structure_error_covariance(
     Lambda^-1 alone then shrinks around a point none of them supports. Returned:
     C + sum_k [d_k d_k^T - (C_k - C)]_+ (positive eigen-part): unchanged while the processes agree
     within their noise, and otherwise wide enough to hold each single-process estimate."""
-    P = theta.size
-    free = np.ones(P, bool) if free is None else np.asarray(free, bool)
-    C = cov[np.ix_(free, free)]
-    widened = C.copy()
-    for st, Sk in zip(processes, S):
-        theta_k, cov_k, _ = gaussian_posterior([st], [Sk], mean0, Lambda0, free)
-        d = (theta - theta_k)[free]
-        w, V = np.linalg.eigh(np.outer(d, d) - (cov_k[np.ix_(free, free)] - C))
-        widened += (V * np.maximum(w, 0.0)) @ V.T
-    out = cov.copy()
-    out[np.ix_(free, free)] = widened
-    return out
+    return widened_covariance(cov, structure_disagreements(processes, S, theta, cov, mean0, Lambda0, free), free)
 
 
 @dataclass(frozen=True)

@@ -347,17 +347,26 @@ def test_the_carried_prior_adds_to_the_data_as_a_gaussian_prior():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_the_carried_prior_fades_out_without_a_jump_of_the_drag_sigma(seed):
-    """core.identification.online.carried_prior_weight: the prior carried across a restart fades out
-    over the second window after it. Dropped at once when the restarted window spanned window_s,
-    the drag polar's sigma doubled in one update 30 s after an icing step (per-update ratio 1.87-1.99
-    in these seeds; the high-speed red limit 5 kt lower for 4 s); faded, one update widens it by at
-    most 6-8 %."""
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+def test_the_drag_sigma_moves_without_one_update_jumps_after_an_icing_step(seed):
+    """Two sources of one-update jumps of the drag posterior, both removed:
+
+    * core.identification.online.carried_prior_weight: the prior carried across a restart fades out
+      over the second window after it. Dropped at once when the restarted window spanned window_s,
+      the drag polar's sigma doubled in one update 30 s after the step (per-update ratio 1.87-1.99
+      in seeds 1-3; the high-speed red limit 5 kt lower for 4 s); faded, at most 6-8 % from 30 s on.
+    * STRUCTURE_SMOOTHING_S: the model-structure disagreements of the last 2 s of updates are
+      averaged before their positive part widens the posterior. From one update alone, CD0's sigma
+      (the drag at the high-speed limit's alpha near 0) rose by up to 2.58x in one update between
+      settled updates in the first 10 s after the step (seeds 0-5: 2.58, 1.13, 1.06, 1.42, 1.51,
+      1.06); averaged, by at most 1.17x. CDa and CDa2 still double in one update of seed 0 (26 s, a
+      disagreement 15x their variance), which the averaging does not hide."""
     _, rec = _record("icing", seed, 100.0, step=True)
-    updates = _updates(rec.sensors)
-    sigma = np.array([r.c_sigma[:3] for t, r in updates if t >= 30.0])
-    assert not any(r.adapting for t, r in updates if t >= 30.0)
-    ratios = sigma[1:] / sigma[:-1]
-    print(f"seed {seed}: largest per-update drag sigma ratio {ratios.max(axis=0).round(3)}")
-    assert ratios.max() <= 1.15
+    updates = [(t, r.c_sigma[:3].copy(), r.adapting) for t, r in _updates(rec.sensors) if t >= 21.0]
+    settled = [(a, b) for a, b in zip(updates, updates[1:]) if not a[2] and not b[2]]
+    level = max(b[1][0] / a[1][0] for a, b in settled)
+    late = np.array([b[1] / a[1] for a, b in zip(updates, updates[1:]) if a[0] >= 30.0])
+    assert not any(u[2] for u in updates if u[0] >= 30.0)
+    print(f"seed {seed}: CD0 sigma ratio between settled updates {level:.3f}, from 30 s on {late.max(axis=0).round(3)}")
+    assert level <= 1.25
+    assert late.max() <= 1.15
