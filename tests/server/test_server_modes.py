@@ -337,7 +337,8 @@ def test_red_limits_within_3_kt_of_the_reference_after_a_step_and_a_stabilizer_r
     """The stabilizer ramp: within 3 kt of the reference for good 3 s after its end at the latest
     (measured -0.1-0.2 s, bench/impairment.py). The icing step: from 3 s after it on, at least 95 %
     of the frames within 3 kt (measured 96-100 % in 6 bench runs); the goal, every frame from 3 s
-    on, is met in some runs only (1.6-3.6 s in the last four bench runs of this code): the
+    on, is met in some runs only (1.6-3.6 s in four bench runs with the structure disagreements
+    averaged, STRUCTURE_SMOOTHING_S): the
     database's answer no longer flashes up while the restarted window's posterior narrows
     (EXACT_WAIT_S), but the restarted window's drag sigma holds the high-speed limit 3.2-3.6 kt under
     the reference for a second (issue 15)."""
@@ -357,7 +358,7 @@ def test_red_limits_mostly_within_3_kt_of_the_reference_after_an_icing_ramp(impa
     restarted at log B > -6). The goal, every frame from 3 s after the end on, is met in some runs
     only: a restart of the window or one update's structure-error widening 5-6 s after the end can
     still move the high-speed limit by 3-10 kt for a second or two (within 3 kt from 1.4-9.9 s after
-    the end; 2.1-6.3 s in the last four runs of this code; issue 15)."""
+    the end; 2.1-6.3 s in those four runs; issue 15)."""
     m = impairment_runs["icing_ramp"]
     print(
         f"icing ramp: within 3 kt from {m['within_after_end']:.1f} s after its end, {m['within_share']:.0%} of frames"
