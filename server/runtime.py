@@ -273,11 +273,11 @@ class Runtime:
             sim.autopilot_input = air_data.autopilot_state  # the autopilot flies on the sensed state
             sample_screen = SampleScreen(self.params)
         # the oracle's lift: the truth's own along its trims (what the identification estimates), its
-        # trim sweeps for the scenario's conditions done now rather than in the frame thread
+        # trim sweeps for the conditions at the scenario's events done now rather than in the frame thread
         oracle_lift = sim.trimmed_lift() if self.config.mode == "oracle" else None
         if oracle_lift is not None:
-            for t in np.arange(0.0, scenario.duration_s, 0.5):
-                oracle_lift.polar(condition_at(scenario, float(t)))
+            for t in {0.0, *(t for e in scenario.events for t in (e.at_s, e.at_s + getattr(e, "ramp_s", 0.0)))}:
+                oracle_lift.polar(condition_at(scenario, t))
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
             self._oracle_lift = oracle_lift

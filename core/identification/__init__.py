@@ -37,7 +37,7 @@ the drag coefficients (JSBSim's 737, whose elevator lift the tail's terms take, 
 within 2 sigma under either, tests/core/test_ident_jsbsim.py).
 
 Model-structure error: the force posterior is widened by the disagreement between the joint
-estimate and each process's own (posterior.structure_error_covariance), beyond what their noise
+estimate and each process's own (posterior.structure_disagreements), beyond what their noise
 explains; while the reduced model fits (the RCAM) it is unchanged. The on-line identifier averages
 the signed disagreements over its updates first (online.STRUCTURE_SMOOTHING_S).
 
@@ -73,7 +73,8 @@ from core.identification.posterior import (
     gaussian_posterior,
     log_posterior,
     map_estimate,
-    structure_error_covariance,
+    structure_disagreements,
+    widened_covariance,
 )
 from core.identification.processes import (
     BlockStats,
@@ -110,7 +111,8 @@ __all__ = [
     "moment_rows",
     "process_stats",
     "state_rows",
-    "structure_error_covariance",
+    "structure_disagreements",
+    "widened_covariance",
     "tail_regressors",
     "trim_elevator",
     "trimmed_polar",

@@ -34,7 +34,7 @@ from core.sensors import SAMPLE_FIELDS, SensorSample
 LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
 
 
-# The model-structure widening (posterior.structure_error_covariance) rests on one pair of single-
+# The model-structure widening (posterior.structure_disagreements) rests on one pair of single-
 # process estimates per update, whose difference scatters like a single sample (a rank-1 outer
 # product, zero in expectation when the model holds): its positive part alone doubled the drag
 # sigma now and then for one update (0.0058 -> 0.0118 18 s after an icing step, the high-speed

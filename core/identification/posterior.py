@@ -164,8 +164,19 @@ def structure_disagreements(
     Lambda0: np.ndarray,
     free: np.ndarray | None = None,
 ) -> list[np.ndarray]:
-    """Per process k, d_k d_k^T - (C_k - C) over the free coefficients (`structure_error_covariance`):
-    zero in expectation while the reduced model is the truth, the structure error where it is not."""
+    """The processes' disagreement (model-structure error): per process k, d_k d_k^T - (C_k - C) over
+    the free coefficients.
+
+    The processes see the same coefficients through different physics (eq. 11-13 the forces
+    directly, eq. 15 through the V-gamma dynamics). If the reduced model were the truth, the
+    estimate theta_k from process k alone would differ from the joint theta only by noise,
+    d_k = theta - theta_k ~ N(0, C_k - C) (C_k its covariance, C the joint one: the joint estimate is
+    the efficient one), so each is zero in expectation; an unmodelled term (the RCAM's tail and
+    pitch-rate lift, another aircraft's non-polynomial polar or elevator lift) makes them converge
+    to different coefficients, and Lambda^-1 alone then shrinks around a point none of them
+    supports. `widened_covariance` adds their positive parts to the posterior covariance: unchanged
+    while the processes agree within their noise, and otherwise wide enough to hold each
+    single-process estimate."""
     free = np.ones(theta.size, bool) if free is None else np.asarray(free, bool)
     C = cov[np.ix_(free, free)]
     out = []
@@ -186,29 +197,6 @@ def widened_covariance(cov: np.ndarray, disagreements: list[np.ndarray], free: n
     out = cov.copy()
     out[np.ix_(free, free)] = widened
     return out
-
-
-def structure_error_covariance(
-    processes: list[ProcessStats],
-    S: list[np.ndarray],
-    theta: np.ndarray,
-    cov: np.ndarray,
-    mean0: np.ndarray,
-    Lambda0: np.ndarray,
-    free: np.ndarray | None = None,
-) -> np.ndarray:
-    """The posterior covariance widened by the processes' disagreement (model-structure error).
-
-    The processes see the same coefficients through different physics (eq. 11-13 the forces
-    directly, eq. 15 through the V-gamma dynamics). If the reduced model were the truth, the
-    estimate theta_k from process k alone would differ from the joint theta only by noise,
-    d_k = theta - theta_k ~ N(0, C_k - C) (C_k its covariance, C the joint one: the joint estimate is
-    the efficient one); an unmodelled term (the RCAM's tail and pitch-rate lift, another aircraft's
-    non-polynomial polar or elevator lift) makes them converge to different coefficients, and
-    Lambda^-1 alone then shrinks around a point none of them supports. Returned:
-    C + sum_k [d_k d_k^T - (C_k - C)]_+ (positive eigen-part): unchanged while the processes agree
-    within their noise, and otherwise wide enough to hold each single-process estimate."""
-    return widened_covariance(cov, structure_disagreements(processes, S, theta, cov, mean0, Lambda0, free), free)
 
 
 @dataclass(frozen=True)

@@ -173,7 +173,7 @@ def test_737_coverage_over_seeded_manoeuvres(noise):
     """Each coefficient's 2-sigma interval covers JSBSim's own fit in >= 90 % of 20 seeded logs. The
     737's polar is not the reduced model's (piecewise-linear CD0 table, elevator lift): with exact
     sensors that model-structure error is all the residual holds, and the posterior must account for
-    it (core.identification.posterior.structure_error_covariance)."""
+    it (core.identification.posterior.structure_disagreements)."""
     params = load_aircraft("737")
     z = []
     for seed in range(20):

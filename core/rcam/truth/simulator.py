@@ -69,6 +69,9 @@ class Recording:
 # the clean polar: the thrust of the higher drag and the tail's share move the trim), so a bilinear
 # blend over cells of 0.1 matches a sweep at the condition itself to 0.01 % (tests/core/test_trim_lift.py)
 ORACLE_LIFT_STEP = 0.1
+# the (lift, drag) scales OracleLift trims at, the value database's lattice (core.rcam.database):
+# 5 x 6 nodes of 70-100 ms each at most
+ORACLE_LIFT_SPAN = ((0.6, 1.0), (0.8, 1.3))
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,12 @@ class OracleLift:
     kernels: TruthKernels = COMPILED
 
     def polar(self, condition: AircraftCondition) -> np.ndarray:
+        """Outside ORACLE_LIFT_SPAN the clean aircraft's polar scaled by the lift scale: a sweep there
+        can take seconds or fail to trim (an injected lift scale of 0.5 took 2.3 s), and the frame
+        thread that asks must not stall."""
+        (l_lo, l_hi), (d_lo, d_hi) = ORACLE_LIFT_SPAN
+        if not (l_lo <= condition.lift_scale <= l_hi and d_lo <= condition.drag_scale <= d_hi):
+            return condition.lift_scale * self.node(round(1.0 / ORACLE_LIFT_STEP), round(1.0 / ORACLE_LIFT_STEP))
         x = np.array([condition.lift_scale, condition.drag_scale]) / ORACLE_LIFT_STEP
         lo = np.floor(x + 1e-9)
         w = x - lo
