@@ -295,8 +295,6 @@ class OnlineIdentifier:
         self._previous = result
         if self._disagreements_next is not None:
             self._disagreements.append(self._disagreements_next)
-        while self._disagreements and self._disagreements[0][0] <= self._t_last - STRUCTURE_SMOOTHING_S + 1e-9:
-            self._disagreements.popleft()
         if self._monitor is not None:
             self._screen_against(result, handled=(screened and not pending) or change is not None)
         return self._result(result, self._adapting or pending)
@@ -360,14 +358,13 @@ class OnlineIdentifier:
             diagonal=[self.state_diagonal, self.accel_diagonal],
         )
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
+        span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         c_cov = force.cov
         if self.structure_error:
             disagreements = structure_disagreements(
                 [state, accel], force.precisions, force.theta, force.cov, self._c0, self._Lc, self.c_free
             )
-            span_s = blocks[-1][0] - blocks[0][0] + self._block_duration()
-            c_cov = widened_covariance(force.cov, self._smoothed(disagreements, span_s), self.c_free)
-        span = blocks[-1][0] - blocks[0][0] + self._block_duration()
+            c_cov = widened_covariance(force.cov, self._smoothed(disagreements, span), self.c_free)
         theta = force.theta
         if self._carried is not None and self.change is not None:
             weight = carried_prior_weight(self._t_last - self.change.t_s, self.window_s)
@@ -406,8 +403,9 @@ class OnlineIdentifier:
         self._disagreements_next = (self._t_last, disagreements) if long_enough else None
         if not long_enough:
             return disagreements
-        recent = [d for t, d in self._disagreements if t > self._t_last - STRUCTURE_SMOOTHING_S + 1e-9]
-        recent.append(disagreements)
+        while self._disagreements and self._disagreements[0][0] <= self._t_last - STRUCTURE_SMOOTHING_S + 1e-9:
+            self._disagreements.popleft()
+        recent = [d for _, d in self._disagreements] + [disagreements]
         return [sum(parts) / len(recent) for parts in zip(*recent, strict=True)]
 
     def _block_duration(self) -> float:
