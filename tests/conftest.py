@@ -33,6 +33,21 @@ def pytest_configure(config):
     os.environ["SFE_CITATION_DB"] = str(folder / "citation_envelopes.zarr")
 
 
+# What flies a server or a runtime in real time, or drives the browser: rates, latencies and CPU per
+# frame are part of what these tests assert, so they run one at a time on an otherwise idle machine
+# (README's test command: `-m realtime` after the rest on every core, pytest-xdist).
+REALTIME_FOLDERS = ("server", "web")
+REALTIME_MODULES = ("jsbsim/test_serve_jsbsim.py", "estimator/test_frame_pipeline.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    root = Path(__file__).parent
+    for item in items:
+        path = item.path.relative_to(root)
+        if path.parts[0] in REALTIME_FOLDERS or path.as_posix() in REALTIME_MODULES:
+            item.add_marker(pytest.mark.realtime)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def compiled_envelope_kernels():
     """Compile (or load) the V-gamma kernels once, before any test times a solve: a first compile

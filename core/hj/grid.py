@@ -71,7 +71,9 @@ class Grid:
         )
 
     def interpolate(self, values: np.ndarray, points) -> np.ndarray:
-        """Multilinear interpolation of a node field at points of shape (ndim, ...).
+        """Multilinear interpolation of node fields at points of shape (ndim, ...): values of shape
+        (*lead, *self.shape) give (*lead, ...), every field with the same corner weights (a
+        reach tube's snapshots at once).
 
         Points outside the grid get NaN (as hj_reachability does since its issue #9): a value
         outside the computed domain is unknown, not the edge value.
@@ -84,16 +86,17 @@ class Grid:
         for k, n in enumerate(self.shape):
             i0 = np.clip(np.floor(idx[k]), 0, n - 2)
             base[k], frac[k] = i0, np.clip(idx[k] - i0, 0.0, 1.0)
-        out = np.zeros(pts.shape[1:])
+        out = np.zeros(values.shape[: values.ndim - self.ndim] + pts.shape[1:])
         for corner in np.ndindex(*(2,) * self.ndim):
             w = np.ones(pts.shape[1:])
             index = []
             for k, c in enumerate(corner):
                 w = w * (frac[k] if c else 1.0 - frac[k])
                 index.append(base[k] + c)
-            out = out + w * values[tuple(index)]
+            out = out + w * values[(Ellipsis, *index)]
         return np.where(inside, out, np.nan)
 
-    def gradient(self, values: np.ndarray, points) -> np.ndarray:
-        """Gradient of the multilinear interpolant of central differences at points (ndim, ...)."""
-        return np.stack([self.interpolate(g, points) for g in np.gradient(values, *self.spacing)])
+    def gradient_fields(self, values: np.ndarray) -> np.ndarray:
+        """Central-difference gradient of a node field: (ndim, *self.shape); its multilinear
+        interpolant (interpolate) is the gradient between nodes."""
+        return np.stack(np.gradient(values, *self.spacing))

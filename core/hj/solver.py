@@ -49,7 +49,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import partial
+from functools import cached_property, partial
 
 import numpy as np
 
@@ -152,6 +152,12 @@ class ReachTube:
     @property
     def final(self) -> np.ndarray:
         return self.values[-1]
+
+    @cached_property
+    def gradients(self) -> np.ndarray:
+        """Each snapshot's gradient field (n_outputs + 1, ndim, *grid.shape), made once per tube: a
+        feedback law (core.rcam.hamiltonian.min_time_feedback) reads it at every step."""
+        return np.stack([self.grid.gradient_fields(v) for v in self.values])
 
     def value_at(self, horizon: float) -> np.ndarray:
         """Snapshot at the largest output time <= horizon."""

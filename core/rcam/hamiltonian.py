@@ -288,12 +288,12 @@ def min_time_feedback(tube, model: VGammaModel, gamma, V, phi=0.0, beta=0.0, tim
     """
     grid = tube.grid
     points = np.stack([gamma, V])
-    inside = np.stack([grid.interpolate(v, points) <= 0 for v in tube.values])  # (K, n)
+    inside = grid.interpolate(tube.values, points) <= 0  # (K, n)
     k = np.where(inside.any(axis=0), inside.argmax(axis=0), len(tube.values) - 1)
     grad = np.zeros((2,) + np.shape(gamma))
     for level in np.unique(k):
         sel = k == level
-        grad[:, sel] = grid.gradient(tube.values[level], points[:, sel])
+        grad[:, sel] = grid.interpolate(tube.gradients[level], points[:, sel])
     grad = np.nan_to_num(grad)
     thrusts = np.array([model.T_min, model.T_max])
     alphas = np.linspace(model.alpha_min, model.alpha_max, n_alpha)

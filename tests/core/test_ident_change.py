@@ -346,9 +346,24 @@ def test_the_carried_prior_adds_to_the_data_as_a_gaussian_prior():
     np.testing.assert_allclose(got_cov, want_cov, rtol=1e-8)
 
 
+DRAG_SIGMA_SEEDS = (0, 1, 2, 3, 4, 5)
+
+
+def _drag_sigmas(seed: int) -> list[tuple[float, np.ndarray, bool]]:
+    """(t, sigma of CD0 CDa CDa2, adapting) of every update from 21 s on, 100 s of the icing step."""
+    _, rec = _record("icing", seed, 100.0, step=True)
+    return [(t, r.c_sigma[:3].copy(), r.adapting) for t, r in _updates(rec.sensors) if t >= 21.0]
+
+
+@pytest.fixture(scope="module")
+def drag_sigma_updates() -> dict[int, list]:
+    with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:  # the seeds are independent
+        return dict(zip(DRAG_SIGMA_SEEDS, pool.map(_drag_sigmas, DRAG_SIGMA_SEEDS)))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
-def test_the_drag_sigma_moves_without_one_update_jumps_after_an_icing_step(seed):
+@pytest.mark.parametrize("seed", DRAG_SIGMA_SEEDS)
+def test_the_drag_sigma_moves_without_one_update_jumps_after_an_icing_step(seed, drag_sigma_updates):
     """Two sources of one-update jumps of the drag posterior, both removed:
 
     * core.identification.online.carried_prior_weight: the prior carried across a restart fades out
@@ -361,8 +376,7 @@ def test_the_drag_sigma_moves_without_one_update_jumps_after_an_icing_step(seed)
       settled updates in the first 10 s after the step (seeds 0-5: 2.58, 1.13, 1.06, 1.42, 1.51,
       1.06); averaged, by at most 1.17x. CDa and CDa2 still double in one update of seed 0 (26 s, a
       disagreement 15x their variance), which the averaging does not hide."""
-    _, rec = _record("icing", seed, 100.0, step=True)
-    updates = [(t, r.c_sigma[:3].copy(), r.adapting) for t, r in _updates(rec.sensors) if t >= 21.0]
+    updates = drag_sigma_updates[seed]
     settled = [(a, b) for a, b in zip(updates, updates[1:]) if not a[2] and not b[2]]
     level = max(b[1][0] / a[1][0] for a, b in settled)
     late = np.array([b[1] / a[1] for a, b in zip(updates, updates[1:]) if a[0] >= 30.0])

@@ -5,6 +5,7 @@ alpha range (the identification model's effective coefficients, core.identificat
 6-7 with the tail's lift, here the 737's elevator lift)."""
 
 import csv
+import functools
 import json
 import subprocess
 import tomllib
@@ -42,6 +43,7 @@ def _manoeuvre(t: float, rng_phase: np.ndarray) -> tuple[float, float]:
     return elevator, throttle
 
 
+@functools.cache  # both coverage tests fly the same 20 seeds (12 s each); the arrays are read-only
 def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
     """JSBSim 737 trimmed at 140 m/s, 3000 m, clean, fuel frozen (the aircraft file's mass), then
     the seed's manoeuvre; every step's sensor values (SI) and JSBSim's own aerodynamic forces."""
@@ -66,6 +68,8 @@ def fly_737(seed: int, duration_s: float = 60.0) -> dict[str, np.ndarray]:
     assert mass_kg(fdm) == pytest.approx(load_aircraft("737").mass, rel=1e-4)  # the file's mass is the flown one
     out = dict(zip(SAMPLE_FIELDS, np.array(rows).T))
     out["CL"], out["CD"] = np.array(coefficients).T
+    for column in out.values():
+        column.flags.writeable = False
     return out
 
 

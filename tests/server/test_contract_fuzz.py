@@ -8,7 +8,10 @@ schema forbids; and a rejected request must change nothing.
 
 "Nothing changed" is read from the frames: before each request the server flies a quiet inline
 scenario (no events, a day long), so that a reset, a scenario start or an injection that got
-through would show in `scenario.name` / `scenario.events_applied`.
+through would show in `scenario.name` / `scenario.events_applied`. Reading it waits for two frames
+(40-80 ms, most of a request's cost: 775 POSTs took 70 s checked one by one), so rejections are
+checked together: every REJECTIONS_PER_CHECK of them, before every request that may be accepted
+(all but the negative data) and at the module's end; a failure names the batch.
 """
 
 from __future__ import annotations
@@ -63,6 +66,22 @@ def api_schema(server):
 
 
 QUIET_STATE = {"name": "fuzz_quiet", "events_applied": [], "events_count": 0}
+REJECTIONS_PER_CHECK = 10
+
+
+@pytest.fixture(scope="module")
+def unchecked(server):
+    """The rejected requests since the state was last read; read once more at the module's end."""
+    rejected: list[str] = []
+    yield rejected
+    check_unchanged(server.http, rejected)
+
+
+def check_unchanged(http: httpx.Client, rejected: list[str]) -> None:
+    if rejected:
+        state = scenario_state(http)
+        assert state == QUIET_STATE, f"one of these rejected requests changed the state to {state}: {rejected}"
+        rejected.clear()
 
 
 def quiet(http: httpx.Client) -> None:
@@ -76,14 +95,17 @@ schema = schemathesis.pytest.from_fixture("api_schema")
 
 
 @schema.parametrize()
-def test_every_answer_follows_the_contract_and_rejections_change_nothing(case, server):
+def test_every_answer_follows_the_contract_and_rejections_change_nothing(case, server, unchecked):
     if case.method != "POST":  # GETs change nothing whatever they answer
         case.call_and_validate(checks=CHECKS)
         return
-    response = case.call_and_validate(checks=CHECKS)
+    if case.meta is None or case.meta.generation.mode is not GenerationMode.NEGATIVE:
+        check_unchanged(server.http, unchecked)  # before a request that may change the state
+    response = case.call_and_validate(checks=CHECKS)  # negative data accepted fails here
     if response.status_code < 400:
+        assert not unchecked, f"accepted {case.method} {case.path} {case.body!r} after unchecked rejections"
         quiet(server.http)  # what it started, undone for the next request
     else:
-        assert scenario_state(server.http) == QUIET_STATE, (
-            f"{case.method} {case.path} {case.body!r} -> {response.status_code} changed the state"
-        )
+        unchecked.append(f"{case.method} {case.path} {case.body!r} -> {response.status_code}")
+        if len(unchecked) >= REJECTIONS_PER_CHECK:
+            check_unchanged(server.http, unchecked)
