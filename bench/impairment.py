@@ -1,6 +1,6 @@
 """Benchmark of the seconds after an impairment (issue 15, "What it must show").
 
-    python bench/impairment.py [--speed 2] [--quick] [--case NAME ...] [--settle-s 30] [--json FILE]
+    python bench/impairment.py [--speed 1] [--quick] [--case NAME ...] [--settle-s 30] [--json FILE]
                                [--frames FILE]
 
 Flies each case below on a running `sfe serve` (a subprocess on a free loopback port, one in
@@ -31,7 +31,9 @@ tail term), the offset switching at a step and interpolated linearly across a ra
 Goals: detect <= 1 s, 3 kt <= 3 s after t_end, optimistic and optim fp 0 s.
 
 Times are in simulated seconds; frames arrive every `speed / frame_rate_hz` simulated seconds
-(0.1 s at 2x), and an exact re-solve's wall time counts `speed` times over in simulated time.
+(0.04 s at the default real time, 0.1 s at 2x), and an exact re-solve's or an identification
+update's wall time counts `speed` times over in simulated time: the product flies at 1x, faster
+runs (tests/server/test_server_modes.py: 2x, for the suite's budget) measure a slower system.
 """
 
 from __future__ import annotations
@@ -311,7 +313,9 @@ def table(rows: dict[str, dict]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--speed", type=float, default=2.0, help="simulated seconds per wall second (default 2)")
+    ap.add_argument(
+        "--speed", type=float, default=1.0, help="simulated seconds per wall second (default 1: the product's)"
+    )
     ap.add_argument("--settle-s", type=float, default=30.0, help="flown after the event's end (default 30 s)")
     ap.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
     ap.add_argument("--case", action="append", choices=[c.name for c in CASES], help="only this case (repeatable)")

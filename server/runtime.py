@@ -616,6 +616,7 @@ class Runtime:
                 beta=state.beta_rad,
                 sigma=est.sigma,
                 altitude_m=state.altitude_m,
+                window_start_s=est.window_start_s,
             ),
             now,
         )

@@ -89,6 +89,11 @@ class EnvelopeRequest:
     beta: float
     sigma: np.ndarray | None
     altitude_m: float
+    # where the identification window starts: its last restart at a detected change
+    # (IdentificationResult.change_t_s; None before any, and in oracle mode). Not in the key: it
+    # tells a posterior widened by a restart from one that fluctuates within a window
+    # (Shown.widened_in_window)
+    window_start_s: float | None = None
 
     @property
     def key(self) -> tuple:
@@ -264,6 +269,7 @@ class Shown:
     key: tuple | CoarseFor  # CoarseFor for a coarse envelope
     source: EnvelopeSource
     matched_wall: float  # last time it applied to the estimate
+    window_start_s: float | None = None  # the request's (EnvelopeRequest.window_start_s)
 
     def applies(self, req: EnvelopeRequest) -> bool:
         return self.key.covers(req) if isinstance(self.key, CoarseFor) else self.key == req.key
@@ -278,6 +284,22 @@ class Shown:
         # a posterior that has narrowed by any amount: the shown envelope is the more conservative
         # one (robust to the wider posterior), the database's answer more conservative still
         return all(b - a <= NEAR_KEY_STEPS for a, b in zip(self.key[2:4], req.key[2:4], strict=True))
+
+    def widened_in_window(self, req: EnvelopeRequest) -> bool:
+        """An exact envelope solved for req's configuration, bank and altitude within the same
+        identification window (no restart since), for a posterior of any width: the posterior of a
+        window of a few seconds (after a change) widens and narrows from update to update (its
+        drag margin, the largest relative sigma over [alpha_min, alpha_max], went 0.07 -> 0.19 ->
+        0.09 in 1 s after an icing step, at its alpha_max end) while the exact envelopes for
+        consecutive updates differed by 1-2 kt, and the database's answer, 3-7 kt more conservative,
+        flashed up for the 2-3 frames of each solve. A restart (a detected change) is not this."""
+        return (
+            self.source == "exact"
+            and not isinstance(self.key, CoarseFor)
+            and self.key[4:] == req.key[4:]
+            and self.window_start_s is not None
+            and self.window_start_s == req.window_start_s
+        )
 
     def near(self, req: EnvelopeRequest) -> bool:
         """`moved_within` with the lift and drag scales each within NEAR_KEY_STEPS key steps of
@@ -329,6 +351,7 @@ class EnvelopeManager:
         self._pool: ProcessPoolExecutor | None = None
         self._future: Future | None = None
         self._future_key: tuple | None = None
+        self._future_window: float | None = None  # the submitted request's window_start_s
         self._future_submitted = 0.0
         self._exact_key_done: tuple | None = None
         self._waiting_since: float | None = None  # a moved estimate waits for its exact solve (EXACT_WAIT_S)
@@ -441,10 +464,13 @@ class EnvelopeManager:
 
     def _waits_for_exact(self, req: EnvelopeRequest, now: float) -> bool:
         """Whether the shown exact envelope stays up while the exact solve for req runs: req moved
-        within it (`Shown.moved_within`), the worker is up (it solves req next, `_poll_exact`), and
-        EXACT_WAIT_S has not passed since the estimate left the shown envelope."""
+        within it (`Shown.moved_within`) or its posterior widened within the same identification
+        window (`Shown.widened_in_window`), the worker is up (it solves req next, `_poll_exact`),
+        and EXACT_WAIT_S has not passed since the estimate left the shown envelope."""
         shown = self.shown
-        if shown is None or not shown.moved_within(req) or self.worker_pid is None or self.worker_fault:
+        if shown is None or self.worker_pid is None or self.worker_fault:
+            return False
+        if not (shown.moved_within(req) or shown.widened_in_window(req)):
             return False
         if self._waiting_since is None:
             self._waiting_since = now
@@ -466,8 +492,8 @@ class EnvelopeManager:
             other_configuration=shown is not None and req is not None and not shown.same_aircraft(req),
         )
 
-    def _show(self, env, key, source, now) -> None:
-        self.shown = Shown(envelope=env, key=key, source=source, matched_wall=now)
+    def _show(self, env, key, source, now, window_start_s: float | None = None) -> None:
+        self.shown = Shown(envelope=env, key=key, source=source, matched_wall=now, window_start_s=window_start_s)
 
     def _from_database(self, req: EnvelopeRequest, now: float) -> None:
         self._database_key_tried = req.key
@@ -484,7 +510,7 @@ class EnvelopeManager:
             problem = f"database interpolation failed: {err}"
         self.last_database_s = time.perf_counter() - t0
         if problem is None:
-            self._show(env, req.key, "database", now)
+            self._show(env, req.key, "database", now, req.window_start_s)
             self.problems.pop("database", None)
         else:
             self.problems["database"] = problem
@@ -523,12 +549,13 @@ class EnvelopeManager:
                 # anything shown unless a database envelope for the current estimate is up.
                 current_db = self.shown is not None and self.shown.source == "database" and self.shown.key == key
                 if fkey == key or not current_db:
-                    self._show(env, fkey, "exact", now if fkey == key else self._future_submitted)
+                    when = now if fkey == key else self._future_submitted
+                    self._show(env, fkey, "exact", when, self._future_window)
             else:
                 self.problems["exact"] = problem
         shown_exact = self.shown is not None and self.shown.source == "exact" and self.shown.key == key
         if self._future is None and not shown_exact and self._exact_key_done != key and self._pool is not None:
-            self._future_key = key
+            self._future_key, self._future_window = key, req.window_start_s
             self._future_submitted = now
             try:
                 self._future = self._pool.submit(

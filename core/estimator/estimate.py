@@ -31,6 +31,7 @@ class Estimate:
     converged: bool
     n_samples: int = 0
     adapting: bool = False  # a change was detected and the estimate has not settled yet
+    window_start_s: float | None = None  # the identification window's last restart (change_t_s)
 
 
 def coefficient_scales(c, c_nominal, alpha_min: float, alpha_max: float) -> tuple[float, float]:
@@ -76,6 +77,7 @@ def identified_estimate(params, truth_condition: AircraftCondition, result) -> E
         converged=bool(result.converged),
         n_samples=int(result.n_samples),
         adapting=bool(result.adapting),
+        window_start_s=result.change_t_s,
     )
 
 

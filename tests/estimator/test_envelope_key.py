@@ -20,9 +20,15 @@ from core.rcam.parameters import load_rcam
 from core.rcam.vgamma import vgamma_model
 
 
-def _request(sigma, cond=AircraftCondition(), phi=0.0, altitude_m=900.0) -> EnvelopeRequest:
+def _request(sigma, cond=AircraftCondition(), phi=0.0, altitude_m=900.0, window_start_s=None) -> EnvelopeRequest:
     return EnvelopeRequest(
-        model=vgamma_model(load_rcam(), cond), condition=cond, phi=phi, beta=0.0, sigma=sigma, altitude_m=altitude_m
+        model=vgamma_model(load_rcam(), cond),
+        condition=cond,
+        phi=phi,
+        beta=0.0,
+        sigma=sigma,
+        altitude_m=altitude_m,
+        window_start_s=window_start_s,
     )
 
 
@@ -167,3 +173,31 @@ def test_a_moved_estimate_waits_for_its_exact_solve_at_most_exact_wait_s():
     manager.update(base, 3.0)
     manager.update(far, 3.01)  # no worker to wait for: the database at once
     assert manager.shown.source == "database" and db.queries == 4
+
+
+def test_a_posterior_widened_within_its_window_waits_for_its_exact_solve():
+    """Shown.widened_in_window: a posterior 3x wider within the same identification window (the
+    short window after a change, whose width fluctuates from update to update) keeps the shown exact
+    envelope up, aged, for EXACT_WAIT_S while the exact solve runs, as a moved estimate does; then
+    the database answers. Widened by a restart (another window start) or before any change was
+    detected (no window start): the database's answer at once."""
+    V, gamma = np.linspace(60.0, 140.0, 5), np.linspace(-0.2, 0.2, 5)
+    db = _CountingDatabase(V, gamma)
+    manager = EnvelopeManager(db, V, gamma, 5.0, exact=False)
+    manager.worker_pid = 1
+    cond = AircraftCondition(lift_scale=0.9)
+    base, wide = (_request(s * STEADY, cond, window_start_s=20.0) for s in (1.0, 9.0))
+    assert wide.key[3] - base.key[3] > NEAR_KEY_STEPS  # the drag margin: beyond Shown.moved_within
+    manager._show(object(), base.key, "exact", 0.0, 20.0)
+    assert not manager.shown.moved_within(wide) and manager.shown.widened_in_window(wide)
+    for t in (1.0, 1.0 + 0.9 * EXACT_WAIT_S):
+        manager.update(wide, t)
+        assert manager.shown.source == "exact" and manager.shown.key == base.key and db.queries == 0
+    manager.update(wide, 1.0 + 1.01 * EXACT_WAIT_S)
+    assert manager.shown.source == "database" and manager.shown.key == wide.key and db.queries == 1
+    for window_start_s, width in ((20.5, 10.0), (None, 11.0)):  # each a key the database has not answered
+        manager._show(object(), base.key, "exact", 0.0, None if window_start_s is None else 20.0)
+        manager.update(base, 2.0)  # applies: no wait pending
+        manager.update(_request(width * STEADY, cond, window_start_s=window_start_s), 2.01)
+        assert manager.shown.source == "database", window_start_s
+    assert db.queries == 3
