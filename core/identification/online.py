@@ -360,11 +360,16 @@ class OnlineIdentifier:
         mom = map_estimate([moment], self._m0, self._Lm, w0_inv=w0)
         span = blocks[-1][0] - blocks[0][0] + self._block_duration()
         c_cov = force.cov
+        self._disagreements_next = None
         if self.structure_error:
             disagreements = structure_disagreements(
                 [state, accel], force.precisions, force.theta, force.cov, self._c0, self._Lc, self.c_free
             )
-            c_cov = widened_covariance(force.cov, self._smoothed(disagreements, span), self.c_free)
+            if span >= self.min_window_s:
+                disagreements = self._smoothed(disagreements)
+            else:
+                disagreements = [_without_drag(d) for d in disagreements]
+            c_cov = widened_covariance(force.cov, disagreements, self.c_free)
         theta = force.theta
         if self._carried is not None and self.change is not None:
             weight = carried_prior_weight(self._t_last - self.change.t_s, self.window_s)
@@ -393,16 +398,12 @@ class OnlineIdentifier:
             window_s=float(span),
         )
 
-    def _smoothed(self, disagreements: list[np.ndarray], window_s: float) -> list[np.ndarray]:
+    def _smoothed(self, disagreements: list[np.ndarray]) -> list[np.ndarray]:
         """The processes' structure disagreements (posterior.structure_disagreements) averaged over
         the updates of the last STRUCTURE_SMOOTHING_S of sample time whose windows spanned
-        min_window_s, this one included, before their positive part is taken (a shorter window's
-        are its own: they shrink fast as its data grow); what update() commits when its estimate is
-        final."""
-        long_enough = window_s >= self.min_window_s
-        self._disagreements_next = (self._t_last, disagreements) if long_enough else None
-        if not long_enough:
-            return disagreements
+        min_window_s, this one included, before their positive part is taken; what update() commits
+        when its estimate is final."""
+        self._disagreements_next = (self._t_last, disagreements)
         while self._disagreements and self._disagreements[0][0] <= self._t_last - STRUCTURE_SMOOTHING_S + 1e-9:
             self._disagreements.popleft()
         recent = [d for _, d in self._disagreements] + [disagreements]
@@ -446,6 +447,21 @@ class OnlineIdentifier:
             if log_b > threshold and (best is None or log_b > best.log_bayes_factor):
                 best = ChangePoint(t_s=float(t[j[k]]), log_bayes_factor=log_b, model=model)
         return best
+
+
+def _without_drag(disagreement: np.ndarray) -> np.ndarray:
+    """A window shorter than min_window_s widens its lift, not its drag polar: in a few seconds of
+    data both processes' drag estimates are poorly determined and their disagreement is their noise
+    and the transient after a change. Widened by it, the drag posterior of the 1-3 s window
+    restarted at an icing ramp's end rested on the carried prior alone and lay beyond 2 sigma of the
+    truth's fit in 22-33 % of the updates (rms z 1.7, 6 seeds); without it in none (rms z 0.4), with
+    sigma 0.0066 instead of 0.0087 (after a step 0.0062 instead of 0.0091). The tail's lift terms
+    keep theirs (unwidened, CL_q lay 3.4 sigma off 2 s after the ramp). The drag polar's (CD0, CDa,
+    CDa2) are the first of the free coefficients."""
+    out = disagreement.copy()
+    out[:3, :] = 0.0
+    out[:, :3] = 0.0
+    return out
 
 
 def _noise_variances(result: IdentificationResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior
+from core.identification import OnlineIdentifier, ProcessStats, gaussian_posterior, truth_fit
 from core.identification.change import locate_change, split_log_bayes_factors
 from core.identification.monitor import InnovationMonitor, SampleScreen, SampleTest, SequentialTest
 from core.identification.online import MIN_WINDOW_S, UPDATE_PERIOD_S
@@ -246,6 +246,46 @@ def test_a_ramp_is_flagged_within_1_s_and_the_estimate_reaches_the_new_aircraft_
     assert start < alarm <= start + 1.0
     assert alarm < first <= start + 2.0
     assert after_end <= 3.0
+
+
+HIGH_SPEED_ALPHA_RAD = 0.01  # the alpha of the high-speed red limit (about 0.6 deg at 200 kt)
+RAMP_SEEDS = (0, 1, 2, 3, 4, 5)
+
+
+def _drag_z_after_the_ramp(seed: int) -> list[float]:
+    """(CD(alpha) - the truth's fit) / its sigma at HIGH_SPEED_ALPHA_RAD, for every update in the 3 s
+    after an icing ramp's end; the fit over the flight from 1 s after the end on (the iced aircraft)."""
+    scenario, rec = _record("icing", seed, 50.0)
+    ev = scenario.events[0]
+    end = ev.at_s + ev.ramp_s
+    t = rec.truth[:, COL["t_s"]]
+    iced = t > end + 1.0
+    fit = truth_fit(load_rcam(), rec.truth[iced], rec.CL[iced], rec.CD[iced])
+    a = HIGH_SPEED_ALPHA_RAD
+    out = []
+    for t_u, r in _updates(rec.sensors):
+        if end < t_u <= end + 3.0:
+            w = np.zeros(r.theta.size)
+            w[:3] = 1.0, a, a * a
+            out.append(float(w @ (r.theta - fit) / np.sqrt(w @ r.theta_cov @ w)))
+    return out
+
+
+@pytest.mark.slow
+def test_the_drag_posterior_after_a_ramp_is_not_overconfident():
+    """The window restarted at an icing ramp's end holds 1-3 s of data: its drag at the high-speed
+    limit's alpha lies within 2 sigma of the truth's fit in every update of those 3 s (6 seeds).
+    Widened in its drag by the short window's own model-structure disagreements (now its lift only,
+    core.identification.online._without_drag), 22-33 % of those updates lay beyond (rms z 1.65, up
+    to 3.7; the high-speed limit up to 5 kt optimistic while adapting, bench/impairment.py)."""
+    with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:  # the seeds are independent
+        z = np.concatenate(list(pool.map(_drag_z_after_the_ramp, RAMP_SEEDS)))
+    print(
+        f"drag z at alpha {HIGH_SPEED_ALPHA_RAD} rad, 0-3 s after the ramp: rms {np.sqrt(np.mean(z**2)):.2f}, "
+        f"max |z| {np.abs(z).max():.2f} over {z.size} updates"
+    )
+    assert z.size >= 6 * 5 and np.all(np.abs(z) < 2.0)
+    assert np.sqrt(np.mean(z**2)) <= 1.0  # calibrated, not just inside
 
 
 @pytest.fixture(scope="module")
