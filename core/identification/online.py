@@ -368,7 +368,7 @@ class OnlineIdentifier:
             if span >= self.min_window_s:
                 disagreements = self._smoothed(disagreements)
             else:
-                disagreements = [_without_drag(d) for d in disagreements]
+                disagreements = [_without_drag(d, self.c_free) for d in disagreements]
             c_cov = widened_covariance(force.cov, disagreements, self.c_free)
         theta = force.theta
         if self._carried is not None and self.change is not None:
@@ -449,18 +449,19 @@ class OnlineIdentifier:
         return best
 
 
-def _without_drag(disagreement: np.ndarray) -> np.ndarray:
+def _without_drag(disagreement: np.ndarray, free: np.ndarray | None) -> np.ndarray:
     """A window shorter than min_window_s widens its lift, not its drag polar: in a few seconds of
     data both processes' drag estimates are poorly determined and their disagreement is their noise
     and the transient after a change. Widened by it, the drag posterior of the 1-3 s window
     restarted at an icing ramp's end rested on the carried prior alone and lay beyond 2 sigma of the
     truth's fit in 22-33 % of the updates (rms z 1.7, 6 seeds); without it in none (rms z 0.4), with
     sigma 0.0066 instead of 0.0087 (after a step 0.0062 instead of 0.0091). The tail's lift terms
-    keep theirs (unwidened, CL_q lay 3.4 sigma off 2 s after the ramp). The drag polar's (CD0, CDa,
-    CDa2) are the first of the free coefficients."""
+    keep theirs (unwidened, CL_q lay 3.4 sigma off 2 s after the ramp). The disagreement is over
+    the free coefficients, the drag polar's (CD0, CDa, CDa2) first among them."""
+    n_drag = 3 if free is None else int(np.count_nonzero(np.asarray(free, bool)[:3]))
     out = disagreement.copy()
-    out[:3, :] = 0.0
-    out[:, :3] = 0.0
+    out[:n_drag, :] = 0.0
+    out[:, :n_drag] = 0.0
     return out
 
 
