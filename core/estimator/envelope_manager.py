@@ -279,11 +279,12 @@ class Shown:
         most NEAR_KEY_STEPS key steps narrower than req's in its robust margins and any amount
         wider: req differs by the estimate's move and a narrowing posterior only, not by a widened
         one (a detected change) or a manoeuvre."""
-        if self.source != "exact" or isinstance(self.key, CoarseFor) or self.key[4:] != req.key[4:]:
+        key = self.key
+        if isinstance(key, CoarseFor) or not self._exact_for_the_flight_of(req):
             return False
         # a posterior that has narrowed by any amount: the shown envelope is the more conservative
         # one (robust to the wider posterior), the database's answer more conservative still
-        return all(b - a <= NEAR_KEY_STEPS for a, b in zip(self.key[2:4], req.key[2:4], strict=True))
+        return all(b - a <= NEAR_KEY_STEPS for a, b in zip(key[2:4], req.key[2:4], strict=True))
 
     def widened_in_window(self, req: EnvelopeRequest) -> bool:
         """An exact envelope solved for req's configuration, bank and altitude within the same
@@ -294,12 +295,15 @@ class Shown:
         consecutive updates differed by 1-2 kt, and the database's answer, 3-7 kt more conservative,
         flashed up for the 2-3 frames of each solve. A restart (a detected change) is not this."""
         return (
-            self.source == "exact"
-            and not isinstance(self.key, CoarseFor)
-            and self.key[4:] == req.key[4:]
+            self._exact_for_the_flight_of(req)
             and self.window_start_s is not None
             and self.window_start_s == req.window_start_s
         )
+
+    def _exact_for_the_flight_of(self, req: EnvelopeRequest) -> bool:
+        """An exact envelope solved for req's configuration, bank and altitude (the key after the
+        scales and their margins)."""
+        return self.source == "exact" and not isinstance(self.key, CoarseFor) and self.key[4:] == req.key[4:]
 
     def near(self, req: EnvelopeRequest) -> bool:
         """`moved_within` with the lift and drag scales each within NEAR_KEY_STEPS key steps of

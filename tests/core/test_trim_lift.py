@@ -13,7 +13,7 @@ from core.identification import identify_samples, trim_elevator, trimmed_polar
 from core.identification.online import change_times
 from core.rcam.parameters import load_rcam
 from core.rcam.truth.rcam6dof import trimmed_lift
-from core.rcam.truth.simulator import Simulator, scenario_trimmed_lift
+from core.rcam.truth.simulator import ORACLE_LIFT_SPAN, Simulator, scenario_trimmed_lift
 from core.scenario import load_scenario
 from core.sensors import SAMPLE_FIELDS
 from server.runtime import RuntimeConfig  # the server's settings
@@ -114,6 +114,16 @@ def test_the_oracle_flies_the_truths_trimmed_lift(rcam):
     assert est.condition.lift_scale == pytest.approx(0.8 * 0.885 * 1.01, abs=0.01)
     assert est.condition.drag_scale == 1.2
     np.testing.assert_allclose(oracle_estimate(rcam, iced).c, [*(1.2 * rcam.c[:3]), *(0.8 * rcam.c[3:])])  # Table 1
+
+
+def test_the_oracle_trims_over_the_value_databases_scale_span():
+    """ORACLE_LIFT_SPAN is the span of the database's lift and drag scale nodes (core.rcam.database
+    DEFAULT_LATTICE), kept as data beside OracleLift so that the truth simulator does not import the
+    level-set solver; a lattice moved without it fails here."""
+    from core.rcam.database import DEFAULT_LATTICE
+
+    spans = tuple((min(DEFAULT_LATTICE[a]), max(DEFAULT_LATTICE[a])) for a in ("lift_scale", "drag_scale"))
+    assert ORACLE_LIFT_SPAN == spans
 
 
 def _level_thrust_term() -> float:
