@@ -9,7 +9,9 @@ for every scenario start), --speed times real time), each case an
 inline scenario started with POST /api/scenario, and records every frame of `WS /ws/pfd`. Per case,
 in simulated seconds after the event (`t_event`; a ramp ends at `t_end`):
 
-* detect: the first identified frame whose reasons say `identification adapting`;
+* detect: the first identified frame whose reasons say that the aircraft or its sensors changed:
+  `identification adapting` (the aerodynamics) or the air-data monitor's `airspeed suspect` (a
+  sensor fault, core/estimator/air_data.py);
 * degraded: the first identified frame with status `degraded`;
 * 3 kt: from when on the identified low- and high-speed red limits stay within 3 kt of the
   reference (the first frame after which no frame leaves it);
@@ -59,6 +61,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # this checkout's core, as the server subprocess (cwd REPO) uses
 
 from core.atmosphere import FPM_PER_MPS  # noqa: E402
+from core.estimator.air_data import AIRSPEED_SUSPECT  # noqa: E402
+from core.estimator.pipeline import IDENTIFICATION_ADAPTING  # noqa: E402
 from core.scenario import load_scenario  # noqa: E402
 
 START_S = 180.0  # server start-up, first envelope included (cold caches on a shared machine)
@@ -67,6 +71,7 @@ POST_WINDOW_S = 10.0  # settled offset over the run's last 10 s
 WITHIN_KT = 3.0
 OPTIMISTIC_KT = 5.0
 OPTIMISTIC_DEG = 1.0
+DETECTIONS = (IDENTIFICATION_ADAPTING, AIRSPEED_SUSPECT)  # status reasons that say a change was seen
 
 
 @dataclass(frozen=True)
@@ -197,7 +202,7 @@ class Series:
     lo: np.ndarray
     hi: np.ndarray
     status: list[str]
-    adapting: np.ndarray
+    detected: np.ndarray  # the frame says the aircraft or its sensors changed (module docstring)
     fp_lo: np.ndarray  # flight-path limits, deg
     fp_hi: np.ndarray
 
@@ -212,7 +217,7 @@ class Series:
             fp_lo=fp[:, 0],
             fp_hi=fp[:, 1],
             status=[f["status"] for f in frames],
-            adapting=np.array([any("identification adapting" in r for r in f["status_reasons"]) for f in frames]),
+            detected=np.array([any(r.startswith(DETECTIONS) for r in f["status_reasons"]) for f in frames]),
         )
 
 
@@ -263,7 +268,7 @@ def measure(ident: Series, oracle: Series, t_event: float, t_end: float) -> dict
         ok & after & ((ident.fp_lo < ref_fp_lo - OPTIMISTIC_DEG) | (ident.fp_hi > ref_fp_hi + OPTIMISTIC_DEG))
     )
     t_degraded = first(ident.t, degraded, t_event)
-    t_detect = first(ident.t, ident.adapting, t_event)
+    t_detect = first(ident.t, ident.detected, t_event)
     # optimistic frames once the data have shown the change (a data-driven detector cannot flag the
     # frames between the event and the screen of the first block that holds it: 0.05 s of data plus
     # up to one screen period)

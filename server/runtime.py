@@ -68,6 +68,7 @@ from core.estimator.status import StatusFilter, StatusHold
 from core.jsbsim.spec import nominal_scenario, truth_aircraft
 from core.rcam.parameters import RcamParameters, load_aircraft
 from core.scenario import Scenario, condition_at, load_scenario
+from core.sensors import SensorSample
 from server.database_build import DatabaseBuild
 from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
@@ -375,13 +376,13 @@ class Runtime:
                     rows = []
                     for _ in range(max(n, 0)):
                         self.sim.step(1)
-                        if self.identifier is not None:
-                            sample = self.sim.sensors()
-                            if sample is not None:
-                                self._samples.append(sample)
                         if self.air_data is not None:  # dropped-out channels included (NaN: held)
-                            rows.append(self.sim.sensor_row())
-                            self.air_data.update(rows[-1])
+                            # the air-data computer releases the samples with their airspeed bias
+                            # corrected (core.estimator.air_data), those of a step once it is sized
+                            for row in self.air_data.update(self.sim.sensor_row()):
+                                rows.append(row)
+                                if not np.isnan(row).any():  # the identification takes whole samples
+                                    self._samples.append(SensorSample.from_array(row))
                     if self.sample_screen is not None and rows:  # before the next frame (SampleScreen)
                         self.sample_screen.push(np.array(rows))
                 except Exception as err:
@@ -417,11 +418,13 @@ class Runtime:
                     for s in samples:
                         identifier.add(s)
                     # the full update every identification_period_s, the sequential test of the
-                    # blocks in between (core.identification.monitor: degraded within blocks of a change)
+                    # blocks in between (core.identification.monitor: degraded within blocks of a
+                    # change), and an update as soon as an alarm's change can be placed
                     due = time.monotonic() >= next_update
-                    if due:
+                    result = None if due else identifier.screen()
+                    if due or identifier.change_testable:
                         next_update = time.monotonic() + self.config.identification_period_s
-                    result = identifier.update() if due else identifier.screen()
+                        result = identifier.update()
                     if result is not None:
                         with self._lock:
                             if self.identifier is identifier:

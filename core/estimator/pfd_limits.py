@@ -18,7 +18,10 @@ interpolation of its zero crossing. The red edges come from the envelope's value
 gamma (speed tape) or V (VS tape) between grid rows/columns, and its zero crossing along the tape
 is interpolated between grid nodes.
 
-True airspeed is converted to IAS with the ISA density at the current altitude (core.atmosphere).
+True airspeed is converted to IAS with the ISA density at the current altitude (core.atmosphere),
+after adding the airspeed sensor's estimated bias (`reading_offset_mps`, core.estimator.air_data):
+the speed tape's pointer shows the reading, so a limit goes where the reading will be when the
+aircraft reaches it.
 Outside the envelope's grid nothing is known, so the red band runs on to the end of the tape's
 scale (`TapeScales`): the display never shows as safe a range nobody computed.
 """
@@ -123,14 +126,23 @@ def _interp_line(axis: np.ndarray, field: np.ndarray, x: float) -> np.ndarray | 
 
 
 def speed_tape(
-    model: VGammaModel, envelope, V, gamma, phi, beta, altitude_m, scales: TapeScales = TapeScales()
+    model: VGammaModel,
+    envelope,
+    V,
+    gamma,
+    phi,
+    beta,
+    altitude_m,
+    scales: TapeScales = TapeScales(),
+    reading_offset_mps: float = 0.0,
 ) -> tuple[Bands, Bands]:
-    """(amber, red) IAS-knot bands along V at the current gamma."""
-    v_lo, v_hi = cas_to_tas(np.array(scales.speed_kt) / KT_PER_MPS, altitude_m)
+    """(amber, red) IAS-knot bands along V at the current gamma, on the scale of an airspeed reading
+    `reading_offset_mps` above the true airspeed (module docstring)."""
+    v_lo, v_hi = cas_to_tas(np.array(scales.speed_kt) / KT_PER_MPS, altitude_m) - reading_offset_mps
     v_lo, v_hi = max(float(v_lo), 1.0), float(v_hi)
     line = np.linspace(v_lo, v_hi, scales.samples)
     # IAS along the line in one ISA evaluation; edges are interpolated on it (smooth, monotonic).
-    ias_line = tas_to_ias_kt(line, altitude_m)
+    ias_line = tas_to_ias_kt(line + reading_offset_mps, altitude_m)
     to_ias = lambda v: np.interp(v, line, ias_line)  # noqa: E731
     amber = _extend_to_scale(
         outside_intervals(line, equilibrium_margin(model, line, gamma, phi, beta)), v_lo, v_hi, to_ias, scales.speed_kt
@@ -196,10 +208,12 @@ def pfd_bands(
     altitude_m: float,
     bank_amber_rad: float = np.radians(35.0),
     scales: TapeScales = TapeScales(),
+    reading_offset_mps: float = 0.0,
 ) -> PfdBands:
     """All bands for one state. `envelope` (a ManeuveringEnvelope, or None for amber only) must
-    have been computed at this bank angle; `model` carries the coefficients and bounds in use."""
-    speed_amber, speed_red = speed_tape(model, envelope, V, gamma, phi, beta, altitude_m, scales)
+    have been computed at this bank angle; `model` carries the coefficients and bounds in use. `V`
+    is the true airspeed; `reading_offset_mps` the airspeed reading's bias (speed_tape)."""
+    speed_amber, speed_red = speed_tape(model, envelope, V, gamma, phi, beta, altitude_m, scales, reading_offset_mps)
     vs_amber, vs_red = vs_tape(model, envelope, V, gamma, phi, beta, scales)
     phi_max, _ = max_bank_angle(model, V, gamma)
     return PfdBands(

@@ -64,6 +64,13 @@ class FlightState:
     ground_contact: bool = False
     modes: AutopilotModes | None = None  # None where no autopilot flies (sfe limits)
     held: tuple[str, ...] = ()  # sensor channels holding their last value (air_data.py)
+    # the air-data computer's estimate of the airspeed sensor's bias, included in tas_mps (air_data.py)
+    airspeed_bias_mps: float = 0.0
+
+    @property
+    def true_airspeed_mps(self) -> float:
+        """The airspeed the limits are for: the reading less its estimated bias."""
+        return self.tas_mps - self.airspeed_bias_mps
 
     @classmethod
     def from_truth(cls, truth) -> FlightState:
@@ -218,16 +225,18 @@ def limits_frame(
     )
     if envelope.problem is not None:
         reasons = reasons + [envelope.problem]
+    # the envelope at the aircraft's airspeed, the speed tape's bands at the readings its limits show
     bands = pfd_bands(
         model,
         envelope.envelope,
-        state.tas_mps,
+        state.true_airspeed_mps,
         state.gamma_rad,
         state.phi_rad,
         state.beta_rad,
         state.altitude_m,
         bank_amber_rad,
         settings.scales,
+        reading_offset_mps=state.airspeed_bias_mps,
     )
     show = status != "failed"
     speed, vs = _tapes(bands, show)

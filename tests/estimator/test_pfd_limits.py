@@ -109,6 +109,24 @@ def test_red_edges_interpolate_the_value_function_between_rows_and_columns(nomin
     assert red_vs[1] == [pytest.approx(75.3 * np.sin(0.153) * FPM_PER_MPS, abs=0.01), 8000.0]
 
 
+def test_an_airspeed_bias_moves_every_speed_band_to_the_reading_its_edge_shows(nominal):
+    """With the airspeed reading 5 m/s high (core.estimator.air_data's sized bias), a limit goes where
+    the reading will be when the aircraft reaches it: the red edges of the envelope above at the IAS
+    of 61.23 + 5 and 100 + 5 m/s TAS, the amber (trim) edges at those of the true trim edges + 5."""
+    V = np.linspace(40, 160, 61)
+    gamma = np.linspace(-0.2, 0.2, 21)
+    VV, GG = np.meshgrid(V, gamma)
+    env = synthetic_envelope(V, gamma, np.maximum(60.0 + 100.0 * GG - VV, VV - 100.0))
+    amber, red = speed_tape(nominal, env, 75.0, 0.0123, 0.0, 0.0, 0.0, reading_offset_mps=5.0)
+    assert red == [
+        [0.0, pytest.approx(float(tas_to_ias_kt(66.23, 0.0)), abs=1e-3)],
+        [pytest.approx(float(tas_to_ias_kt(105.0, 0.0)), abs=1e-3), 400.0],
+    ]
+    lo, hi = fine_trim_edges_V(nominal, 0.0123)
+    assert amber[0][1] == pytest.approx(float(tas_to_ias_kt(lo + 5.0, 0.0)), abs=0.01)
+    assert amber[-1][0] == pytest.approx(float(tas_to_ias_kt(hi + 5.0, 0.0)), abs=0.01)
+
+
 def test_state_outside_the_grid_is_all_red(nominal):
     V = np.linspace(40, 160, 61)
     gamma = np.linspace(-0.2, 0.2, 21)

@@ -255,7 +255,7 @@ def test_identified_mode_shows_the_sensed_state_with_the_airspeed_bias(tmp_path)
 
 
 # -- issue 15: the bench's goals on the product configuration (bench/impairment.py, the same code)
-BENCH_CASES = ("icing_step", "icing_ramp", "stabilizer_-8")
+BENCH_CASES = ("icing_step", "icing_ramp", "stabilizer_-8", "airspeed_bias")
 
 
 @pytest.fixture(scope="module")
@@ -317,6 +317,19 @@ def test_icing_is_flagged_within_1_s_and_no_ok_frame_is_optimistic(impairment_ru
         assert 0.0 <= m["detect"] <= 1.0, (name, m["detect"])
         assert m["optimistic_after_detect_s"] == 0.0, (name, m)
         assert m["optimistic_s"] + m["optimistic_fp_s"] <= m["detect"], (name, m)
+
+
+@pytest.mark.slow
+def test_an_airspeed_bias_is_flagged_at_once_and_the_limits_stay_within_3_kt(impairment_runs):
+    """A +5 m/s airspeed bias (bench/impairment.py airspeed_bias): the air-data monitor flags it in
+    its first frame (`airspeed suspect`), sizes it against the inertial airspeed, and the limits,
+    looked up at the corrected airspeed and placed against the reading, stay within 3 kt of the
+    reference within 3 s (measured 0.0 s, every frame, at 1x; before the sizing the biased dynamic
+    pressure biased the identified model: 22.7-22.8 s), with no optimistic frame."""
+    m = impairment_runs["airspeed_bias"]
+    assert 0.0 <= m["detect"] <= 0.1 and 0.0 <= m["degraded"] <= 0.1, m
+    assert m["within_after_end"] <= 3.0 and m["within_share"] == 1.0, m
+    assert m["optimistic_s"] == 0.0 and m["optimistic_fp_s"] == 0.0, m
 
 
 @pytest.mark.slow
