@@ -220,11 +220,12 @@ def _exact_solve(model, V, gamma, phi, beta, sigma, horizon_s):
     return replace(env, forward_tube=None, backward_tube=None)
 
 
-def _coarse_solve(model, phi, beta, sigma, horizon_s):
-    """Coarse-worker entry point: core.rcam.envelope.coarse_envelope (plain numpy, nothing compiled)."""
+def _coarse_solve(model, phi, beta, sigma, horizon_s, extent):
+    """Coarse-worker entry point: core.rcam.envelope.coarse_envelope (plain numpy, nothing compiled)
+    over the exact grid's extent."""
     from core.rcam.envelope import coarse_envelope
 
-    return coarse_envelope(model, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma)
+    return coarse_envelope(model, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma, extent=extent)
 
 
 def _worker_ready() -> None:
@@ -607,7 +608,10 @@ class EnvelopeManager:
         starting = self._coarse_ready is not None and not self._coarse_ready.done()
         if self._coarse is None and stale and not done and not starting:
             solve_for = CoarseFor.of(req)
-            fut = self._coarse_pool.submit(_coarse_solve, req.model, req.phi, req.beta, solve_for.cov, self.horizon_s)
+            extent = ((self.V[0], self.V[-1]), (self.gamma[0], self.gamma[-1]))
+            fut = self._coarse_pool.submit(
+                _coarse_solve, req.model, req.phi, req.beta, solve_for.cov, self.horizon_s, extent
+            )
             if self.on_solved is not None:
                 on_solved = self.on_solved
                 fut.add_done_callback(lambda _: on_solved())

@@ -66,10 +66,11 @@ ENVELOPE_SETTINGS = SolverSettings(scheme="weno5", order=2, cfl=1.2, n_outputs=1
 TARGETS = ("rectangle", "trim")
 # The server's first envelope on a machine whose kernels are not compiled yet: the same scheme on the
 # plain-numpy backend (core/hj/solver.py, Hamiltonian.array_value: nothing to compile) over a 31 x 31
-# grid of the same extent (3.5 m/s x 1.5 deg cells), full grid (the narrow band is numba's). Labelled
+# grid of the same extent (the RCAM's: 3.5 m/s x 1.5 deg cells), full grid (the narrow band is numba's). Labelled
 # "coarse" and replaced by the exact solve once the kernels are ready.
-COARSE_V = np.linspace(45.0, 150.0, 31)
-COARSE_GAMMA = np.linspace(-0.4, 0.4, 31)
+COARSE_NODES = 31
+COARSE_V = np.linspace(DEFAULT_V[0], DEFAULT_V[-1], COARSE_NODES)
+COARSE_GAMMA = np.linspace(DEFAULT_GAMMA[0], DEFAULT_GAMMA[-1], COARSE_NODES)
 COARSE_SETTINGS = SolverSettings(scheme="weno5", order=3, cfl=1.2, n_outputs=1, dtype="float32", backend="numpy")
 
 
@@ -227,12 +228,23 @@ def maneuvering_envelope(
 
 
 def coarse_envelope(
-    model: VGammaModel, phi: float = 0.0, beta: float = 0.0, horizon_s: float = 5.0, sigma=None
+    model: VGammaModel,
+    phi: float = 0.0,
+    beta: float = 0.0,
+    horizon_s: float = 5.0,
+    sigma=None,
+    extent: tuple[tuple[float, float], tuple[float, float]] | None = None,
 ) -> ManeuveringEnvelope:
-    """The envelope on the COARSE grid with COARSE_SETTINGS (no compilation), source "coarse",
-    without the tubes' snapshots."""
+    """The envelope on a COARSE_NODES^2 grid over `extent` ((V_lo, V_hi), (gamma_lo, gamma_hi): the
+    exact grid's, which another aircraft's speed range sets; by default the default grid's) with
+    COARSE_SETTINGS (no compilation), source "coarse", without the tubes' snapshots."""
+    V, gamma = (
+        (COARSE_V, COARSE_GAMMA)
+        if extent is None
+        else (np.linspace(*extent[0], COARSE_NODES), np.linspace(*extent[1], COARSE_NODES))
+    )
     env = maneuvering_envelope(
-        model, COARSE_V, COARSE_GAMMA, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma, settings=COARSE_SETTINGS
+        model, V, gamma, phi=phi, beta=beta, horizon_s=horizon_s, sigma=sigma, settings=COARSE_SETTINGS
     )
     return replace(env, source="coarse", forward_tube=None, backward_tube=None)
 

@@ -92,3 +92,18 @@ def test_coarse_envelope_compiles_nothing(tmp_path):
     assert result["safe"] > 100 and result["kernels"] == []
     written = [p for p in tmp_path.rglob("*") if p.is_file()]
     assert written == [], written
+
+
+def test_the_coarse_envelope_spans_another_aircrafts_exact_grid():
+    """The server solves another aircraft's envelopes on its own speed axis (server.runtime.speed_axis:
+    54-246 m/s for JSBSim's 737); the coarse first envelope spans that axis too, so the 737's first
+    envelopes are not cut at the RCAM's 150 m/s (the level-flight speeds of its safe set reach past it)."""
+    from core.rcam.parameters import load_aircraft
+    from server.runtime import speed_axis
+
+    params = load_aircraft("737")
+    V = speed_axis(params)
+    env = coarse_envelope(vgamma_model(params), extent=((V[0], V[-1]), (-0.4, 0.4)))
+    assert env.V.size == 31 and env.V[0] == V[0] and env.V[-1] == V[-1]
+    level = env.safe[np.argmin(np.abs(env.gamma))]
+    assert level.any() and env.V[level].max() > 160.0, env.V[level]
