@@ -349,12 +349,10 @@ def test_no_ok_frame_is_optimistic_on_speed_after_a_stabilizer_ramp(impairment_r
 def test_red_limits_within_3_kt_of_the_reference_after_a_step_and_a_stabilizer_ramp(impairment_runs):
     """The stabilizer ramp: within 3 kt of the reference for good 3 s after its end at the latest
     (measured -0.1-0.2 s, bench/impairment.py). The icing step: from 3 s after it on, at least 95 %
-    of the frames within 3 kt (measured 96-100 % in 6 bench runs); the goal, every frame from 3 s
-    on, is met in some runs only (1.6-3.6 s in four bench runs with the structure disagreements
-    averaged, STRUCTURE_SMOOTHING_S): the
-    database's answer no longer flashes up while the restarted window's posterior narrows
-    (EXACT_WAIT_S), but the restarted window's drag sigma holds the high-speed limit 3.2-3.6 kt under
-    the reference for a second (issue 15)."""
+    of the frames within 3 kt (measured 98-100 %: at 1x in five bench runs 99-100 %, within 3 kt for
+    good from 2.4-3.2 s; 3.6 s in one run of this test at 2x); the goal, every frame from 3 s on, is
+    met in some runs only: the restarted window's robust high-speed limit stays up to 3.2 kt under
+    the reference (conservative) for a second while its drag posterior narrows (issue 15)."""
     stabilizer = impairment_runs["stabilizer_-8"]
     assert stabilizer["within_after_end"] <= 3.0, stabilizer
     step = impairment_runs["icing_step"]
@@ -367,11 +365,10 @@ def test_red_limits_within_3_kt_of_the_reference_after_a_step_and_a_stabilizer_r
 @pytest.mark.slow
 def test_red_limits_mostly_within_3_kt_of_the_reference_after_an_icing_ramp(impairment_runs):
     """From 3 s after the icing ramp's end on, the red limits are within 3 kt of the reference in at
-    least 80 % of the frames (measured 86-100 % in 10 bench runs; 71-77 % while the adapting window
-    restarted at log B > -6). The goal, every frame from 3 s after the end on, is met in some runs
-    only: a restart of the window or one update's structure-error widening 5-6 s after the end can
-    still move the high-speed limit by 3-10 kt for a second or two (within 3 kt from 1.4-9.9 s after
-    the end; 2.1-6.3 s in those four runs; issue 15)."""
+    least 80 % of the frames (measured 96-100 % in six bench runs at 1x). The goal, every frame from 3
+    s after the end on, is met in some runs only: 5-6 s after the end the window restarted at the end
+    still holds the high-speed limit 3.0-3.2 kt under the reference for a second (within 3 kt from
+    1.1-6.9 s after the end in those runs; issue 15)."""
     m = impairment_runs["icing_ramp"]
     print(
         f"icing ramp: within 3 kt from {m['within_after_end']:.1f} s after its end, {m['within_share']:.0%} of frames"
