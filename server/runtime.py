@@ -418,13 +418,11 @@ class Runtime:
                     for s in samples:
                         identifier.add(s)
                     # the full update every identification_period_s, the sequential test of the
-                    # blocks in between (core.identification.monitor: degraded within blocks of a
-                    # change), and an update as soon as an alarm's change can be placed
+                    # blocks in between (core.identification.monitor: degraded within blocks of a change)
                     due = time.monotonic() >= next_update
-                    result = None if due else identifier.screen()
-                    if due or identifier.change_testable:
+                    if due:
                         next_update = time.monotonic() + self.config.identification_period_s
-                        result = identifier.update()
+                    result = identifier.update() if due else identifier.screen()
                     if result is not None:
                         with self._lock:
                             if self.identifier is identifier:

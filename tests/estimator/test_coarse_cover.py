@@ -30,12 +30,11 @@ from core.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def posteriors():
-    """The server's identification every 0.5 s over the first 9 s of a nominal flight (seed 3: its
-    drag posterior widens from 5.5 s on as the window's structure widening comes in, the case the
-    containment test must refuse)."""
+    """The server's identification every 0.5 s over the first 7 s of a nominal flight (seed 3: its
+    posterior widens between 5.5 and 6.5 s, the case the containment test must refuse)."""
     params = load_rcam()
     sim, ident, out = Simulator(load_scenario("nominal"), seed=3), OnlineIdentifier(params), {}
-    for k in range(1, 19):
+    for k in range(1, 15):
         ident.add_many(sim.record(0.5).sensors)
         if k >= 2:
             out[k * 0.5] = ident.update()
@@ -81,14 +80,12 @@ def test_ellipsoid_within_is_a_sufficient_test():
     assert not ellipsoid_within(c, cov, c, np.diag([1.0, 2.0, 3.0, 4.0, 0.0]), ROBUST_KAPPA)
 
 
-@pytest.mark.parametrize("earlier, later", [(4.0, 5.0), (4.5, 5.5), (5.0, 5.5), (5.5, 9.0)])
+@pytest.mark.parametrize("earlier, later", [(4.0, 5.0), (4.5, 5.5), (5.0, 5.5), (5.5, 6.5)])
 def test_a_covered_posterior_has_the_shown_envelope_inside_its_own(posteriors, earlier, later):
     """The coarse envelope solved for the estimate at `earlier` s (widened) against the later
     estimate's own coarse envelope: where `covers` says it applies, no safe, forward or backward cell
-    lies outside the later one's (measured: 0 of 268-296 safe cells); from 5.5 to 9.0 s the drag
-    posterior widens (CD0 sigma 0.014 -> 0.044), `covers` says no, and 5 safe cells would have been
-    outside (the widening comes in over 5 s of window, core.identification.online._with_drag_weight;
-    when it came in at once, 31 cells from 5.5 to 6.5 s)."""
+    lies outside the later one's (measured: 0 of 290-332 safe cells); at 5.5 -> 6.5 s the posterior
+    widens, `covers` says no, and 31 cells would have been outside."""
     params, altitude_m, results = posteriors
     before, now = request(params, altitude_m, results[earlier]), request(params, altitude_m, results[later])
     shown_for = CoarseFor.of(before)
@@ -99,7 +96,7 @@ def test_a_covered_posterior_has_the_shown_envelope_inside_its_own(posteriors, e
     if shown_for.covers(now):
         assert outside == {"safe": 0, "forward": 0, "backward": 0}
     else:
-        assert (earlier, later) == (5.5, 9.0) and outside["safe"] >= 3
+        assert (earlier, later) == (5.5, 6.5) and outside["safe"] > 10
 
 
 def test_manager_keeps_a_covered_coarse_envelope_and_solves_for_one_it_does_not_cover(posteriors):
