@@ -42,6 +42,9 @@ LIFT_MODEL = IDENTIFIED_FORCE_COEFFICIENTS[3:]
 # updates in the last this much sample time are averaged before the positive part is taken: the
 # noise averages out, a persistent disagreement still widens the posterior within that time.
 STRUCTURE_SMOOTHING_S = 2.0
+# the window length over which a window restarted at a change has its drag widening come in past
+# min_window_s (_with_drag_weight; the flight's first window widens it in full from min_window_s on)
+DRAG_WIDENING_RAMP_S = 5.0
 
 
 def carried_prior_weight(elapsed_s: float, window_s: float) -> float:
@@ -237,8 +240,9 @@ class OnlineIdentifier:
         # the force prior of a window restarted at a change (CarriedPrior): (mean, precision), None
         # for the aircraft prior; faded out over the second window after the restart (carried_prior_weight)
         self._carried: tuple[np.ndarray, np.ndarray] | None = None
-        # (sample time, structure disagreements) of the updates of the last STRUCTURE_SMOOTHING_S whose
-        # windows spanned min_window_s, and of the last estimate (committed by update())
+        # (sample time, structure disagreements) of the updates of the last STRUCTURE_SMOOTHING_S (a
+        # restarted window shorter than min_window_s with its drag part zeroed; the flight's first
+        # window from min_window_s on), and of the last estimate (committed by update())
         self._disagreements: deque[tuple[float, list[np.ndarray]]] = deque()
         self._disagreements_next: tuple[float, list[np.ndarray]] | None = None
 
@@ -365,10 +369,19 @@ class OnlineIdentifier:
             disagreements = structure_disagreements(
                 [state, accel], force.precisions, force.theta, force.cov, self._c0, self._Lc, self.c_free
             )
+            # a restarted window's drag part comes in as it grows past min_window_s; the flight's
+            # first window (the aircraft prior, nothing carried) widens it in full from then on
+            weight = (
+                min(max((span - self.min_window_s) / DRAG_WIDENING_RAMP_S, 0.0), 1.0)
+                if self.change is not None
+                else float(span >= self.min_window_s)
+            )
+            disagreements = [_with_drag_weight(d, self.c_free, weight) for d in disagreements]
             if span >= self.min_window_s:
                 disagreements = self._smoothed(disagreements)
-            else:
-                disagreements = [_without_drag(d, self.c_free) for d in disagreements]
+            elif self.change is not None:
+                # kept for the average of the restarted window's first updates that span min_window_s
+                self._disagreements_next = (self._t_last, disagreements)
             c_cov = widened_covariance(force.cov, disagreements, self.c_free)
         theta = force.theta
         if self._carried is not None and self.change is not None:
@@ -400,9 +413,9 @@ class OnlineIdentifier:
 
     def _smoothed(self, disagreements: list[np.ndarray]) -> list[np.ndarray]:
         """The processes' structure disagreements (posterior.structure_disagreements) averaged over
-        the updates of the last STRUCTURE_SMOOTHING_S of sample time whose windows spanned
-        min_window_s, this one included, before their positive part is taken; what update() commits
-        when its estimate is final."""
+        the updates of the last STRUCTURE_SMOOTHING_S of sample time (those of restarted windows
+        shorter than min_window_s without their drag part, _with_drag_weight), this one included,
+        before their positive part is taken; what update() commits when its estimate is final."""
         self._disagreements_next = (self._t_last, disagreements)
         while self._disagreements and self._disagreements[0][0] <= self._t_last - STRUCTURE_SMOOTHING_S + 1e-9:
             self._disagreements.popleft()
@@ -449,20 +462,29 @@ class OnlineIdentifier:
         return best
 
 
-def _without_drag(disagreement: np.ndarray, free: np.ndarray | None) -> np.ndarray:
-    """A window shorter than min_window_s widens its lift, not its drag polar: in a few seconds of
+def _with_drag_weight(disagreement: np.ndarray, free: np.ndarray | None, weight: float) -> np.ndarray:
+    """The disagreement with its drag polar's (CD0, CDa, CDa2: the free coefficients' first) rows
+    and columns scaled by sqrt(weight), so that the drag block is weight times its own (a
+    congruence: the widening's directions keep their signs); weight 0 leaves the lift alone.
+
+    A window shorter than min_window_s widens its lift, not its drag polar: in a few seconds of
     data both processes' drag estimates are poorly determined and their disagreement is their noise
     and the transient after a change. Widened by it, the drag posterior of the 1-3 s window
     restarted at an icing ramp's end rested on the carried prior alone and lay beyond 2 sigma of the
     truth's fit in 22-33 % of the updates (rms z 1.7, 6 seeds); without it in none (rms z 0.4), with
     sigma 0.0066 instead of 0.0087 (after a step 0.0062 instead of 0.0091). The tail's lift terms
-    keep theirs (unwidened, CL_q lay 3.4 sigma off 2 s after the ramp). The disagreement is over
-    the free coefficients, the drag polar's (CD0, CDa, CDa2) first among them."""
+    keep theirs (unwidened, CL_q lay 3.4 sigma off 2 s after the ramp). The single processes' drag
+    noise falls as the window grows, so in a window restarted at a change the weight rises from 0
+    at min_window_s to 1 over DRAG_WIDENING_RAMP_S: cut in at once, one 5 s window's disagreement
+    widened the drag sigma 1.7-3.4x for a second in all seven bench/impairment.py runs of the icing
+    ramp. The flight's first window keeps the full widening from min_window_s on: the posterior it
+    hands on to a change's carried prior (CarriedPrior) stays as wide as its disagreements say (with
+    the ramp there too, icing injected 5.4 s into a flight left CL0 at 0.86-0.88 of its value
+    against the step's 0.8 in 2 of 16 server runs)."""
     n_drag = 3 if free is None else int(np.count_nonzero(np.asarray(free, bool)[:3]))
-    out = disagreement.copy()
-    out[:n_drag, :] = 0.0
-    out[:, :n_drag] = 0.0
-    return out
+    scale = np.ones(disagreement.shape[0])
+    scale[:n_drag] = math.sqrt(weight)
+    return disagreement * np.outer(scale, scale)
 
 
 def _noise_variances(result: IdentificationResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -252,9 +252,10 @@ HIGH_SPEED_ALPHA_RAD = 0.01  # the alpha of the high-speed red limit (about 0.6 
 RAMP_SEEDS = (0, 1, 2, 3, 4, 5)
 
 
-def _drag_z_after_the_ramp(seed: int) -> list[float]:
-    """(CD(alpha) - the truth's fit) / its sigma at HIGH_SPEED_ALPHA_RAD, for every update in the 3 s
-    after an icing ramp's end; the fit over the flight from 1 s after the end on (the iced aircraft)."""
+def _drag_after_the_ramp(seed: int) -> list[tuple[float, float, float]]:
+    """(t - the ramp's end, sigma, z) of CD(alpha) at HIGH_SPEED_ALPHA_RAD for every update in the
+    10 s after an icing ramp's end, z = (CD - the truth's fit) / sigma; the fit over the flight from
+    1 s after the end on (the iced aircraft)."""
     scenario, rec = _record("icing", seed, 50.0)
     ev = scenario.events[0]
     end = ev.at_s + ev.ramp_s
@@ -264,28 +265,52 @@ def _drag_z_after_the_ramp(seed: int) -> list[float]:
     a = HIGH_SPEED_ALPHA_RAD
     out = []
     for t_u, r in _updates(rec.sensors):
-        if end < t_u <= end + 3.0:
+        if end < t_u <= end + 10.0:
             w = np.zeros(r.theta.size)
             w[:3] = 1.0, a, a * a
-            out.append(float(w @ (r.theta - fit) / np.sqrt(w @ r.theta_cov @ w)))
+            sigma = float(np.sqrt(w @ r.theta_cov @ w))
+            out.append((t_u - end, sigma, float(w @ (r.theta - fit)) / sigma))
     return out
 
 
+@pytest.fixture(scope="module")
+def drag_after_the_ramp() -> list[np.ndarray]:
+    with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:  # the seeds are independent
+        return [np.array(u) for u in pool.map(_drag_after_the_ramp, RAMP_SEEDS)]
+
+
 @pytest.mark.slow
-def test_the_drag_posterior_after_a_ramp_is_not_overconfident():
+def test_the_drag_posterior_after_a_ramp_is_not_overconfident(drag_after_the_ramp):
     """The window restarted at an icing ramp's end holds 1-3 s of data: its drag at the high-speed
     limit's alpha lies within 2 sigma of the truth's fit in every update of those 3 s (6 seeds).
     Widened in its drag by the short window's own model-structure disagreements (now its lift only,
-    core.identification.online._without_drag), 22-33 % of those updates lay beyond (rms z 1.65, up
+    core.identification.online._with_drag_weight), 22-33 % of those updates lay beyond (rms z 1.65, up
     to 3.7; the high-speed limit up to 5 kt optimistic while adapting, bench/impairment.py)."""
-    with ProcessPoolExecutor(max_workers=os.cpu_count()) as pool:  # the seeds are independent
-        z = np.concatenate(list(pool.map(_drag_z_after_the_ramp, RAMP_SEEDS)))
+    z = np.concatenate([u[u[:, 0] <= 3.0, 2] for u in drag_after_the_ramp])
     print(
         f"drag z at alpha {HIGH_SPEED_ALPHA_RAD} rad, 0-3 s after the ramp: rms {np.sqrt(np.mean(z**2)):.2f}, "
         f"max |z| {np.abs(z).max():.2f} over {z.size} updates"
     )
     assert z.size >= 6 * 5 and np.all(np.abs(z) < 2.0)
     assert np.sqrt(np.mean(z**2)) <= 1.0  # calibrated, not just inside
+
+
+@pytest.mark.slow
+def test_the_drag_sigma_does_not_jump_when_the_restarted_window_reaches_min_window(drag_after_the_ramp):
+    """When the window restarted at the ramp's end first spans min_window_s (5 s), its drag is
+    widened by the smoothed structure disagreements again; they come in over STRUCTURE_SMOOTHING_S
+    (the short windows' updates count with no drag disagreement), so the drag sigma grows by at
+    most 1.5x from one update to the next over the 10 s after the end (measured at most 1.32x;
+    from one update's disagreement it jumped 6.4x, 2.3x and 2.0x in 3 of the 6 seeds, the high-speed
+    red limit 5 kt lower for a second in bench/impairment.py), and the drag stays within 2 sigma of
+    the truth's fit from 3 to 10 s (measured rms z 0.37-0.39, at most 0.74)."""
+    ratios = np.concatenate([u[1:, 1] / u[:-1, 1] for u in drag_after_the_ramp])
+    z = np.concatenate([u[u[:, 0] > 3.0, 2] for u in drag_after_the_ramp])
+    print(
+        f"drag sigma, update to update over 0-10 s after the ramp: at most x{ratios.max():.2f}; 3-10 s max |z| {np.abs(z).max():.2f}"
+    )
+    assert ratios.size >= 6 * 15 and ratios.max() <= 1.5
+    assert np.all(np.abs(z) < 2.0)
 
 
 @pytest.fixture(scope="module")

@@ -349,10 +349,9 @@ def test_no_ok_frame_is_optimistic_on_speed_after_a_stabilizer_ramp(impairment_r
 def test_red_limits_within_3_kt_of_the_reference_after_a_step_and_a_stabilizer_ramp(impairment_runs):
     """The stabilizer ramp: within 3 kt of the reference for good 3 s after its end at the latest
     (measured -0.1-0.2 s, bench/impairment.py). The icing step: from 3 s after it on, at least 95 %
-    of the frames within 3 kt (measured 98-100 %: at 1x in four bench runs 100 %, within 3 kt for
-    good from 2.4-3.0 s; 3.6 s in one run of this test at 2x); the goal, every frame from 3 s on, is
-    met in some runs only: the restarted window's robust high-speed limit stays up to 3.2 kt under
-    the reference (conservative) for a second while its drag posterior narrows (issue 15)."""
+    of the frames within 3 kt (measured 98-100 %: at 1x in three bench runs 100 %, within 3 kt for
+    good from 2.3-2.6 s; 3.6 s in one run of this test at 2x, where each update's and solve's wall
+    time counts twice)."""
     stabilizer = impairment_runs["stabilizer_-8"]
     assert stabilizer["within_after_end"] <= 3.0, stabilizer
     step = impairment_runs["icing_step"]
@@ -365,11 +364,9 @@ def test_red_limits_within_3_kt_of_the_reference_after_a_step_and_a_stabilizer_r
 @pytest.mark.slow
 def test_red_limits_mostly_within_3_kt_of_the_reference_after_an_icing_ramp(impairment_runs):
     """From 3 s after the icing ramp's end on, the red limits are within 3 kt of the reference in at
-    least 80 % of the frames (measured 98-100 % in four bench runs at 1x). The goal, every frame from 3
-    s after the end on, is met in some runs only: when the window restarted at the end first spans
-    5 s, one update's structure disagreement widens its drag again and holds the high-speed limit 3-5
-    kt under the reference for a second (within 3 kt from 0.4-5.5 s after the end in those runs;
-    issue 15)."""
+    least 80 % of the frames (measured 100 % in three bench runs at 1x, within 3 kt for good from
+    2.1-2.4 s after the end; at this test's 2x the identification updates every 1 s of simulated
+    time and the goal of every frame from 3 s on is not asserted)."""
     m = impairment_runs["icing_ramp"]
     print(
         f"icing ramp: within 3 kt from {m['within_after_end']:.1f} s after its end, {m['within_share']:.0%} of frames"
