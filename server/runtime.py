@@ -68,7 +68,6 @@ from core.estimator.status import StatusFilter, StatusHold
 from core.jsbsim.spec import nominal_scenario, truth_aircraft
 from core.rcam.parameters import RcamParameters, load_aircraft
 from core.scenario import Scenario, condition_at, load_scenario
-from core.sensors import SensorSample
 from server.database_build import DatabaseBuild
 from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
@@ -382,7 +381,7 @@ class Runtime:
                             for row in self.air_data.update(self.sim.sensor_row()):
                                 rows.append(row)
                                 if not np.isnan(row).any():  # the identification takes whole samples
-                                    self._samples.append(SensorSample.from_array(row))
+                                    self._samples.append(row)
                     if self.sample_screen is not None and rows:  # before the next frame (SampleScreen)
                         self.sample_screen.push(np.array(rows))
                 except Exception as err:

@@ -94,10 +94,9 @@ class _Step:
     t_s: float
     before_mps: float
     after: list[float]
-    spread: float
 
-    def size_mps(self) -> float:
-        return _level(self.after, self.spread) - self.before_mps if self.after else 0.0
+    def size_mps(self, spread: float) -> float:
+        return _level(self.after, spread) - self.before_mps if self.after else 0.0
 
 
 class AirData:
@@ -120,7 +119,8 @@ class AirData:
     @property
     def airspeed_bias_mps(self) -> float:
         """The estimated airspeed bias, the open step's provisional size included."""
-        return self.bias_mps + (0.0 if self._step is None else self._step.size_mps())
+        step = self._step
+        return self.bias_mps + (0.0 if step is None else step.size_mps(self.settings.airspeed_step_mps))
 
     def update(self, sample: np.ndarray) -> list[np.ndarray]:
         """One sensor sample (SAMPLE_FIELDS order, NaN where a channel is dropped out). Returns the
@@ -164,7 +164,7 @@ class AirData:
             if not math.isnan(residual):
                 self._step.after.append(residual)
             if t - self._step.t_s >= window - 1e-9:  # float sums of the sample period
-                size = self._step.size_mps()
+                size = self._step.size_mps(threshold)
                 if abs(size) >= threshold / 2:
                     # a bias smaller than half the threshold no step test finds: what is left is noise
                     self.bias_mps = self.bias_mps + size if abs(self.bias_mps + size) >= threshold / 2 else 0.0
@@ -174,7 +174,7 @@ class AirData:
             self._airspeed_step_t_s = t
             before = [v for _, v in self._recent]
             level = _level(before, threshold) if before else float(self._x[_AIRSPEED]) - self._inertial_mps
-            self._step = _Step(t, level, [residual], threshold)
+            self._step = _Step(t, level, [residual])
         if not math.isnan(residual):
             self._recent.append((t, residual))
         while self._recent and self._recent[0][0] <= t - window:
