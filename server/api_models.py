@@ -99,7 +99,7 @@ RcamScenario = _documented(
         Literal["rcam"],
         Field(
             "rcam",
-            description="the server flies the RCAM; Citation scenarios run offline only (sfe simulate, sfe damage)",
+            description="inline scenarios are the RCAM's; Citation scenarios start by name on `sfe serve --aircraft citation`",
         ),
     ),
     initial=(
@@ -209,12 +209,13 @@ class ScenarioSummary(BaseModel):
     name: str = Field(description="the name POST /api/scenario takes")
     description: str = Field(description="one line on what the scenario flies")
     aircraft: Literal["rcam", "citation", "737"] = Field(
-        description="the server flies rcam scenarios, and 737 ones with --truth jsbsim:737"
+        description="the server flies rcam scenarios, 737 ones with --truth jsbsim:737, citation ones with "
+        "--aircraft citation (and then only those)"
     )
     duration_s: float = Field(description="simulated length [s]")
     flyable: bool = Field(
         description="this server flies it (POST /api/scenario starts it): rcam scenarios and those of the "
-        "aircraft its truth flies; the others run offline (sfe simulate, sfe citation)"
+        "aircraft its truth flies (a Citation server: Citation scenarios only); the others fly on another server"
     )
 
 

@@ -31,7 +31,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from core.estimator.frame import LimitsFrame
-from core.jsbsim.spec import truth_aircraft
+from core.jsbsim.spec import CITATION, truth_aircraft
 from core.scenario import ScenarioError, list_scenarios, load_scenario, scenario_dir
 from server.api_models import (
     INJECT_UNION,
@@ -58,8 +58,26 @@ VERSION = version("sfe")  # pyproject.toml is the one place the version is writt
 
 def flyable(scenario, flown: str) -> bool:
     """Whether a server whose truth flies `flown` (core.jsbsim.spec.truth_aircraft) flies a scenario:
-    rcam scenarios on every truth (a JSBSim aircraft with the RCAM's events), its own aircraft's."""
-    return scenario.aircraft in ("rcam", flown)
+    its own aircraft's, and rcam scenarios on the RCAM and JSBSim truths (a JSBSim aircraft takes the
+    RCAM's events); the Citation's server flies Citation scenarios only (other events, another frame)."""
+    return scenario.aircraft == flown or (scenario.aircraft == "rcam" and flown != CITATION)
+
+
+def runtime_class(config: RuntimeConfig) -> type[Runtime]:
+    """The loop of the configured truth: the Citation's own (server/citation_runtime.py) or `Runtime`."""
+    if config.truth == CITATION:
+        from server.citation_runtime import CitationRuntime
+
+        return CitationRuntime
+    return Runtime
+
+
+def _where_they_fly(aircraft: str) -> str:
+    if aircraft == CITATION:
+        return "fly on `sfe serve --aircraft citation`"
+    if aircraft == "rcam":
+        return "fly on the RCAM and JSBSim servers"
+    return f"fly on `sfe serve --truth jsbsim:{aircraft}`"
 
 
 def web_dir() -> Path:
@@ -184,7 +202,7 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
             except RuntimeError:  # event loop already closed during shutdown
                 pass
 
-        runtime = await asyncio.to_thread(Runtime, config.runtime, publish)
+        runtime = await asyncio.to_thread(runtime_class(config.runtime), config.runtime, publish)
         runtime.start()
         app.state.hub, app.state.runtime = hub, runtime
         log.info(
@@ -275,11 +293,19 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
             if not flyable(scenario, flown):
                 return _unprocessable(
                     "name",
-                    f"the server flies {flown!r}; {scenario.aircraft!r} scenarios run offline only",
-                    f"an rcam or {flown} scenario",
+                    f"the server flies {flown!r}; {scenario.aircraft!r} scenarios {_where_they_fly(scenario.aircraft)}",
+                    "an rcam scenario" if flown == "rcam" else f"a {flown} scenario" if flown == CITATION
+                    else f"an rcam or {flown} scenario",
                 )
         else:
             scenario = body.scenario
+            flown = truth_aircraft(request.app.state.runtime.config.truth)
+            if flown == CITATION:
+                return _unprocessable(
+                    "scenario",
+                    "the server flies 'citation'; inline scenarios are rcam scenarios",
+                    "a citation scenario by name",
+                )
         runtime = request.app.state.runtime
         try:
             await asyncio.to_thread(runtime.start_scenario, scenario)

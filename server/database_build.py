@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 log = logging.getLogger("sfe.runtime")
@@ -23,25 +24,33 @@ def _background_priority() -> None:
         os.sched_setaffinity(0, {cores[-1]})
 
 
+def _read_value_database(path: Path):
+    from core.rcam.database import ValueDatabase
+
+    return ValueDatabase.load(path)
+
+
 class DatabaseBuild:
-    """`sfe db build --out PATH` in a low-priority child process; its progress goes to the server log.
+    """`sfe db build --out PATH` (or `command`) in a low-priority child process; its progress goes
+    to the server log; `reader(path)` opens what it built (default: the RCAM's value database).
 
     A separate process (not the exact-solve worker) so that the display keeps its exact re-solves
     while the database is built; `_background_priority` so that the frame loop keeps its cadence."""
 
     _reader: threading.Thread | None = None  # reads the finished build's file (`finished`)
-    _outcome: object = None  # the ValueDatabase read, or the error reading it raised
+    _outcome: object = None  # the database read, or the error reading it raised
 
-    def __init__(self, path):
+    def __init__(self, path, command: list[str] | None = None, read: Callable[[Path], object] = _read_value_database):
         self.path = Path(path)
         self.started = time.monotonic()
+        self._read_database = read
         log.info(
-            "building the value database at %s in the background at low priority on one core (minutes; progress below)",
+            "building the database at %s in the background at low priority on one core (minutes; progress below)",
             self.path,
         )
         env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "db", "build", "--out", str(self.path)],
+            command or [sys.executable, "-m", "server.cli", "db", "build", "--out", str(self.path)],
             stdout=subprocess.DEVNULL,
             stderr=None,
             env=env,
@@ -60,10 +69,8 @@ class DatabaseBuild:
         return not self._reader.is_alive()
 
     def _read(self) -> None:
-        from core.rcam.database import ValueDatabase
-
         try:
-            self._outcome = None if self.proc.returncode != 0 else ValueDatabase.load(self.path)
+            self._outcome = None if self.proc.returncode != 0 else self._read_database(self.path)
         except (OSError, ValueError) as err:
             self._outcome = err
 

@@ -67,7 +67,7 @@ from core.estimator.pipeline import FlightState, FrameSettings, limits_frame
 from core.estimator.status import StatusFilter, StatusHold
 from core.jsbsim.spec import nominal_scenario, truth_aircraft
 from core.rcam.parameters import RcamParameters, load_aircraft
-from core.scenario import Scenario, condition_at, load_scenario
+from core.scenario import AIRCRAFT_EVENTS, Scenario, condition_at, load_scenario
 from server.database_build import DatabaseBuild
 from server.supervision import Faults, failed_frame, stale_reason, with_faults
 
@@ -132,7 +132,7 @@ class Runtime:
     def __init__(self, config: RuntimeConfig, publish: Callable[[dict, str], None]):
         self.config = config
         self.publish = publish
-        self.params = load_aircraft(config.aircraft or truth_aircraft(config.truth))
+        self.params = self._aircraft_parameters()
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._wake = threading.Event()
@@ -165,7 +165,10 @@ class Runtime:
         self._new_simulator(config.scenario)
         log.info("truth simulator ready in %.1f s", time.perf_counter() - t0)
 
-    # -- set-up
+    # -- set-up (what an aircraft with another envelope overrides: server/citation_runtime.py)
+    def _aircraft_parameters(self):
+        return load_aircraft(self.config.aircraft or truth_aircraft(self.config.truth))
+
     def _envelope_manager(self) -> EnvelopeManager:
         """With the value database if a current one has been built, and the exact-solve grid: the
         database's, else core.rcam.envelope's product grid. A missing or stale database is built in a
@@ -221,6 +224,9 @@ class Runtime:
         if db is None:
             return self._database_build_failed(now, f"exit {build.proc.returncode}")
         self._db_backoff.succeeded()
+        self._use_built_database(db, build)
+
+    def _use_built_database(self, db, build: DatabaseBuild) -> None:
         if not (np.array_equal(db.V, self.envelopes.V) and np.array_equal(db.gamma, self.envelopes.gamma)):
             log.warning(
                 "background database %s has another (V, gamma) grid than the exact solves; not used", build.path
@@ -235,10 +241,13 @@ class Runtime:
 
     def _start_database_build(self, now: float) -> None:
         try:
-            self._db_build = DatabaseBuild(self._db_path)
+            self._db_build = self._database_build(self._db_path)
             self.faults.clear("database build")
         except OSError as err:
             self._database_build_failed(now, f"cannot start: {err}")
+
+    def _database_build(self, path) -> DatabaseBuild:
+        return DatabaseBuild(path)
 
     def _database_build_failed(self, now: float, problem: str) -> None:
         delay = self._db_backoff.failed()
@@ -278,6 +287,10 @@ class Runtime:
         if oracle_lift is not None:
             for t in {0.0, *(t for e in scenario.events for t in (e.at_s, e.at_s + getattr(e, "ramp_s", 0.0)))}:
                 oracle_lift.polar(condition_at(scenario, t))
+        self._install(sim, scenario, identifier, air_data, sample_screen, oracle_lift)
+
+    def _install(self, sim, scenario: Scenario, identifier=None, air_data=None, sample_screen=None, oracle_lift=None):
+        """Fly `sim` from now on, with the estimator parts of its flight (a fresh window)."""
         with self._lock:
             self.sim, self.scenario, self.identifier, self.air_data = sim, scenario, identifier, air_data
             self._oracle_lift = oracle_lift
@@ -345,7 +358,14 @@ class Runtime:
         self.start_scenario(load_scenario(nominal_scenario(self.config.truth)))
 
     def inject(self, event) -> None:
-        """Apply the event now; InjectionLimit beyond `max_injections` in this run of the scenario."""
+        """Apply the event now; InjectionLimit beyond `max_injections` in this run of the scenario,
+        ValueError for an event kind the flown aircraft does not take (core.scenario.AIRCRAFT_EVENTS)."""
+        aircraft = truth_aircraft(self.config.truth)
+        allowed = AIRCRAFT_EVENTS.get(aircraft, AIRCRAFT_EVENTS["rcam"])
+        if event.kind not in allowed:
+            raise ValueError(
+                f"event kind {event.kind!r} does not apply to aircraft {aircraft!r} (allowed: {', '.join(sorted(allowed))})"
+            )
         with self._lock:
             if self._injections >= self.config.max_injections:
                 raise InjectionLimit(

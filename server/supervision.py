@@ -60,11 +60,12 @@ def failed_frame(frame: LimitsFrame, reasons: list[str]) -> LimitsFrame:
 
 
 def with_faults(frame: LimitsFrame, faults: Iterable[Fault]) -> LimitsFrame:
-    """The frame with the faults' reasons after its own, and its status no better than theirs."""
+    """The frame with the faults' reasons after its own (each once: a failed computation re-publishes
+    the last frame, which carries them already), and its status no better than theirs."""
     faults = list(faults)
     if not faults:
         return frame
-    reasons = frame.status_reasons + [f.reason for f in faults]
+    reasons = frame.status_reasons + [f.reason for f in faults if f.reason not in frame.status_reasons]
     if frame.status == "failed" or any(f.severity == "failed" for f in faults):
         return failed_frame(frame, reasons)
     return frame.model_copy(update={"status": "degraded", "status_reasons": reasons})

@@ -31,6 +31,7 @@ def pytest_configure(config):
     config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
     os.environ["SFE_DB"] = str(folder / "vgamma_db.npz")
     os.environ["SFE_CITATION_DB"] = str(folder / "citation_envelopes.zarr")
+    os.environ["SFE_CITATION_PRODUCT_DB"] = str(folder / "citation_product.zarr")
 
 
 # What flies a server or a runtime in real time, or drives the browser: rates, latencies and CPU per

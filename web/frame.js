@@ -22,6 +22,8 @@
  * @property {number} vs_fpm
  * @property {number|null} phi_deg
  * @property {number|null} theta_deg
+ * @property {number|null} beta_deg      sideslip (right wind positive)
+ * @property {number|null} yaw_rate_dps  body yaw rate r (nose right positive); null where not known (sfe limits)
  * @property {number|null} heading_deg   true heading in [0, 360); null where none is known (sfe limits)
  * @property {number|null} mach
  * @property {boolean} ground_contact     the flight has ended on the terrain
@@ -43,6 +45,41 @@
  */
 
 /**
+ * Pitch attitudes of the alpha-theta-q safe set at the current alpha and q (seed 001); a null bound:
+ * none within the computed grid.
+ * @typedef {object} FramePitchLimits
+ * @property {number|null} theta_min_deg
+ * @property {number|null} theta_max_deg
+ */
+
+/**
+ * Sideslip of the beta-r safe set at the current yaw rate (seed 001); a null bound as above.
+ * @typedef {object} FrameSideslipLimits
+ * @property {number|null} beta_min_deg
+ * @property {number|null} beta_max_deg
+ */
+
+/**
+ * Yaw rate of the beta-r safe set at the current sideslip (seed 001); a null bound as above.
+ * @typedef {object} FrameYawRateLimits
+ * @property {number|null} r_min_dps
+ * @property {number|null} r_max_dps
+ */
+
+/**
+ * @typedef {object} FrameDamage
+ * @property {number} tail_loss_percent  fin span lost (seed 001: vertical-tail tip loss)
+ * @property {"known"} source             given to the estimator, not detected
+ */
+
+/**
+ * The limit overlays a frame carries; an instrument whose name is absent keeps its scale and
+ * pointer but draws no limits. RCAM / 737 frames: speed_tape, vs_tape, bank; Citation frames:
+ * speed_tape, pitch, sideslip, yaw_rate.
+ * @typedef {"speed_tape"|"vs_tape"|"bank"|"pitch"|"sideslip"|"yaw_rate"} Instrument
+ */
+
+/**
  * @typedef {object} FrameScenario
  * @property {string} name
  * @property {Array<object>} events_applied  the newest events applied (at most 8), as the scenario schema writes them
@@ -57,16 +94,23 @@
  * @property {string} source                 "identified" | "oracle" | "database"
  * @property {string|null} envelope_source
  * @property {number|null} envelope_age_s
+ * @property {string} aircraft               "rcam" | "737" | "citation"
+ * @property {Instrument[]} instruments
  * @property {FrameState} state
  * @property {FrameModes} modes
  * @property {Tape} speed_tape
  * @property {Tape} vs_tape
  * @property {FrameBank} bank
+ * @property {FramePitchLimits|null} pitch_limits        null where the aircraft has no such set, or failed
+ * @property {FrameSideslipLimits|null} sideslip_limits  null as pitch_limits
+ * @property {FrameYawRateLimits|null} yaw_rate_limits   null as pitch_limits
+ * @property {FrameDamage|null} damage                   null: no damage modelled
  * @property {Object<string, number|Object<string, number>>} coefficients  identified values and their `sigma`
  * @property {FrameScenario} scenario
  */
 
-// Dotted paths into the message; a path ending at an object or a list copies it whole. `schema`
+// Dotted paths into the message; a path ending at an object or a list copies it whole (the limit
+// objects so, because they may be null as a whole). `schema`
 // is drawn by nothing: it keeps the contract version on the frame that window.__pfd.lastFrame shows.
 export const FRAME_FIELDS = Object.freeze([
   "schema",
@@ -76,11 +120,15 @@ export const FRAME_FIELDS = Object.freeze([
   "source",
   "envelope_source",
   "envelope_age_s",
+  "aircraft",
+  "instruments",
   "state.ias_kt",
   "state.altitude_ft",
   "state.vs_fpm",
   "state.phi_deg",
   "state.theta_deg",
+  "state.beta_deg",
+  "state.yaw_rate_dps",
   "state.heading_deg",
   "state.mach",
   "state.ground_contact",
@@ -94,6 +142,10 @@ export const FRAME_FIELDS = Object.freeze([
   "vs_tape.red",
   "bank.amber_deg",
   "bank.phi_max_deg",
+  "pitch_limits",
+  "sideslip_limits",
+  "yaw_rate_limits",
+  "damage",
   "coefficients",
   "scenario.name",
   "scenario.events_applied",
@@ -126,6 +178,15 @@ export function readFrame(message) {
  */
 export function parseFrame(text) {
   return readFrame(JSON.parse(text));
+}
+
+/**
+ * Whether the frame carries the limits of one instrument (see Instrument).
+ * @param {Frame} frame
+ * @param {Instrument} name
+ */
+export function hasInstrument(frame, name) {
+  return frame.instruments.includes(name);
 }
 
 /** Attitude is drawn only when both angles are known. */

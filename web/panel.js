@@ -1,6 +1,7 @@
 // Side panel beside the PFD: scenario list and start (GET/POST /api/scenario[s]), single-event
 // injection (POST /api/inject), reset (POST /api/reset), and a readout of the identified
-// coefficients with their sigma and of the envelope source, status and age from the frames.
+// coefficients with their sigma and of the aircraft, its damage, the envelope source, status and
+// age from the frames.
 // Where the server needs a control token (/api/health token_required), the panel shows a token
 // field: the token is entered once, kept in sessionStorage (this tab only, gone when it closes)
 // and sent as `Authorization: Bearer`, never in a URL.
@@ -118,6 +119,9 @@ const PFDPanel = (() => {
       () => post("/api/inject", { kind: "alpha_max", alpha_max_deg: numberInput("alpha-max-deg") }));
     $("inject-stab").addEventListener("click",
       () => post("/api/inject", { kind: "stabilizer", i_h_deg: numberInput("i-h-deg") }));
+    // seed 001: the top of the Citation's fin lost, applied at once
+    $("inject-tail-loss").addEventListener("click",
+      () => post("/api/inject", { kind: "tail_loss", percent: numberInput("tail-loss-percent") }));
     $("inject-thrust").addEventListener("click",
       () => post("/api/inject", { kind: "thrust_limit", max_fraction: numberInput("thrust-fraction") }));
     $("reset").addEventListener("click", () => post("/api/reset"));
@@ -149,11 +153,33 @@ const PFDPanel = (() => {
     return typeof x === "number" && Number.isFinite(x) ? x.toPrecision(4) : "–";
   }
 
+  const AIRCRAFT = { rcam: "RCAM", 737: "Boeing 737", citation: "Cessna Citation II" };
+
+  // "tail loss 50 % (known)": the fin span lost (whole percent, or one decimal) and how it is known.
+  function damageLabel(d) {
+    if (d === null) return "none";
+    return `tail loss ${Number(d.tail_loss_percent.toFixed(1))} % (${d.source})`;
+  }
+
   function eventLabel(e) {
     return typeof e === "string" ? e : (e.kind || JSON.stringify(e));
   }
 
+  // The injections the flown aircraft takes: the Citation's tail loss, the V-gamma aircraft's
+  // airframe changes (the server refuses the others with 422); rows without data-events are common.
+  let eventsShown = null;
+
+  function showEventRows(aircraft) {
+    const kind = aircraft === "citation" ? "citation" : "vgamma";
+    if (kind === eventsShown) return;
+    eventsShown = kind;
+    for (const row of document.querySelectorAll("[data-events]")) row.hidden = row.dataset.events !== kind;
+  }
+
   function update(f) {
+    showEventRows(f.aircraft);
+    setText($("aircraft"), AIRCRAFT[f.aircraft] || f.aircraft);
+    setText($("damage"), damageLabel(f.damage));
     const st = $("env-status");
     setText(st, f.status);
     const cls = `status-${f.status}`;
@@ -166,7 +192,9 @@ const PFDPanel = (() => {
     setText($("scenario-name"), sc.name || "–");
     const ev = sc.events_applied || [];
     setText($("events-applied"), ev.length ? ev.map(eventLabel).join(", ") : "none");
-    setText($("phi-max"), f.bank.phi_max_deg === null ? "–" : `${f.bank.phi_max_deg.toFixed(1)} deg`);
+    // as on the bank scale: no bank limit for a frame that does not list it (the Citation's)
+    const phiMax = f.instruments.includes("bank") ? f.bank.phi_max_deg : null;
+    setText($("phi-max"), phiMax === null ? "–" : `${phiMax.toFixed(1)} deg`);
     const coefs = f.coefficients || {};
     const sigma = coefs.sigma || {};
     coefficientRows(coefs);

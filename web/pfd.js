@@ -1,11 +1,13 @@
-// Primary flight display with safe-flight-envelope limits (seed 000 Sec. 3, Fig. 7).
+// Primary flight display with safe-flight-envelope limits (seed 000 Sec. 3, Fig. 7; for the damaged
+// Citation, the pitch, sideslip and yaw-rate limits of seed 001's reduced sets).
 //
 // This module holds the connection to WS /ws/pfd (docs/INTERFACES.md), the frame bus and the
 // render loop. The instruments (instruments/*.js) draw their SVG once at load and are then updated
 // in place from the typed frames of frame.js, so a frame allocates no DOM nodes. Bands are ranges
 // to avoid on the tape's own scale: amber = no equilibrium at the current flight-path angle,
 // red/black barber = manoeuvring envelope left. When the envelope status is `failed`, or no frame
-// arrived for STALE_MS, the bands are hidden and red flags shown.
+// arrived for STALE_MS, the bands are hidden and red flags shown. A frame draws the limits of the
+// instruments its `instruments` lists only (frame.js hasInstrument); the others keep their scales.
 //
 // An instrument is an object with build(svg, defs), called once, and any of
 //   advance(frame)  streamed frames only: steps state that filters over time (speed trend);
@@ -22,8 +24,11 @@ import { BankScale } from "./instruments/bank_scale.js";
 import { Flags } from "./instruments/flags.js";
 import { Fma } from "./instruments/fma.js";
 import { HeadingTape } from "./instruments/heading_tape.js";
+import { PitchLimit } from "./instruments/pitch_limit.js";
+import { SlipSkid } from "./instruments/slip_skid.js";
 import { SpeedTape } from "./instruments/speed_tape.js";
 import { VsTape } from "./instruments/vs_tape.js";
+import { YawRate } from "./instruments/yaw_rate.js";
 import { barberPattern, el } from "./svg.js";
 
 const STALE_MS = 1000;
@@ -44,8 +49,11 @@ const defs = el("defs", {}, svg);
 barberPattern(defs, "barber-red", "#ff2020");
 el("rect", { x: 0, y: 0, width: 760, height: 532, fill: "#000" }, svg);
 
-const INSTRUMENTS = [new Attitude(), new BankScale(), new AircraftSymbol(), new SpeedTape(), new AltitudeTape(),
-                     new VsTape(), new HeadingTape(), new Flags(), new Fma()];
+// Back to front: the pitch limits over the ladder, the slip index over the bank scale, the aircraft
+// symbol over both, the flags over everything they replace or annotate.
+const INSTRUMENTS = [new Attitude(), new PitchLimit(), new BankScale(), new SlipSkid(), new AircraftSymbol(),
+                     new SpeedTape(), new AltitudeTape(), new VsTape(), new HeadingTape(), new YawRate(),
+                     new Flags(), new Fma()];
 for (const inst of INSTRUMENTS) inst.build(svg, defs);
 
 // ---------------------------------------------------------------- frame bus

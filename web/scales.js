@@ -1,4 +1,5 @@
-// Value -> SVG-coordinate mappings of the PFD tapes and the bank scale.
+// Value -> SVG-coordinate mappings of the PFD tapes, the bank scale, the pitch ladder, the slip/skid
+// index and the yaw-rate scale.
 //
 // Pure functions of their arguments and of the fixed geometry below, so that the browser tests
 // can call them (page.evaluate("PFDScales.vsToY(2000)")) and compare rendered positions with the
@@ -36,6 +37,27 @@ const PFDScales = (() => {
   const BANK = Object.freeze({
     cx: 380, cy: 280, radius: 165, scaleEndDeg: 60, ticksDeg: [10, 20, 30, 45, 60],
   });
+
+  // Pitch ladder (attitude.js): 6 px per deg of pitch about the attitude centre; the ladder turns
+  // with -phi and moves with theta. Rungs within ladderHalfPx of the aircraft symbol are drawn
+  // (+-20.8 deg: inside the bank arc at any bank); the pitch-limit symbols keep to the same window.
+  const PITCH = Object.freeze({ cx: BANK.cx, cy: BANK.cy, pxPerDeg: 6, ladderHalfPx: 125 });
+
+  // Slip/skid index: a trapezoid right under the bank pointer (Airbus/Boeing PFD), turning with it
+  // about the attitude centre, centred radius px above the centre. It moves along the pointer's
+  // base as the ball would: beta > 0 (relative wind from the right) moves it right, so that right
+  // rudder centres it. One trapezoid width (widthPx, its wide lower edge) per 6 deg of sideslip,
+  // clipped at +-rangeDeg; the sideslip limits are marked on the same scale. +-15 deg: the Citation's
+  // limits at its shipped condition come in from +-20.5 deg (undamaged, beyond the scale: unmarked) to
+  // +-13 deg at 50 % tail loss and +-7.4 deg at 75 % (core/citation/online.py).
+  const SLIP = Object.freeze({ radius: 143, widthPx: 24, heightPx: 7, pxPerDeg: 4, rangeDeg: 15 });
+
+  // Yaw-rate scale: a fixed horizontal scale in the black band between the mode row (ends at 50)
+  // and the attitude display (starts at 84), above the bank scale: +-25 deg/s over +-90 px (3.6 px
+  // per deg/s), ticks every 5 deg/s, long ticks every 10 deg/s; the pointer under the scale line is
+  // clipped at the ends. r > 0 (nose right) is right of centre. +-25 deg/s: the Citation's yaw-rate
+  // limits are +-43 deg/s undamaged (unmarked), +-21 at 50 % tail loss, +-11 at 75 %.
+  const YAW = Object.freeze({ xCenter: 380, y: 70, pxPerDps: 3.6, rangeDps: 25, tickDps: 5, majorDps: 10 });
 
   // Heading tape (below the attitude indicator, A32NX layout): 6 px per deg, about +-29 deg visible,
   // ticks every 5 deg, labels every 10 deg written in tens of degrees (9 = 090).
@@ -85,6 +107,34 @@ const PFDScales = (() => {
     return { x: BANK.cx - radius * Math.sin(a), y: BANK.cy - radius * Math.cos(a) };
   }
 
+  // Where the ladder draws pitch p (deg), dx px right of its centreline, with the aircraft at
+  // pitch theta and bank phi: the ladder's own transform, rotate(-phi about the centre) after
+  // translate(0, theta px).
+  function pitchToPoint(pDeg, thetaDeg, phiDeg, dx = 0) {
+    return rotateAboutCentre(PITCH.cx + dx, PITCH.cy - (pDeg - thetaDeg) * PITCH.pxPerDeg, phiDeg);
+  }
+
+  // (x, y) turned as the horizon turns at bank phi: by -phi (deg) about the attitude centre.
+  function rotateAboutCentre(x, y, phiDeg) {
+    const a = -phiDeg * Math.PI / 180, c = Math.cos(a), s = Math.sin(a);
+    const dx = x - PITCH.cx, dy = y - PITCH.cy;
+    return { x: PITCH.cx + c * dx - s * dy, y: PITCH.cy + s * dx + c * dy };
+  }
+
+  // Offset (px, right positive, along the bank pointer's base) of the slip index at sideslip beta.
+  function slipOffsetPx(betaDeg) {
+    return Math.max(-SLIP.rangeDeg, Math.min(SLIP.rangeDeg, betaDeg)) * SLIP.pxPerDeg;
+  }
+
+  // Centre of the slip index at sideslip beta and bank phi.
+  function slipToPoint(betaDeg, phiDeg) {
+    return rotateAboutCentre(BANK.cx + slipOffsetPx(betaDeg), BANK.cy - SLIP.radius, phiDeg);
+  }
+
+  function yawRateToX(rDps) {
+    return YAW.xCenter + Math.max(-YAW.rangeDps, Math.min(YAW.rangeDps, rDps)) * YAW.pxPerDps;
+  }
+
   // Clamp a band [lo, hi] to the window [wLo, wHi]; null when nothing of it is visible.
   // A null end of a band means the band is unbounded on that side.
   function clampBand(band, wLo, wHi) {
@@ -95,8 +145,9 @@ const PFDScales = (() => {
   }
 
   return Object.freeze({
-    SPEED, ALT, VS, BANK, HDG,
+    SPEED, ALT, VS, BANK, HDG, PITCH, SLIP, YAW,
     speedToY, speedWindow, altToY, vsOffsetPx, vsToY, bankToPoint, headingToX, clampBand,
+    pitchToPoint, rotateAboutCentre, slipOffsetPx, slipToPoint, yawRateToX,
   });
 })();
 

@@ -51,6 +51,10 @@ class CitationCase:
     # of the almost flat value function ahead of its tips.
     band_cells: int = 16
     target: str = "box"
+    # the target's trim grid this many times finer than Table 2's (1: Table 2). The product database
+    # takes 4 (core/citation/online.py): on Table 2's 0.055 rad theta steps the target box jumps 3.2 deg
+    # between neighbouring flight conditions, which no interpolation between them follows
+    trim_refinement: int = 1
 
     @property
     def coords(self) -> dict:
@@ -105,7 +109,16 @@ def solve_citation_case(case: CitationCase) -> CaseResult:
     model = citation_model(case.tail_loss_percent, case.mach, case.altitude_m)
     settings = case.solver_settings()
     t0 = time.perf_counter()
-    env = envelopes(model, case.motion, case.shape, case.horizon_s, case.n_outputs, settings, case.target)
+    env = envelopes(
+        model,
+        case.motion,
+        case.shape,
+        case.horizon_s,
+        case.n_outputs,
+        settings,
+        case.target,
+        trim_refinement=case.trim_refinement,
+    )
     solve_s = time.perf_counter() - t0
     solver = {k: v for k, v in asdict(settings).items() if k != "n_outputs"}
     solver.update({"n_outputs": case.n_outputs, "dt_s": env.forward.dt, "steps": env.forward.steps})
@@ -114,6 +127,7 @@ def solve_citation_case(case: CitationCase) -> CaseResult:
         "V_mps": model.condition.V,
         "rho_kgpm3": model.condition.rho,
         "target": case.target,
+        "trim_refinement": case.trim_refinement,
         "trim_box": [list(b) for b in env.target.box],
         "trim_points": env.target.trim_points,
         "alpha_trim_rad": env.target.alpha_trim,

@@ -38,7 +38,7 @@ import numpy as np
 
 from core.citation.dynamics import lateral_affine, lateral_target, longitudinal_affine, longitudinal_target
 from core.citation.model import CitationModel
-from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope
+from core.citation.trim import lateral_trim_set, longitudinal_trim_envelope, trim_grid
 from core.hj import refine, sets
 from core.hj.grid import Grid
 from core.hj.solver import Hamiltonian, ReachTube, SolverSettings, solve_concurrently
@@ -206,11 +206,29 @@ class TrimTarget:
     theta_trim: float
 
 
-def longitudinal_trim_target(model: CitationModel, grid: Grid, kind: str = "box") -> TrimTarget:
-    """Trim set of Sec. V.A thickened to |q| <= 0.01 rad/s (eq. 22)."""
+def trim_axes(model: CitationModel, refinement: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The (alpha, theta) trim grid of Table 2, its resolutions divided by `refinement`."""
+    b, s = model.params.bounds, model.params.trim
+    if refinement < 1:
+        raise ValueError(f"trim refinement {refinement} must be a whole number >= 1")
+    return (
+        trim_grid(b.alpha_min, b.alpha_max, s.alpha_res / refinement),
+        trim_grid(b.theta_min, b.theta_max, s.theta_res / refinement),
+    )
+
+
+def _trim_envelope(model: CitationModel, refinement: int):
+    return longitudinal_trim_envelope(model, *trim_axes(model, refinement))
+
+
+def longitudinal_trim_target(
+    model: CitationModel, grid: Grid, kind: str = "box", trim_refinement: int = 1
+) -> TrimTarget:
+    """Trim set of Sec. V.A thickened to |q| <= 0.01 rad/s (eq. 22), on Table 2's trim grid or one
+    `trim_refinement` times finer."""
     if kind not in TARGETS:
         raise ValueError(f"target: {kind!r} not in {list(TARGETS)}")
-    trim = longitudinal_trim_envelope(model)
+    trim = _trim_envelope(model, trim_refinement)
     rep = trim.representative()
     if rep is None:
         raise ValueError(
@@ -230,10 +248,11 @@ def longitudinal_trim_target(model: CitationModel, grid: Grid, kind: str = "box"
     return TrimTarget(box=box, values=values, trim_points=trim.count, alpha_trim=rep[0], theta_trim=rep[1])
 
 
-def lateral_trim_target(model: CitationModel, grid: Grid) -> TrimTarget:
-    """Sideslip trim set of Sec. VI.A at the longitudinal trim, thickened to |r| <= 0.01 rad/s (eq. 28).
-    The trim set is an interval of beta, so its box and its mask coincide."""
-    trim = longitudinal_trim_envelope(model)
+def lateral_trim_target(model: CitationModel, grid: Grid, trim_refinement: int = 1) -> TrimTarget:
+    """Sideslip trim set of Sec. VI.A at the longitudinal trim (on Table 2's grid or one
+    `trim_refinement` times finer), thickened to |r| <= 0.01 rad/s (eq. 28). The trim set is an
+    interval of beta, so its box and its mask coincide."""
+    trim = _trim_envelope(model, trim_refinement)
     rep = trim.representative()
     if rep is None:
         raise ValueError(
@@ -282,16 +301,17 @@ def percent_inside(values: np.ndarray) -> float:
     return float(100.0 * np.count_nonzero(values <= 0.0) / values.size)
 
 
-def reduced_case(model: CitationModel, motion: str, shape=None, target: str = "box"):
-    """(system, target) of one motion on its Table 3 / Table 6 domain (`shape` overrides the node count)."""
+def reduced_case(model: CitationModel, motion: str, shape=None, target: str = "box", trim_refinement: int = 1):
+    """(system, target) of one motion on its Table 3 / Table 6 domain (`shape` overrides the node
+    count, `trim_refinement` divides the trim grid's resolutions)."""
     if motion not in MOTIONS:
         raise ValueError(f"motion: {motion!r} not in {list(MOTIONS)}")
     if motion == "longitudinal":
         grid = longitudinal_grid(shape or LONGITUDINAL_SHAPE)
-        tgt = longitudinal_trim_target(model, grid, target)
+        tgt = longitudinal_trim_target(model, grid, target, trim_refinement)
         return longitudinal_system(model, grid), tgt
     grid = lateral_grid(shape or LATERAL_SHAPE)
-    tgt = lateral_trim_target(model, grid)
+    tgt = lateral_trim_target(model, grid, trim_refinement)
     return lateral_system(model, grid, tgt.alpha_trim, tgt.theta_trim), tgt
 
 
@@ -304,17 +324,21 @@ def envelopes(
     settings: SolverSettings | None = None,
     target: str = "box",
     two_level: refine.TwoLevel | None = None,
+    trim_refinement: int = 1,
 ) -> Envelopes:
     """Forward and backward reachable tubes of the trim set over `horizon` s (Sec. V.B / VI.B).
 
     two_level: solve coarse-to-fine instead (core/hj/refine.py: a coarse every-cell solve gives the
-    far field of a fine band narrower than settings.band_cells)."""
-    system, tgt = reduced_case(model, motion, shape, target)
+    far field of a fine band narrower than settings.band_cells). trim_refinement: the target's trim
+    grid that many times finer than Table 2's."""
+    system, tgt = reduced_case(model, motion, shape, target, trim_refinement)
     s = settings or SolverSettings()
     s = SolverSettings(**{**s.__dict__, "n_outputs": n_outputs})
     ham = system.hamiltonian()
     if two_level is not None:
-        coarse, coarse_tgt = reduced_case(model, motion, two_level.coarse_grid(system.grid).shape, target)
+        coarse, coarse_tgt = reduced_case(
+            model, motion, two_level.coarse_grid(system.grid).shape, target, trim_refinement
+        )
         forward, backward = refine.solve_pair(
             (system.grid, ham, tgt.values),
             (coarse.grid, coarse.hamiltonian(), coarse_tgt.values),

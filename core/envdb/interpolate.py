@@ -11,7 +11,9 @@ Flight conditions form an "L" (a Mach line at the corner's altitude, an altitude
 corner's Mach; the corner is the caller's: core/citation/database.py gives the paper's), so the
 flight-condition weights are w_Mach(M) on the one line + w_alt(h) on the other - (the corner), a
 plane through the L that reduces to plain 1-D interpolation on either line
-(`flight_condition_weights`). The same weights apply to the value functions (cell by cell, then
+(`flight_condition_weights`). A lattice with Mach lines at several altitudes (the server's product
+database, core/citation/online.py) is interpolated on those lines instead, Mach along each line then
+altitude across them, where they bracket the query. The same weights apply to the value functions (cell by cell, then
 {v <= 0}) and to the stored size metric (% of grid nodes inside), so both interpolations of the
 paper come from one place. Value functions are interpolated as the stored signed distances of the
 sets by default (the solver's tube values are frozen inside the set and are no distance);
@@ -78,6 +80,9 @@ def flight_condition_weights(
     fcs = list(flight_conditions)
     if (mach, altitude_m) in fcs:
         return {(mach, altitude_m): 1.0}
+    rows = _rectangle_weights(fcs, mach, altitude_m, method)
+    if rows is not None:
+        return rows
     ref = corner
     machs = sorted(m for (m, h) in fcs if h == ref[1])
     alts = sorted(h for (m, h) in fcs if m == ref[0])
@@ -102,6 +107,30 @@ def flight_condition_weights(
     if mach != ref[0] and altitude_m != ref[1]:
         out[ref] = out.get(ref, 0.0) - 1.0  # the plane through the "L"
     return {k: w for k, w in out.items() if abs(w) > 1e-12}
+
+
+def _rectangle_weights(fcs, mach: float, altitude_m: float, method: Method) -> dict | None:
+    """Weights over the Mach lines (two or more Machs at one altitude) that span the query's Mach,
+    where they bracket its altitude (or one holds it): Mach interpolation on each line, then
+    altitude interpolation (degree 1, local) across the lines. None otherwise: off the paper's L,
+    whose one Mach line is at the corner's altitude, the L's plane applies."""
+    lines: dict[float, list[float]] = {}
+    for m, h in fcs:
+        lines.setdefault(h, []).append(m)
+    spanning = sorted(h for h, ms in lines.items() if len(ms) >= 2 and min(ms) - 1e-9 <= mach <= max(ms) + 1e-9)
+    if not spanning or not spanning[0] <= altitude_m <= spanning[-1]:
+        return None
+    out: dict = {}
+    across = polynomial_weights(spanning, altitude_m, min(1, len(spanning) - 1), "local")
+    for h, wh in zip(spanning, across, strict=True):
+        if abs(wh) <= 1e-12:
+            continue
+        machs = sorted(lines[h])
+        degree = min(method.flight_degree, len(machs) - 1)
+        for m, wm in zip(machs, polynomial_weights(machs, mach, degree, method.mode), strict=True):
+            if abs(wm) > 1e-12:
+                out[(m, h)] = out.get((m, h), 0.0) + wh * wm
+    return out
 
 
 def horizon_weights(horizons_s: np.ndarray, horizon_s: float) -> list[tuple[int, float]]:

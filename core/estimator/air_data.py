@@ -234,6 +234,7 @@ class AirData:
             modes=truth.modes,
             held=self.held,
             airspeed_bias_mps=bias,
+            r_radps=self.value("r_radps"),
         )
 
     def autopilot_state(self, truth):

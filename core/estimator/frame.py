@@ -26,6 +26,11 @@ LIMITS_SCHEMA = "sfe/limits/v1"
 Status = Literal["ok", "degraded", "failed"]
 CoefficientSource = Literal["oracle", "identified"]
 EnvelopeSource = Literal["database", "exact", "coarse"]
+# the limit overlays a frame can carry: the RCAM's V-gamma envelope gives the first three, the
+# Citation's reduced alpha-theta-q and beta-r sets (seed 001) the speed tape's trim limits and the last three
+Instrument = Literal["speed_tape", "vs_tape", "bank", "pitch", "sideslip", "yaw_rate"]
+VGAMMA_INSTRUMENTS: tuple[Instrument, ...] = ("speed_tape", "vs_tape", "bank")
+REDUCED_SET_INSTRUMENTS: tuple[Instrument, ...] = ("speed_tape", "pitch", "sideslip", "yaw_rate")
 
 
 def rounded(x: float | None, digits: int = 4) -> float | None:
@@ -68,6 +73,7 @@ class State(_Part):
         "-",
         default=False,
     )
+    yaw_rate_dps: float | None = quantity("body yaw rate r; null where not known (sfe limits)", "deg/s", default=None)
     sensors_held: list[str] = quantity(
         "sensor channels in a dropout: their values are the last ones sensed "
         "(core/estimator/air_data.py); always empty for the truth",
@@ -114,6 +120,42 @@ class Bank(_Part):
     amber_deg: float = quantity("fixed amber mark of the bank scale (the cap of eq. 29)", "deg")
     phi_max_deg: float | None = quantity(
         "red beyond: maximum bank angle of eq. 28, uncapped; null with status failed", "deg"
+    )
+
+
+class PitchLimits(_Part):
+    """Pitch attitudes of the alpha-theta-q safe set (forward and backward reachable sets of the trim
+    set over the horizon, seed 001 Sec. V.B) at the current angle of attack and pitch rate: the
+    interval of that slice nearest the current pitch. A null bound: none within the computed grid."""
+
+    theta_min_deg: float | None = quantity("lowest safe pitch attitude", "deg")
+    theta_max_deg: float | None = quantity("highest safe pitch attitude", "deg")
+
+
+class SideslipLimits(_Part):
+    """Sideslip of the beta-r safe set (seed 001 Sec. VI.B) at the current yaw rate, the interval
+    nearest the current sideslip. A null bound: none within the computed grid."""
+
+    beta_min_deg: float | None = quantity("most negative safe sideslip", "deg")
+    beta_max_deg: float | None = quantity("most positive safe sideslip", "deg")
+
+
+class YawRateLimits(_Part):
+    """Yaw rate of the beta-r safe set at the current sideslip, the interval nearest the current
+    yaw rate. A null bound: none within the computed grid."""
+
+    r_min_dps: float | None = quantity("most negative safe yaw rate", "deg/s")
+    r_max_dps: float | None = quantity("most positive safe yaw rate", "deg/s")
+
+
+class Damage(_Part):
+    """The structural damage the envelope is for (seed 001: vertical-tail tip loss)."""
+
+    tail_loss_percent: float = quantity("fraction of the fin span lost", "%", ge=0.0, le=100.0)
+    source: Literal["known"] = quantity(
+        "known: given to the estimator, as seed 001 assumes (Sec. I: damage detection and its "
+        "assessment are outside the paper)",
+        "-",
     )
 
 
@@ -201,9 +243,29 @@ class LimitsFrame(_Part):
         default=None,
     )
     modes: Modes = quantity("the autopilot's modes (flight-mode annunciator)", "-", default=Modes())
+    aircraft: str = quantity("the aircraft the limits are for (its aircraft file's name)", "-", default="rcam")
+    instruments: list[Instrument] = quantity(
+        "the limit overlays this frame carries (the PFD shows the others' scales without limits): "
+        "the V-gamma envelope's speed_tape, vs_tape and bank (RCAM, JSBSim aircraft); the Citation's "
+        "speed_tape (trim limits), pitch, sideslip and yaw_rate",
+        "-",
+        default=list(VGAMMA_INSTRUMENTS),
+    )
     speed_tape: Tape = quantity("speed-tape bands", "kt (IAS)")
     vs_tape: Tape = quantity("vertical-speed-tape bands", "ft/min")
     bank: Bank = quantity("bank-scale limits", "deg")
+    pitch_limits: PitchLimits | None = quantity(
+        "pitch-limit indicator (instrument `pitch`); null where the aircraft has no such set or with status failed",
+        "-",
+        default=None,
+    )
+    sideslip_limits: SideslipLimits | None = quantity(
+        "sideslip limits on the slip/skid index (instrument `sideslip`); null as pitch_limits", "-", default=None
+    )
+    yaw_rate_limits: YawRateLimits | None = quantity(
+        "yaw-rate indicator's limits (instrument `yaw_rate`); null as pitch_limits", "-", default=None
+    )
+    damage: Damage | None = quantity("structural damage the envelope is for; null: none modelled", "-", default=None)
     coefficients: Coefficients = quantity("the estimate's force coefficients", "-")
     scenario: ScenarioSummary = quantity("the scenario flown (server) or evaluated (sfe limits)", "-")
     envelope_solve_s: float | None = quantity(

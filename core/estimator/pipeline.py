@@ -66,6 +66,7 @@ class FlightState:
     held: tuple[str, ...] = ()  # sensor channels holding their last value (air_data.py)
     # the air-data computer's estimate of the airspeed sensor's bias, included in tas_mps (air_data.py)
     airspeed_bias_mps: float = 0.0
+    r_radps: float | None = None  # body yaw rate
 
     @property
     def true_airspeed_mps(self) -> float:
@@ -86,7 +87,8 @@ class FlightState:
             vs_mps=truth.vs_mps,
             psi_rad=truth.psi_rad,
             ground_contact=truth.ground_contact,
-            modes=truth.modes,
+            modes=getattr(truth, "modes", None),
+            r_radps=truth.r_radps,
         )
 
 
@@ -114,6 +116,7 @@ def state_part(s: FlightState) -> State:
         heading_deg=heading_deg(s.psi_rad),
         mach=rounded(s.tas_mps / float(speed_of_sound(s.altitude_m))),
         ground_contact=s.ground_contact,
+        yaw_rate_dps=rounded(_degrees(s.r_radps)),
         sensors_held=list(s.held),
     )
 

@@ -39,7 +39,7 @@ import numpy as np
 from core.condition import AircraftCondition
 from core.jsbsim.definition import DRAG_SCALE, LIFT_SCALE, new_fdm
 from core.jsbsim.forces import FT, aero_coefficients, engine_count, sample_row
-from core.jsbsim.spec import truth_model
+from core.jsbsim.spec import CITATION, truth_model
 from core.jsbsim.trim import trim
 from core.rcam.parameters import DATA_DIR, RcamParameters, load_aircraft
 from core.rcam.truth.autopilot import Autopilot, ControlLimits, Excitation, FlightState, PilotCommands
@@ -65,6 +65,11 @@ def truth_simulator(spec: str, scenario: Scenario, aircraft: str | None = None, 
     excitation, sensor_rate_hz); `aircraft`: the aircraft file of a JSBSim truth (default its name);
     `rcam_kernels`: the RCAM truth's dynamics, compiled or interpreted (None: compiled)."""
     model = truth_model(spec)
+    if spec == CITATION:
+        raise ValueError(
+            "--truth citation: the damaged Citation II flies in `sfe serve --aircraft citation` only "
+            "(its simulator writes no sensor log)"
+        )
     if model is None:
         from core.rcam.truth.simulator import COMPILED, Simulator
 

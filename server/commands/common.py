@@ -77,15 +77,17 @@ def add_truth_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--truth",
         default="rcam",
-        metavar="rcam|jsbsim:NAME",
-        help="the truth simulator: the RCAM 6-DOF (default) or the JSBSim aircraft NAME (needs jsbsim)",
+        metavar="rcam|citation|jsbsim:NAME",
+        help="the truth simulator: the RCAM 6-DOF (default), the damaged Citation II (sfe serve only; as "
+        "--aircraft citation) or the JSBSim aircraft NAME (needs jsbsim)",
     )
     p.add_argument(
         "--aircraft",
         default=None,
         metavar="NAME|FILE",
         help="aircraft file of the flown aircraft, which the estimator identifies and the envelope uses "
-        "(default: the truth's: rcam, or NAME of jsbsim:NAME; README: How to add an aircraft)",
+        "(default: the truth's: rcam, or NAME of jsbsim:NAME; README: How to add an aircraft); 'citation': "
+        "the damaged Citation II of seed 001, its truth, envelope database and PFD (sfe serve)",
     )
 
 
@@ -154,8 +156,8 @@ def scenario_model(args, scenario: str | None = None) -> tuple[Scenario, VGammaM
 def check_scenario_aircraft(sc: Scenario, aircraft: str) -> None:
     """A scenario's condition (lift/drag scales, thrust fraction, alpha and stabilizer changes) is
     relative to the nominal aircraft, so an RCAM scenario applies to any aircraft file; a scenario
-    written for one other aircraft applies only to it."""
-    if sc.aircraft not in ("rcam", aircraft):
+    written for one other aircraft applies only to it; the Citation (its own events) flies only its own."""
+    if sc.aircraft != aircraft and (sc.aircraft != "rcam" or aircraft == "citation"):
         raise ValueError(f"scenario {sc.name!r} is for aircraft {sc.aircraft!r}, not {aircraft!r}")
 
 

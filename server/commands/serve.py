@@ -111,14 +111,34 @@ def free_port(host: str) -> int:
         return sock.getsockname()[1]
 
 
+def citation_truth(args) -> None:
+    """`--aircraft citation` flies the Citation's own truth (and `--truth citation` its own aircraft):
+    the two are one choice for the Citation; anything else with it is an error."""
+    from core.jsbsim.spec import CITATION
+
+    if args.aircraft == CITATION and args.truth not in ("rcam", CITATION):
+        raise ValueError(f"--aircraft citation flies the Citation's own truth, not --truth {args.truth}")
+    if args.truth == CITATION and args.aircraft not in (None, CITATION):
+        raise ValueError(f"--truth citation flies the Citation's own aircraft, not --aircraft {args.aircraft}")
+    if CITATION in (args.aircraft, args.truth):
+        # the damage known, the coefficients the truth's (server/citation_runtime.py)
+        args.aircraft = args.truth = CITATION
+        args.mode = "oracle"
+
+
 def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     """What `sfe serve` prints first: where the PFD is, then what runs where."""
+    from core.citation.database import DEFAULT_STORE
     from core.jsbsim.spec import truth_aircraft
     from core.rcam import database as value_db
 
-    db = Path(value_db.default_path())
+    db = Path(DEFAULT_STORE if args.truth == "citation" else value_db.default_path())
     aircraft = args.aircraft or truth_aircraft(args.truth)
-    if aircraft != "rcam":
+    if aircraft == "citation":
+        db_state = f"Citation envelope database {db}" + (
+            "" if args.no_db_build else " (its missing cases built in the background)"
+        )
+    elif aircraft != "rcam":
         db_state = f"none for aircraft {aircraft} (the database is the RCAM's: exact solves only)"
     elif db.exists():
         db_state = f"{db}"
@@ -144,6 +164,7 @@ def run(args) -> int:
     from server.runtime import RuntimeConfig
     from server.security import resolve_token
 
+    citation_truth(args)
     scenario = load_scenario(args.scenario or nominal_scenario(args.truth))
     check_scenario_aircraft(scenario, truth_aircraft(args.truth))
     configure_logging(args.log_level, args.log_format)

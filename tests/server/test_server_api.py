@@ -280,10 +280,15 @@ def test_rest_endpoints_follow_the_contract(server):
     assert {"nominal", "icing", "icing_stall"} <= {s["name"] for s in listed}
     # an RCAM server flies the rcam scenarios only; another aircraft's is listed, not flyable, and refused
     assert all(s["flyable"] == (s["aircraft"] == "rcam") for s in listed)
-    other = next(s["name"] for s in listed if not s["flyable"])
-    r = server.post("/api/scenario", {"name": other})
-    assert r.status_code == 422 and "offline only" in r.text
-    assert server.limits()["scenario"]["name"] != other
+    for other in ("737_nominal", "citation_tail_loss_50"):
+        assert other in {s["name"] for s in listed if not s["flyable"]}
+        r = server.post("/api/scenario", {"name": other})
+        where = "--truth jsbsim:737" if other.startswith("737") else "--aircraft citation"
+        assert r.status_code == 422 and f"fly on `sfe serve {where}`" in r.text, r.text
+        assert server.limits()["scenario"]["name"] != other
+    # the Citation's events are refused by the RCAM's truth, with the aircraft they apply to
+    r = server.post("/api/inject", {"kind": "tail_loss", "percent": 50})
+    assert r.status_code == 422 and "tail_loss" in r.text, r.text
 
 
 def test_stream_snapshot_sequence_and_rate(server):

@@ -7,14 +7,24 @@ import { clipRect, el, show, textEl } from "../svg.js";
 
 const S = window.PFDScales;
 const B = S.BANK;
-const PITCH_PX_PER_DEG = 6;
+const PITCH_PX_PER_DEG = S.PITCH.pxPerDeg;
 // Rungs within this distance of the aircraft symbol are drawn, each whole or not at all, so that
 // neither a rung nor its label is ever cut (+-20.8 deg: inside the bank arc at any bank).
-const LADDER_HALF_PX = 125;
+const LADDER_HALF_PX = S.PITCH.ladderHalfPx;
+// The attitude display's window; the pitch-limit symbols, drawn on the ladder, share it.
+export const AI_CLIP_ID = "ai-clip";
+
+/**
+ * The ladder's transform at pitch theta and bank phi (deg): turned with the horizon about the
+ * attitude centre, moved by theta (S.pitchToPoint is the same mapping for the tests).
+ */
+export function ladderTransform(thetaDeg, phiDeg) {
+  return `rotate(${(-phiDeg).toFixed(2)} ${B.cx} ${B.cy}) translate(0 ${(thetaDeg * PITCH_PX_PER_DEG).toFixed(2)})`;
+}
 
 export class Attitude {
   build(svg, defs) {
-    const ai = el("g", { "clip-path": clipRect(defs, "ai-clip", 206, 84, 348, 392) }, svg);
+    const ai = el("g", { "clip-path": clipRect(defs, AI_CLIP_ID, 206, 84, 348, 392) }, svg);
     this.horizon = el("g", { id: "horizon" }, ai);
     el("rect", { x: B.cx - 1000, y: B.cy - 2000, width: 2000, height: 2000, fill: "#1f7ccf" }, this.horizon);
     el("rect", { x: B.cx - 1000, y: B.cy, width: 2000, height: 2000, fill: "#8a5a2b" }, this.horizon);
@@ -48,8 +58,7 @@ export class Attitude {
     // No attitude in the frame (sensor dropout): keep the last horizon (flags.js shows ATT).
     if (!hasAttitude(frame)) return;
     const theta = frame.state.theta_deg;
-    const tf = `rotate(${(-frame.state.phi_deg).toFixed(2)} ${B.cx} ${B.cy}) ` +
-               `translate(0 ${(theta * PITCH_PX_PER_DEG).toFixed(2)})`;
+    const tf = ladderTransform(theta, frame.state.phi_deg);
     this.horizon.setAttribute("transform", tf);
     this.ladder.setAttribute("transform", tf);
     this.showRungs(theta);

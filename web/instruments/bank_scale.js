@@ -1,9 +1,11 @@
 // Fixed bank scale above the attitude indicator with its pointer and the bank limits of the frame:
 // red barber arcs from +-phi_max to the end of the scale (stall in the turn, seed 000 Sec. 2.4,
-// eq. 29) and amber marks at +-bank.amber_deg (the static 35 deg of seed 000 Sec. 3).
+// eq. 29) and amber marks at +-bank.amber_deg (the static 35 deg of seed 000 Sec. 3). Both, and the
+// pointer's amber at the caution, only for frames listing "bank" in their instruments (the RCAM's
+// V-gamma envelope; not the Citation's reduced sets): otherwise the scale and a white pointer alone.
 
 import "../scales.js";   // a plain script defining window.PFDScales (see its header)
-import { hasAttitude } from "../frame.js";
+import { hasAttitude, hasInstrument } from "../frame.js";
 import { el, show } from "../svg.js";
 
 const S = window.PFDScales;
@@ -43,24 +45,26 @@ export class BankScale {
                                "stroke-width": 9, "stroke-dasharray": "5 5" }, g);
       return { side, g, base, red };
     });
-    const amber = el("g", { id: "bank-amber" }, svg);
+    this.amber = el("g", { id: "bank-amber" }, svg);
     this.amberMarks = [-1, 1].map(
-      () => el("line", { class: "amber bank-amber-mark", stroke: AMBER, "stroke-width": 5 }, amber));
+      () => el("line", { class: "amber bank-amber-mark", stroke: AMBER, "stroke-width": 5 }, this.amber));
   }
 
   /** @param {import("../frame.js").Frame} frame */
   update(frame) {
-    this.updatePointer(frame);
+    const listed = hasInstrument(frame, "bank");
+    this.updatePointer(frame, listed);
+    show(this.amber, listed);
     const amberDeg = frame.bank.amber_deg;
-    for (let i = 0; i < 2; i++) {
+    for (let i = 0; listed && i < 2; i++) {
       const side = i === 0 ? -1 : 1;
       const p0 = S.bankToPoint(side * amberDeg), p1 = S.bankToPoint(side * amberDeg, B.radius + 14);
       const m = this.amberMarks[i];
       m.setAttribute("x1", p0.x.toFixed(2)); m.setAttribute("y1", p0.y.toFixed(2));
       m.setAttribute("x2", p1.x.toFixed(2)); m.setAttribute("y2", p1.y.toFixed(2));
     }
-    // phi_max_deg is null while no bank limit is known; the arcs are then not drawn.
-    const phiMax = frame.bank.phi_max_deg === null ? Infinity : Math.abs(frame.bank.phi_max_deg);
+    // phi_max_deg is null while no bank limit is known; the arcs are then not drawn, nor unlisted.
+    const phiMax = !listed || frame.bank.phi_max_deg === null ? Infinity : Math.abs(frame.bank.phi_max_deg);
     for (const arc of this.arcs) {
       const visible = phiMax < B.scaleEndDeg;
       show(arc.g, visible);
@@ -73,13 +77,13 @@ export class BankScale {
   }
 
   // Without attitude (sensor dropout) the pointer keeps its last bank, white (flags.js shows ATT);
-  // filled amber at or beyond the bank caution.
-  updatePointer(frame) {
+  // filled amber at or beyond the bank caution (where the frame has bank limits: `listed`).
+  updatePointer(frame, listed) {
     const attitude = hasAttitude(frame);
     if (attitude) {
       this.pointer.setAttribute("transform", `rotate(${(-frame.state.phi_deg).toFixed(2)} ${B.cx} ${B.cy})`);
     }
-    const colour = attitude && Math.abs(frame.state.phi_deg) >= frame.bank.amber_deg ? AMBER : WHITE;
+    const colour = listed && attitude && Math.abs(frame.state.phi_deg) >= frame.bank.amber_deg ? AMBER : WHITE;
     if (this.pointer.getAttribute("stroke") !== colour) {
       this.pointer.setAttribute("stroke", colour);
       this.pointer.setAttribute("fill", colour === WHITE ? "none" : colour);

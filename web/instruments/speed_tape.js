@@ -1,10 +1,11 @@
 // Speed tape (IAS, left of the attitude indicator) with the frame's speed bands, the speed trend
 // vector, the IAS readout and the Mach number below the tape (green, written .226 as on Airbus and
-// Boeing PFDs).
+// Boeing PFDs). The bands are drawn only for frames listing "speed_tape" in their instruments.
 
 import "../scales.js";   // a plain script defining window.PFDScales (see its header)
+import { hasInstrument } from "../frame.js";
 import { el, setText, show, textEl } from "../svg.js";
-import { READOUT_HALF_PX, bandPool, buildTape, updateTicks } from "./tape.js";
+import { NO_BANDS, READOUT_HALF_PX, bandPool, buildTape, updateTicks } from "./tape.js";
 
 const S = window.PFDScales;
 const SP = S.SPEED;
@@ -69,8 +70,9 @@ export class SpeedTape {
     setText(this.mach, mach === null ? "" : mach.toFixed(3).replace(/^0/, ""));
     const w = S.speedWindow(ias);
     const toY = (v) => S.speedToY(v, ias);
-    this.amber.update(frame.speed_tape.amber, toY, w[0], w[1]);
-    this.red.update(frame.speed_tape.red, toY, w[0], w[1]);
+    const listed = hasInstrument(frame, "speed_tape");
+    this.amber.update(listed ? frame.speed_tape.amber : NO_BANDS, toY, w[0], w[1]);
+    this.red.update(listed ? frame.speed_tape.red : NO_BANDS, toY, w[0], w[1]);
     this.drawTrend(ias, w);
   }
 

@@ -53,6 +53,9 @@ export function updateTicks(tape, centre, step, labelStep, toY) {
   }
 }
 
+// The bands of a tape whose instrument the frame does not list (frame.instruments): none drawn.
+export const NO_BANDS = Object.freeze([]);
+
 // A pool of band rectangles; band i of the frame is drawn by element i (data-index).
 export function bandPool(parent, cls, x, width, fill, size) {
   const els = [];

@@ -1,11 +1,13 @@
 // Vertical-speed tape, nonlinear with breaks at 1000 and 2000 fpm (scales.js), with the frame's
 // vertical-speed bands, the needle and the readout (shown from 400 fpm, rounded to 50 fpm, above the
 // tape for climbs and below it for descents: the Boeing convention, the number sits where the
-// needle points).
+// needle points). The bands are drawn only for frames listing "vs_tape" in their instruments (not
+// the Citation's: its reduced sets give no vertical-speed limits).
 
 import "../scales.js";   // a plain script defining window.PFDScales (see its header)
+import { hasInstrument } from "../frame.js";
 import { clipRect, el, setText, show, textEl } from "../svg.js";
-import { bandPool } from "./tape.js";
+import { NO_BANDS, bandPool } from "./tape.js";
 
 const S = window.PFDScales;
 const V = S.VS;
@@ -47,8 +49,9 @@ export class VsTape {
     setText(this.readout, Math.abs(vs) >= 400 ? String(Math.round(vs / 50) * 50) : "");
     const y = String(vs < 0 ? READOUT_DESCENT_Y : READOUT_CLIMB_Y);
     if (this.readout.getAttribute("y") !== y) this.readout.setAttribute("y", y);
-    this.red.update(frame.vs_tape.red, S.vsToY, -VS_MAX_FPM, VS_MAX_FPM);
-    this.amber.update(frame.vs_tape.amber, S.vsToY, -VS_MAX_FPM, VS_MAX_FPM);
+    const listed = hasInstrument(frame, "vs_tape");
+    this.red.update(listed ? frame.vs_tape.red : NO_BANDS, S.vsToY, -VS_MAX_FPM, VS_MAX_FPM);
+    this.amber.update(listed ? frame.vs_tape.amber : NO_BANDS, S.vsToY, -VS_MAX_FPM, VS_MAX_FPM);
   }
 
   /** @param {import("../pfd.js").Validity} v */
