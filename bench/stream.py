@@ -1,6 +1,6 @@
 """Benchmark of the display server (issue 5): WebSocket fan-out and injection-to-display latency.
 
-    python bench/stream.py [--clients 32] [--duration-s 30] [--injections 15] [--db PATH]
+    python bench/stream.py [--clients 32] [--duration-s 30] [--injections 15] [--db PATH] [--aircraft citation]
 
 Starts `sfe serve --mode oracle` on a free loopback port, then
 
@@ -19,6 +19,12 @@ Without --db the product's value database is built first (`DEFAULT_LATTICE`, 108
 `sfe serve` builds it): icing's drag 1.2 lies between its nodes, so the database frames are blends.
 Goals (issue 5): delivered >= 99 %, p99 <= 50 ms; database p99 <= 100 ms; exact p99 <= 100 ms (issue 19,
 was 250 ms in issue 5).
+
+`--aircraft citation` (issue 20): `sfe serve --aircraft citation` on the product's Citation database
+(built first without --db, through a local Dask cluster), the same fan-out, and the tail-loss
+event's latency to new limits on the display: tail loss alternating 50 and 75 %, the first frame of
+the new damage whose sideslip limits have moved past the midpoint of the two (database; exact).
+Goals: frames >= 20 Hz, tail loss -> new limits p99 <= 100 ms.
 """
 
 from __future__ import annotations
@@ -180,40 +186,145 @@ async def injection_latency(base: str, url: str, n: int) -> dict:
     return {k: np.array(v) * 1e3 for k, v in out.items()}
 
 
+def slip_width(f: dict) -> float | None:
+    lim = f.get("sideslip_limits")
+    if not lim or lim["beta_min_deg"] is None or lim["beta_max_deg"] is None:
+        return None
+    return lim["beta_max_deg"] - lim["beta_min_deg"]
+
+
+async def tail_loss_latency(base: str, url: str, n: int) -> dict:
+    """Issue 20: POST a tail loss alternating near 50 and near 75 %; the time to the first frame with
+    the new damage whose sideslip limits have moved past the midpoint of the two settled widths, (a)
+    from the database, (b) from the exact re-solve (the first `exact` frame with them). Each timed
+    loss is one the server has not seen (50 + k/2, 75 - k/2 %): it keeps the exact sets of the
+    conditions it has flown, and a revisit would show those at once."""
+    out = {"database": [], "exact": []}
+    losses = (50.0, 75.0)
+    async with (
+        httpx.AsyncClient(base_url=base, trust_env=False, timeout=10) as http,
+        connect(url, proxy=None, compression=None, max_queue=None) as ws,
+    ):
+
+        async def frame():
+            return json.loads(await ws.recv())
+
+        async def inject(loss: float, moved) -> tuple[float, float, dict]:
+            try:
+                while True:
+                    await asyncio.wait_for(ws.recv(), timeout=0.001)
+            except TimeoutError:
+                pass
+            t_post = time.perf_counter()
+            r = await http.post("/api/inject", json={"kind": "tail_loss", "percent": loss})
+            assert r.status_code == 200, r.text
+            moved_db = math.nan
+            while True:
+                f = await frame()
+                w, now = slip_width(f), time.perf_counter() - t_post
+                if f["damage"]["tail_loss_percent"] == loss and w is not None and moved(w):
+                    if math.isnan(moved_db) and f["envelope_source"] == "database":
+                        moved_db = now
+                    if f["envelope_source"] == "exact" and f["status"] == "ok":
+                        return moved_db, now, f
+
+        widths = {}
+        for loss in losses:  # untimed: each loss's settled width
+            widths[loss] = slip_width((await inject(loss, lambda w: True))[2])
+        mid = sum(widths.values()) / 2
+        print(f"sideslip limits' width by tail loss: {widths} deg; 'moved' = past {mid:.1f} deg")
+        for i in range(n):
+            side = math.copysign(1.0, widths[losses[i % 2]] - mid)
+            loss = losses[i % 2] + (0.5 if i % 2 == 0 else -0.5) * (i // 2 + 1)
+            db_s, exact_s, _ = await inject(loss, lambda w, side=side: (w - mid) * side > 0)
+            out["database"].append(db_s)
+            out["exact"].append(exact_s)
+    return {k: np.array(v) * 1e3 for k, v in out.items()}
+
+
+def citation_database(path: Path) -> Path:
+    from core.citation.online import build_product_database
+
+    build_product_database(str(path), near=(0.38, 5000.0), scheduler="local")
+    print(f"(rerun with --db {path} to skip the build)")
+    return path
+
+
+def start_server(tmp: Path, args: list[str], env: dict) -> tuple[subprocess.Popen, str, str]:
+    port = free_port()
+    log = open(tmp / "server.log", "w")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle", "--no-viewer", *args],
+        cwd=REPO,
+        env={**os.environ, **env},
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+    )
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 90
+    while True:
+        try:
+            if httpx.get(base + "/api/limits", trust_env=False).json().get("status") == "ok":
+                break
+        except (httpx.TransportError, ValueError):
+            pass
+        if time.monotonic() > deadline or proc.poll() is not None:
+            stop(proc)
+            raise SystemExit(f"server did not start; log in {tmp / 'server.log'}")
+        time.sleep(0.3)
+    while httpx.get(base + "/api/health", trust_env=False).json()["exact_solving"]:
+        time.sleep(0.2)  # start-up solves finished: CPU is the stream's
+    return proc, base, f"ws://127.0.0.1:{port}/ws/pfd"
+
+
+def stop(proc: subprocess.Popen) -> None:
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def print_latency(lat: dict, what: str, goal_ms: float = 100.0) -> None:
+    for name in ("database", "exact"):
+        v = lat[name][np.isfinite(lat[name])]
+        if v.size == 0:
+            print(f"{what} -> display, {name:8s}: no such frame")
+            continue
+        print(
+            f"{what} -> display, {name:8s}: n {v.size}, p50 {np.percentile(v, 50):.0f} ms, "
+            f"p99 {np.percentile(v, 99):.0f} ms (goal p99 <= {goal_ms:.0f} ms: "
+            f"{'met' if np.percentile(v, 99) <= goal_ms else 'NOT met'})"
+        )
+    db = lat["database"][np.isfinite(lat["database"])]
+    if db.size:
+        print(f"ratio exact / database p50: x{np.percentile(lat['exact'], 50) / np.percentile(db, 50):.1f}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     # all clients come from 127.0.0.1: more than the server admits per address are closed with 1013
     ap.add_argument("--clients", type=int, default=ServerConfig.max_clients_per_address)
     ap.add_argument("--duration-s", type=float, default=30.0)
     ap.add_argument("--injections", type=int, default=15)
-    ap.add_argument("--db", type=Path, default=None, help="value database (default: build the product's)")
+    ap.add_argument("--db", type=Path, default=None, help="database (default: build the product's)")
+    ap.add_argument("--aircraft", choices=("rcam", "citation"), default="rcam", help="which server (default rcam)")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="sfe-bench-"))
-    db = args.db or product_database(tmp / "vgamma_db.npz")
-    port = free_port()
-    log = open(tmp / "server.log", "w")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--mode", "oracle", "--no-viewer"],
-        cwd=REPO,
-        env={**os.environ, "SFE_DB": str(db)},
-        stdout=log,
-        stderr=log,
-        start_new_session=True,
-    )
-    base, url = f"http://127.0.0.1:{port}", f"ws://127.0.0.1:{port}/ws/pfd"
+    citation = args.aircraft == "citation"
+    if citation:
+        db = args.db or citation_database(tmp / "citation_product.zarr")
+        serve_args, env = ["--aircraft", "citation", "--no-db-build"], {"SFE_CITATION_PRODUCT_DB": str(db)}
+    else:
+        db = args.db or product_database(tmp / "vgamma_db.npz")
+        serve_args, env = [], {"SFE_DB": str(db)}
+    proc, base, url = start_server(tmp, serve_args, env)
     try:
-        deadline = time.monotonic() + 90
-        while True:
-            try:
-                if httpx.get(base + "/api/limits", trust_env=False).json().get("status") == "ok":
-                    break
-            except (httpx.TransportError, ValueError):
-                pass
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise SystemExit(f"server did not start; log in {tmp / 'server.log'}")
-            time.sleep(0.3)
-        while httpx.get(base + "/api/health", trust_env=False).json()["exact_solving"]:
-            time.sleep(0.2)  # start-up solves finished: CPU is the stream's
         server = psutil.Process(proc.pid)
         print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
         baseline = asyncio.run(fan_out(url, 1, args.duration_s / 3, server))
@@ -233,28 +344,17 @@ def main() -> int:
             + ("met" if fan["delivered_min"] >= 0.99 else "NOT met")
             + "; p99 <= 50 ms: "
             + ("met" if fan["p99_ms"] <= 50 else "NOT met")
+            + "; frames >= 20 Hz: "
+            + ("met" if fan["rate_hz"] >= 20.0 else "NOT met")
         )
-        lat = asyncio.run(injection_latency(base, url, args.injections))
-        for name, goal in (("database", 100.0), ("exact", 100.0)):
-            v = lat[name][np.isfinite(lat[name])]
-            print(
-                f"injection -> display, {name:8s}: n {v.size}, p50 {np.percentile(v, 50):.0f} ms, "
-                f"p99 {np.percentile(v, 99):.0f} ms (goal p99 <= {goal:.0f} ms: {'met' if np.percentile(v, 99) <= goal else 'NOT met'})"
-            )
-        ratio = np.percentile(lat["exact"], 50) / np.percentile(lat["database"][np.isfinite(lat["database"])], 50)
-        print(f"ratio exact / database p50: x{ratio:.1f}")
+        if citation:
+            print_latency(asyncio.run(tail_loss_latency(base, url, args.injections)), "tail loss")
+        else:
+            print_latency(asyncio.run(injection_latency(base, url, args.injections)), "injection")
         health = httpx.get(base + "/api/health", trust_env=False).json()
         print(f"last exact solve inside the worker: {health['last_exact_solve_s']} s")
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        stop(proc)
     return 0
 
 

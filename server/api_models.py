@@ -84,8 +84,12 @@ def _discriminated(models: typing.Iterable[type[BaseModel]]):
 RCAM_KINDS = tuple(sorted(AIRCRAFT_EVENTS["rcam"]))
 SCENARIO_EVENT_MODELS = {k: _documented(CORE_EVENT_MODELS[k], CORE_EVENT_MODELS[k].__name__) for k in RCAM_KINDS}
 INJECT_AT_S = (float, Field(0.0, ge=0.0, le=0.0, description=INJECT_AT_S_DOC, json_schema_extra={"const": 0}))
+# what POST /api/inject parses: the RCAM's kinds and the Citation's; a kind the flown aircraft does not
+# take is refused by the runtime (422 naming the aircraft's kinds)
+INJECT_KINDS = tuple(sorted(AIRCRAFT_EVENTS["rcam"] | AIRCRAFT_EVENTS["citation"]))
 EVENT_MODELS = {
-    k: _documented(CORE_EVENT_MODELS[k], "Inject" + CORE_EVENT_MODELS[k].__name__, at_s=INJECT_AT_S) for k in RCAM_KINDS
+    k: _documented(CORE_EVENT_MODELS[k], "Inject" + CORE_EVENT_MODELS[k].__name__, at_s=INJECT_AT_S)
+    for k in INJECT_KINDS
 }
 ScenarioEvent = _discriminated(SCENARIO_EVENT_MODELS.values())
 InjectRequest = _discriminated(EVENT_MODELS.values())
@@ -355,7 +359,7 @@ def validation_errors(raw_errors, root) -> list[dict]:
                 {
                     "field": ".".join(map(str, field_loc)),
                     "message": e["msg"],
-                    "allowed": "one of: " + ", ".join(RCAM_KINDS),
+                    "allowed": "one of: " + ", ".join(INJECT_KINDS if loc[:1] != ("scenario",) else RCAM_KINDS),
                 }
             )
             continue

@@ -294,7 +294,10 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
                 return _unprocessable(
                     "name",
                     f"the server flies {flown!r}; {scenario.aircraft!r} scenarios {_where_they_fly(scenario.aircraft)}",
-                    "an rcam scenario" if flown == "rcam" else f"a {flown} scenario" if flown == CITATION
+                    "an rcam scenario"
+                    if flown == "rcam"
+                    else f"a {flown} scenario"
+                    if flown == CITATION
                     else f"an rcam or {flown} scenario",
                 )
         else:

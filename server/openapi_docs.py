@@ -91,6 +91,10 @@ INJECT_EXAMPLES = {
     "pilot": _example("a 30 deg bank at 80 m/s", {"kind": "pilot", "tas_mps": 80.0, "phi_deg": 30.0}),
     "turbulence": _example("moderate turbulence", {"kind": "turbulence", "intensity_mps": 2.0}),
     "sensor": _example("airspeed sensor bias +3 m/s", {"kind": "sensor", "channel": "airspeed", "bias": 3.0}),
+    "tail_loss": _example(
+        "half the Citation's fin span lost (seed 001; `sfe serve --aircraft citation` only)",
+        {"kind": "tail_loss", "percent": 50.0},
+    ),
 }
 
 SCENARIO_EXAMPLES = {

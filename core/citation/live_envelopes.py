@@ -11,7 +11,9 @@ Per flight condition and damage (`CitationKey`: Mach to 0.01, altitude to 250 m,
 
 The exact solves and the level-flight speed sweeps (the speed tape's limits) run in one worker
 process, so that neither their numerics nor a first compilation hold the frame thread: the lateral
-set first (0.2 s), then the speeds (1.5 s), then the longitudinal set (0.5-1.3 s). A worker that
+set first (0.2 s), then the longitudinal set (0.5-1.3 s), then the speeds (1.5 s). The database is
+interpolated once per key on the frame thread (5-40 ms, the first time a case is read from the
+store), so that a frame's slices read one field (1-2 ms). A worker that
 dies is replaced after a growing back-off (core/backoff.py), its fault reported meanwhile.
 """
 
@@ -28,7 +30,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 from core.backoff import Backoff
-from core.citation.online import DatabaseSets, LevelFlightSpeeds, SafeSets, level_flight_speeds, solve_sets
+from core.citation.online import LevelFlightSpeeds, SafeSets, database_sets, level_flight_speeds, solve_sets
 from core.estimator.envelope_manager import end_pool, pool_broken
 
 log = logging.getLogger("sfe.runtime")
@@ -99,6 +101,7 @@ class CitationEnvelopes:
         self.worker_restarts = 0
         self.worker_fault: str | None = None
         self._solved: dict[str, OrderedDict] = {m: OrderedDict() for m in MOTIONS}
+        self._interpolated: dict[str, OrderedDict] = {m: OrderedDict() for m in MOTIONS}
         self._speeds: OrderedDict = OrderedDict()
         self._latest: dict[str, tuple[CitationKey, SafeSets]] = {}  # motion -> the newest exact
         self._pool: ProcessPoolExecutor | None = None
@@ -115,21 +118,25 @@ class CitationEnvelopes:
     def attach_database(self, dbs: dict) -> None:
         self.db = dbs
         self._failed.clear()
+        for kept in self._interpolated.values():
+            kept.clear()
 
-    def _database_sets(self, motion: str, key: CitationKey, mach: float, altitude_m: float, loss: float):
+    def _database_sets(self, motion: str, key: CitationKey) -> SafeSets | None:
+        """The database interpolated at the key (kept: a frame's slices then read one field)."""
         if self.db is None or motion not in self.db:
             return None
-        sets = DatabaseSets(self.db[motion], mach, altitude_m, loss)
-        try:
+        kept = self._interpolated[motion]
+        if key not in kept:
             t0 = time.perf_counter()
-            db = self.db[motion]
-            db.weights(mach, altitude_m, loss)  # raises where the condition leaves the lattice
+            try:
+                sets = database_sets(self.db[motion], key.mach, key.altitude_m, key.tail_loss_percent)
+            except ValueError as err:  # the condition leaves the database's lattice
+                self.problems["database"] = f"{motion} database: {err}"
+                return None
             self.last_database_s = time.perf_counter() - t0
-        except ValueError as err:
-            self.problems["database"] = f"{motion} database: {err}"
-            return None
-        self.problems.pop("database", None)
-        return sets
+            self.problems.pop("database", None)
+            _lru_put(kept, key, sets)
+        return kept[key]
 
     # -- the worker
     def start(self) -> None:
@@ -209,11 +216,12 @@ class CitationEnvelopes:
         self._latest[kind] = (key, result)
 
     def _submit_next(self, now: float, key: CitationKey) -> None:
-        """One job at a time for the current key: lateral, speeds, longitudinal."""
+        """One job at a time for the current key: lateral, longitudinal (the `exact` label needs
+        both), the speed sweep."""
         if self._pool is None or self._future is not None or self._probe is not None:
             return
         jobs = [(m, solve_sets, (m, key.mach, key.altitude_m, key.tail_loss_percent)) for m in MOTIONS]
-        jobs.insert(1, ("speeds", level_flight_speeds, (key.tail_loss_percent, key.altitude_m)))
+        jobs.append(("speeds", level_flight_speeds, (key.tail_loss_percent, key.altitude_m)))
         for kind, fn, args in jobs:
             done = key.speeds_key in self._speeds if kind == "speeds" else key in self._solved[kind]
             if done or (kind, key) in self._failed:
@@ -237,9 +245,7 @@ class CitationEnvelopes:
         sets: dict[str, SafeSets | None] = {}
         other = False
         for motion in MOTIONS:
-            chosen = self._solved[motion].get(key) or self._database_sets(
-                motion, key, mach, altitude_m, tail_loss_percent
-            )
+            chosen = self._solved[motion].get(key) or self._database_sets(motion, key)
             if chosen is None and motion in self._latest:
                 chosen, other = self._latest[motion][1], True
             sets[motion] = chosen

@@ -5,10 +5,11 @@ The safe envelope of seed 001 is the intersection of the forward and the backwar
 the trim set over the horizon (Sec. V.B, VI.B; T = 1 s, Tables 3 and 6). A `SafeSets` gives that
 intersection, max(forward, backward) <= 0, at any state points, from one of two sources:
 
-* `DatabaseSets`: the precomputed database interpolated at the current Mach, altitude and tail loss
-  (core/envdb/interpolate.py, the paper's on-line path);
-* `SolvedSets`: an exact solve at that condition (core/citation/cases.py `solve_citation_case`),
-  run in the server's worker process where it is fast enough, and labelled `exact`.
+* `database_sets`: the precomputed database interpolated at the current Mach, altitude and tail
+  loss (core/envdb/interpolate.py, the paper's on-line path), labelled `database`;
+* `solve_sets`: an exact solve at that condition (core/citation/cases.py `solve_citation_case`),
+  run in the server's worker process where it is fast enough, labelled `exact`.
+Both are `SolvedSets`: the two fields on a grid.
 
 The PFD limits are slices of the safe sets through the current state (`reduced_limits`): the pitch
 attitudes of the alpha-theta-q set at the current alpha and q (a pitch-limit indicator), the
@@ -129,34 +130,19 @@ class SolvedSets:
     grid: Grid
     forward: np.ndarray
     backward: np.ndarray
-    target_box: tuple  # the trim set's box the sets are reachable sets of (core/citation/reach.py)
-    source: str = "exact"
+    target_box: tuple | None  # the trim set's box the sets reach from and to (None: not known)
+    source: str = "exact"  # or "database": interpolated (`database_sets`)
 
     def at(self, points: np.ndarray) -> np.ndarray:
         return np.maximum(self.grid.interpolate(self.forward, points), self.grid.interpolate(self.backward, points))
 
 
-@dataclass(frozen=True)
-class DatabaseSets:
-    db: EnvelopeDatabase  # of one motion
-    mach: float
-    altitude_m: float
-    tail_loss_percent: float
-    source: str = "database"
-
-    @property
-    def grid(self) -> Grid:
-        return self.db.grid
-
-    def at(self, points: np.ndarray) -> np.ndarray:
-        q = dict(
-            mach=self.mach,
-            altitude_m=self.altitude_m,
-            tail_loss_percent=self.tail_loss_percent,
-            horizon_s=SAFE_HORIZON_S,
-        )
-        db = self.db
-        return np.maximum(db.value_at("forward", points, **q), db.value_at("backward", points, **q))
+def database_sets(db: EnvelopeDatabase, mach: float, altitude_m: float, tail_loss_percent: float) -> SolvedSets:
+    """The database (one motion) interpolated at a condition, on its grid: the weighted sum of the
+    stored signed distances (core/envdb/interpolate.py), once, so that a frame's slices read one
+    field; raises ValueError where the condition leaves the database."""
+    q = dict(mach=mach, altitude_m=altitude_m, tail_loss_percent=tail_loss_percent, horizon_s=SAFE_HORIZON_S)
+    return SolvedSets(db.grid, db.value("forward", **q), db.value("backward", **q), None, source="database")
 
 
 def solve_sets(motion: str, mach: float, altitude_m: float, tail_loss_percent: float) -> SolvedSets:
@@ -265,7 +251,7 @@ def level_flight_speeds(
         model = citation_model(tail_loss_percent, v / a, altitude_m)
         b = model.params.bounds
         alpha = trim_grid(b.alpha_min, b.alpha_max, model.params.trim.alpha_res)
-        ok[i] = bool(np.diag(longitudinal_trim_envelope(model, alpha=alpha, theta=alpha).trimmed).any())
+        ok[i] = bool(longitudinal_trim_envelope(model, alpha=alpha, theta=alpha, paired=True).trimmed.any())
     return LevelFlightSpeeds(V, ok, float(altitude_m), float(tail_loss_percent))
 
 
@@ -306,9 +292,12 @@ def product_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
-def build_product_database(store_path: str, near: tuple[float, float] | None = None, progress: bool = True) -> None:
+def build_product_database(
+    store_path: str, near: tuple[float, float] | None = None, progress: bool = True, scheduler: str = "serial"
+) -> None:
     """Solve the product cases missing from the store at `store_path`, those nearest `near` first,
-    in this process (the server runs it in a low-priority child, server/database_build.py). A store
+    in this process or through `scheduler` (core/envdb/build.py; the server runs it serially in a
+    low-priority child, server/database_build.py). A store
     of other numerics (`product_fingerprint`) is removed first: it is the product's own."""
     from core.citation.cases import solve_citation_case
     from core.envdb.build import build
@@ -320,7 +309,7 @@ def build_product_database(store_path: str, near: tuple[float, float] | None = N
         shutil.rmtree(store_path)
     store = EnvelopeStore(store_path)
     store.root.attrs["fingerprint"] = fingerprint
-    report = build(store, product_cases(near), solve_citation_case, scheduler="serial", progress=progress)
+    report = build(store, product_cases(near), solve_citation_case, scheduler=scheduler, progress=progress)
     print(
         f"citation product database {store_path}: {len(report.computed)} cases computed, "
         f"{len(report.skipped)} stored before, {len(report.failed)} without a trim set, {report.wall_s:.0f} s"

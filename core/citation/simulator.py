@@ -51,6 +51,7 @@ from core.atmosphere import density, speed_of_sound
 from core.citation.autopilot import CitationAutopilot, CitationCommands, FlightState, SurfaceLimits
 from core.citation.model import ALTITUDE_RANGE_M, MACH_RANGE, CitationModel, citation_model
 from core.condition import AircraftCondition
+from core.rcam.truth.autopilot import AutopilotModes
 from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
 
 DEG = math.pi / 180.0
@@ -342,6 +343,7 @@ class CitationTruthState:
     tail_loss_percent: float
     ground_contact: bool
     controlled: bool
+    modes: AutopilotModes  # what the flight-mode annunciator shows (as the RCAM truth's)
 
 
 SURFACES = ("elevator", "flap", "aileron", "rudder", "thrust")
@@ -606,4 +608,6 @@ class CitationSimulator:
             tail_loss_percent=self._loss,
             ground_contact=self.ground_contact,
             controlled=self.controlled,
+            # thrust holds the selected speed, the elevator the altitude or flight path, the aileron the bank
+            modes=AutopilotModes("SPD", self.pilot.vertical_mode, "ROLL", self.pilot.altitude_m),  # type: ignore[arg-type]
         )

@@ -82,15 +82,16 @@ class LongitudinalTrim:
 
 
 def longitudinal_trim_envelope(
-    model: CitationModel, alpha=None, theta=None, pseudo: bool | None = None
+    model: CitationModel, alpha=None, theta=None, pseudo: bool | None = None, paired: bool = False
 ) -> LongitudinalTrim:
     """Trim envelope on the (alpha, theta) grid (default: Table 2 ranges and resolutions). `pseudo`
-    defaults to True for the 100 % loss aircraft (eq. 21), False otherwise (eq. 20)."""
+    defaults to True for the 100 % loss aircraft (eq. 21), False otherwise (eq. 20). `paired`: the
+    points (alpha[i], theta[i]) only, as one row (trimmed of shape (1, n)), not the grid."""
     b, s = model.params.bounds, model.params.trim
     alpha = trim_grid(b.alpha_min, b.alpha_max, s.alpha_res) if alpha is None else np.asarray(alpha, dtype=float)
     theta = trim_grid(b.theta_min, b.theta_max, s.theta_res) if theta is None else np.asarray(theta, dtype=float)
     pseudo = model.mass.total_loss if pseudo is None else pseudo
-    A, TH = np.meshgrid(alpha, theta)
+    A, TH = (alpha[None, :], theta[None, :]) if paired else np.meshgrid(alpha, theta)
     shape = A.shape
     w_a, w_q = np.sqrt(s.W_alpha), np.sqrt(s.W_q)
     zero = np.zeros(shape)

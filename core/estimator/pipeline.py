@@ -75,7 +75,7 @@ class FlightState:
 
     @classmethod
     def from_truth(cls, truth) -> FlightState:
-        """From core.rcam.truth.simulator.TruthState."""
+        """From core.rcam.truth.simulator.TruthState (or core.citation.simulator.CitationTruthState)."""
         return cls(
             tas_mps=truth.tas_mps,
             altitude_m=truth.altitude_m,
@@ -87,7 +87,7 @@ class FlightState:
             vs_mps=truth.vs_mps,
             psi_rad=truth.psi_rad,
             ground_contact=truth.ground_contact,
-            modes=getattr(truth, "modes", None),
+            modes=truth.modes,
             r_radps=truth.r_radps,
         )
 

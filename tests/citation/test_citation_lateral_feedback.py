@@ -1,5 +1,5 @@
 """Monte Carlo of the displayed beta-r set with the damaged 6-DOF truth (issue 20, as seed 001
-Fig. 20 validates its sets by simulation): from 200 states inside the set the PFD's sideslip and
+Fig. 20, N12, validates its sets by simulation): from 200 states inside the set the PFD's sideslip and
 yaw-rate limits come from, at the shipped scenarios' flight condition, the truth under the
 backward tube's feedback law (core/citation/lateral_feedback.py) reaches the target within the
 horizon in >= 95 % of the runs. Measured: 100 % undamaged, 99.5 % at 50 %, 96.5 % at 75 % loss."""

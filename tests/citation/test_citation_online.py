@@ -14,8 +14,8 @@ import pytest
 
 from core.citation.cases import TAIL_LOSSES_PERCENT, solve_citation_case
 from core.citation.online import (
-    DatabaseSets,
     SolvedSets,
+    database_sets,
     interval_around,
     level_flight_speeds,
     open_product_database,
@@ -78,11 +78,11 @@ def grid_mask(sets) -> np.ndarray:
 def test_database_sets_at_the_flown_condition_match_an_exact_solve(product_db, motion, loss):
     """Issue 20: the database interpolated at the flown Mach and altitude (Mach between the lattice's
     nodes) and a loss against an exact solve there: IoU >= 0.95 of the safe sets (forward and
-    backward at T = 1 s). Measured 0.971 / 0.970 at 50 %."""
+    backward at T = 1 s). Measured 0.971 / 0.972 (longitudinal / lateral) at 50 %, 0.966 / 0.980 at 40 %."""
     mach, altitude = flown_condition()
     assert not any(math.isclose(mach, m) for m, _ in product_flight_conditions())
     exact = solve_sets(motion, mach, altitude, loss)
-    interpolated = DatabaseSets(product_db[motion], mach, altitude, loss)
+    interpolated = database_sets(product_db[motion], mach, altitude, loss)
     assert interpolated.grid == exact.grid
     a, b = grid_mask(interpolated), grid_mask(exact)
     assert a.any() and not a.all()
@@ -104,7 +104,7 @@ def test_interval_around_finds_the_safe_run_nearest_the_state():
 
 
 def test_sideslip_and_yaw_rate_limits_narrow_with_tail_loss():
-    """Seed 001 Figs. 25-29: the beta-r safe set shrinks as the fin goes; at the trim point the
+    """N9 (seed 001 Figs. 25-29): the beta-r safe set shrinks as the fin goes; at the trim point the
     sideslip and yaw-rate limits narrow at every step of 25 % (measured: beta +-20.5, +-13.1, +-7.4 deg
     and r +-43.5, +-20.7, +-11.4 deg/s at 0, 50, 75 %)."""
     mach, altitude = flown_condition()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from pydantic import TypeAdapter
 
-from server.api_models import RCAM_KINDS, InjectRequest, ScenarioRequest
+from server.api_models import INJECT_KINDS, InjectRequest, ScenarioRequest
 from server.app import ServerConfig, create_app
 
 ERROR_REF = "#/components/schemas/ErrorBody"
@@ -56,7 +56,7 @@ def test_every_field_is_described(doc):
 def test_an_example_per_event_kind_and_each_is_valid(doc):
     body = doc["paths"]["/api/inject"]["post"]["requestBody"]["content"]["application/json"]
     examples = {name: e["value"] for name, e in body["examples"].items()}
-    assert sorted(e["kind"] for e in examples.values()) == sorted(RCAM_KINDS)
+    assert sorted(e["kind"] for e in examples.values()) == sorted(INJECT_KINDS)
     adapter = TypeAdapter(InjectRequest)
     for value in examples.values():
         assert adapter.validate_python(value).kind == value["kind"]
@@ -74,7 +74,7 @@ def test_cross_field_rules_are_in_the_schema(doc):
     assert schemas["RcamScenario"]["properties"]["aircraft"]["const"] == "rcam"
     inject = doc["paths"]["/api/inject"]["post"]["requestBody"]["content"]["application/json"]["schema"]
     assert inject["discriminator"]["propertyName"] == "kind"
-    assert sorted(inject["discriminator"]["mapping"]) == sorted(RCAM_KINDS)
+    assert sorted(inject["discriminator"]["mapping"]) == sorted(INJECT_KINDS)
 
 
 def test_the_bearer_scheme_is_documented_when_a_token_is_set():

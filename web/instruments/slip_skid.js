@@ -1,6 +1,6 @@
 // Slip/skid index: the trapezoid right under the bank pointer (Airbus / Boeing PFD), driven by the
-// frame's sideslip state.beta_deg on the scale of S.SLIP (6 px per deg, one trapezoid width per
-// 4 deg, clipped at +-10 deg; beta > 0 moves it right, as the ball, so right rudder centres it).
+// frame's sideslip state.beta_deg on the scale of S.SLIP (4 px per deg, one trapezoid width per
+// 6 deg, clipped at +-15 deg; beta > 0 moves it right, as the ball, so right rudder centres it).
 // With "sideslip" in frame.instruments (Citation, seed 001) the sideslip limits of the beta-r safe
 // set at the current yaw rate are marked on the same scale: a red tick at each bound and a red /
 // black barber bar from it to the end of the scale, as the bank scale's phi_max arcs.

@@ -1,7 +1,7 @@
 // Yaw-rate indicator for aircraft whose frames carry yaw-rate limits ("yaw_rate" in
 // frame.instruments: the Citation's beta-r safe set, seed 001): a fixed horizontal scale between
-// the mode row and the attitude display (S.YAW: +-10 deg/s over +-90 px, ticks every 1 deg/s, long
-// ones at 0, 5 and 10, "10" written beside the ends: the band is too low for labels over the
+// the mode row and the attitude display (S.YAW: +-25 deg/s over +-90 px, ticks every 5 deg/s, long
+// ones at 0, 10 and 20, the range written beside the ends: the band is too low for labels over the
 // ticks), a white pointer under it at state.yaw_rate_dps (nose right to the right, clipped at
 // the ends) and red / black barber bars, as the bank scale's, from r_min_dps / r_max_dps to the
 // ends of the scale. The whole instrument is hidden for other aircraft; the bars while the limits
