@@ -10,8 +10,9 @@ Per flight condition and damage (`CitationKey`: Mach to 0.01, altitude to 250 m,
    until the new key's sets are in).
 
 The exact solves and the level-flight speed sweeps (the speed tape's limits) run in one worker
-process, so that neither their numerics nor a first compilation hold the frame thread: the lateral
-set first (0.2 s), then the longitudinal set (0.5-1.3 s), then the speeds (1.5 s). The database is
+process, so that neither their numerics nor a first compilation hold the frame thread: the speed
+sweep first (0.14 s: the database has no speed limits), then the lateral set (0.2 s), then the
+longitudinal set (0.5-1.3 s). The database is
 interpolated once per key on the frame thread (5-40 ms, the first time a case is read from the
 store), so that a frame's slices read one field (1-2 ms). A worker that
 dies is replaced after a growing back-off (core/backoff.py), its fault reported meanwhile.
@@ -216,12 +217,12 @@ class CitationEnvelopes:
         self._latest[kind] = (key, result)
 
     def _submit_next(self, now: float, key: CitationKey) -> None:
-        """One job at a time for the current key: lateral, longitudinal (the `exact` label needs
-        both), the speed sweep."""
+        """One job at a time for the current key: the speed sweep (the database has no speed limits),
+        the lateral set, the longitudinal set."""
         if self._pool is None or self._future is not None or self._probe is not None:
             return
         jobs = [(m, solve_sets, (m, key.mach, key.altitude_m, key.tail_loss_percent)) for m in MOTIONS]
-        jobs.append(("speeds", level_flight_speeds, (key.tail_loss_percent, key.altitude_m)))
+        jobs.insert(0, ("speeds", level_flight_speeds, (key.tail_loss_percent, key.altitude_m)))
         for kind, fn, args in jobs:
             done = key.speeds_key in self._speeds if kind == "speeds" else key in self._solved[kind]
             if done or (kind, key) in self._failed:

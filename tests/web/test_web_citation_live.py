@@ -49,10 +49,11 @@ def width(limits: dict, lo: str, hi: str) -> float:
 
 
 def test_citation_server_streams_its_own_limits_at_20_hz(server):
-    f = wait_frame(server, lambda f: f["status"] == "ok")
+    f = wait_frame(
+        server, lambda f: f["status"] == "ok" and f["envelope_source"] == "exact" and f["speed_tape"]["amber"]
+    )
     assert f["aircraft"] == "citation" and f["instruments"] == ["speed_tape", "pitch", "sideslip", "yaw_rate"]
     assert f["damage"] == {"tail_loss_percent": 0.0, "source": "known"} and f["source"] == "oracle"
-    assert f["envelope_source"] == "exact"
     pitch, slip, yaw = f["pitch_limits"], f["sideslip_limits"], f["yaw_rate_limits"]
     assert pitch["theta_min_deg"] < f["state"]["theta_deg"] < pitch["theta_max_deg"]
     assert slip["beta_min_deg"] < f["state"]["beta_deg"] < slip["beta_max_deg"]
