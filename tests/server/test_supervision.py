@@ -137,7 +137,10 @@ def test_a_failing_frame_computation_is_published_as_failed_and_logged_once(runt
     at, frame = rec.wait(lambda f: "frame computation failed (boom)" in f["status_reasons"], 5.0, since=t0)
     assert at - t0 <= SHOWN_WITHIN_S and frame["status"] == "failed"
     assert frame["speed_tape"] == frame["vs_tape"] == {"amber": [], "red": []} and frame["bank"]["phi_max_deg"] is None
-    assert len(rec.published_within(at, 1.0)) >= 15  # still at the frame rate
+    later = rec.published_within(at, 1.0)
+    assert len(later) >= 15  # still at the frame rate
+    # each re-published frame names the fault once (it re-publishes the last frame, which has it)
+    assert all(f["status_reasons"].count("frame computation failed (boom)") == 1 for f in later)
     assert sum("frame computation failed" in r.getMessage() for r in caplog.records) == 1
     rt.compute_frame = real
     t1 = time.monotonic()
