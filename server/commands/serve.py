@@ -128,15 +128,15 @@ def citation_truth(args) -> None:
 
 def startup_lines(host: str, port: int, args, scenario_name: str) -> list[str]:
     """What `sfe serve` prints first: where the PFD is, then what runs where."""
-    from core.citation.database import DEFAULT_STORE
+    from core.citation.online import product_store_path
     from core.jsbsim.spec import truth_aircraft
     from core.rcam import database as value_db
 
-    db = Path(DEFAULT_STORE if args.truth == "citation" else value_db.default_path())
+    db = Path(product_store_path() if args.truth == "citation" else value_db.default_path())
     aircraft = args.aircraft or truth_aircraft(args.truth)
     if aircraft == "citation":
-        db_state = f"Citation envelope database {db}" + (
-            "" if args.no_db_build else " (its missing cases built in the background)"
+        db_state = f"{db} (the Citation's sets; " + (
+            "not built: --no-db-build)" if args.no_db_build else "cases it lacks built in the background)"
         )
     elif aircraft != "rcam":
         db_state = f"none for aircraft {aircraft} (the database is the RCAM's: exact solves only)"

@@ -129,9 +129,14 @@ def test_truth_specs():
     assert truth_aircraft("jsbsim:c172p") == "c172p" and truth_aircraft("rcam") == "rcam"
     assert nominal_scenario("jsbsim:737") == "737_nominal" and nominal_scenario("rcam") == "nominal"
     assert nominal_scenario("jsbsim:c172p") == "nominal"  # no c172p_nominal shipped
+    assert truth_model("citation") is None and truth_aircraft("citation") == "citation"
+    assert nominal_scenario("citation") == "citation_nominal"
     for bad in ("jsbsim:", "xplane:737", "RCAM"):
-        with pytest.raises(ValueError, match="allowed are 'rcam' and 'jsbsim:NAME'"):
+        with pytest.raises(ValueError, match="allowed are 'rcam', 'citation' and 'jsbsim:NAME'"):
             truth_model(bad)
+    # the Citation's truth flies in its own server loop (server/citation_runtime.py), not here
+    with pytest.raises(ValueError, match="flies in `sfe serve --aircraft citation` only"):
+        truth_simulator("citation", load_scenario("citation_nominal"))
     with pytest.raises(ValueError, match="the RCAM truth flies the 'rcam' aircraft file"):
         truth_simulator("rcam", load_scenario("nominal"), aircraft="737")
     with pytest.raises(ValueError, match="JSBSim has no aircraft 'nosuch'"):
