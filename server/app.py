@@ -48,7 +48,7 @@ from server.api_models import (
 )
 from server.broadcast import Hub
 from server.openapi_docs import INJECT_EXAMPLES, SCENARIO_EXAMPLES, responses
-from server.runtime import InjectionLimit, Runtime, RuntimeConfig
+from server.runtime import EventNotApplicable, InjectionLimit, Runtime, RuntimeConfig
 from server.security import Gate, SameOrigin, send_error
 
 log = logging.getLogger("sfe.app")
@@ -323,6 +323,8 @@ def create_app(config: ServerConfig = ServerConfig()) -> FastAPI:
         runtime = request.app.state.runtime
         try:
             await asyncio.to_thread(runtime.inject, event)
+        except EventNotApplicable as err:  # another aircraft's event kind
+            return _unprocessable("kind", str(err), err.allowed)
         except ValueError as err:  # an event kind the truth does not model (JSBSim: stabilizer)
             return _unprocessable("kind", str(err), None)
         except InjectionLimit as err:

@@ -100,6 +100,14 @@ class InjectionLimit(RuntimeError):
     """More injections in one run of a scenario than `RuntimeConfig.max_injections`."""
 
 
+class EventNotApplicable(ValueError):
+    """An event kind the flown aircraft does not take; `allowed` names the kinds it does."""
+
+    def __init__(self, message: str, allowed: str):
+        super().__init__(message)
+        self.allowed = allowed
+
+
 @dataclass(frozen=True)
 class RuntimeConfig:
     scenario: Scenario = field(default_factory=lambda: load_scenario("nominal"))
@@ -363,8 +371,9 @@ class Runtime:
         aircraft = truth_aircraft(self.config.truth)
         allowed = AIRCRAFT_EVENTS.get(aircraft, AIRCRAFT_EVENTS["rcam"])
         if event.kind not in allowed:
-            raise ValueError(
-                f"event kind {event.kind!r} does not apply to aircraft {aircraft!r} (allowed: {', '.join(sorted(allowed))})"
+            raise EventNotApplicable(
+                f"event kind {event.kind!r} does not apply to aircraft {aircraft!r}",
+                "one of: " + ", ".join(sorted(allowed)),
             )
         with self._lock:
             if self._injections >= self.config.max_injections:

@@ -16,6 +16,21 @@ no rudder. The autopilot then flies what is left and does not pretend otherwise:
 lies above the CG (qdot has -T r_z), becomes the pitch-attitude control; the flap (lift only) flies
 the flight path; the speed is left to the physics; the aileron still holds the bank and the rudder
 stays at zero.
+
+Lateral excitation (`CitationCommands.excitation`, off by default; a `pilot` event's `excitation`
+switches it): RUDDER_EXCITATION, a Schroeder-phased multisine (core/rcam/truth/autopilot.py's
+Multisine, as the RCAM's identification excitation) added to the yaw damper's rudder command, so
+that the yaw-moment equation can be identified from the sensors (core/citation/damage_estimate.py).
+Its components are the harmonics 3, 5, 7, 9, 12 and 16 of 1/20 Hz (0.15-0.8 Hz, one whole period in
+the estimator's 20 s window), across the closed-loop dutch roll the damper places at 2 rad/s (0.32
+Hz): below it the damper's sideslip stiffness answers with beta, above it the airframe's yaw inertia
+with r, so both beta and r carry excitation uncorrelated with the feedback. 0.3 deg per component,
+a peak of RUDDER_EXCITATION.peak() = 1.16 deg (the flat spectrum's low crest factor): under 6 % of
+the rudder's +-20 deg (Table 5) and 2-3 deg of rudder after a 75 % loss, so the damper keeps its
+authority. Measured at Mach 0.38, 5000 m: |beta| 0.1-0.4 deg, |r| 0.2-0.7 deg/s (larger with the
+loss, as the damaged fin's stiffness falls; tests/citation/test_citation_damage_estimate.py). The
+excitation rides on the command; the sideslip integrator does not see it. No rudder (a 100 % loss):
+no excitation.
 """
 
 from __future__ import annotations
@@ -24,6 +39,7 @@ import math
 from dataclasses import dataclass
 
 from core.citation.model import CitationModel
+from core.rcam.truth.autopilot import Multisine
 
 DEG = math.pi / 180.0
 
@@ -48,6 +64,8 @@ DUTCH_ROLL_OMEGA = 2.0
 DUTCH_ROLL_ZETA = 0.7
 SIDESLIP_INTEGRAL = 0.3  # per s, on the sideslip gain
 RUDDER_GAIN_MAX = (10.0, 5.0)  # caps on the sideslip [rad/rad] and yaw-rate [rad/(rad/s)] gains
+# the lateral identification excitation on the rudder (module docstring)
+RUDDER_EXCITATION = Multisine(0.3 * DEG, (0.15, 0.25, 0.35, 0.45, 0.6, 0.8))
 
 
 # what set_model takes from the model
@@ -62,6 +80,7 @@ class CitationCommands:
     gamma_rad: float = 0.0
     phi_rad: float = 0.0
     altitude_m: float | None = None  # selected altitude, held while set (ALT); None: fly gamma_rad (FPA)
+    excitation: bool = False  # the rudder multisine RUDDER_EXCITATION on the yaw damper's command
 
     @property
     def vertical_mode(self) -> str:
@@ -76,6 +95,8 @@ class CitationCommands:
             self.altitude_m = ev.altitude_m
         if ev.phi_deg is not None:
             self.phi_rad = math.radians(ev.phi_deg)
+        if getattr(ev, "excitation", None) is not None:
+            self.excitation = bool(ev.excitation)
 
 
 @dataclass(slots=True)
@@ -156,9 +177,10 @@ class CitationAutopilot:
         return min(max(gamma, -GAMMA_CAPTURE_MAX), GAMMA_CAPTURE_MAX)
 
     def control(
-        self, dt: float, s: FlightState, cmd: CitationCommands, lim: SurfaceLimits
+        self, dt: float, s: FlightState, cmd: CitationCommands, lim: SurfaceLimits, t_s: float = 0.0
     ) -> tuple[float, float, float, float, float]:
-        """(elevator, flap, aileron, rudder, thrust) commands for this step."""
+        """(elevator, flap, aileron, rudder, thrust) commands for this step; t_s: the time the
+        excitation (cmd.excitation) is evaluated at."""
         V = max(s.tas_mps, 1.0)
         qbar = 0.5 * s.rho * V * V
         # -- longitudinal: altitude -> flight path -> pitch -> pitch rate
@@ -222,7 +244,10 @@ class CitationAutopilot:
             r_turn = self.g * math.sin(s.phi_rad) * math.cos(s.theta_rad) / V
             # Cn_dr < 0: positive rudder yaws left; beta > 0 is cured by yawing right
             k_i = SIDESLIP_INTEGRAL * max(k_beta, 0.5)
-            rudder, rud_sat = _clip(self.i_rudder - k_beta * s.beta_rad + k_r * (s.r_radps - r_turn), lim.rudder)
+            excitation = RUDDER_EXCITATION(t_s) if cmd.excitation else 0.0
+            rudder, rud_sat = _clip(
+                self.i_rudder - k_beta * s.beta_rad + k_r * (s.r_radps - r_turn) + excitation, lim.rudder
+            )
             if not rud_sat:
                 self.i_rudder -= k_i * s.beta_rad * dt
         else:

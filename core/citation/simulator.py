@@ -36,23 +36,36 @@ as a fraction of its limit and the time each surface spent on a bound.
 
 Terrain is flat at the scenario's `terrain_elevation_m`; reaching it is a ground contact, which ends
 the flight as in the RCAM simulator (the state stays, the clock runs on).
+
+Sensors (`sensor_row()`, a CitationSensorRow): the RCAM's sensor package (core/sensors.py
+SensorSuite) with its white noise per channel, core/data/rcam_6dof.toml [sensors]: airspeed 0.5
+m/s, alpha and beta vanes 0.03 deg, accelerometers 0.03 m/s^2, rate gyros (p, q, r) 0.01 deg/s,
+attitude (phi, theta, psi) 0.05 deg, GPS flight path 0.1 deg, baro altitude 1 m, 1 sigma per sample.
+Surface positions and thrust are known inputs, exact (as the RCAM's elevator, stabilizer and thrust).
+The noise comes from np.random.default_rng(seed): the same scenario, seed and sequence of calls give
+the same rows; each call draws one sample of noise, so call it once per sample (e.g. after every
+step). Optional lateral excitation (`excitation=True`, or a `pilot` event's `excitation`): the
+rudder multisine of core/citation/autopilot.py on the yaw damper's command.
 """
 
 from __future__ import annotations
 
 import math
+import tomllib
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.optimize import brentq, least_squares
 
+from core.aircraft import DATA_DIR
 from core.atmosphere import density, speed_of_sound
 from core.citation.autopilot import CitationAutopilot, CitationCommands, FlightState, SurfaceLimits
 from core.citation.model import ALTITUDE_RANGE_M, MACH_RANGE, CitationModel, citation_model
 from core.condition import AircraftCondition
 from core.rcam.truth.autopilot import AutopilotModes
 from core.scenario import RECENT_EVENTS, ConditionTrack, Scenario
+from core.sensors import SAMPLE_FIELDS, SensorSuite
 
 DEG = math.pi / 180.0
 MACH_REBUILD = 0.01
@@ -349,9 +362,46 @@ class CitationTruthState:
 SURFACES = ("elevator", "flap", "aileron", "rudder", "thrust")
 
 
+@dataclass(frozen=True, slots=True)
+class CitationSensorRow:
+    """One sample of the sensors (SI, noisy: module docstring) and the known inputs (exact)."""
+
+    t_s: float
+    tas_mps: float
+    alpha_rad: float
+    beta_rad: float
+    ax_mps2: float  # specific force, body x (forward)
+    ay_mps2: float  # body y (right)
+    az_mps2: float  # body z (down); about -g in level flight
+    p_radps: float  # rate gyros
+    q_radps: float
+    r_radps: float
+    phi_rad: float
+    theta_rad: float
+    psi_rad: float
+    gamma_rad: float  # GPS flight path
+    altitude_m: float  # baro
+    thrust_N: float  # known inputs from here on: exact
+    elevator_rad: float
+    flap_rad: float
+    aileron_rad: float
+    rudder_rad: float
+
+
+SENSOR_ROW_FIELDS = tuple(f.name for f in fields(CitationSensorRow))
+# the RCAM SensorSuite's sample fields that the Citation has: all but the stabilizer
+_MEASURED = tuple(f for f in SAMPLE_FIELDS if f != "i_h_rad")
+
+
+def sensor_config() -> dict:
+    """The [sensors] table of core/data/rcam_6dof.toml: the RCAM's noise levels, used for the Citation."""
+    return tomllib.loads((DATA_DIR / "rcam_6dof.toml").read_text())["sensors"]
+
+
 class CitationSimulator:
-    def __init__(self, scenario: Scenario, seed: int = 0, rate_hz: float = 100.0):
-        """seed: kept for the RCAM Simulator's signature (this truth has no random parts)."""
+    def __init__(self, scenario: Scenario, seed: int = 0, rate_hz: float = 100.0, excitation: bool = False):
+        """seed: the sensor noise's generator (the dynamics have no random parts); excitation: the
+        rudder multisine on from the start (a `pilot` event's `excitation` switches it later)."""
         if scenario.aircraft != "citation":
             raise ValueError(
                 f"scenario {scenario.name!r}: the Citation truth simulator flies 'citation', not {scenario.aircraft!r}"
@@ -382,7 +432,9 @@ class CitationSimulator:
             gamma_rad=math.radians(ini.gamma_deg),
             phi_rad=math.radians(ini.phi_deg),
             altitude_m=ini.altitude_m if ini.gamma_deg == 0.0 else None,
+            excitation=excitation,
         )
+        self.sensor_suite = SensorSuite(sensor_config(), np.random.default_rng(seed))
         h0 = ini.altitude_m
         self._loss = 0.0
         self._build(ini.tas_mps / sound_speed(h0), h0)
@@ -508,7 +560,7 @@ class CitationSimulator:
             m0, h0 = self._model_at
             if abs(mach - m0) > MACH_REBUILD or abs(h - h0) > ALTITUDE_REBUILD_M:
                 self._build(mach, h)
-            self._actuate(self.autopilot.control(self.dt, s, self.pilot, self._lim))
+            self._actuate(self.autopilot.control(self.dt, s, self.pilot, self._lim, self.t_s))
             self.x = rk4(self.x, tuple(self.u), self._k, s.rho, self.dt)
             self.t_s += self.dt
             self._monitor()
@@ -611,3 +663,33 @@ class CitationSimulator:
             # thrust holds the selected speed, the elevator the altitude or flight path, the aileron the bank
             modes=AutopilotModes("SPD", self.pilot.vertical_mode, "ROLL", self.pilot.altitude_m),  # type: ignore[arg-type]
         )
+
+    def sensor_row(self) -> CitationSensorRow:
+        """The sensors now (module docstring: noise levels, determinism); each call draws new noise."""
+        x, u = self.x, self.u
+        V, alpha, beta = air_data(x)
+        phi, theta, psi = euler(x)
+        hdot = self._hdot(x)
+        d = rates(
+            x,
+            tuple(u),
+            self._k,
+            air_density(x[12]),
+        )
+        e0, e1, e2, e3 = x[6:10]
+        g = self._k[3]
+        gx, gy, gz = 2.0 * (e1 * e3 - e0 * e2), 2.0 * (e2 * e3 + e0 * e1), e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3
+        ub, vb, wb, p, q, r = x[0], x[1], x[2], x[3], x[4], x[5]
+        # specific force: the body acceleration less gravity (F / m without the weight)
+        ax = d[0] + q * wb - r * vb - g * gx
+        ay = d[1] + r * ub - p * wb - g * gy
+        az = d[2] + p * vb - q * ub - g * gz
+        gamma = math.asin(max(-1.0, min(1.0, hdot / V)))
+        true = dict(
+            t_s=self.t_s, tas_mps=V, alpha_rad=alpha, beta_rad=beta, ax_mps2=ax, ay_mps2=ay, az_mps2=az,
+            p_radps=p, q_radps=q, r_radps=r, phi_rad=phi, theta_rad=theta, psi_rad=psi, gamma_rad=gamma,
+            altitude_m=x[12], thrust_N=u[4], elevator_rad=u[0], i_h_rad=0.0,
+        )  # fmt: skip
+        measured = self.sensor_suite.measure(np.array([true[f] for f in SAMPLE_FIELDS]))
+        values = dict(zip(SAMPLE_FIELDS, measured.tolist(), strict=True))
+        return CitationSensorRow(**{f: values[f] for f in _MEASURED}, flap_rad=u[1], aileron_rad=u[2], rudder_rad=u[3])

@@ -154,9 +154,17 @@ class Damage(_Part):
     tail_loss_percent: float = quantity("fraction of the fin span lost", "%", ge=0.0, le=100.0)
     source: Literal["known"] = quantity(
         "known: given to the estimator, as seed 001 assumes (Sec. I: damage detection and its "
-        "assessment are outside the paper)",
+        "assessment are outside the paper); the envelope is the one at this loss",
         "-",
     )
+    estimated_percent: float | None = quantity(
+        "the loss estimated from the flight data (the directional derivatives Cn_beta and Cn_r "
+        "identified and mapped to a tip loss, core/citation/damage_estimate.py): posterior mean; null "
+        "until the data carry enough lateral excitation",
+        "%",
+        default=None,
+    )
+    estimated_sigma_percent: float | None = quantity("standard deviation of estimated_percent", "%", default=None)
 
 
 class CoefficientValues(_Part):

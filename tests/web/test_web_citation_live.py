@@ -53,7 +53,7 @@ def test_citation_server_streams_its_own_limits_at_20_hz(server):
         server, lambda f: f["status"] == "ok" and f["envelope_source"] == "exact" and f["speed_tape"]["amber"]
     )
     assert f["aircraft"] == "citation" and f["instruments"] == ["speed_tape", "pitch", "sideslip", "yaw_rate"]
-    assert f["damage"] == {"tail_loss_percent": 0.0, "source": "known"} and f["source"] == "oracle"
+    assert (f["damage"]["tail_loss_percent"], f["damage"]["source"], f["source"]) == (0.0, "known", "oracle")
     pitch, slip, yaw = f["pitch_limits"], f["sideslip_limits"], f["yaw_rate_limits"]
     assert pitch["theta_min_deg"] < f["state"]["theta_deg"] < pitch["theta_max_deg"]
     assert slip["beta_min_deg"] < f["state"]["beta_deg"] < slip["beta_max_deg"]
@@ -81,6 +81,7 @@ def test_citation_server_flies_citation_scenarios_only(server):
     assert r.status_code == 422 and "inline scenarios are rcam scenarios" in r.text, r.text
     r = server.post("/api/inject", {"kind": "aero_scale", "lift": 0.8, "drag": 1.2})
     assert r.status_code == 422 and "does not apply to aircraft 'citation'" in r.text, r.text
+    assert r.json()["detail"][0]["allowed"] == "one of: pilot, sensor, tail_loss, thrust_limit, turbulence"
     assert server.limits()["scenario"]["name"] == before
     assert server.limits()["damage"]["tail_loss_percent"] == 0.0
 
