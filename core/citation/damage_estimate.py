@@ -78,7 +78,9 @@ from core.identification.processes import ProcessStats
 
 COEFFICIENTS = ("Cn0", "Cnb", "Cnp", "Cnr", "Cnda", "Cndr")
 MAPPED = ("Cnb", "Cnr")  # the Fig. 11 derivatives mapped to the loss
-PRIOR_SIGMA = np.array([0.05, 0.5, 0.5, 0.5, 0.5, 0.5])  # vague, about zero (module docstring)
+# prior: vague about zero, but for the wing-body terms Cn_p and Cn_da about the model's (module docstring)
+PRIOR_SIGMA = np.array([0.05, 0.5, 0.02, 0.5, 0.01, 0.5])
+MODEL_PRIOR = ("Cnp", "Cnda")
 LOSS_GRID = np.arange(0.0, 101.0, 1.0)  # percent
 CONSISTENCY_CHI2 = 13.8155  # chi^2(2 dof) at 99.9 %
 BLOCK_S = 0.1
@@ -128,14 +130,17 @@ def block_row(s: np.ndarray, params: CitationParameters, inertia: Inertia) -> tu
     half_b = 0.5 * geo.span / V
     J = inertia
     gyro = (J.J_yy - J.J_xx) * p * q + J.J_zx * q * r
-    reg = qSb[:, None] * np.stack([np.ones_like(V), beta, p * half_b, r * half_b, da, dr], -1)
+    reg = qSb[:, None] * np.stack([np.ones_like(V), beta, p * half_b, r * half_b], -1)
     w = 0.5 * dt
     trap = np.zeros(s.shape[0])
     trap[:-1] += w
     trap[1:] += w  # trapezoidal weights over the block's sample pairs
+    qSb_mid = 0.5 * (qSb[1:] + qSb[:-1])
+    # surfaces: zero-order hold, the row after a step holds the position flown over it
+    surf = (dt * qSb_mid) @ np.stack([da[1:], dr[1:]], -1)
     scale = float(trap @ qSb)
     y = J.J_zz * (r[-1] - r[0]) - J.J_zx * (p[-1] - p[0]) + float(trap @ gyro)
-    return y / scale, (trap @ reg) / scale, float(t[-1] - t[0])
+    return y / scale, np.concatenate([trap @ reg, surf]) / scale, float(t[-1] - t[0])
 
 
 def yaw_blocks(
@@ -277,11 +282,13 @@ def solve(
     stats = ProcessStats(
         HtH=HtH.reshape(1, 1, P, P), Hty=Hty.reshape(1, 1, P), yy=np.array([[yy]]), n=n_blocks, sum_log_s=0.0
     )
+    table = model_coefficients(mach, params)
     mean0 = np.zeros(P)
+    for c in MODEL_PRIOR:
+        mean0[COEFFICIENTS.index(c)] = table[0, COEFFICIENTS.index(c)]
     Lambda0 = np.diag(1.0 / PRIOR_SIGMA**2)
     sol = map_estimate([stats], mean0, Lambda0)
     idx = [COEFFICIENTS.index(c) for c in mapped]
-    table = model_coefficients(mach, params)
     post = loss_posterior(
         sol.theta[idx], sol.cov[np.ix_(idx, idx)], mean0[idx], np.diag(PRIOR_SIGMA[idx] ** 2), table[:, idx]
     )

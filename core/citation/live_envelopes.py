@@ -112,7 +112,9 @@ class CitationEnvelopes:
         self._restart_at: float | None = None
         self._key: CitationKey | None = None
         self._matched_at: float | None = None
-        self._failed: set[tuple[str, CitationKey]] = set()
+        # (motion, key) -> why it has no set: the solve found no trim set there (the paper's empty
+        # envelope, e.g. 100 % loss), so no other condition's set stands in for it
+        self._failed: dict[tuple[str, CitationKey], str] = {}
         self._view: CitationView | None = None
 
     # -- the database
@@ -200,11 +202,7 @@ class CitationEnvelopes:
         except BrokenProcessPool as err:
             return self._worker_died(now, err)
         except ValueError as err:  # no trim set at this condition: the paper's empty envelope
-            self._failed.add((kind, key))
-            self.problems["exact"] = (
-                f"{kind} exact solve at Mach {key.mach:g}, {key.altitude_m:g} m, "
-                f"{key.tail_loss_percent:g} % tail loss: {err}"
-            )
+            self._failed[(kind, key)] = f"no safe envelope: {err}"
             return
         self._backoff.succeeded()
         if kind == "speeds":
@@ -245,7 +243,11 @@ class CitationEnvelopes:
             self._key = key
         sets: dict[str, SafeSets | None] = {}
         other = False
+        empty = [self._failed[(m, key)] for m in MOTIONS if (m, key) in self._failed]
         for motion in MOTIONS:
+            if (motion, key) in self._failed:
+                sets[motion] = None
+                continue
             chosen = self._solved[motion].get(key) or self._database_sets(motion, key)
             if chosen is None and motion in self._latest:
                 chosen, other = self._latest[motion][1], True
@@ -256,7 +258,7 @@ class CitationEnvelopes:
         source = None
         if shown:
             source = "database" if any(s.source == "database" for s in shown) else "exact"
-        problem = self.problems.get("exact") if any((m, key) in self._failed for m in MOTIONS) else None
+        problem = empty[0] if empty else None
         self._view = CitationView(
             longitudinal=sets["longitudinal"],
             lateral=sets["lateral"],

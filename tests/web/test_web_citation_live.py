@@ -140,3 +140,21 @@ def test_web_tail_loss_narrows_the_sideslip_limits_on_the_pfd(server):
         assert abs(m["tick"]["x"] - m["want"]["x"]) <= PIXEL_TOL and abs(m["tick"]["y"] - m["want"]["y"]) <= 10, m
     y0, y1 = before["yaw_rate_limits"], after["frame"]["yaw_rate_limits"]
     assert width(y1, "r_min_dps", "r_max_dps") < 0.5 * width(y0, "r_min_dps", "r_max_dps")
+
+
+def test_a_total_tail_loss_fails_the_envelope_instead_of_showing_another(server):
+    """100 % loss: no fin, no tailplane, no trim set at the flown condition (seed 001 eq. 12, N5: the
+    paper's envelope is empty). The frame is `failed` with the reason and carries no limits; it
+    never shows the 75 % sets it had before as if they were this aircraft's."""
+    server.post("/api/scenario", {"name": "citation_nominal"})
+    wait_frame(server, lambda f: f["status"] == "ok" and f["damage"]["tail_loss_percent"] == 0.0)
+    assert server.post("/api/inject", {"kind": "tail_loss", "percent": 75.0}).status_code == 200
+    wait_frame(server, lambda f: f["damage"]["tail_loss_percent"] == 75.0 and f["status"] == "ok")
+    assert server.post("/api/inject", {"kind": "tail_loss", "percent": 100.0}).status_code == 200
+    f = wait_frame(server, lambda f: f["damage"]["tail_loss_percent"] == 100.0 and f["status"] == "failed")
+    assert any(r.startswith("no safe envelope: no longitudinal trim point") for r in f["status_reasons"]), f
+    assert f["pitch_limits"] is None and f["sideslip_limits"] is None and f["yaw_rate_limits"] is None
+    assert f["speed_tape"] == {"amber": [], "red": []}
+    with server.stream() as ws:  # and so every frame from then on
+        frames = [json.loads(ws.recv(timeout=2.0)) for _ in range(25)]
+    assert all(g["status"] == "failed" and g["sideslip_limits"] is None for g in frames)
