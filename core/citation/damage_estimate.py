@@ -87,6 +87,12 @@ BLOCK_S = 0.1
 WINDOW_S = 20.0
 MIN_DATA_S = 10.0
 MAX_SD_PERCENT = 10.0
+# change monitor of DamageEstimator (class docstring): CUSUM of the blocks' squared standardised
+# innovations against the window's posterior, reference CUSUM_K, alarm at CUSUM_H, active once the
+# window holds MONITOR_MIN_S of data
+CUSUM_K = 5.0
+CUSUM_H = 50.0
+MONITOR_MIN_S = 1.5
 # what a block reads of a sensor row
 _FIELDS = ("t_s", "tas_mps", "beta_rad", "p_radps", "q_radps", "r_radps", "altitude_m", "aileron_rad", "rudder_rad")
 _INDEX = [SENSOR_ROW_FIELDS.index(f) for f in _FIELDS]
@@ -237,6 +243,7 @@ class DamageEstimate:
     n_blocks: int
     data_s: float  # seconds of data in the window
     informative: bool  # data_s >= min_data_s and sd_percent <= max_sd_percent
+    noise_sd: float  # of a block's Cn (the MAP noise precision's)
     posterior: np.ndarray = field(repr=False)  # over LOSS_GRID
     cov: np.ndarray = field(repr=False)  # of COEFFICIENTS
 
@@ -310,6 +317,7 @@ def solve(
         n_blocks=n_blocks,
         data_s=data_s,
         informative=data_s >= min_data_s and post.sd_percent <= max_sd_percent,
+        noise_sd=float(1.0 / math.sqrt(sol.precisions[0][0, 0])),
         posterior=post.posterior,
         cov=sol.cov,
     )
@@ -349,7 +357,16 @@ class DamageEstimator:
     more), `estimate()` the current estimate, None until the window holds `min_data_s` of excited
     data (the loss's sigma at most `max_sd_percent`). The window's block statistics are summed at
     each estimate (a few 6 x 6 solves and the 101-point map); the estimate is recomputed only when a
-    block has completed since the last one. `reset()` forgets the window (a known change)."""
+    block has completed since the last one. `reset()` forgets the window (a known change).
+
+    Change monitor. A window that straddles a loss mixes two aircraft and reads as one in between,
+    confidently (measured: 75 % lost at 15 s read 8-20 % with sigma 2 until the window had left the
+    loss behind at 35 s, and `consistent` did not flag it). So every completed block is first tested
+    against the window's posterior: z^2 = (y - H theta)^2 / (s^2 + H C H^T) (s the noise sd, C the
+    coefficients' covariance), a CUSUM S = max(0, S + z^2 - CUSUM_K) (z^2 ~ chi^2_1 without a change:
+    S stays near 0), and at S > CUSUM_H the blocks before the CUSUM's start are dropped: the window
+    restarts at the change (`changes` counts them, `window_start_s` says where). A tip loss at Mach
+    0.38 moves a block's Cn by 10-100 noise sigmas, so the alarm comes within 1-3 blocks of it."""
 
     def __init__(
         self,
@@ -381,6 +398,30 @@ class DamageEstimator:
         self._dirty = False
         self._last: DamageEstimate | None = None
         self._t = -math.inf
+        self._cusum, self._cusum_start = 0.0, -math.inf
+        self.changes = 0
+        self.window_start_s = -math.inf  # the window holds no data before (a restart at a change)
+
+    def _monitor(self, y: float, H: np.ndarray, t_start: float) -> None:
+        """CUSUM of the new block against the window's posterior; restart the window at an alarm."""
+        if self.data_s < MONITOR_MIN_S:
+            return
+        est = self.posterior()
+        if est is None:
+            return
+        theta = np.array([est.coefficients[c] for c in COEFFICIENTS])
+        var = est.noise_sd**2 + float(H @ est.cov @ H)
+        z2 = (y - float(H @ theta)) ** 2 / var
+        if self._cusum == 0.0:
+            self._cusum_start = t_start
+        self._cusum = max(0.0, self._cusum + z2 - CUSUM_K)
+        if self._cusum > CUSUM_H:
+            while self._blocks and self._blocks[0][0] <= self._cusum_start + 1e-9:
+                self._blocks.popleft()
+            self.window_start_s = self._cusum_start
+            self._cusum = 0.0
+            self.changes += 1
+            self._dirty = True
 
     def add(self, row: CitationSensorRow | Sequence[float]) -> None:
         """One sensor row (a CitationSensorRow, or values in SENSOR_ROW_FIELDS order)."""
@@ -397,6 +438,7 @@ class DamageEstimator:
             out = block_row(s, self.params, self.inertia)
             if out is not None:
                 y, H, dur = out
+                self._monitor(y, H, float(s[0, 0]))
                 HtH, Hty, yy = _stats(np.array([y]), H[None])
                 mach = float(np.mean(s[:, 1])) / sound_speed(float(np.mean(s[:, 6])))
                 self._blocks.append((float(s[-1, 0]), HtH, Hty, yy, dur, mach))

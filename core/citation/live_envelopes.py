@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 from core.backoff import Backoff
 from core.citation.online import LevelFlightSpeeds, SafeSets, database_sets, level_flight_speeds, solve_sets
-from core.estimator.envelope_manager import end_pool, pool_broken
+from core.estimator.envelope_manager import SupervisedWorker, end_pool
 
 log = logging.getLogger("sfe.runtime")
 
@@ -86,7 +86,7 @@ def _lru_put(cache: OrderedDict, key, value) -> None:
         cache.popitem(last=False)
 
 
-class CitationEnvelopes:
+class CitationEnvelopes(SupervisedWorker):
     """The frame thread's source of Citation sets (module docstring); `db` the two motions'
     EnvelopeDatabase (None without a database)."""
 
@@ -165,33 +165,6 @@ class CitationEnvelopes:
     def shown(self) -> CitationView | None:
         return self._view
 
-    def _worker_died(self, now: float, err: object) -> None:
-        delay = self._backoff.failed()
-        log.error("Citation exact-solve worker died (%s); a new one starts in %.1f s", err, delay)
-        self.worker_fault = f"exact-solve worker died; restarting (attempt {self._backoff.failures})"
-        self.problems["exact"] = f"exact solve failed: worker process died ({err})"
-        if self._pool is not None:
-            end_pool(self._pool)
-        self._pool, self._future, self._probe, self.worker_pid = None, None, None, None
-        self._restart_at = now + delay
-
-    def _supervise(self, now: float) -> None:
-        if self._pool is None:
-            if self._restart_at is not None and now >= self._restart_at:
-                self._restart_at = None
-                self.worker_restarts += 1
-                self.start()
-            return
-        if self._probe is not None and self._probe.done():
-            probe, self._probe = self._probe, None
-            try:
-                self.worker_pid = probe.result()
-                self.worker_fault = None
-            except BrokenProcessPool as err:
-                return self._worker_died(now, err)
-        if pool_broken(self._pool):
-            self._worker_died(now, "process pool broken")
-
     def _collect(self, now: float) -> None:
         if self._future is None or not self._future[0].done():
             return
@@ -235,7 +208,7 @@ class CitationEnvelopes:
     def update(self, mach: float, altitude_m: float, tail_loss_percent: float, now: float) -> CitationView:
         """The sets for the current condition (module docstring); submits what is missing."""
         key = CitationKey.of(mach, altitude_m, tail_loss_percent)
-        self._supervise(now)
+        self._supervise_pool(now)
         self._collect(now)
         if self.exact:
             self._submit_next(now, key)

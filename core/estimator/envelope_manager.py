@@ -38,6 +38,7 @@ does; it grows while a newer condition waits for its envelope).
 
 from __future__ import annotations
 
+import abc
 import logging
 import math
 import multiprocessing
@@ -264,6 +265,54 @@ def end_pool(pool: ProcessPoolExecutor, timeout_s: float = 2.0) -> None:
             proc.join(1.0)
 
 
+class SupervisedWorker(abc.ABC):
+    """The exact-solve worker's supervision, for an envelope source whose `start()` starts a one-process
+    pool in `_pool` and submits `os.getpid` as `_probe`: a worker that dies is given up (its futures
+    fail) and replaced after a growing back-off, its fault shown meanwhile. Called from the frame
+    thread only (`_supervise_pool` per frame)."""
+
+    _pool: ProcessPoolExecutor | None
+    _future: object
+    _probe: Future | None
+    _backoff: Backoff
+    _restart_at: float | None
+    problems: dict[str, str]
+    worker_fault: str | None
+    worker_pid: int | None
+    worker_restarts: int
+
+    @abc.abstractmethod
+    def start(self) -> None:
+        """Start the pool (and its probe) if it is not running."""
+
+    def _worker_died(self, now: float, err: BaseException | str) -> None:
+        delay = self._backoff.failed()
+        log.error("exact-solve worker died (%s); a new one starts in %.1f s", err, delay)
+        self.worker_fault = f"exact-solve worker died; restarting (attempt {self._backoff.failures})"
+        self.problems["exact"] = f"exact solve failed: worker process died ({err})"
+        if self._pool is not None:
+            end_pool(self._pool)
+        self._pool, self._future, self._probe, self.worker_pid = None, None, None, None
+        self._restart_at = now + delay
+
+    def _supervise_pool(self, now: float) -> None:
+        if self._pool is None:
+            if self._restart_at is not None and now >= self._restart_at:
+                self._restart_at = None
+                self.worker_restarts += 1
+                self.start()
+            return
+        if self._probe is not None and self._probe.done():
+            probe, self._probe = self._probe, None
+            try:
+                self.worker_pid = probe.result()
+                self.worker_fault = None
+            except BrokenProcessPool as err:
+                return self._worker_died(now, err)
+        if pool_broken(self._pool):
+            self._worker_died(now, "process pool broken")
+
+
 @dataclass
 class Shown:
     envelope: object
@@ -327,7 +376,7 @@ class Shown:
         return self.key[-5:-2] == req.aircraft_configuration()
 
 
-class EnvelopeManager:
+class EnvelopeManager(SupervisedWorker):
     """Keeps the envelope shown on the PFD current. Called from the frame thread only."""
 
     def __init__(
@@ -421,36 +470,11 @@ class EnvelopeManager:
             end_pool(self._coarse_pool)  # its process too: nothing may outlive the server
             self._coarse_pool, self._coarse = None, None
 
-    def _worker_died(self, now: float, err: BaseException | str) -> None:
-        """Give the dead pool up (its futures fail) and schedule a new one after the back-off."""
-        delay = self._backoff.failed()
-        log.error("exact-solve worker died (%s); a new one starts in %.1f s", err, delay)
-        self.worker_fault = f"exact-solve worker died; restarting (attempt {self._backoff.failures})"
-        self.problems["exact"] = f"exact solve failed: worker process died ({err})"
-        if self._pool is not None:
-            end_pool(self._pool)
-        self._pool, self._future, self._probe, self.worker_pid = None, None, None, None
-        self._restart_at = now + delay
-
     def _supervise_worker(self, now: float) -> None:
         if self._exact_deferred and (self.shown is not None or now - self._started >= EXACT_START_DELAY_S):
             self._exact_deferred = False
             self._start_exact()
-        if self._pool is None:
-            if self._restart_at is not None and now >= self._restart_at:
-                self._restart_at = None
-                self.worker_restarts += 1
-                self.start()
-            return
-        if self._probe is not None and self._probe.done():
-            probe, self._probe = self._probe, None
-            try:
-                self.worker_pid = probe.result()
-                self.worker_fault = None
-            except BrokenProcessPool as err:
-                return self._worker_died(now, err)
-        if pool_broken(self._pool):
-            self._worker_died(now, "process pool broken")
+        self._supervise_pool(now)
 
     # -- per frame
     def update(self, req: EnvelopeRequest, now: float) -> None:
