@@ -121,6 +121,29 @@ async def fan_out(url: str, n: int, duration_s: float, server: psutil.Process) -
     }
 
 
+async def post_and_time(ws, http, event: dict, moved, done) -> tuple[float, float, dict]:
+    """POST `event` (after draining the queued frames, so that every frame read is newer); seconds to
+    the first `database` frame for which moved(frame) holds, and to the first frame for which
+    done(frame) holds as well (that frame returned too)."""
+    try:
+        while True:
+            await asyncio.wait_for(ws.recv(), timeout=0.001)
+    except TimeoutError:
+        pass
+    t_post = time.perf_counter()
+    r = await http.post("/api/inject", json=event)
+    assert r.status_code == 200, r.text
+    moved_db = math.nan
+    while True:
+        f = json.loads(await ws.recv())
+        now = time.perf_counter() - t_post
+        if moved(f):
+            if math.isnan(moved_db) and f["envelope_source"] == "database":
+                moved_db = now
+            if done(f):
+                return moved_db, now, f
+
+
 def low_edge(bands):
     return bands[0][1] if bands and bands[0][0] == 0.0 else None
 
@@ -145,25 +168,15 @@ async def injection_latency(base: str, url: str, n: int) -> dict:
         async def inject(event, moved) -> tuple[float, float, dict]:
             """POST `event`; seconds to the first database frame and to the first exact frame whose red
             low-speed limit satisfies `moved`, and the settled frame after it."""
-            # drain queued frames so that every frame below is newer than the POST
-            try:
-                while True:
-                    await asyncio.wait_for(ws.recv(), timeout=0.001)
-            except TimeoutError:
-                pass
-            t_post = time.perf_counter()
-            r = await http.post("/api/inject", json=event)
-            assert r.status_code == 200, r.text
-            moved_db = math.nan
-            while True:
-                f = await frame()
+
+            def red_moved(f):
                 red = low_edge(f["speed_tape"]["red"])
-                now = time.perf_counter() - t_post
-                if red is not None and moved(red):
-                    if math.isnan(moved_db) and f["envelope_source"] == "database":
-                        moved_db = now
-                    if f["envelope_source"] == "exact":
-                        return moved_db, now, await settle()
+                return red is not None and moved(red)
+
+            db_s, exact_s, _ = await post_and_time(
+                ws, http, event, red_moved, lambda f: f["envelope_source"] == "exact"
+            )
+            return db_s, exact_s, await settle()
 
         await http.post("/api/inject", json=ICE)
         current = await settle()
@@ -206,27 +219,18 @@ async def tail_loss_latency(base: str, url: str, n: int) -> dict:
         connect(url, proxy=None, compression=None, max_queue=None) as ws,
     ):
 
-        async def frame():
-            return json.loads(await ws.recv())
-
         async def inject(loss: float, moved) -> tuple[float, float, dict]:
-            try:
-                while True:
-                    await asyncio.wait_for(ws.recv(), timeout=0.001)
-            except TimeoutError:
-                pass
-            t_post = time.perf_counter()
-            r = await http.post("/api/inject", json={"kind": "tail_loss", "percent": loss})
-            assert r.status_code == 200, r.text
-            moved_db = math.nan
-            while True:
-                f = await frame()
-                w, now = slip_width(f), time.perf_counter() - t_post
-                if f["damage"]["tail_loss_percent"] == loss and w is not None and moved(w):
-                    if math.isnan(moved_db) and f["envelope_source"] == "database":
-                        moved_db = now
-                    if f["envelope_source"] == "exact" and f["status"] == "ok":
-                        return moved_db, now, f
+            def width_moved(f):
+                w = slip_width(f)
+                return f["damage"]["tail_loss_percent"] == loss and w is not None and moved(w)
+
+            return await post_and_time(
+                ws,
+                http,
+                {"kind": "tail_loss", "percent": loss},
+                width_moved,
+                lambda f: f["envelope_source"] == "exact" and f["status"] == "ok",
+            )
 
         widths = {}
         for loss in losses:  # untimed: each loss's settled width

@@ -8,8 +8,10 @@ trim limits).
 
 The damage is known to the estimator, as seed 001 assumes (its Sec. I leaves damage detection and
 assessment to other work): the frame's `damage.source` is `known` and the sets are looked up at the
-truth's tail loss, Mach and altitude. The coefficients are the truth's (`source: oracle`): there is
-no identification of the Citation's coefficients in the loop.
+truth's tail loss, Mach and altitude. Beyond the paper the loss is also estimated from the sensor
+samples (core/citation/damage_estimate.py: Cn_beta and Cn_r identified and mapped to a tip loss),
+shown beside the known one (`damage.estimated_percent`); the truth flies a small rudder multisine
+(1.5 deg peak) for it. The coefficients are the truth's (`source: oracle`).
 
 The envelope database (core/citation/online.py `product_cases`, in `product_store_path()`) is opened
 at start where the store holds it; cases missing from it are solved in a low-priority child process
@@ -80,12 +82,22 @@ class CitationRuntime(Runtime):
 
         if scenario.aircraft != "citation":
             raise ValueError(f"the server flies the Citation; scenario {scenario.name!r} is for {scenario.aircraft!r}")
-        self._install(CitationSimulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz), scenario)
+        from core.citation.damage_estimate import DamageEstimator
+
+        # the rudder multisine on: the damage estimate needs the yaw motion it excites (module docstring)
+        sim = CitationSimulator(scenario, seed=self.config.seed, rate_hz=self.config.sim_rate_hz, excitation=True)
+        with self._lock:
+            self.damage_estimator = DamageEstimator()
+        self._install(sim, scenario)
+
+    def _sensed(self, rows: list) -> None:
+        self.damage_estimator.add(self.sim.sensor_row())
 
     def compute_frame(self, now: float) -> LimitsFrame:
         with self._lock:
             truth = self.sim.truth()
             model = self.sim.model()
+            estimated = self.damage_estimator.estimate()
             scenario = self.scenario
             events, count = list(self.sim.events_applied), self.sim.events_count
         state = FlightState.from_truth(truth)
@@ -101,6 +113,7 @@ class CitationRuntime(Runtime):
             events_count=count,
             settings=self.config.frame,
             horizon_s=SAFE_HORIZON_S,
+            estimated_damage=estimated,
         )
         status, reasons = self.status_filter(frame.status, frame.status_reasons, now)
         return frame.model_copy(update={"status": status, "status_reasons": reasons})

@@ -401,16 +401,10 @@ class Runtime:
                     n = max_steps
                     self._anchor = (time.monotonic(), self.sim.t_s + n / rate)
                 try:
-                    rows = []
+                    rows: list[np.ndarray] = []
                     for _ in range(max(n, 0)):
                         self.sim.step(1)
-                        if self.air_data is not None:  # dropped-out channels included (NaN: held)
-                            # the air-data computer releases the samples with their airspeed bias
-                            # corrected (core.estimator.air_data), those of a step once it is sized
-                            for row in self.air_data.update(self.sim.sensor_row()):
-                                rows.append(row)
-                                if not np.isnan(row).any():  # the identification takes whole samples
-                                    self._samples.append(row)
+                        self._sensed(rows)
                     if self.sample_screen is not None and rows:  # before the next frame (SampleScreen)
                         self.sample_screen.push(np.array(rows))
                 except Exception as err:
@@ -431,6 +425,16 @@ class Runtime:
             if n > 0:
                 self._step_times.append((time.monotonic(), n, time.perf_counter() - t0))
             self._stop.wait(0.01)
+
+    def _sensed(self, rows: list) -> None:
+        """After a simulator step, under the lock: its sensor sample to the estimator's inputs."""
+        if self.air_data is not None:  # dropped-out channels included (NaN: held)
+            # the air-data computer releases the samples with their airspeed bias
+            # corrected (core.estimator.air_data), those of a step once it is sized
+            for row in self.air_data.update(self.sim.sensor_row()):
+                rows.append(row)
+                if not np.isnan(row).any():  # the identification takes whole samples
+                    self._samples.append(row)
 
     def _identification_loop(self) -> None:
         backoff = Backoff()

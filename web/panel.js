@@ -155,10 +155,15 @@ const PFDPanel = (() => {
 
   const AIRCRAFT = { rcam: "RCAM", 737: "Boeing 737", citation: "Cessna Citation II" };
 
-  // "tail loss 50 % (known)": the fin span lost (whole percent, or one decimal) and how it is known.
+  // "tail loss 50 % (known); estimated 50.3 ± 1.3 % (48-53)": the fin span lost (whole percent, or
+  // one decimal), how it is known, and the loss estimated from the data with its 95 % interval.
   function damageLabel(d) {
     if (d === null) return "none";
-    return `tail loss ${Number(d.tail_loss_percent.toFixed(1))} % (${d.source})`;
+    const known = `tail loss ${Number(d.tail_loss_percent.toFixed(1))} % (${d.source})`;
+    if (d.estimated_percent === null || d.estimated_percent === undefined) return `${known}; estimate: no data yet`;
+    const [lo, hi] = d.estimated_interval_percent;
+    return `${known}; estimated ${d.estimated_percent.toFixed(1)} ± ${d.estimated_sigma_percent.toFixed(1)} %` +
+           ` (${lo.toFixed(0)}-${hi.toFixed(0)})`;
   }
 
   function eventLabel(e) {

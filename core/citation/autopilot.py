@@ -25,12 +25,13 @@ Its components are the harmonics 3, 5, 7, 9, 12 and 16 of 1/20 Hz (0.15-0.8 Hz, 
 the estimator's 20 s window), across the closed-loop dutch roll the damper places at 2 rad/s (0.32
 Hz): below it the damper's sideslip stiffness answers with beta, above it the airframe's yaw inertia
 with r, so both beta and r carry excitation uncorrelated with the feedback. 0.3 deg per component,
-a peak of RUDDER_EXCITATION.peak() = 1.16 deg (the flat spectrum's low crest factor): under 6 % of
-the rudder's +-20 deg (Table 5) and 2-3 deg of rudder after a 75 % loss, so the damper keeps its
-authority. Measured at Mach 0.38, 5000 m: |beta| 0.1-0.4 deg, |r| 0.2-0.7 deg/s (larger with the
-loss, as the damaged fin's stiffness falls; tests/citation/test_citation_damage_estimate.py). The
-excitation rides on the command; the sideslip integrator does not see it. No rudder (a 100 % loss):
-no excitation.
+a peak of RUDDER_EXCITATION.peak() = 1.48 deg (Schroeder phases: a low crest factor), 7 % of the
+rudder's +-22 deg, so the damper keeps its authority. Measured at Mach 0.38, 5000 m over 20 s: peak
+|beta| 0.73 / 0.64 / 0.47 / 0.25 deg and |r| 1.6 / 1.3 / 0.9 / 0.5 deg/s at 0 / 25 / 50 / 75 % loss
+(smaller with the loss: the rudder's power falls as 1 - x and the damper stiffens the damaged
+aircraft's sideslip), the rudder (damper and excitation) at most 0.9-1.7 deg, the altitude within
+5 m (tests/citation/test_citation_damage_estimate.py). The excitation rides on the command; the
+sideslip integrator does not see it. No rudder (a 100 % loss): no excitation.
 """
 
 from __future__ import annotations

@@ -17,24 +17,38 @@ No differentiation of the gyros. The equation is integrated over blocks of `bloc
 left side's rdot and pdot telescope to J_zz (r_end - r_start) - J_zx (p_end - p_start), the rest is
 the trapezoidal sum over the block's sample pairs, and each block row is divided by the block's
 integral of qbar S b dt, so it reads in Cn units with a regressor row whose first element is 1.
-Gyro noise (0.01 deg/s per sample, core/sensors.py) enters each block once per end, not
-amplified by 1/dt per sample: 5.6e-5 in Cn per 0.1 s block at Mach 0.38, 5000 m, against an excited
-Cn of about 1e-3. Consecutive blocks share no sample (the pair between them is dropped, a tenth of
-the data): with a shared end sample the block noises would be correlated (-1/2 between neighbours)
-and the white-noise posterior below would be wrong by a large factor; disjoint, they are
-independent and it is calibrated.
+The surfaces enter as the simulator holds them (zero-order hold: the row after a step carries the
+position flown over it); with the trapezoidal rule for them too the noise-free regression was off by
+0.016 in Cn_beta, exact (1e-9 residual) with the hold. Gyro noise (0.01 deg/s per sample,
+core/sensors.py) enters each block once per end, not amplified by 1/dt per sample: 5.6e-5 in Cn per
+0.1 s block at Mach 0.38, 5000 m (the fitted residual: 6.1e-5), against an excited Cn of 2e-4
+(75 % loss) to 7e-4 (undamaged) rms. Consecutive blocks share no sample (the pair between them is
+dropped, a tenth of the data): with a shared end sample the block noises would be correlated (-1/2
+between neighbours), which the white-noise posterior below does not describe.
 
 Inertia: that of the nominal aircraft (core/citation/damage.py at 0 % loss). The fin mass lost
 changes J_zz by -1.2 % at 25 %, -2.3 % at 50 %, -3.5 % at 75 % and J_zx by up to -36 % (2718 -> 1731
 kg m^2); neglected, the identified Cn carries the nominal/damaged inertia ratio. Measured on the
 test flights (Mach 0.38, 5000 m, same noise): identified with the damaged inertia instead, Cn_beta
-moves by <= 0.0009 and Cn_r by <= 0.004 (under 0.4 of their sigmas) and the loss estimate by <= 0.6
-percentage points (tests/citation/test_citation_damage_estimate.py measures it).
+moves by 0.2-0.4 of its sigma, Cn_r by +0.65-0.9 of its sigma (+0.007 to +0.016: the nominal J_zz
+reads more yaw damping), the loss estimate by <= 0.45 percentage points
+(tests/citation/test_citation_damage_estimate.py). Over 24 noise seeds at 50 % and 75 % the
+standardised Cn_r error has mean -0.85 to -1.1 (this bias) and sd 0.77-0.92; Cn_beta's mean -0.4 to
+-0.5, sd 0.66-0.76. Where the data say more than the 20 s of level flight, the bias shows: with 20
+deg banks flown in the window at 50 % the loss's sigma fell to 0.6-0.8 and the estimate read 47.7-48.6
+(95 % intervals up to 49 %), 49.0-49.7 with the damaged inertia. (The fix, not built: y is linear in
+(J_zz, J_zx, J_yy - J_xx), so blocks can keep their statistics per inertia component and the solve
+take the inertia of each candidate loss.)
 
 Posterior: the conjugate Gaussian update of core/identification/posterior.py (`map_estimate`: the
 coefficients' Gaussian posterior at the MAP noise precision, Gamma-Wishart prior in its vague
-limit) on the blocks' sufficient statistics, with a vague Gaussian prior N(0, PRIOR_SIGMA^2) on the
-coefficients (it only keeps an unexcited window's solve regular).
+limit) on the blocks' sufficient statistics. Prior: Gaussian, independent; vague about zero for Cn0
+(0.05) and for Cn_beta, Cn_r, Cn_dr (0.5), but about the model's values for the wing-body terms
+Cn_p (sigma 0.02) and Cn_da (0.01), which the fin damage does not change in the model (Cn_p only by
+Cn_p_alpha alpha, -0.007 to 0 at the flown alpha). Why: the bank loop answers the dihedral's roll
+with aileron, so beta, p and delta_a move together (posterior correlations 0.95-0.996 of Cn_beta,
+Cn_p, Cn_r, Cn_da); with a vague prior on all, Cn_beta's sigma was 0.013-0.02 (the loss's 6 points
+at 75 %), with the wing-body prior 0.002-0.004.
 
 Map to a tip loss. For losses 0..100 % (1 % steps) the model's (Cn_beta, Cn_r) at the window's Mach
 (core.citation.derivatives.damaged_derivatives; the Mach-dependent fin build-up of Fig. 11's
@@ -45,17 +59,24 @@ N(m(x); mu, C) / N(m(x); mu0, C0), the marginal posterior over the marginal prio
 posterior mean and covariance of the mapped pair, mu0, C0 the prior's). Uniform prior over the grid:
 the posterior, its mean, standard deviation, mode and the central 95 % interval (2.5 % and 97.5 %
 quantiles of the grid's cdf). `consistent` says whether the best loss explains the estimate
-(Mahalanobis chi^2 of the closest model point <= CONSISTENCY_CHI2, 99.9 % for 2 dof): a window that
-straddles a loss, or a damage the model does not describe, reads inconsistent.
+(Mahalanobis chi^2 of the closest model point <= CONSISTENCY_CHI2, 99.9 % for 2 dof): a damage the
+model does not describe reads inconsistent. A window that straddles a loss does not (it reads as an
+aircraft in between): DamageEstimator's change monitor handles that.
 
-Excitation: with the rudder multisine of core/citation/autopilot.py on, 20 s give a loss sigma of
-0.5-3 percentage points (measured: test file); in unexcited level flight the regressors are noise and
-the posterior of the loss stays nearly flat (sigma > 25 points): DamageEstimator reports None until
-the window holds `min_data_s` of data and the loss's sigma is at most `max_sd_percent`.
+Excitation: with the rudder multisine of core/citation/autopilot.py on, 20 s at Mach 0.38, 5000 m
+give a loss sigma of 0.2-0.5 percentage points undamaged, 0.6 at 25 %, 1.1-1.4 at 50 %, 3.3-7.6 at
+75 % (where Fig. 11's Cn_beta and Cn_r flatten: -0.028 at 75 %, -0.036 at 90 %); the 95 % interval
+held the truth in 8 of 8 noise seeds at 0 and 25 %, 32 of 32 at 50 % and 30 of 32 at 75 %. In unexcited level flight
+the regressors are noise and the loss's posterior stays broad (sigma 15 points, 95 % interval
+13-75 %): DamageEstimator reports None until the window holds `min_data_s` of data and the loss's
+sigma is at most `max_sd_percent`.
 
-Rudder effectiveness (Cn_dr proportional to 1 - x in the damage model) is identified too and would
-sharpen the map (the rudder is the excited input), but it is a modelling assumption of this
-project, not a Fig. 11 result; it can be added to the map with `mapped=("Cnb", "Cnr", "Cndr")`.
+Rudder effectiveness (Cn_dr proportional to 1 - x in the damage model) is identified too, far better
+than the other two (sigma 0.0008: the rudder is the excited input), and `mapped=("Cnb", "Cnr",
+"Cndr")` adds it to the map: sigma 0.5 points at every loss, but the neglected inertia biases Cn_dr
+by about one sigma, and its 95 % interval missed the truth in 4 of 24 seeds at 50 % and at 75 %
+(0 of 32 on seeds 100-107 at 0-75 %).
+Not the default, also because it is this project's modelling assumption, not a Fig. 11 result.
 """
 
 from __future__ import annotations

@@ -204,6 +204,18 @@ class CitationEnvelopes(SupervisedWorker):
             self._future = (future, kind, key, now)
             return
 
+    def _no_trim(self, motion: str, key: CitationKey) -> str | None:
+        """Why `motion` has no set at `key`: its solve found no trim set there, or (until a solve at
+        `key` itself finds one) at another condition with the same loss: a loss without a trim set
+        does not get another loss's sets while the flight condition drifts."""
+        if (motion, key) in self._failed:
+            return self._failed[(motion, key)]
+        if key in self._solved[motion]:
+            return None
+        loss = key.tail_loss_percent
+        same = [why for (m, k), why in self._failed.items() if m == motion and k.tail_loss_percent == loss]
+        return same[-1] if same else None
+
     # -- per frame
     def update(self, mach: float, altitude_m: float, tail_loss_percent: float, now: float) -> CitationView:
         """The sets for the current condition (module docstring); submits what is missing."""
@@ -216,9 +228,9 @@ class CitationEnvelopes(SupervisedWorker):
             self._key = key
         sets: dict[str, SafeSets | None] = {}
         other = False
-        empty = [self._failed[(m, key)] for m in MOTIONS if (m, key) in self._failed]
+        empty = [why for why in (self._no_trim(m, key) for m in MOTIONS) if why is not None]
         for motion in MOTIONS:
-            if (motion, key) in self._failed:
+            if self._no_trim(motion, key) is not None:
                 sets[motion] = None
                 continue
             chosen = self._solved[motion].get(key) or self._database_sets(motion, key)

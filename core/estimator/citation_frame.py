@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 
 from core.atmosphere import tas_to_ias_kt
+from core.citation.damage_estimate import DamageEstimate
 from core.citation.live_envelopes import CitationView
 from core.citation.model import CitationModel
 from core.citation.online import reduced_limits
@@ -88,9 +89,11 @@ def citation_frame(
     events_count: int | None = None,
     settings: FrameSettings = FrameSettings(),
     horizon_s: float = 1.0,
+    estimated_damage: DamageEstimate | None = None,
 ) -> LimitsFrame:
     """The frame for one state of the damaged Citation (module docstring); `model` is the truth's
-    model at the current condition (the damage known, as seed 001 assumes)."""
+    model at the current condition (the damage known, as seed 001 assumes); `estimated_damage` the
+    loss estimated from the data (core/citation/damage_estimate.py), None while there is none."""
     limits = None
     outside: list[str] = []
     if view is not None and view.complete and state.alpha_rad is not None and state.theta_rad is not None:
@@ -134,7 +137,15 @@ def citation_frame(
         yaw_rate_limits=None
         if not show or limits is None or limits.r is None
         else YawRateLimits(r_min_dps=_deg(limits.r[0]), r_max_dps=_deg(limits.r[1])),
-        damage=Damage(tail_loss_percent=round(model.tail_loss_percent, 2), source="known"),
+        damage=Damage(
+            tail_loss_percent=round(model.tail_loss_percent, 2),
+            source="known",
+            estimated_percent=None if estimated_damage is None else rounded(estimated_damage.loss_percent, 1),
+            estimated_sigma_percent=None if estimated_damage is None else rounded(estimated_damage.sd_percent, 1),
+            estimated_interval_percent=None
+            if estimated_damage is None
+            else [round(float(x), 1) for x in estimated_damage.interval95_percent],
+        ),
         coefficients=Coefficients(
             CD0=rounded(d.CD0, 6),
             CDa=rounded(d.CDa, 6),

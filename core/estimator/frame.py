@@ -165,6 +165,9 @@ class Damage(_Part):
         default=None,
     )
     estimated_sigma_percent: float | None = quantity("standard deviation of estimated_percent", "%", default=None)
+    estimated_interval_percent: Band | None = quantity(
+        "95 % interval of the estimated loss (from its posterior over 0-100 %)", "%", default=None
+    )
 
 
 class CoefficientValues(_Part):

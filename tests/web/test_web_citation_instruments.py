@@ -566,8 +566,12 @@ def test_web_panel_shows_aircraft_and_damage(pfd, rcam_frame, citation_frame):
     text = lambda: pfd.page.evaluate(  # noqa: E731
         "() => ['aircraft', 'damage', 'phi-max'].map((id) => document.getElementById(id).textContent)"
     )
-    assert text() == ["Cessna Citation II", "tail loss 50 % (known)", "–"]
+    assert text() == ["Cessna Citation II", "tail loss 50 % (known); estimate: no data yet", "–"]
     pfd.page.wait_for_timeout(250)  # the panel refreshes at 5 Hz
+    estimated = {"estimated_percent": 50.3, "estimated_sigma_percent": 1.3, "estimated_interval_percent": [48.0, 53.0]}
+    pfd.stream(variant(citation_frame, {"damage": {**citation_frame["damage"], **estimated}}))
+    assert text()[1] == "tail loss 50 % (known); estimated 50.3 ± 1.3 % (48-53)"
+    pfd.page.wait_for_timeout(250)
     pfd.stream(variant(rcam_frame))
     assert text() == ["RCAM", "none", f"{rcam_frame['bank']['phi_max_deg']:.1f} deg"]
 

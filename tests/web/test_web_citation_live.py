@@ -5,7 +5,7 @@ tests/artifacts).
 
 One server for the module, as the product starts it (`--no-db-build`: exact solves only, so that
 the test does not wait minutes for the background database; `--mode oracle` is what a Citation
-server runs anyway)."""
+server runs anyway), at 4x real time."""
 
 from __future__ import annotations
 
@@ -28,9 +28,13 @@ PIXEL_TOL = 2.0
 ENVELOPE_S = 60.0  # first exact sets of a fresh worker (kernel load, or compile on a cold cache)
 
 
+SPEED = 4.0  # simulated seconds per wall second: the damage estimate's 10 s of data in 2.5 s
+
+
 @pytest.fixture(scope="module")
 def server():
-    with running_server("--aircraft", "citation", "--scenario", "citation_nominal", wait_ok=False) as s:
+    args = ("--aircraft", "citation", "--scenario", "citation_nominal", "--speed", str(SPEED))
+    with running_server(*args, wait_ok=False) as s:
         yield s
 
 
@@ -158,3 +162,21 @@ def test_a_total_tail_loss_fails_the_envelope_instead_of_showing_another(server)
     with server.stream() as ws:  # and so every frame from then on
         frames = [json.loads(ws.recv(timeout=2.0)) for _ in range(25)]
     assert all(g["status"] == "failed" and g["sideslip_limits"] is None for g in frames)
+
+
+def test_the_damage_is_estimated_from_the_data_beside_the_known_one(server):
+    """Beyond seed 001 (which assumes the loss known): the loss estimated from the flight data
+    (core/citation/damage_estimate.py) is in the frame beside the known one. After a 50 % loss the
+    estimate restarts at the change and, from 13 s of data after it, its 95 % interval holds the
+    truth with a sigma under 5 points (measured offline 50.3 +- 1.3)."""
+    server.post("/api/scenario", {"name": "citation_nominal"})
+    f = wait_frame(server, lambda f: f["t_s"] >= 11.0 and f["damage"]["estimated_percent"] is not None)
+    d = f["damage"]
+    assert d["estimated_interval_percent"][0] <= 0.0 + 1.0 and d["estimated_sigma_percent"] < 5.0, d
+    assert server.post("/api/inject", {"kind": "tail_loss", "percent": 50.0}).status_code == 200
+    t_loss = server.limits()["t_s"]
+    # the window restarts at the change: no estimate of the mixed data
+    wait_frame(server, lambda f: f["damage"]["tail_loss_percent"] == 50.0 and f["damage"]["estimated_percent"] is None)
+    f = wait_frame(server, lambda f: f["t_s"] >= t_loss + 13.0 and f["damage"]["estimated_percent"] is not None)
+    lo, hi = f["damage"]["estimated_interval_percent"]
+    assert lo <= 50.0 <= hi and f["damage"]["estimated_sigma_percent"] < 5.0, f["damage"]
