@@ -40,7 +40,10 @@ import math
 from dataclasses import dataclass
 
 from core.citation.model import CitationModel
-from core.rcam.truth.autopilot import Multisine
+from core.rcam.truth.autopilot import (
+    FlightState,  # what a flight-control computer reads (the true state, SI)
+    Multisine,
+)
 
 DEG = math.pi / 180.0
 
@@ -98,23 +101,6 @@ class CitationCommands:
             self.phi_rad = math.radians(ev.phi_deg)
         if getattr(ev, "excitation", None) is not None:
             self.excitation = bool(ev.excitation)
-
-
-@dataclass(slots=True)
-class FlightState:
-    """What the flight-control computer reads (the true state; SI)."""
-
-    tas_mps: float
-    alpha_rad: float
-    beta_rad: float
-    phi_rad: float
-    theta_rad: float
-    gamma_rad: float
-    p_radps: float
-    q_radps: float
-    r_radps: float
-    rho: float
-    altitude_m: float
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,6 @@ It is built in the background by a fresh server, the cases nearest the flight fi
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import shutil
@@ -261,7 +260,6 @@ def product_store_path() -> Path:
     return Path(os.environ.get("SFE_CITATION_PRODUCT_DB", Path.home() / ".cache" / "sfe" / "citation_product.zarr"))
 
 
-CORE = Path(__file__).resolve().parents[1]
 # what the stored sets depend on besides the product's settings: a store built by other numerics
 # or another parameter file is stale and rebuilt, never used (as the RCAM's, core/rcam/database.py)
 NUMERICS_SOURCES = (
@@ -284,12 +282,11 @@ NUMERICS_SOURCES = (
 def product_fingerprint() -> str:
     """Hash of the product's cases (lattice, grids, settings), the level-set package and the
     Citation numerics above."""
-    digest = hashlib.sha256(repr([(c.coords, c.shape, c.trim_refinement) for c in product_cases()]).encode())
-    hj = sorted(p.relative_to(CORE).as_posix() for p in (CORE / "hj").rglob("*.py"))
-    for name in (*hj, *NUMERICS_SOURCES):
-        digest.update(name.encode())
-        digest.update((CORE / name).read_bytes())
-    return digest.hexdigest()[:16]
+    from core.envdb.store import sources_fingerprint
+
+    return sources_fingerprint(
+        NUMERICS_SOURCES, repr([(c.coords, c.shape, c.trim_refinement) for c in product_cases()])
+    )
 
 
 def build_product_database(

@@ -33,6 +33,7 @@ CHUNK_CELLS cells, so a viewer or a point query reads only the slabs it touches.
 
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +47,21 @@ SCHEMA = "sfe/envelope-store/v1"
 CHUNK_CELLS = 1 << 18
 FIELDS = ("target", "forward", "backward", "forward_distance", "backward_distance")
 NO_SET_DISTANCE = 1.0  # distance stored where a snapshot's set is empty (or -1 where it is everything)
+
+
+CORE = Path(__file__).resolve().parents[1]
+
+
+def sources_fingerprint(sources: tuple[str, ...], salt: str = "") -> str:
+    """Hash of the level-set package (every file under core/hj), the files `sources` (paths under
+    core/) and `salt`: what a stored database's values depend on, so that one built by other
+    numerics or parameters is rebuilt, never used."""
+    digest = hashlib.sha256(salt.encode())
+    hj = sorted(p.relative_to(CORE).as_posix() for p in (CORE / "hj").rglob("*.py"))
+    for name in (*hj, *sources):
+        digest.update(name.encode())
+        digest.update((CORE / name).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def case_id(coords: dict) -> str:

@@ -37,7 +37,6 @@ widest alpha's relative sigma at every state).
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import json
 import os
@@ -48,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from core.condition import AircraftCondition
+from core.envdb.store import sources_fingerprint
 from core.hj import SolverSettings
 from core.rcam.envelope import DEFAULT_GAMMA, DEFAULT_V, ENVELOPE_SETTINGS, ManeuveringEnvelope, maneuvering_envelope
 from core.rcam.parameters import load_rcam
@@ -97,7 +97,6 @@ def default_path() -> Path:
 
 # Everything the stored values depend on: a database built by other numerics or another parameter
 # file is stale and is rebuilt, never used (ValueDatabase.stale_reason).
-CORE = Path(__file__).resolve().parents[1]
 NUMERICS_SOURCES = (
     "rcam/hamiltonian.py",
     "rcam/envelope.py",
@@ -110,12 +109,7 @@ NUMERICS_SOURCES = (
 
 def numerics_fingerprint() -> str:
     """Hash of the level-set package (every file under core/hj) and the RCAM numerics above."""
-    digest = hashlib.sha256()
-    hj = sorted(p.relative_to(CORE).as_posix() for p in (CORE / "hj").rglob("*.py"))
-    for name in (*hj, *NUMERICS_SOURCES):
-        digest.update(name.encode())
-        digest.update((CORE / name).read_bytes())
-    return digest.hexdigest()[:16]
+    return sources_fingerprint(NUMERICS_SOURCES)
 
 
 def robust_scale_margins(model: VGammaModel, sigma, kappa: float = 2.0) -> tuple[float, float]:
