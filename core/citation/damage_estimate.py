@@ -38,7 +38,12 @@ standardised Cn_r error has mean -0.85 to -1.1 (this bias) and sd 0.77-0.92; Cn_
 deg banks flown in the window at 50 % the loss's sigma fell to 0.6-0.8 and the estimate read 47.7-48.6
 (95 % intervals up to 49 %), 49.0-49.7 with the damaged inertia. (The fix, not built: y is linear in
 (J_zz, J_zx, J_yy - J_xx), so blocks can keep their statistics per inertia component and the solve
-take the inertia of each candidate loss.)
+take the inertia of each candidate loss.) `DamageEstimator` keeps the block statistics per inertia
+term (`block_terms`) and solves the window at the estimated loss's inertia: nominal first, then
+twice at the inertia of the loss estimated (INERTIA_ITERATIONS). In the shipped scenarios (the loss
+at 20 s, estimates at 40, 50, 60 s, 12 noise seeds) the 95 % interval then held the truth in 32 of 36
+samples at 75 % (29 of 36 at the nominal inertia), 35 of 36 at 50 % (36), 36 of 36 at 25 %, 18 of
+18 undamaged (6 seeds), and in every flight at 60 s.
 
 Posterior: the conjugate Gaussian update of core/identification/posterior.py (`map_estimate`: the
 coefficients' Gaussian posterior at the MAP noise precision, Gamma-Wishart prior in its vague
@@ -141,10 +146,16 @@ def rows_array(rows: Iterable[CitationSensorRow] | np.ndarray) -> np.ndarray:
     return np.array([[getattr(r, f) for f in _FIELDS] for r in rows], dtype=float).reshape(-1, len(_FIELDS))
 
 
-def block_row(s: np.ndarray, params: CitationParameters, inertia: Inertia) -> tuple[float, np.ndarray, float] | None:
-    """One block's (y, H, duration) from its samples s (m >= 2, _FIELDS columns): the yaw-moment
-    equation integrated over the block, in Cn units (module docstring); None for a block with a
-    non-finite value or a non-increasing time."""
+def inertia_vector(inertia: Inertia) -> np.ndarray:
+    """(J_zz, J_yy - J_xx, J_zx): the block's left side is linear in them (`block_terms`)."""
+    return np.array([inertia.J_zz, inertia.J_yy - inertia.J_xx, inertia.J_zx])
+
+
+def block_terms(s: np.ndarray, params: CitationParameters) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """One block's (Y, H, duration) from its samples s (m >= 2, _FIELDS columns): the yaw-moment
+    equation integrated over the block, in Cn units (module docstring), its left side split by
+    inertia term, y = inertia_vector(J) @ Y; None for a block with a non-finite value or a
+    non-increasing time."""
     if s.shape[0] < 2 or not np.isfinite(s).all():
         return None
     t, V, beta, p, q, r, h, da, dr = s.T
@@ -155,8 +166,6 @@ def block_row(s: np.ndarray, params: CitationParameters, inertia: Inertia) -> tu
     rho = np.array([air_density(float(v)) for v in h])
     qSb = 0.5 * rho * V * V * geo.S * geo.span
     half_b = 0.5 * geo.span / V
-    J = inertia
-    gyro = (J.J_yy - J.J_xx) * p * q + J.J_zx * q * r
     reg = qSb[:, None] * np.stack([np.ones_like(V), beta, p * half_b, r * half_b], -1)
     w = 0.5 * dt
     trap = np.zeros(s.shape[0])
@@ -166,8 +175,18 @@ def block_row(s: np.ndarray, params: CitationParameters, inertia: Inertia) -> tu
     # surfaces: zero-order hold, the row after a step holds the position flown over it
     surf = (dt * qSb_mid) @ np.stack([da[1:], dr[1:]], -1)
     scale = float(trap @ qSb)
-    y = J.J_zz * (r[-1] - r[0]) - J.J_zx * (p[-1] - p[0]) + float(trap @ gyro)
-    return y / scale, np.concatenate([trap @ reg, surf]) / scale, float(t[-1] - t[0])
+    # J_zz rdot - J_zx pdot + (J_yy - J_xx) p q + J_zx q r, integrated
+    Y = np.array([r[-1] - r[0], float(trap @ (p * q)), float(trap @ (q * r)) - (p[-1] - p[0])])
+    return Y / scale, np.concatenate([trap @ reg, surf]) / scale, float(t[-1] - t[0])
+
+
+def block_row(s: np.ndarray, params: CitationParameters, inertia: Inertia) -> tuple[float, np.ndarray, float] | None:
+    """One block's (y, H, duration) at the inertia `inertia` (`block_terms`)."""
+    out = block_terms(s, params)
+    if out is None:
+        return None
+    Y, H, dur = out
+    return float(inertia_vector(inertia) @ Y), H, dur
 
 
 def yaw_blocks(
@@ -373,6 +392,9 @@ def estimate_damage(
     )
 
 
+INERTIA_ITERATIONS = 3  # nominal, then twice at the estimated loss's inertia
+
+
 class DamageEstimator:
     """On-line estimate over a sliding window: `add` a sensor row per sample (any rate of 20 Hz or
     more), `estimate()` the current estimate, None until the window holds `min_data_s` of excited
@@ -414,8 +436,10 @@ class DamageEstimator:
 
     def reset(self) -> None:
         self._buffer: list[list[float]] = []
-        # per block: (t_end, HtH, Hty, yy, duration, mach)
-        self._blocks: deque[tuple[float, np.ndarray, np.ndarray, float, float, float]] = deque()
+        # per block: (t_end, HtH, HtY (P, 3), YY (3, 3), duration, mach): the left side per inertia
+        # term, so that the window can be solved at any candidate inertia (`posterior`)
+        self._blocks: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray, float, float]] = deque()
+        self._j = inertia_vector(self.inertia)  # the inertia the window is solved at
         self._dirty = False
         self._last: DamageEstimate | None = None
         self._t = -math.inf
@@ -456,13 +480,12 @@ class DamageEstimator:
         if buf[-1][0] - buf[0][0] >= self.block_s - 1e-9:
             s = np.array(buf)
             self._buffer = []
-            out = block_row(s, self.params, self.inertia)
+            out = block_terms(s, self.params)
             if out is not None:
-                y, H, dur = out
-                self._monitor(y, H, float(s[0, 0]))
-                HtH, Hty, yy = _stats(np.array([y]), H[None])
+                Y, H, dur = out
+                self._monitor(float(self._j @ Y), H, float(s[0, 0]))
                 mach = float(np.mean(s[:, 1])) / sound_speed(float(np.mean(s[:, 6])))
-                self._blocks.append((float(s[-1, 0]), HtH, Hty, yy, dur, mach))
+                self._blocks.append((float(s[-1, 0]), np.outer(H, H), np.outer(H, Y), np.outer(Y, Y), dur, mach))
                 self._dirty = True
         while self._blocks and self._blocks[0][0] < self._t - self.window_s:
             self._blocks.popleft()
@@ -483,13 +506,19 @@ class DamageEstimator:
         if self._dirty or self._last is None:
             b = self._blocks
             HtH = np.sum([x[1] for x in b], axis=0)
-            Hty = np.sum([x[2] for x in b], axis=0)
-            yy = float(sum(x[3] for x in b))
+            HtY = np.sum([x[2] for x in b], axis=0)
+            YY = np.sum([x[3] for x in b], axis=0)
             mach = float(np.mean([x[5] for x in b]))
-            self._last = solve(
-                HtH, Hty, yy, len(b), self.data_s, self._t, mach, self.params, self.mapped,
-                self.min_data_s, self.max_sd_percent,
-            )  # fmt: skip
+            # the inertia of the aircraft the estimate says it is: the fin's mass moves J_zx by up
+            # to 36 %; solved at the nominal inertia, then at the estimated loss's, to a fixed point
+            j = inertia_vector(self.inertia)
+            for _ in range(INERTIA_ITERATIONS):
+                est = solve(
+                    HtH, HtY @ j, float(j @ YY @ j), len(b), self.data_s, self._t, mach, self.params,
+                    self.mapped, self.min_data_s, self.max_sd_percent,
+                )  # fmt: skip
+                j = inertia_vector(Inertia.of_loss(self.params, est.loss_percent))
+            self._last, self._j = est, j
             self._dirty = False
         return self._last
 

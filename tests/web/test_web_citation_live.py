@@ -168,8 +168,8 @@ def test_the_damage_is_estimated_from_the_data_beside_the_known_one(server):
     """Beyond seed 001 (which assumes the loss known): the loss estimated from the flight data
     (core/citation/damage_estimate.py) is in the frame beside the known one. After a 50 % loss the
     estimate restarts at the change and, from 13 s of data after it, lies within 3 sigma of the
-    truth with a sigma under 5 points. Measured on this flight (noise seed 0): 52.2-53.0 +- 1.3-1.4,
-    95 % interval 50-55/56, the truth on its lower edge (the nominal inertia's bias, README)."""
+    truth with a sigma under 5 points. Measured on this flight (noise seed 0): 52.6-53.3 +- 1.3-1.4,
+    95 % interval 50-55 (once 51-56), the truth on its lower edge (README: its coverage over seeds)."""
     server.post("/api/scenario", {"name": "citation_nominal"})
     f = wait_frame(server, lambda f: f["t_s"] >= 11.0 and f["damage"]["estimated_percent"] is not None)
     d = f["damage"]
