@@ -17,7 +17,7 @@ lies above the CG (qdot has -T r_z), becomes the pitch-attitude control; the fla
 the flight path; the speed is left to the physics; the aileron still holds the bank and the rudder
 stays at zero.
 
-Lateral excitation (`CitationCommands.excitation`, off by default; a `pilot` event's `excitation`
+Lateral excitation (`PilotCommands.excitation`, off by default for the Citation's truth; a `pilot` event's `excitation`
 switches it): RUDDER_EXCITATION, a Schroeder-phased multisine (core/rcam/truth/autopilot.py's
 Multisine, as the RCAM's identification excitation) added to the yaw damper's rudder command, so
 that the yaw-moment equation can be identified from the sensors (core/citation/damage_estimate.py).
@@ -43,6 +43,7 @@ from core.citation.model import CitationModel
 from core.rcam.truth.autopilot import (
     FlightState,  # what a flight-control computer reads (the true state, SI)
     Multisine,
+    PilotCommands,  # the pilot's selections, changed by `pilot` events
 )
 
 DEG = math.pi / 180.0
@@ -74,33 +75,6 @@ RUDDER_EXCITATION = Multisine(0.3 * DEG, (0.15, 0.25, 0.35, 0.45, 0.6, 0.8))
 
 # what set_model takes from the model
 POWERS = ("mass", "g", "S", "c", "b", "m_de", "m_alpha", "m_thrust", "l_da", "l_p", "n_beta", "n_r", "n_dr", "y_beta")
-
-
-@dataclass
-class CitationCommands:
-    """The pilot's selections; a `pilot` event changes the fields it names (RCAM's PilotCommands)."""
-
-    tas_mps: float
-    gamma_rad: float = 0.0
-    phi_rad: float = 0.0
-    altitude_m: float | None = None  # selected altitude, held while set (ALT); None: fly gamma_rad (FPA)
-    excitation: bool = False  # the rudder multisine RUDDER_EXCITATION on the yaw damper's command
-
-    @property
-    def vertical_mode(self) -> str:
-        return "FPA" if self.altitude_m is None else "ALT"
-
-    def apply_event(self, ev) -> None:
-        if ev.tas_mps is not None:
-            self.tas_mps = ev.tas_mps
-        if ev.gamma_deg is not None:
-            self.gamma_rad, self.altitude_m = math.radians(ev.gamma_deg), None
-        if ev.altitude_m is not None:
-            self.altitude_m = ev.altitude_m
-        if ev.phi_deg is not None:
-            self.phi_rad = math.radians(ev.phi_deg)
-        if getattr(ev, "excitation", None) is not None:
-            self.excitation = bool(ev.excitation)
 
 
 @dataclass(frozen=True)
@@ -157,14 +131,14 @@ class CitationAutopilot:
         self.i_elevator, self.i_thrust, self.i_flap = elevator, thrust, flap
         self.i_aileron = self.i_rudder = 0.0
 
-    def gamma_command(self, s: FlightState, cmd: CitationCommands) -> float:
+    def gamma_command(self, s: FlightState, cmd: PilotCommands) -> float:
         if cmd.altitude_m is None:
             return cmd.gamma_rad
         gamma = (cmd.altitude_m - s.altitude_m) / (max(s.tas_mps, 1.0) * ALTITUDE_TIME_CONSTANT_S)
         return min(max(gamma, -GAMMA_CAPTURE_MAX), GAMMA_CAPTURE_MAX)
 
     def control(
-        self, dt: float, s: FlightState, cmd: CitationCommands, lim: SurfaceLimits, t_s: float = 0.0
+        self, dt: float, s: FlightState, cmd: PilotCommands, lim: SurfaceLimits, t_s: float = 0.0
     ) -> tuple[float, float, float, float, float]:
         """(elevator, flap, aileron, rudder, thrust) commands for this step; t_s: the time the
         excitation (cmd.excitation) is evaluated at."""

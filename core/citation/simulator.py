@@ -60,7 +60,7 @@ from scipy.optimize import brentq, least_squares
 
 from core.aircraft import DATA_DIR
 from core.atmosphere import density, speed_of_sound
-from core.citation.autopilot import CitationAutopilot, CitationCommands, FlightState, SurfaceLimits
+from core.citation.autopilot import CitationAutopilot, FlightState, PilotCommands, SurfaceLimits
 from core.citation.model import ALTITUDE_RANGE_M, MACH_RANGE, CitationModel, citation_model
 from core.condition import AircraftCondition
 from core.rcam.truth.autopilot import AutopilotModes
@@ -427,7 +427,7 @@ class CitationSimulator:
         self._track = ConditionTrack()
         self._pending = scenario.sorted_events()
         ini = scenario.initial
-        self.pilot = CitationCommands(
+        self.pilot = PilotCommands(
             tas_mps=ini.tas_mps,
             gamma_rad=math.radians(ini.gamma_deg),
             phi_rad=math.radians(ini.phi_deg),
@@ -661,7 +661,7 @@ class CitationSimulator:
             ground_contact=self.ground_contact,
             controlled=self.controlled,
             # thrust holds the selected speed, the elevator the altitude or flight path, the aileron the bank
-            modes=AutopilotModes("SPD", self.pilot.vertical_mode, "ROLL", self.pilot.altitude_m),  # type: ignore[arg-type]
+            modes=AutopilotModes("SPD", self.pilot.vertical_mode, "ROLL", self.pilot.altitude_m),
         )
 
     def sensor_row(self) -> CitationSensorRow:
