@@ -110,7 +110,6 @@ class CitationEnvelopes(SupervisedWorker):
         self._probe: Future | None = None
         self._backoff = Backoff()
         self._restart_at: float | None = None
-        self._key: CitationKey | None = None
         self._matched_at: float | None = None
         # (motion, key) -> why it has no set: the solve found no trim set there (the paper's empty
         # envelope, e.g. 100 % loss), so no other condition's set stands in for it
@@ -224,8 +223,6 @@ class CitationEnvelopes(SupervisedWorker):
         self._collect(now)
         if self.exact:
             self._submit_next(now, key)
-        if key != self._key:
-            self._key = key
         sets: dict[str, SafeSets | None] = {}
         other = False
         empty = [why for why in (self._no_trim(m, key) for m in MOTIONS) if why is not None]
